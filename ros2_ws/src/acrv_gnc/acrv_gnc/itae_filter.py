@@ -1,0 +1,112 @@
+"""ITAE bank-angle smoothing filter F(s) = 1/(36 s^2 + 8.484 s + 1) (paper Eq. 46).
+
+Second-order ITAE prototype with omega_n = 1/6 rad/s and zeta = 8.484/(2*6) = 0.707; 10-90 % rise
+time 12.9 s (the paper's "12-s rise time"), 4.3 % overshoot, unit DC gain.
+
+Discretisation: exact zero-order-hold equivalent of the state-space form
+    x = (sigma_f, dsigma_f/dt),  dx/dt = A x + B u,  A = [[0, 1], [-a0/a2, -a1/a2]], B = [0, b0/a2]
+so x_{k+1} = Ad x_k + Bd u_k with [Ad Bd; 0 I] = expm([[A, B], [0, 0]] dt), computed once.
+``step(u_k)`` returns the filter state at t_k (exact samples of the continuous filter driven by the
+zero-order-held command) and then advances the state to t_{k+1}. The acceleration output is the
+continuous d2sigma_f/dt2 at t_k+ (it has direct feed-through of u_k).
+The filter is linear on the raw command: the caller supplies a continuous (unwrapped) bank angle.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+from scipy.linalg import expm
+
+FloatArray = NDArray[np.float64]
+
+__all__ = ["ItaeFilter", "ItaeFilterConfig", "ItaeFilterOutput"]
+
+
+@dataclass(frozen=True)
+class ItaeFilterConfig:
+    """F(s) = b0 / (a2 s^2 + a1 s + a0); defaults = paper Eq. 46 at 50 Hz.
+
+    a2 (s^2), a1 (s), a0 (-), b0 (-): transfer-function coefficients. rate_hz: step rate (Hz).
+    """
+
+    a2: float = 36.0
+    a1: float = 8.484
+    a0: float = 1.0
+    b0: float = 1.0
+    rate_hz: float = 50.0
+
+    def __post_init__(self) -> None:
+        for key in ("a2", "a1", "a0", "rate_hz"):
+            value = getattr(self, key)
+            if not np.isfinite(value) or value <= 0.0:
+                raise ValueError(
+                    f"ItaeFilterConfig.{key} = {value!r}: must be finite and > 0 "
+                    "(a stable second-order low-pass needs a2, a1, a0 > 0)"
+                )
+        if not np.isfinite(self.b0):
+            raise ValueError(f"ItaeFilterConfig.b0 = {self.b0!r}: must be finite")
+
+    @property
+    def dt(self) -> float:
+        """Step period (s)."""
+        return 1.0 / self.rate_hz
+
+
+@dataclass(frozen=True)
+class ItaeFilterOutput:
+    """Smoothed bank angle (rad), its rate (rad/s) and acceleration (rad/s^2), shape (...)."""
+
+    bank_angle: FloatArray
+    bank_angle_rate: FloatArray
+    bank_angle_acceleration: FloatArray
+
+
+class ItaeFilter:
+    """Exact-ZOH discrete ITAE filter (Eq. 46), batch over any leading shape of the command."""
+
+    def __init__(self, config: ItaeFilterConfig | None = None) -> None:
+        self.config = config if config is not None else ItaeFilterConfig()
+        c = self.config
+        self.A = np.array([[0.0, 1.0], [-c.a0 / c.a2, -c.a1 / c.a2]])
+        self.B = np.array([0.0, c.b0 / c.a2])
+        augmented = np.zeros((3, 3))
+        augmented[:2, :2] = self.A
+        augmented[:2, 2] = self.B
+        phi = expm(augmented * c.dt)
+        self.Ad: FloatArray = phi[:2, :2]
+        self.Bd: FloatArray = phi[:2, 2]
+        self._state: FloatArray | None = None  # (..., 2): (bank_angle, bank_angle_rate)
+
+    @property
+    def initialized(self) -> bool:
+        return self._state is not None
+
+    def reset(self, bank_angle: ArrayLike | None = None) -> None:
+        """Forget the state; with ``bank_angle`` (rad), rest there (output = input, zero rate)."""
+        if bank_angle is None:
+            self._state = None
+            return
+        value = np.asarray(bank_angle, dtype=np.float64)
+        dc_gain = self.config.b0 / self.config.a0
+        self._state = np.stack([dc_gain * value, np.zeros_like(value)], axis=-1)
+
+    def step(self, bank_angle_command: ArrayLike) -> ItaeFilterOutput:
+        """Advance one period with the command held (ZOH); returns the smoothed values at t_k.
+
+        On the first call the filter starts at rest on the command (no start-up transient).
+        """
+        u = np.asarray(bank_angle_command, dtype=np.float64)
+        if self._state is None:
+            self.reset(u)
+        assert self._state is not None
+        state = self._state
+        out = ItaeFilterOutput(
+            bank_angle=state[..., 0].copy(),
+            bank_angle_rate=state[..., 1].copy(),
+            bank_angle_acceleration=state @ self.A[1] + self.B[1] * u,
+        )
+        self._state = state @ self.Ad.T + self.Bd * u[..., None]
+        return out

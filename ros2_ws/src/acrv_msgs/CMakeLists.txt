@@ -1,0 +1,20 @@
+cmake_minimum_required(VERSION 3.8)
+project(acrv_msgs)
+
+find_package(ament_cmake REQUIRED)
+find_package(rosidl_default_generators REQUIRED)
+find_package(std_msgs REQUIRED)
+find_package(geometry_msgs REQUIRED)
+
+rosidl_generate_interfaces(${PROJECT_NAME}
+  "msg/VehicleState.msg"
+  "msg/NavState.msg"
+  "msg/GuidanceCommand.msg"
+  "msg/AttitudeReference.msg"
+  "msg/TorqueCommand.msg"
+  "msg/ThrusterCommand.msg"
+  DEPENDENCIES std_msgs geometry_msgs
+)
+
+ament_export_dependencies(rosidl_default_runtime)
+ament_package()

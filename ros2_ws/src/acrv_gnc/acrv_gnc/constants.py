@@ -1,8 +1,8 @@
 """Physical constants and ACRV vehicle defaults (SI units, radians).
 
 Earth model: WGS-84 ellipsoid (NIMA TR8350.2). The zonal coefficient J2 = 1.08262668e-3 is the
-un-normalised EGM96 / WGS-84 value (J2 = -sqrt(5) * C20_bar, C20_bar = -4.84166854896e-4); the NESC
-check cases use the rounded 1.0826267e-3, a difference of 2e-11 that is far below any test tolerance.
+un-normalised EGM96 / WGS-84 value (J2 = -sqrt(5) * C20_bar, C20_bar = -4.84166854896e-4); the
+NESC check cases use the rounded 1.0826267e-3, a 2e-11 difference far below any test tolerance.
 
 Vehicle defaults are the paper's ACRV (Apollo-shaped capsule, 4.5 m diameter, 6000 kg, inertia of
 paper Eq. 45, RCS torque levels of Eq. 53-55) and the numbers adopted in DESIGN.md section 5.

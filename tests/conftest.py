@@ -11,4 +11,6 @@ for package in ("acrv_gnc", "acrv_sim"):
     if source_dir not in sys.path:
         sys.path.insert(0, source_dir)
 
-NESC_DIR = REPO_ROOT / "tests" / "data" / "nesc"  # copy of shared/validation/nesc (NASA/TM-2015-218675)
+NESC_DIR = (
+    REPO_ROOT / "tests" / "data" / "nesc"
+)  # copy of shared/validation/nesc (NASA/TM-2015-218675)

@@ -1,0 +1,45 @@
+"""Topic and node names of the ACRV graph, each defined once (no rclpy here)."""
+
+from __future__ import annotations
+
+from typing import Final
+
+NAMESPACE: Final = "/acrv"
+
+PLANT_STATE: Final = "/acrv/plant/state"
+NAV_STATE: Final = "/acrv/nav/state"
+GUIDANCE_COMMAND: Final = "/acrv/guidance/command"
+ATTITUDE_REFERENCE: Final = "/acrv/attitude/reference"
+TORQUE_COMMAND: Final = "/acrv/attitude/torque_command"
+RCS_COMMAND: Final = "/acrv/rcs/command"
+CLOCK: Final = "/clock"
+
+#: topic -> message type, in the rosbag2 / rosbags spelling.
+TOPIC_TYPES: Final[dict[str, str]] = {
+    PLANT_STATE: "acrv_msgs/msg/VehicleState",
+    NAV_STATE: "acrv_msgs/msg/NavState",
+    GUIDANCE_COMMAND: "acrv_msgs/msg/GuidanceCommand",
+    ATTITUDE_REFERENCE: "acrv_msgs/msg/AttitudeReference",
+    TORQUE_COMMAND: "acrv_msgs/msg/TorqueCommand",
+    RCS_COMMAND: "acrv_msgs/msg/ThrusterCommand",
+    CLOCK: "rosgraph_msgs/msg/Clock",
+}
+
+#: node name (without namespace) -> (package, executable).
+NODES: Final[dict[str, tuple[str, str]]] = {
+    "plant": ("acrv_sim", "plant_node"),
+    "navigation": ("acrv_gnc", "navigation_node"),
+    "guidance": ("acrv_gnc", "guidance_node"),
+    "reference": ("acrv_gnc", "reference_node"),
+    "attitude_controller": ("acrv_gnc", "attitude_controller_node"),
+    "modulator": ("acrv_gnc", "modulator_node"),
+}
+
+ACRV_MESSAGE_TYPES: Final = (
+    "VehicleState",
+    "NavState",
+    "GuidanceCommand",
+    "AttitudeReference",
+    "TorqueCommand",
+    "ThrusterCommand",
+)

@@ -1,0 +1,34 @@
+"""Product commands behind ./acrv (run inside the set-up environment by the ./acrv bootstrap)."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Callable
+
+Command = Callable[[argparse.Namespace], int]
+
+
+def build_parser() -> tuple[argparse.ArgumentParser, dict[str, Command]]:
+    parser = argparse.ArgumentParser(prog="./acrv", description="ACRV re-entry GNC on ROS 2")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    handlers: dict[str, Command] = {}
+    for register in _REGISTRARS:
+        register(sub, handlers)
+    return parser, handlers
+
+
+_REGISTRARS: list[Callable[[argparse._SubParsersAction, dict[str, Command]], None]] = []
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser, handlers = build_parser()
+    args = parser.parse_args(argv)
+    if args.command is None:
+        parser.print_help()
+        return 2
+    return handlers[args.command](args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,32 @@
+# ACRV re-entry GNC on a full ROS 2 Jazzy install (ros2 CLI, ros2 launch, ros2 bag).
+#   docker build -f docker/Dockerfile -t acrv .
+#   docker run --rm -it acrv ./acrv run
+#   docker run --rm -it acrv ros2 launch acrv_sim entry.launch.py
+FROM ros:jazzy-ros-base
+
+ARG DEBIAN_FRONTEND=noninteractive
+RUN apt-get update && apt-get install -y --no-install-recommends \
+        python3-pip python3-numpy python3-scipy python3-yaml python3-pytest \
+        ros-jazzy-rosbag2-storage-mcap \
+    && rm -rf /var/lib/apt/lists/*
+
+WORKDIR /acrv
+COPY . /acrv
+
+# Python packages that Debian/ROS do not ship (same pins as requirements.txt).
+RUN pip3 install --no-cache-dir --break-system-packages \
+        "$(grep '^rosbags==' requirements.txt)" \
+        "$(grep '^mcap==' requirements.txt)" \
+        "$(grep '^mcap-ros2-support==' requirements.txt)" \
+        "$(grep '^ruff==' requirements.txt)" \
+        "$(grep '^mypy==' requirements.txt)"
+
+# System dependencies of the workspace, then the build (./acrv uses the sourced install).
+RUN . /opt/ros/jazzy/setup.sh \
+    && rosdep update --rosdistro jazzy \
+    && rosdep install --from-paths ros2_ws/src --ignore-src -y --rosdistro jazzy \
+    && ./acrv setup
+
+COPY docker/entrypoint.sh /entrypoint.sh
+ENTRYPOINT ["/entrypoint.sh"]
+CMD ["bash"]

@@ -18,9 +18,12 @@ FloatArray = NDArray[np.float64]
 
 __all__ = [
     "Omega",
+    "cross",
     "dcm_from_quaternion",
     "inertial_to_body_dcm",
     "normalize",
+    "omega_times",
+    "omega_transpose_times",
     "quaternion_conjugate",
     "quaternion_derivative",
     "quaternion_error_vector",
@@ -64,13 +67,44 @@ def Omega(q: ArrayLike) -> FloatArray:
     """
     q = _as_quaternion(q)
     q1, q2, q3, q4 = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
-    rows = (
-        (q4, -q3, q2),
-        (q3, q4, -q1),
-        (-q2, q1, q4),
-        (-q1, -q2, -q3),
-    )
-    return np.stack([np.stack(row, axis=-1) for row in rows], axis=-2)
+    out = np.empty((*q.shape[:-1], 4, 3))
+    out[..., 0, 0], out[..., 0, 1], out[..., 0, 2] = q4, -q3, q2
+    out[..., 1, 0], out[..., 1, 1], out[..., 1, 2] = q3, q4, -q1
+    out[..., 2, 0], out[..., 2, 1], out[..., 2, 2] = -q2, q1, q4
+    out[..., 3, 0], out[..., 3, 1], out[..., 3, 2] = -q1, -q2, -q3
+    return out
+
+
+def cross(a: ArrayLike, b: ArrayLike) -> FloatArray:
+    """a x b along the last axis (broadcasting); cheaper than np.cross for small arrays."""
+    a = np.asarray(a, dtype=np.float64)
+    b = np.asarray(b, dtype=np.float64)
+    a1, a2, a3 = a[..., 0], a[..., 1], a[..., 2]
+    b1, b2, b3 = b[..., 0], b[..., 1], b[..., 2]
+    out = np.empty(np.broadcast_shapes(a.shape, b.shape))
+    out[..., 0] = a2 * b3 - a3 * b2
+    out[..., 1] = a3 * b1 - a1 * b3
+    out[..., 2] = a1 * b2 - a2 * b1
+    return out
+
+
+def omega_transpose_times(q: ArrayLike, p: ArrayLike) -> FloatArray:
+    """Omega^T(q) p without forming Omega: q4 p_v - p4 q_v - q_v x p_v, shape (..., 3).
+
+    Linear in both arguments (p need not be unit). Equals the error vector of Eq. A4/A13.
+    """
+    q = _as_quaternion(q)
+    p = _as_quaternion(p)
+    return q[..., 3:] * p[..., :3] - p[..., 3:] * q[..., :3] - cross(q[..., :3], p[..., :3])
+
+
+def omega_times(q: ArrayLike, w: ArrayLike) -> FloatArray:
+    """Omega(q) w without forming Omega: (q4 w + q_v x w, -q_v . w), shape (..., 4)."""
+    q = _as_quaternion(q)
+    w = _as_vector3(w, "w")
+    vec = q[..., 3:] * w + cross(q[..., :3], w)
+    scalar = -np.sum(q[..., :3] * w, axis=-1, keepdims=True)
+    return np.concatenate([vec, scalar], axis=-1)
 
 
 def skew(w: ArrayLike) -> FloatArray:
@@ -112,7 +146,7 @@ def quaternion_multiply(p: ArrayLike, q: ArrayLike) -> FloatArray:
     q = _as_quaternion(q)
     pv, pw = p[..., :3], p[..., 3:]
     qv, qw = q[..., :3], q[..., 3:]
-    vec = pw * qv + qw * pv + np.cross(pv, qv)
+    vec = pw * qv + qw * pv + cross(pv, qv)
     scalar = pw * qw - np.sum(pv * qv, axis=-1, keepdims=True)
     return np.concatenate([vec, scalar], axis=-1)
 
@@ -121,7 +155,7 @@ def quaternion_derivative(q: ArrayLike, w: ArrayLike) -> FloatArray:
     """dq/dt = 1/2 Omega(q) w (paper Eq. 11), w = body rate in body axes (rad/s); shape (..., 4)."""
     q = _as_quaternion(q)
     w = _as_vector3(w, "angular velocity")
-    return 0.5 * np.einsum("...ij,...j->...i", Omega(q), w)
+    return 0.5 * omega_times(q, w)
 
 
 def dcm_from_quaternion(q: ArrayLike) -> FloatArray:
@@ -254,6 +288,4 @@ def quaternion_error_vector(p: ArrayLike, q: ArrayLike) -> FloatArray:
 
     Zero iff the frames of p and q coincide; shape (..., 3).
     """
-    p = _as_quaternion(p)
-    q = _as_quaternion(q)
-    return np.einsum("...ji,...j->...i", Omega(q), p)
+    return omega_transpose_times(q, p)

@@ -1,0 +1,1 @@
+"""Pure numpy plant models of the ACRV capsule: gravity, atmosphere, aerodynamics, RCS, rigid body."""

@@ -1,0 +1,363 @@
+"""Numba kernels of the plant core (acrv_sim.plant): 6-DOF derivative and fixed-step RK4 for N vehicles.
+
+Scalar code, one vehicle per loop iteration (no numpy temporaries), so one vehicle costs a few
+microseconds per step and a batch runs at memory speed. The same models as ``acrv_sim.models``
+(tests check the derivative against the numpy model functions to round-off):
+
+* gravity: point mass + J2 in ECI (``models.gravity``),
+* atmosphere: US76 table or exponential, per-vehicle multiplicative profile, co-rotating,
+  constant local-NED wind (``models.atmosphere``); altitude is the exact WGS-84 height
+  (Bowring iteration, < 1 mm, same as ``acrv_gnc.frames.ecef_to_geodetic``),
+* aerodynamics: Newtonian capsule table or constant CD/CL, damping moments
+  (``models.aerodynamics``),
+* RCS thrust, torque and mass flow from an on-mask (``models.rcs``),
+* rigid body: paper Eq. 5 and Eq. 11-12 (``models.rigid_body``).
+
+State row (15): r_eci[0:3] m, v_eci[3:6] m/s, q[6:10] (x, y, z, w body -> ECI), w_body[10:13]
+rad/s, mass[13] kg, heat_load[14] J/m^2. Parameter row layout: the ``P_*`` indices below.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from acrv_gnc.constants import (
+    EARTH_ECCENTRICITY_SQ,
+    EARTH_EQUATORIAL_RADIUS_M,
+    EARTH_GM_M3_S2,
+    EARTH_J2,
+    EARTH_POLAR_RADIUS_M,
+    EARTH_ROTATION_RATE_RAD_S,
+    EARTH_SECOND_ECCENTRICITY_SQ,
+    SUTTON_GRAVES_K,
+)
+from numba import njit, prange
+
+STATE_SIZE = 15
+AUX_SIZE = 16
+# Parameter row indices.
+P_AERO_MODEL = 0  # 0 Newtonian table, 1 constant CD/CL
+P_AREA = 1
+P_LENGTH = 2
+P_CG = 3  # 3 values: centre of mass from the heat-shield vertex, body axes
+P_CD = 6
+P_CL = 7
+P_DAMP_LENGTH = 8  # 3 values
+P_DAMP_COEFF = 11  # 3 values (Clp, Cmq, Cnr)
+P_NOSE_RADIUS = 14
+P_J = 15  # 9 values row-major
+P_JINV = 24  # 9 values
+P_GRAVITY_MODEL = 33  # 0 none, 1 point mass, 2 J2
+P_ATMOSPHERE_MODEL = 34  # 0 US76 table, 1 exponential
+P_RHO0 = 35
+P_SCALE_HEIGHT = 36
+P_AERO_FORCE_SCALE = 37  # multiplier on the aerodynamic force and static moment (dispersions)
+PARAM_SIZE = 38
+# Aux (diagnostics) indices.
+A_FORCE = 0  # 3, aero force body [N]
+A_TORQUE = 3  # 3, aero moment about the CG, body [N m]
+A_THRUST_TORQUE = 6  # 3
+A_DENSITY = 9
+A_AIRSPEED = 10
+A_QBAR = 11
+A_HEAT_FLUX = 12
+A_ALTITUDE = 13
+A_MACH = 14
+A_SOUND = 15
+
+_A = EARTH_EQUATORIAL_RADIUS_M
+_B = EARTH_POLAR_RADIUS_M
+_E2 = EARTH_ECCENTRICITY_SQ
+_EP2 = EARTH_SECOND_ECCENTRICITY_SQ
+_GM = EARTH_GM_M3_S2
+_J2 = EARTH_J2
+_OMEGA = EARTH_ROTATION_RATE_RAD_S
+_SG = SUTTON_GRAVES_K
+
+
+@njit(cache=True, inline="always")
+def geodetic_altitude(x: float, y: float, z: float) -> float:
+    """WGS-84 ellipsoidal height [m]; rotation about Z does not change it, so ECI works."""
+    p = math.sqrt(x * x + y * y)
+    beta = math.atan2(_A * z, _B * p)
+    lat = beta
+    for _ in range(3):
+        sb = math.sin(beta)
+        cb = math.cos(beta)
+        lat = math.atan2(z + _EP2 * _B * sb * sb * sb, p - _E2 * _A * cb * cb * cb)
+        beta = math.atan2(math.sqrt(1.0 - _E2) * math.sin(lat), math.cos(lat))
+    sl = math.sin(lat)
+    n = _A / math.sqrt(1.0 - _E2 * sl * sl)
+    return p * math.cos(lat) + z * sl - _A * _A / n
+
+
+@njit(cache=True)
+def derivative(
+    y, p, on, dy, aux, aero_table, aero_step, atm_table, atm_start, atm_step,
+    pert_factors, pert_start, pert_step, wind_ned, thr_force, thr_torque, thr_mdot,
+):  # fmt: skip
+    """Time derivative dy of one vehicle's state y; diagnostics into aux (see A_* indices)."""
+    rx, ry, rz = y[0], y[1], y[2]
+    vx, vy, vz = y[3], y[4], y[5]
+    qx, qy, qz, qw = y[6], y[7], y[8], y[9]
+    wx, wy, wz = y[10], y[11], y[12]
+    mass = y[13]
+
+    # Gravity (point mass + J2).
+    r2 = rx * rx + ry * ry + rz * rz
+    rn = math.sqrt(r2)
+    gx = gy = gz = 0.0
+    gmodel = p[P_GRAVITY_MODEL]
+    if gmodel > 0.5:
+        base = -_GM / (r2 * rn)
+        hor = base
+        ver = base
+        if gmodel > 1.5:
+            j2t = 1.5 * _J2 * _A * _A / r2
+            z2r2 = rz * rz / r2
+            hor = base * (1.0 + j2t * (1.0 - 5.0 * z2r2))
+            ver = base * (1.0 + j2t * (3.0 - 5.0 * z2r2))
+        gx = hor * rx
+        gy = hor * ry
+        gz = ver * rz
+
+    # Rotation matrix R(q), body -> ECI.
+    r00 = 1.0 - 2.0 * (qy * qy + qz * qz)
+    r01 = 2.0 * (qx * qy - qz * qw)
+    r02 = 2.0 * (qx * qz + qy * qw)
+    r10 = 2.0 * (qx * qy + qz * qw)
+    r11 = 1.0 - 2.0 * (qx * qx + qz * qz)
+    r12 = 2.0 * (qy * qz - qx * qw)
+    r20 = 2.0 * (qx * qz - qy * qw)
+    r21 = 2.0 * (qy * qz + qx * qw)
+    r22 = 1.0 - 2.0 * (qx * qx + qy * qy)
+
+    # Atmosphere.
+    alt = geodetic_altitude(rx, ry, rz)
+    pos = (alt - atm_start) / atm_step
+    n_atm = atm_table.shape[0]
+    i = math.floor(pos)
+    if i < 0:
+        i = 0
+    elif i > n_atm - 2:
+        i = n_atm - 2
+    f = pos - i
+    if p[P_ATMOSPHERE_MODEL] < 0.5:
+        rho = math.exp(atm_table[i, 0] + f * (atm_table[i + 1, 0] - atm_table[i, 0]))
+    else:
+        rho = p[P_RHO0] * math.exp(-alt / p[P_SCALE_HEIGHT])
+    sound = atm_table[i, 1] + f * (atm_table[i + 1, 1] - atm_table[i, 1])
+    k_pert = pert_factors.shape[0]
+    pp = (alt - pert_start) / pert_step
+    if pp < 0.0:
+        pp = 0.0
+    elif pp > k_pert - 1.0:
+        pp = k_pert - 1.0
+    j = math.floor(pp)
+    if j > k_pert - 2:
+        j = k_pert - 2
+    rho *= pert_factors[j] + (pp - j) * (pert_factors[j + 1] - pert_factors[j])
+
+    # Air-relative velocity in ECI: v - omega x r - wind.
+    ax_ = vx + _OMEGA * ry
+    ay_ = vy - _OMEGA * rx
+    az_ = vz
+    if wind_ned[0] != 0.0 or wind_ned[1] != 0.0 or wind_ned[2] != 0.0:
+        ph = math.sqrt(rx * rx + ry * ry)
+        sphi = rz / rn
+        cphi = ph / rn
+        clam = rx / ph if ph > 0.0 else 1.0
+        slam = ry / ph if ph > 0.0 else 0.0
+        wn, we, wd = wind_ned[0], wind_ned[1], wind_ned[2]
+        ax_ -= -sphi * clam * wn - slam * we - cphi * clam * wd
+        ay_ -= -sphi * slam * wn + clam * we - cphi * slam * wd
+        az_ -= cphi * wn - sphi * wd
+    # Body components: R^T v.
+    ub = r00 * ax_ + r10 * ay_ + r20 * az_
+    vb = r01 * ax_ + r11 * ay_ + r21 * az_
+    wb = r02 * ax_ + r12 * ay_ + r22 * az_
+    speed = math.sqrt(ub * ub + vb * vb + wb * wb)
+    qbar = 0.5 * rho * speed * speed
+    area = p[P_AREA]
+    qs = qbar * area * p[P_AERO_FORCE_SCALE]
+    fxb = fyb = fzb = 0.0
+    mxb = myb = mzb = 0.0
+    if speed > 0.0:
+        hx, hy, hz = ub / speed, vb / speed, wb / speed
+        if p[P_AERO_MODEL] < 0.5:
+            if hx > 1.0:
+                hx = 1.0
+            elif hx < -1.0:
+                hx = -1.0
+            alpha_t = math.acos(hx)
+            st = math.sqrt(hy * hy + hz * hz)
+            if st > 1e-12:
+                ty, tz = hy / st, hz / st
+            else:
+                ty, tz = 0.0, 1.0
+            n_aero = aero_table.shape[0]
+            pa = alpha_t / aero_step
+            k = math.floor(pa)
+            if k > n_aero - 2:
+                k = n_aero - 2
+            fa = pa - k
+            cx = aero_table[k, 0] + fa * (aero_table[k + 1, 0] - aero_table[k, 0])
+            ct = aero_table[k, 1] + fa * (aero_table[k + 1, 1] - aero_table[k, 1])
+            cm = aero_table[k, 2] + fa * (aero_table[k + 1, 2] - aero_table[k, 2])
+            fxb = qs * cx
+            fyb = qs * ct * ty
+            fzb = qs * ct * tz
+            mv = qs * p[P_LENGTH] * cm
+            cgx, cgy, cgz = p[P_CG], p[P_CG + 1], p[P_CG + 2]
+            # M_cg = M_vertex - r_cg x F, M_vertex = mv (0, tz, -ty).
+            mxb = -(cgy * fzb - cgz * fyb)
+            myb = mv * tz - (cgz * fxb - cgx * fzb)
+            mzb = -mv * ty - (cgx * fyb - cgy * fxb)
+        else:
+            alpha = math.atan2(hz, hx)
+            lx, ly, lz = math.sin(alpha), 0.0, -math.cos(alpha)
+            dot = lx * hx + ly * hy + lz * hz
+            lx -= dot * hx
+            ly -= dot * hy
+            lz -= dot * hz
+            ln = math.sqrt(lx * lx + ly * ly + lz * lz)
+            if ln > 0.0:
+                lx, ly, lz = lx / ln, ly / ln, lz / ln
+            cd, cl = p[P_CD], p[P_CL]
+            fxb = qs * (-cd * hx + cl * lx)
+            fyb = qs * (-cd * hy + cl * ly)
+            fzb = qs * (-cd * hz + cl * lz)
+    # Damping moments 1/4 rho V S l^2 C w.
+    damp = 0.25 * rho * speed * area
+    mxb += damp * p[P_DAMP_LENGTH] ** 2 * p[P_DAMP_COEFF] * wx
+    myb += damp * p[P_DAMP_LENGTH + 1] ** 2 * p[P_DAMP_COEFF + 1] * wy
+    mzb += damp * p[P_DAMP_LENGTH + 2] ** 2 * p[P_DAMP_COEFF + 2] * wz
+
+    # Thrusters.
+    tfx = tfy = tfz = 0.0
+    tmx = tmy = tmz = 0.0
+    mdot = 0.0
+    for t in range(on.shape[0]):
+        if on[t]:
+            tfx += thr_force[t, 0]
+            tfy += thr_force[t, 1]
+            tfz += thr_force[t, 2]
+            tmx += thr_torque[t, 0]
+            tmy += thr_torque[t, 1]
+            tmz += thr_torque[t, 2]
+            mdot += thr_mdot[t]
+
+    # Translation in ECI.
+    fx, fy, fz = fxb + tfx, fyb + tfy, fzb + tfz
+    dy[0], dy[1], dy[2] = vx, vy, vz
+    dy[3] = gx + (r00 * fx + r01 * fy + r02 * fz) / mass
+    dy[4] = gy + (r10 * fx + r11 * fy + r12 * fz) / mass
+    dy[5] = gz + (r20 * fx + r21 * fy + r22 * fz) / mass
+    # Kinematics, paper Eq. 11-12.
+    dy[6] = 0.5 * (qw * wx - qz * wy + qy * wz)
+    dy[7] = 0.5 * (qz * wx + qw * wy - qx * wz)
+    dy[8] = 0.5 * (-qy * wx + qx * wy + qw * wz)
+    dy[9] = 0.5 * (-qx * wx - qy * wy - qz * wz)
+    # Euler, paper Eq. 5: w' = J^-1 (M - w x J w).
+    jwx = p[P_J] * wx + p[P_J + 1] * wy + p[P_J + 2] * wz
+    jwy = p[P_J + 3] * wx + p[P_J + 4] * wy + p[P_J + 5] * wz
+    jwz = p[P_J + 6] * wx + p[P_J + 7] * wy + p[P_J + 8] * wz
+    ex = mxb + tmx - (wy * jwz - wz * jwy)
+    ey = myb + tmy - (wz * jwx - wx * jwz)
+    ez = mzb + tmz - (wx * jwy - wy * jwx)
+    dy[10] = p[P_JINV] * ex + p[P_JINV + 1] * ey + p[P_JINV + 2] * ez
+    dy[11] = p[P_JINV + 3] * ex + p[P_JINV + 4] * ey + p[P_JINV + 5] * ez
+    dy[12] = p[P_JINV + 6] * ex + p[P_JINV + 7] * ey + p[P_JINV + 8] * ez
+    dy[13] = -mdot
+    heat_flux = _SG * math.sqrt(rho / p[P_NOSE_RADIUS]) * speed * speed * speed
+    dy[14] = heat_flux
+
+    aux[0], aux[1], aux[2] = fxb, fyb, fzb
+    aux[3], aux[4], aux[5] = mxb, myb, mzb
+    aux[6], aux[7], aux[8] = tmx, tmy, tmz
+    aux[A_DENSITY] = rho
+    aux[A_AIRSPEED] = speed
+    aux[A_QBAR] = qbar
+    aux[A_HEAT_FLUX] = heat_flux
+    aux[A_ALTITUDE] = alt
+    aux[A_MACH] = speed / sound
+    aux[A_SOUND] = sound
+
+
+@njit(cache=True, inline="always")
+def _rk4_one(
+    n, state, params, on, dt, aero_table, aero_step, atm_table, atm_start, atm_step,
+    pert, pert_start, pert_step, wind_ned, thr_force, thr_torque, thr_mdot,
+):  # fmt: skip
+    y = state[n]
+    p = params[n]
+    o = on[n]
+    pf = pert[n]
+    k1 = np.empty(STATE_SIZE)
+    k2 = np.empty(STATE_SIZE)
+    k3 = np.empty(STATE_SIZE)
+    k4 = np.empty(STATE_SIZE)
+    yt = np.empty(STATE_SIZE)
+    aux = np.empty(AUX_SIZE)
+    derivative(y, p, o, k1, aux, aero_table, aero_step, atm_table, atm_start, atm_step,
+               pf, pert_start, pert_step, wind_ned, thr_force, thr_torque, thr_mdot)  # fmt: skip
+    for i in range(STATE_SIZE):
+        yt[i] = y[i] + 0.5 * dt * k1[i]
+    derivative(yt, p, o, k2, aux, aero_table, aero_step, atm_table, atm_start, atm_step,
+               pf, pert_start, pert_step, wind_ned, thr_force, thr_torque, thr_mdot)  # fmt: skip
+    for i in range(STATE_SIZE):
+        yt[i] = y[i] + 0.5 * dt * k2[i]
+    derivative(yt, p, o, k3, aux, aero_table, aero_step, atm_table, atm_start, atm_step,
+               pf, pert_start, pert_step, wind_ned, thr_force, thr_torque, thr_mdot)  # fmt: skip
+    for i in range(STATE_SIZE):
+        yt[i] = y[i] + dt * k3[i]
+    derivative(yt, p, o, k4, aux, aero_table, aero_step, atm_table, atm_start, atm_step,
+               pf, pert_start, pert_step, wind_ned, thr_force, thr_torque, thr_mdot)  # fmt: skip
+    for i in range(STATE_SIZE):
+        y[i] += dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+    qn = math.sqrt(y[6] * y[6] + y[7] * y[7] + y[8] * y[8] + y[9] * y[9])
+    for i in range(6, 10):
+        y[i] /= qn
+
+
+@njit(cache=True)
+def rk4_steps_serial(
+    state, params, on, dt, n_steps, aero_table, aero_step, atm_table, atm_start, atm_step,
+    pert, pert_start, pert_step, wind_ned, thr_force, thr_torque, thr_mdot,
+):  # fmt: skip
+    """Advance every vehicle n_steps RK4 steps of dt seconds in place (thrusters held)."""
+    for n in range(state.shape[0]):
+        for _ in range(n_steps):
+            _rk4_one(n, state, params, on, dt, aero_table, aero_step, atm_table, atm_start,
+                     atm_step, pert, pert_start, pert_step, wind_ned, thr_force, thr_torque,
+                     thr_mdot)  # fmt: skip
+
+
+@njit(cache=True, parallel=True)
+def rk4_steps_parallel(
+    state, params, on, dt, n_steps, aero_table, aero_step, atm_table, atm_start, atm_step,
+    pert, pert_start, pert_step, wind_ned, thr_force, thr_torque, thr_mdot,
+):  # fmt: skip
+    """As :func:`rk4_steps_serial`, vehicles spread over threads (bit-identical per vehicle)."""
+    for n in prange(state.shape[0]):
+        for _ in range(n_steps):
+            _rk4_one(n, state, params, on, dt, aero_table, aero_step, atm_table, atm_start,
+                     atm_step, pert, pert_start, pert_step, wind_ned, thr_force, thr_torque,
+                     thr_mdot)  # fmt: skip
+
+
+@njit(cache=True)
+def evaluate(
+    state, params, on, aero_table, aero_step, atm_table, atm_start, atm_step,
+    pert, pert_start, pert_step, wind_ned, thr_force, thr_torque, thr_mdot,
+):  # fmt: skip
+    """Derivatives (N, 15) and diagnostics (N, 16) at the current states."""
+    n_veh = state.shape[0]
+    dy = np.empty((n_veh, STATE_SIZE))
+    aux = np.empty((n_veh, AUX_SIZE))
+    for n in range(n_veh):
+        derivative(state[n], params[n], on[n], dy[n], aux[n], aero_table, aero_step, atm_table,
+                   atm_start, atm_step, pert[n], pert_start, pert_step, wind_ned, thr_force,
+                   thr_torque, thr_mdot)  # fmt: skip
+    return dy, aux

@@ -1,0 +1,275 @@
+"""Plant core: N rigid capsules over a rotating oblate Earth, fixed-step RK4 (pure Python + numba).
+
+    core = PlantCore(load_scenario(), batch_size=1)
+    core.step(thruster_on)          # bool (N, 12) held over the step, or None = all off
+    out = core.outputs()            # dict with every VehicleState field, arrays with leading N
+
+State per vehicle: position_eci, velocity_eci, q (x, y, z, w body -> ECI), body rates, mass and
+heat load, integrated together by RK4 at dt = 1 / rates.plant_hz (quaternion renormalised after
+each step). Time t = initial.time_s + step_index * dt; ECEF = ECI at t = 0.
+
+The derivative (``models.kernel``) is compiled with numba (cache=True); derived outputs (geodesy,
+wind angles) are computed only in :meth:`PlantCore.outputs` with ``acrv_gnc.frames``.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from acrv_gnc import frames
+from acrv_gnc.constants import STANDARD_GRAVITY_M_S2
+from acrv_gnc.quaternion import dcm_from_quaternion, quaternion_from_dcm
+from numpy.typing import ArrayLike, NDArray
+
+from acrv_sim.models import kernel, rcs
+from acrv_sim.models.aerodynamics import newtonian_table
+from acrv_sim.models.atmosphere import DensityPerturbation, us76_table
+
+FloatArray = NDArray[np.float64]
+PARALLEL_THRESHOLD = 64  # vehicles; below this the serial kernel has less overhead
+
+VEHICLE_STATE_FIELDS = (
+    "position_eci",
+    "velocity_eci",
+    "orientation",
+    "angular_velocity",
+    "mass_kg",
+    "latitude_rad",
+    "longitude_rad",
+    "altitude_m",
+    "geocentric_latitude_rad",
+    "speed_relative_m_s",
+    "flight_path_angle_rad",
+    "heading_rad",
+    "angle_of_attack_rad",
+    "sideslip_rad",
+    "bank_angle_rad",
+    "mach",
+    "dynamic_pressure_pa",
+    "heat_flux_w_m2",
+    "heat_load_j_m2",
+    "load_factor_g",
+    "aero_torque_body",
+    "thrust_torque_body",
+    "propellant_used_kg",
+)
+
+
+def initial_state_from_scenario(scenario: dict[str, Any]) -> tuple[FloatArray, ...]:
+    """(r_eci, v_eci, q, w_body) of one vehicle from the ``initial`` section of a scenario."""
+    init = scenario["initial"]
+    t0 = init["time_s"]
+    if init["state_frame"] == "geodetic":
+        r_ecef = frames.geodetic_to_ecef(
+            np.radians(init["latitude_deg"]), np.radians(init["longitude_deg"]), init["altitude_m"]
+        )
+        r_eci = frames.ecef_to_eci(r_ecef, t0)
+        gamma = np.radians(init["flight_path_angle_deg"])
+        psi = np.radians(init["heading_deg"])
+        v_local = init["speed_m_s"] * np.array(
+            [np.cos(gamma) * np.cos(psi), np.cos(gamma) * np.sin(psi), -np.sin(gamma)]
+        )
+        v_eci = frames.local_from_eci_matrix(r_eci).T @ v_local
+        if init["velocity_reference"] == "relative":
+            v_eci = v_eci + np.cross(frames.EARTH_RATE_VECTOR_ECI, r_eci)
+    else:
+        r_eci = np.asarray(init["position_eci_m"], dtype=float)
+        v_eci = np.asarray(init["velocity_eci_m_s"], dtype=float)
+    if init["attitude"] == "quaternion":
+        q = np.asarray(init["quaternion"], dtype=float)
+    else:
+        _, gamma_rel, psi_rel = frames.flight_path_state(r_eci, v_eci, t0)
+        body_from_eci = frames.body_from_eci_matrix(
+            np.radians(init["angle_of_attack_deg"]),
+            np.radians(init["sideslip_deg"]),
+            np.radians(init["bank_angle_deg"]),
+            gamma_rel,
+            psi_rel,
+            r_eci,
+            t0,
+        )
+        q = quaternion_from_dcm(body_from_eci.T)
+    w = np.asarray(init["angular_velocity_body_rad_s"], dtype=float)
+    return r_eci, v_eci, q / np.linalg.norm(q), w
+
+
+def vehicle_parameter_row(scenario: dict[str, Any]) -> FloatArray:
+    """Kernel parameter row (models.kernel.P_*) for the scenario's vehicle and environment."""
+    veh, env = scenario["vehicle"], scenario["environment"]
+    aero = veh["aero"]
+    p = np.zeros(kernel.PARAM_SIZE)
+    p[kernel.P_AERO_MODEL] = 0.0 if aero["model"] == "newtonian" else 1.0
+    p[kernel.P_AREA] = veh["reference_area_m2"]
+    p[kernel.P_LENGTH] = veh["reference_length_m"]
+    p[kernel.P_CG : kernel.P_CG + 3] = aero["cg_from_vertex_m"]
+    p[kernel.P_CD] = aero["drag_coefficient"]
+    p[kernel.P_CL] = aero["lift_coefficient"]
+    p[kernel.P_DAMP_LENGTH : kernel.P_DAMP_LENGTH + 3] = aero["damping_lengths_m"]
+    p[kernel.P_DAMP_COEFF : kernel.P_DAMP_COEFF + 3] = aero["damping_derivatives"]
+    p[kernel.P_NOSE_RADIUS] = veh["nose_radius_m"]
+    inertia = np.asarray(veh["inertia_kg_m2"]) + np.asarray(veh["delta_inertia_kg_m2"])
+    p[kernel.P_J : kernel.P_J + 9] = inertia.ravel()
+    p[kernel.P_JINV : kernel.P_JINV + 9] = np.linalg.inv(inertia).ravel()
+    p[kernel.P_GRAVITY_MODEL] = {"none": 0.0, "point_mass": 1.0, "j2": 2.0}[env["gravity"]]
+    p[kernel.P_ATMOSPHERE_MODEL] = 0.0 if env["atmosphere"] == "us76" else 1.0
+    p[kernel.P_RHO0] = env["sea_level_density_kg_m3"]
+    p[kernel.P_SCALE_HEIGHT] = env["scale_height_m"]
+    p[kernel.P_AERO_FORCE_SCALE] = aero["force_scale"]
+    return p
+
+
+class PlantCore:
+    """Batch plant core. Per-vehicle arrays (``params``, ``state``) may be edited before stepping
+    (Monte Carlo dispersions); :meth:`set_density_perturbation` installs density profiles."""
+
+    def __init__(self, scenario: dict[str, Any], batch_size: int = 1) -> None:
+        if batch_size < 1:
+            raise ValueError(f"batch_size must be >= 1, got {batch_size}")
+        self.scenario = scenario
+        self.batch_size = batch_size
+        self.dt = 1.0 / scenario["rates"]["plant_hz"]
+        self.initial_time_s = scenario["initial"]["time_s"]
+        self.step_index = 0
+        r, v, q, w = initial_state_from_scenario(scenario)
+        self.state = np.zeros((batch_size, kernel.STATE_SIZE))
+        self.state[:, 0:3] = r
+        self.state[:, 3:6] = v
+        self.state[:, 6:10] = q
+        self.state[:, 10:13] = w
+        self.state[:, 13] = scenario["vehicle"]["mass_kg"]
+        self.initial_mass_kg = self.state[:, 13].copy()
+        self.params = np.tile(vehicle_parameter_row(scenario), (batch_size, 1))
+        self.rcs_enabled = scenario["vehicle"]["rcs"]["enabled"]
+        isp = scenario["vehicle"]["rcs"]["isp_s"]
+        self._thr_force = np.ascontiguousarray(rcs.THRUSTER_FORCE_BODY_N)
+        self._thr_torque = np.ascontiguousarray(rcs.THRUSTER_TORQUE_BODY_N_M)
+        self._thr_mdot = rcs.THRUSTER_THRUST_N / (isp * STANDARD_GRAVITY_M_S2)
+        self._off = np.zeros((batch_size, rcs.NUMBER_OF_THRUSTERS), dtype=np.bool_)
+        self.thruster_on = self._off.copy()
+        table = newtonian_table()
+        self._aero_table = np.ascontiguousarray(
+            np.column_stack([table.cx, table.cz, table.cm_vertex])
+        )
+        atm = us76_table()
+        self._atm_table = np.ascontiguousarray(
+            np.column_stack([atm.log_density, atm.speed_of_sound_m_s])
+        )
+        self._wind = np.asarray(scenario["environment"]["wind_ned_m_s"], dtype=float)
+        self.set_density_perturbation(DensityPerturbation.none(batch_size))
+
+    # --- configuration ---------------------------------------------------------------------
+
+    def set_density_perturbation(self, perturbation: DensityPerturbation) -> None:
+        """Install per-vehicle multiplicative density profiles (factors of shape (N, K))."""
+        if perturbation.factors.shape[0] != self.batch_size:
+            raise ValueError(
+                f"density perturbation has {perturbation.factors.shape[0]} profiles, "
+                f"batch_size is {self.batch_size}"
+            )
+        self._pert = np.ascontiguousarray(perturbation.factors)
+        self._pert_start = float(perturbation.altitude_start_m)
+        self._pert_step = float(perturbation.altitude_step_m)
+        self._bind()
+
+    def _bind(self) -> None:
+        self._tables = (
+            self._aero_table,
+            float(newtonian_table().step_rad),
+            self._atm_table,
+            float(us76_table().altitude_start_m),
+            float(us76_table().altitude_step_m),
+            self._pert,
+            self._pert_start,
+            self._pert_step,
+            self._wind,
+            self._thr_force,
+            self._thr_torque,
+            self._thr_mdot,
+        )
+        self._kernel = (
+            kernel.rk4_steps_parallel
+            if self.batch_size >= PARALLEL_THRESHOLD
+            else kernel.rk4_steps_serial
+        )
+
+    # --- stepping --------------------------------------------------------------------------
+
+    @property
+    def time_s(self) -> float:
+        return self.initial_time_s + self.step_index * self.dt
+
+    def _mask(self, thruster_on: ArrayLike | None) -> NDArray[np.bool_]:
+        if thruster_on is None or not self.rcs_enabled:
+            return self._off
+        on = np.asarray(thruster_on, dtype=np.bool_)
+        if on.shape != self._off.shape:
+            on = np.broadcast_to(on, self._off.shape)
+        return np.ascontiguousarray(on)
+
+    def step(self, thruster_on: ArrayLike | None = None) -> None:
+        """Advance one RK4 step of dt with the thruster on-mask (N, 12) held over the step."""
+        self.advance(1, thruster_on)
+
+    def advance(self, n_steps: int, thruster_on: ArrayLike | None = None) -> None:
+        """Advance n_steps RK4 steps holding one thruster mask (one kernel call)."""
+        self.thruster_on = self._mask(thruster_on)
+        self._kernel(self.state, self.params, self.thruster_on, self.dt, n_steps, *self._tables)
+        self.step_index += n_steps
+
+    # --- outputs ---------------------------------------------------------------------------
+
+    def derivatives(self) -> tuple[FloatArray, FloatArray]:
+        """(state derivative (N, 15), diagnostics (N, 16)) at the current state and mask."""
+        return kernel.evaluate(self.state, self.params, self.thruster_on, *self._tables)
+
+    def outputs(self) -> dict[str, np.ndarray]:
+        """Every VehicleState field (vectors (N, 3), quaternion (N, 4), scalars (N,))."""
+        _, aux = self.derivatives()
+        t = self.time_s
+        r = self.state[:, 0:3].copy()
+        v = self.state[:, 3:6].copy()
+        q = self.state[:, 6:10].copy()
+        lat, lon, alt = frames.ecef_to_geodetic(frames.eci_to_ecef(r, t))
+        speed, gamma, psi = frames.flight_path_state(r, v, t)
+        body_from_eci = np.swapaxes(dcm_from_quaternion(q), -1, -2)
+        alpha, beta, sigma = frames.aerodynamic_angles(body_from_eci, r, v, t)
+        mass = self.state[:, 13].copy()
+        aero_force = aux[:, kernel.A_FORCE : kernel.A_FORCE + 3]
+        return {
+            "position_eci": r,
+            "velocity_eci": v,
+            "orientation": q,
+            "angular_velocity": self.state[:, 10:13].copy(),
+            "mass_kg": mass,
+            "latitude_rad": lat,
+            "longitude_rad": lon,
+            "altitude_m": alt,
+            "geocentric_latitude_rad": frames.geocentric_latitude(r),
+            "speed_relative_m_s": speed,
+            "flight_path_angle_rad": gamma,
+            "heading_rad": psi,
+            "angle_of_attack_rad": alpha,
+            "sideslip_rad": beta,
+            "bank_angle_rad": sigma,
+            "mach": aux[:, kernel.A_MACH].copy(),
+            "dynamic_pressure_pa": aux[:, kernel.A_QBAR].copy(),
+            "heat_flux_w_m2": aux[:, kernel.A_HEAT_FLUX].copy(),
+            "heat_load_j_m2": self.state[:, 14].copy(),
+            "load_factor_g": np.linalg.norm(aero_force, axis=1) / mass / STANDARD_GRAVITY_M_S2,
+            "aero_torque_body": aux[:, kernel.A_TORQUE : kernel.A_TORQUE + 3].copy(),
+            "thrust_torque_body": aux[
+                :, kernel.A_THRUST_TORQUE : kernel.A_THRUST_TORQUE + 3
+            ].copy(),
+            "propellant_used_kg": self.initial_mass_kg - mass,
+        }
+
+    def atmosphere_outputs(self) -> dict[str, np.ndarray]:
+        """Density, speed of sound and geodetic altitude used by the derivative (diagnostics)."""
+        _, aux = self.derivatives()
+        return {
+            "density_kg_m3": aux[:, kernel.A_DENSITY].copy(),
+            "speed_of_sound_m_s": aux[:, kernel.A_SOUND].copy(),
+            "altitude_m": aux[:, kernel.A_ALTITUDE].copy(),
+            "airspeed_m_s": aux[:, kernel.A_AIRSPEED].copy(),
+        }

@@ -1,0 +1,50 @@
+# ACRV nominal entry (paper vehicle; entry interface of DESIGN.md section 5).
+# Every key not given here takes the default of acrv_sim.scenario.SCHEMA.
+name: nominal_entry
+description: >-
+  ACRV (paper) LEO return: 120 km, 7870 m/s inertial, -2 deg inertial flight-path angle,
+  trim alpha 160 deg. Target = midpoint of the open-loop landing points at bank +-60 deg
+  (6.31 N 139.37 W and 8.48 N 141.02 W, about 300 km apart), so +-100 km cross-range is
+  reachable; the guidance engineer refines it.
+vehicle:
+  mass_kg: 6000.0
+  inertia_kg_m2: [[8889.0, 0.0, 0.0], [0.0, 12015.0, 0.0], [0.0, 0.0, 12015.0]]
+  aero:
+    model: newtonian
+    cg_from_vertex_m: [1.1925, 0.0, 0.1449]   # x = 0.265 D; z trims at alpha = 160 deg
+    damping_derivatives: [0.0, -0.1, -0.1]
+  rcs:
+    enabled: true
+    isp_s: 225.0
+environment:
+  gravity: j2
+  atmosphere: us76
+  wind_ned_m_s: [0.0, 0.0, 0.0]
+initial:
+  state_frame: geodetic
+  time_s: 0.0
+  altitude_m: 120000.0
+  latitude_deg: -5.0
+  longitude_deg: -160.0
+  speed_m_s: 7870.0
+  flight_path_angle_deg: -2.0
+  heading_deg: 60.0
+  velocity_reference: inertial
+  attitude: aerodynamic
+  angle_of_attack_deg: 160.0
+  sideslip_deg: 0.0
+  bank_angle_deg: 0.0
+  angular_velocity_body_rad_s: [0.0, 0.0, 0.0]
+rates:
+  plant_hz: 100.0
+  navigation_hz: 50.0
+  reference_hz: 50.0
+  attitude_hz: 50.0
+  modulator_hz: 100.0
+  guidance_hz: 1.0
+termination:
+  altitude_m: 7000.0
+  max_time_s: 2000.0
+target:
+  latitude_deg: 7.4
+  longitude_deg: -140.2

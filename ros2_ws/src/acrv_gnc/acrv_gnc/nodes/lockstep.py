@@ -1,0 +1,206 @@
+"""The explicit step protocol shared by every ACRV node (DESIGN.md section 2).
+
+The plant publishes its state for step k; each flight-software node computes its step-k output
+as soon as its step-k inputs have arrived (matched by the `step` field, never by arrival time) and
+publishes it; the plant advances only when the actuator command for k is back. No timers drive
+the computation, so the result does not depend on scheduling: same inputs, same outputs.
+
+A steady-clock watchdog ends a node whose input does not arrive within `input_timeout_s`, with a
+log line naming the input and the step, and exit status 3 (the runner reports it).
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from abc import ABC, abstractmethod
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import rclpy
+from rclpy.clock import Clock, ClockType
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.qos import (
+    DurabilityPolicy,
+    HistoryPolicy,
+    QoSProfile,
+    ReliabilityPolicy,
+)
+
+from acrv_gnc.nodes.conversions import stamp_from_step
+from acrv_gnc.params import ParamValue
+
+#: Step-chain topics: nothing may be lost (a lost step breaks determinism); transient-local so
+#: a subscriber matched a moment after the first publish still gets it; a deep history so the
+#: recorder may lag the chain without losing samples.
+STEP_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=5000,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.TRANSIENT_LOCAL,
+)
+#: /clock as rclpy's TimeSource expects it (it subscribes best-effort, depth 1; a reliable
+#: publisher serves both it and the lossless recorder).
+CLOCK_PUBLISH_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=100,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.VOLATILE,
+)
+
+EXIT_TIMEOUT = 3
+EXIT_CONFIG = 4
+
+
+class InputTimeoutError(RuntimeError):
+    """An expected input did not arrive in time."""
+
+
+@dataclass
+class InputSpec:
+    """One subscribed topic: its message type and a function giving the step it is needed at."""
+
+    topic: str
+    msg_type: type
+    needed_step: Callable[[int], int]
+
+
+class LockstepNode(Node, ABC):
+    """Base of the flight-software nodes: collects inputs by step, computes in step order.
+
+    Subclasses call `add_input` for each subscription, `create_publisher(..., STEP_QOS)` for
+    outputs, and implement `compute(step, inputs)`. The node computes at steps 0, period,
+    2 period, ... where period = plant_rate_hz / rate_hz (an integer).
+    """
+
+    def __init__(self, name: str, *, default_rate_hz: float) -> None:
+        super().__init__(
+            name,
+            namespace="/acrv",
+            parameter_overrides=[Parameter("use_sim_time", Parameter.Type.BOOL, True)],
+            automatically_declare_parameters_from_overrides=False,
+        )
+        self.plant_rate_hz = float(self.declare_parameter("plant_rate_hz", 100.0).value)
+        self.rate_hz = float(self.declare_parameter("rate_hz", default_rate_hz).value)
+        self.input_timeout_s = float(self.declare_parameter("input_timeout_s", 10.0).value)
+        self.startup_timeout_s = float(self.declare_parameter("startup_timeout_s", 120.0).value)
+        ratio = self.plant_rate_hz / self.rate_hz
+        if self.rate_hz <= 0 or abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
+            msg = (
+                f"{self.get_fully_qualified_name()}: rate_hz = {self.rate_hz} must divide "
+                f"plant_rate_hz = {self.plant_rate_hz} (an integer number of plant steps per tick)"
+            )
+            raise ValueError(msg)
+        self.period_steps = round(ratio)
+        self.next_step = 0
+        self._inputs: list[InputSpec] = []
+        self._buffers: dict[str, dict[int, Any]] = {}
+        self._last_progress = time.monotonic()
+        self.failure: str | None = None
+        self.done = False
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self._watchdog = self.create_timer(0.25, self._check_timeout, clock=steady)
+
+    # -- parameters -------------------------------------------------------------------------
+
+    def declare_config_parameters(self, prefix: str, params: dict[str, ParamValue]) -> dict[str, Any]:
+        """Declare one ROS parameter per config field (default = the core's default); read back."""
+        values: dict[str, Any] = {}
+        for key, default in params.items():
+            name = f"{prefix}.{key}" if prefix else key
+            if isinstance(default, list) and not default:
+                descriptor_value = self.declare_parameter(name, Parameter.Type.DOUBLE_ARRAY)
+                value = descriptor_value.value
+                values[key] = [] if value is None else list(value)
+            else:
+                value = self.declare_parameter(name, default).value
+                values[key] = list(value) if not isinstance(value, (bool, int, float, str)) else value
+        return values
+
+    # -- inputs -----------------------------------------------------------------------------
+
+    def add_input(self, topic: str, msg_type: type, needed_step: Callable[[int], int] | None = None) -> None:
+        """Subscribe to `topic`; `needed_step(k)` is the step of it that tick k uses (default k)."""
+        spec = InputSpec(topic, msg_type, needed_step or (lambda k: k))
+        self._inputs.append(spec)
+        self._buffers[topic] = {}
+        self.create_subscription(msg_type, topic, lambda m, t=topic: self._on_message(t, m), STEP_QOS)
+
+    def _on_message(self, topic: str, message: Any) -> None:
+        self._buffers[topic][int(message.step)] = message
+        self._advance()
+
+    def _advance(self) -> None:
+        while not self.done:
+            k = self.next_step
+            needed = {spec.topic: spec.needed_step(k) for spec in self._inputs}
+            if any(step not in self._buffers[topic] for topic, step in needed.items()):
+                return
+            inputs = {topic: self._buffers[topic][step] for topic, step in needed.items()}
+            self.compute(k, inputs)
+            self.next_step = k + self.period_steps
+            self._last_progress = time.monotonic()
+            for spec in self._inputs:
+                oldest_needed = spec.needed_step(self.next_step)
+                buffer = self._buffers[spec.topic]
+                for old in [s for s in buffer if s < oldest_needed]:
+                    del buffer[old]
+
+    @abstractmethod
+    def compute(self, step: int, inputs: dict[str, Any]) -> None:
+        """Compute and publish the outputs of tick `step`."""
+
+    def missing_inputs(self) -> list[str]:
+        k = self.next_step
+        return [
+            f"{spec.topic} (step {spec.needed_step(k)})"
+            for spec in self._inputs
+            if spec.needed_step(k) not in self._buffers[spec.topic]
+        ]
+
+    def _check_timeout(self) -> None:
+        limit = self.startup_timeout_s if self.next_step == 0 else self.input_timeout_s
+        waited = time.monotonic() - self._last_progress
+        if self.done or waited <= limit:
+            return
+        missing = ", ".join(self.missing_inputs()) or "nothing (node stalled)"
+        self.failure = (
+            f"{self.get_fully_qualified_name()}: timed out after {waited:.1f} s waiting for "
+            f"{missing} at step {self.next_step}"
+        )
+        self.get_logger().error(self.failure)
+        self.done = True
+
+    def stamp(self, step: int) -> Any:
+        return stamp_from_step(step, self.plant_rate_hz)
+
+
+def run_node(node_factory: Callable[[], Node], argv: Sequence[str] | None = None) -> int:
+    """Initialise rclpy, spin the node until it is done or interrupted, shut down, exit status."""
+    rclpy.init(args=list(argv) if argv is not None else sys.argv)
+    node: Node | None = None
+    code = 0
+    try:
+        try:
+            node = node_factory()
+        except ValueError as error:
+            print(f"error: {error}", file=sys.stderr, flush=True)
+            return EXIT_CONFIG
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        while rclpy.ok() and not getattr(node, "done", False):
+            executor.spin_once(timeout_sec=0.1)
+        failure = getattr(node, "failure", None)
+        if failure:
+            print(f"error: {failure}", file=sys.stderr, flush=True)
+            code = EXIT_TIMEOUT
+    except (KeyboardInterrupt, ExternalShutdownException):
+        code = 0
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return code

@@ -1,0 +1,148 @@
+"""/acrv/recorder: records every ACRV topic and /clock to a rosbag2 (v9 + MCAP) bag.
+
+Messages are taken serialized (CDR) from DDS and written unchanged, stamped with their sim time
+(the header stamp, or the clock value for /clock). On SIGINT/SIGTERM it keeps receiving until the
+graph has been quiet for `drain_s`, then closes the bag, so a stopped, interrupted or crashed run
+still leaves a complete, readable bag of everything that was published. Progress (sim time,
+altitude, speed) goes to stdout as JSON lines once per simulated second for the runner to show.
+"""
+
+from __future__ import annotations
+
+import json
+import signal
+import struct
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import rclpy
+from acrv_msgs.msg import VehicleState
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.serialization import deserialize_message
+from rclpy.signals import SignalHandlerOptions
+
+from acrv_gnc.nodes.lockstep import STEP_QOS
+from acrv_gnc.nodes.conversions import message_class_for
+from acrv_gnc.topics import CLOCK, PLANT_STATE, TOPIC_TYPES
+from acrv_sim.bag import BagWriter, TopicSpec, bag_qos
+
+_CLOCK_RECORD_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=5000,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.VOLATILE,
+)
+_STAMP = struct.Struct("<iI")  # builtin_interfaces/Time right after the 4-byte CDR header
+
+
+def sim_time_ns(raw: bytes) -> int:
+    """Sim-time stamp (ns) of a serialized message whose first field is a Time or a Header."""
+    if raw[1] != 0x01:  # encapsulation kind: CDR little endian
+        sec, nanosec = struct.unpack_from(">iI", raw, 4)
+    else:
+        sec, nanosec = _STAMP.unpack_from(raw, 4)
+    return sec * 1_000_000_000 + nanosec
+
+
+class Recorder(Node):
+    """Subscribes to every topic of the run and appends what arrives to the bag."""
+
+    def __init__(self) -> None:
+        super().__init__("recorder", namespace="/acrv")
+        bag_path = str(self.declare_parameter("bag_path", "").value)
+        self.drain_s = float(self.declare_parameter("drain_s", 0.5).value)
+        self.progress_period_steps = int(self.declare_parameter("progress_period_steps", 100).value)
+        if not bag_path:
+            msg = "/acrv/recorder: parameter bag_path is empty; give the bag directory to write"
+            raise ValueError(msg)
+        specs = [
+            TopicSpec(
+                topic,
+                msgtype,
+                bag_qos(reliable=True, transient_local=topic != CLOCK, depth=5000),
+            )
+            for topic, msgtype in TOPIC_TYPES.items()
+        ]
+        self.writer = BagWriter(Path(bag_path), specs)
+        self.last_message_time = time.monotonic()
+        self.messages = 0
+        self._wall_start: float | None = None
+        for topic, msgtype in TOPIC_TYPES.items():
+            qos = _CLOCK_RECORD_QOS if topic == CLOCK else STEP_QOS
+            self.create_subscription(
+                message_class_for(msgtype),
+                topic,
+                lambda raw, t=topic: self._on_raw(t, raw),
+                qos,
+                raw=True,
+            )
+
+    def _on_raw(self, topic: str, raw: bytes) -> None:
+        self.writer.write(topic, sim_time_ns(raw), raw)
+        self.messages += 1
+        self.last_message_time = time.monotonic()
+        if topic == PLANT_STATE:
+            count = self.writer.counts[topic]
+            if self._wall_start is None:
+                self._wall_start = time.monotonic()
+            if (count - 1) % self.progress_period_steps == 0:
+                self._print_progress(deserialize_message(raw, VehicleState))
+
+    def _print_progress(self, state: Any) -> None:
+        sim_time_s = state.header.stamp.sec + 1e-9 * state.header.stamp.nanosec
+        wall = time.monotonic() - (self._wall_start or time.monotonic())
+        line = {
+            "sim_time_s": round(sim_time_s, 3),
+            "altitude_km": round(state.altitude_m / 1000.0, 3),
+            "speed_km_s": round(state.speed_relative_m_s / 1000.0, 4),
+            "load_factor_g": round(state.load_factor_g, 3),
+            "real_time_factor": round(sim_time_s / wall, 2) if wall > 0 else None,
+        }
+        print(json.dumps({"progress": line}), flush=True)
+
+    def close(self) -> None:
+        self.writer.close()
+        print(json.dumps({"recorded": self.writer.counts}), flush=True)
+
+
+def main(argv: list[str] | None = None) -> int:
+    rclpy.init(args=argv if argv is not None else sys.argv, signal_handler_options=SignalHandlerOptions.NO)
+    stop_requested = {"at": None}
+
+    def request_stop(signum: int, _frame: object) -> None:
+        if stop_requested["at"] is None:
+            stop_requested["at"] = time.monotonic()  # type: ignore[assignment]
+
+    signal.signal(signal.SIGINT, request_stop)
+    signal.signal(signal.SIGTERM, request_stop)
+    recorder: Recorder | None = None
+    try:
+        try:
+            recorder = Recorder()
+        except (ValueError, FileExistsError) as error:
+            print(f"error: {error}", file=sys.stderr, flush=True)
+            return 4
+        executor = SingleThreadedExecutor()
+        executor.add_node(recorder)
+        print(json.dumps({"ready": True}), flush=True)
+        while True:
+            executor.spin_once(timeout_sec=0.05)
+            if stop_requested["at"] is not None:
+                quiet = time.monotonic() - max(recorder.last_message_time, stop_requested["at"])
+                if quiet >= recorder.drain_s:
+                    break
+    finally:
+        if recorder is not None:
+            recorder.close()
+            recorder.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
+

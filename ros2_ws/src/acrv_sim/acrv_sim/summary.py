@@ -1,0 +1,173 @@
+"""The run summary, computed the same way from a bag (ROS engine) or from memory (in-process).
+
+Landing point = where the trajectory crosses the end altitude (drogue opening, 7 km), linearly
+interpolated between the two plant states around the crossing. Its miss from the target is
+resolved in the target's local east-north plane (WGS-84 ECEF difference projected on the
+target's tangent plane; error below 0.1 % for misses of tens of km) into down-range (along the
+heading at the crossing) and cross-range (positive to the right of the ground track).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from acrv_gnc.frames import geodetic_to_ecef, ned_from_ecef_matrix
+
+FloatArray = NDArray[np.float64]
+ATTITUDE_ERROR_START_S = 60.0
+
+SUMMARY_KEYS = (
+    "completed",
+    "miss_distance_km",
+    "downrange_error_km",
+    "crossrange_error_km",
+    "flight_time_s",
+    "peak_load_factor_g",
+    "peak_heat_flux_kw_m2",
+    "heat_load_mj_m2",
+    "peak_dynamic_pressure_kpa",
+    "propellant_kg",
+    "thruster_firings",
+    "bank_reversals",
+    "max_attitude_error_deg",
+    "sim_time_s",
+    "wall_time_s",
+    "real_time_factor",
+    "engine",
+    "seed",
+    "config_hash",
+)
+
+
+@dataclass
+class FlightRecord:
+    """Time series of one flight, at the plant steps (state) and the reference steps."""
+
+    state_step: NDArray[np.int64]
+    time_s: FloatArray
+    latitude_rad: FloatArray
+    longitude_rad: FloatArray
+    altitude_m: FloatArray
+    heading_rad: FloatArray
+    load_factor_g: FloatArray
+    heat_flux_w_m2: FloatArray
+    heat_load_j_m2: FloatArray
+    dynamic_pressure_pa: FloatArray
+    orientation: FloatArray  # (n, 4)
+    reference_step: NDArray[np.int64]
+    reference_orientation: FloatArray  # (m, 4)
+    propellant_used_kg: float
+    thruster_firings: int
+    bank_reversals: int
+    extra: dict[str, Any] = field(default_factory=dict)
+
+
+def landing_point(record: FlightRecord, end_altitude_m: float) -> tuple[bool, float, float, float, float]:
+    """(crossed, time_s, latitude, longitude, heading) at the end-altitude crossing (or last state)."""
+    below = np.nonzero(record.altitude_m <= end_altitude_m)[0]
+    if below.size == 0 or below[0] == 0:
+        i = len(record.time_s) - 1
+        return (
+            False,
+            float(record.time_s[i]),
+            float(record.latitude_rad[i]),
+            float(record.longitude_rad[i]),
+            float(record.heading_rad[i]),
+        )
+    j = int(below[0])
+    h0, h1 = record.altitude_m[j - 1], record.altitude_m[j]
+    w = float((h0 - end_altitude_m) / (h0 - h1)) if h0 != h1 else 1.0
+
+    def lerp(values: FloatArray) -> float:
+        return float(values[j - 1] + w * (values[j] - values[j - 1]))
+
+    heading = float(np.arctan2(lerp(np.sin(record.heading_rad)), lerp(np.cos(record.heading_rad))))
+    return True, lerp(record.time_s), lerp(record.latitude_rad), lerp(record.longitude_rad), heading
+
+
+def miss_components(
+    latitude_rad: float,
+    longitude_rad: float,
+    heading_rad: float,
+    target_latitude_rad: float,
+    target_longitude_rad: float,
+    altitude_m: float,
+) -> tuple[float, float, float]:
+    """(miss, down-range error, cross-range error) in metres of a point from the target."""
+    point = geodetic_to_ecef(latitude_rad, longitude_rad, altitude_m)
+    target = geodetic_to_ecef(target_latitude_rad, target_longitude_rad, altitude_m)
+    ned = ned_from_ecef_matrix(target_latitude_rad, target_longitude_rad) @ (point - target)
+    north, east = float(ned[0]), float(ned[1])
+    along = north * np.cos(heading_rad) + east * np.sin(heading_rad)
+    right = -north * np.sin(heading_rad) + east * np.cos(heading_rad)
+    return float(np.hypot(north, east)), float(along), float(right)
+
+
+def max_attitude_error_rad(record: FlightRecord, start_s: float = ATTITUDE_ERROR_START_S) -> float:
+    """Largest rotation angle between the attitude and the reference after `start_s`."""
+    index = {int(s): i for i, s in enumerate(record.state_step)}
+    rows = [
+        (index[int(s)], k)
+        for k, s in enumerate(record.reference_step)
+        if int(s) in index and record.time_s[index[int(s)]] >= start_s
+    ]
+    if not rows:
+        return float("nan")
+    state_rows, ref_rows = (np.array(c) for c in zip(*rows, strict=True))
+    dots = np.abs(np.sum(record.orientation[state_rows] * record.reference_orientation[ref_rows], axis=1))
+    return float(np.max(2.0 * np.arccos(np.clip(dots, -1.0, 1.0))))
+
+
+def flight_summary(
+    record: FlightRecord,
+    *,
+    target_latitude_rad: float,
+    target_longitude_rad: float,
+    end_altitude_m: float,
+    wall_time_s: float,
+    engine: str,
+    seed: int,
+    config_hash: str,
+) -> dict[str, Any]:
+    """The summary table of a run (see SUMMARY_KEYS for the fields; SI-derived units in names)."""
+    crossed, t_land, lat, lon, heading = landing_point(record, end_altitude_m)
+    miss, along, right = miss_components(
+        lat, lon, heading, target_latitude_rad, target_longitude_rad, end_altitude_m
+    )
+    sim_time_s = float(record.time_s[-1])
+    return {
+        "completed": bool(crossed),
+        "miss_distance_km": miss / 1000.0,
+        "downrange_error_km": along / 1000.0,
+        "crossrange_error_km": right / 1000.0,
+        "flight_time_s": t_land,
+        "peak_load_factor_g": float(np.max(record.load_factor_g)),
+        "peak_heat_flux_kw_m2": float(np.max(record.heat_flux_w_m2)) / 1000.0,
+        "heat_load_mj_m2": float(record.heat_load_j_m2[-1]) / 1e6,
+        "peak_dynamic_pressure_kpa": float(np.max(record.dynamic_pressure_pa)) / 1000.0,
+        "propellant_kg": float(record.propellant_used_kg),
+        "thruster_firings": int(record.thruster_firings),
+        "bank_reversals": int(record.bank_reversals),
+        "max_attitude_error_deg": float(np.degrees(max_attitude_error_rad(record))),
+        "sim_time_s": sim_time_s,
+        "wall_time_s": float(wall_time_s),
+        "real_time_factor": sim_time_s / wall_time_s if wall_time_s > 0 else float("inf"),
+        "engine": engine,
+        "seed": int(seed),
+        "config_hash": config_hash,
+    }
+
+
+def format_summary(summary: Mapping[str, Any]) -> str:
+    """The summary as an aligned two-column text table."""
+    width = max(len(k) for k in summary)
+    lines = []
+    for key, value in summary.items():
+        text = f"{value:.6g}" if isinstance(value, float) else str(value)
+        lines.append(f"{key:<{width}}  {text}")
+    return "\n".join(lines)

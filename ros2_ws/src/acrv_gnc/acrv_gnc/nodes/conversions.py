@@ -15,6 +15,8 @@ import numpy as np
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import Point, Quaternion, Vector3
 
+from acrv_gnc.flight_software import stamp_ns, stamp_seconds
+
 _VECTOR_TYPES = (Point, Vector3)
 
 
@@ -24,9 +26,9 @@ def message_class_for(msgtype: str) -> type:
     return getattr(importlib.import_module(f"{package}.msg"), name)  # type: ignore[no-any-return]
 
 
-def stamp_from_step(step: int, plant_rate_hz: float) -> Time:
-    """Sim-time stamp of plant step `step` (t = step / rate), exact to the nanosecond."""
-    total_ns = round(step * 1e9 / plant_rate_hz)
+def stamp_from_step(step: int, plant_rate_hz: float, initial_time_s: float = 0.0) -> Time:
+    """Sim-time stamp of plant step `step` (t = t0 + step / rate), exact to the nanosecond."""
+    total_ns = stamp_ns(step, plant_rate_hz, initial_time_s)
     return Time(sec=total_ns // 1_000_000_000, nanosec=total_ns % 1_000_000_000)
 
 
@@ -56,10 +58,11 @@ def fill_message(message: Any, values: Mapping[str, Any]) -> Any:
 
 
 def message_arrays(message: Any) -> dict[str, Any]:
-    """All fields of `message` (except header) as numpy arrays / Python scalars."""
+    """All fields of `message` as numpy arrays / Python scalars; the header as `time_s`."""
     out: dict[str, Any] = {}
     for name in message.get_fields_and_field_types():
         if name == "header":
+            out["time_s"] = stamp_seconds(message.header.stamp.sec, message.header.stamp.nanosec)
             continue
         value = getattr(message, name)
         if isinstance(value, _VECTOR_TYPES):

@@ -30,8 +30,9 @@ from rclpy.qos import (
     ReliabilityPolicy,
 )
 
-from acrv_gnc.nodes.conversions import stamp_from_step
-from acrv_gnc.params import ParamValue
+from acrv_gnc.nodes.conversions import fill_message, stamp_from_step
+from acrv_gnc.flight_software import Rates
+from acrv_gnc.params import ConfigT, ParamValue, config_from_params, config_to_params
 
 #: Step-chain topics: nothing may be lost (a lost step breaks determinism); transient-local so
 #: a subscriber matched a moment after the first publish still gets it; a deep history so the
@@ -72,29 +73,23 @@ class LockstepNode(Node, ABC):
     """Base of the flight-software nodes: collects inputs by step, computes in step order.
 
     Subclasses call `add_input` for each subscription, `create_publisher(..., STEP_QOS)` for
-    outputs, and implement `compute(step, inputs)`. The node computes at steps 0, period,
-    2 period, ... where period = plant_rate_hz / rate_hz (an integer).
+    outputs, and implement `compute(step, inputs)`. The node computes at the control ticks:
+    steps 0, period, 2 period, ... (period = plant steps per control tick, from `rates.*`).
     """
 
-    def __init__(self, name: str, *, default_rate_hz: float) -> None:
+    def __init__(self, name: str) -> None:
         super().__init__(
             name,
             namespace="/acrv",
             parameter_overrides=[Parameter("use_sim_time", Parameter.Type.BOOL, True)],
             automatically_declare_parameters_from_overrides=False,
         )
-        self.plant_rate_hz = float(self.declare_parameter("plant_rate_hz", 100.0).value)
-        self.rate_hz = float(self.declare_parameter("rate_hz", default_rate_hz).value)
+        self.rates = self.section_config("rates", Rates)
+        self.plant_rate_hz = self.rates.plant_hz
+        self.initial_time_s = float(self.declare_parameter("initial_time_s", 0.0).value)
         self.input_timeout_s = float(self.declare_parameter("input_timeout_s", 10.0).value)
         self.startup_timeout_s = float(self.declare_parameter("startup_timeout_s", 120.0).value)
-        ratio = self.plant_rate_hz / self.rate_hz
-        if self.rate_hz <= 0 or abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
-            msg = (
-                f"{self.get_fully_qualified_name()}: rate_hz = {self.rate_hz} must divide "
-                f"plant_rate_hz = {self.plant_rate_hz} (an integer number of plant steps per tick)"
-            )
-            raise ValueError(msg)
-        self.period_steps = round(ratio)
+        self.period_steps = self.rates.control_period_steps
         self.next_step = 0
         self._inputs: list[InputSpec] = []
         self._buffers: dict[str, dict[int, Any]] = {}
@@ -105,6 +100,11 @@ class LockstepNode(Node, ABC):
         self._watchdog = self.create_timer(0.25, self._check_timeout, clock=steady)
 
     # -- parameters -------------------------------------------------------------------------
+
+    def section_config(self, section: str, cls: type[ConfigT]) -> ConfigT:
+        """A core config built from ROS parameters `section.<field>` (defaults = the core's)."""
+        values = self.declare_config_parameters(section, config_to_params(cls()))
+        return config_from_params(cls, values)
 
     def declare_config_parameters(self, prefix: str, params: dict[str, ParamValue]) -> dict[str, Any]:
         """Declare one ROS parameter per config field (default = the core's default); read back."""
@@ -174,8 +174,13 @@ class LockstepNode(Node, ABC):
         self.get_logger().error(self.failure)
         self.done = True
 
-    def stamp(self, step: int) -> Any:
-        return stamp_from_step(step, self.plant_rate_hz)
+    def publish(self, publisher: Any, message: Any, step: int, values: dict[str, Any]) -> None:
+        """Fill `message` from `values`, stamp it with the sim time of `step`, publish."""
+        fill_message(message, values)
+        message.header.stamp = stamp_from_step(step, self.plant_rate_hz, self.initial_time_s)
+        message.header.frame_id = "eci"
+        message.step = step
+        publisher.publish(message)
 
 
 def run_node(node_factory: Callable[[], Node], argv: Sequence[str] | None = None) -> int:

@@ -1,0 +1,223 @@
+"""The tick logic of each flight-software node, free of rclpy (both schedulers call this).
+
+A task wraps one core and knows what the node does on its tick k: which inputs it takes, what it
+outputs (dicts named like the message fields), and how rates relate (the guidance law at 1 Hz
+inside a 50 Hz ITAE filter; the modulator's 100 Hz substeps inside a 50 Hz control period).
+The ROS nodes (`acrv_gnc.nodes.*`) translate messages to these dicts and back; the in-process
+engine (`acrv_sim.engine`) passes the dicts directly. Same code, same order, same numbers.
+
+Pipelining: the reference generator at tick k uses the guidance command of the previous control
+tick (k - period; tick 0 uses tick 0), so guidance is off the critical path of the step chain;
+flight software has that one-cycle latency anyway (20 ms, against the 12 s bank manoeuvres).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from acrv_gnc.attitude_control import AttitudeControlConfig, SlidingManifoldController
+from acrv_gnc.guidance import GuidanceConfig, GuidanceCore, ReferenceTrajectory
+from acrv_gnc.itae_filter import ItaeFilter, ItaeFilterConfig
+from acrv_gnc.modulator import ModulatorConfig, ThrusterModulator
+from acrv_gnc.navigation import NavigationConfig, NavigationCore
+from acrv_gnc.reference import ReferenceConfig, ReferenceGenerator
+
+FloatArray = NDArray[np.float64]
+Values = dict[str, Any]
+
+
+def stamp_ns(step: int, plant_rate_hz: float, initial_time_s: float = 0.0) -> int:
+    """Sim time of plant step `step` in integer nanoseconds (the message header stamp)."""
+    return round(initial_time_s * 1e9) + round(step * 1e9 / plant_rate_hz)
+
+
+def stamp_seconds(sec: int, nanosec: int) -> float:
+    """Seconds of a (sec, nanosec) stamp, computed the same way in every scheduler."""
+    return float(sec) + float(nanosec) * 1e-9
+
+
+def step_time_s(step: int, plant_rate_hz: float, initial_time_s: float = 0.0) -> float:
+    """Sim time (s) of plant step `step`, as a flight-software node reads it from a header."""
+    ns = stamp_ns(step, plant_rate_hz, initial_time_s)
+    return stamp_seconds(ns // 1_000_000_000, ns % 1_000_000_000)
+
+
+@dataclass(frozen=True)
+class Rates:
+    """Rates of the step protocol (Hz); every rate divides the plant rate."""
+
+    plant_hz: float = 100.0
+    navigation_hz: float = 50.0
+    guidance_hz: float = 1.0
+    reference_hz: float = 50.0
+    attitude_hz: float = 50.0
+    modulator_hz: float = 100.0
+
+    def period_steps(self, rate_hz: float, name: str) -> int:
+        ratio = self.plant_hz / rate_hz
+        if rate_hz <= 0 or abs(ratio - round(ratio)) > 1e-9:
+            msg = f"rates.{name} = {rate_hz}: must divide rates.plant_hz = {self.plant_hz}"
+            raise ValueError(msg)
+        return round(ratio)
+
+    @property
+    def control_period_steps(self) -> int:
+        """Plant steps per control tick (navigation, reference, attitude share one rate)."""
+        periods = {
+            self.period_steps(self.navigation_hz, "navigation_hz"),
+            self.period_steps(self.reference_hz, "reference_hz"),
+            self.period_steps(self.attitude_hz, "attitude_hz"),
+        }
+        if len(periods) != 1:
+            msg = (
+                "rates.navigation_hz, reference_hz and attitude_hz must be equal (one control "
+                f"tick), got {self.navigation_hz}, {self.reference_hz}, {self.attitude_hz}"
+            )
+            raise ValueError(msg)
+        return periods.pop()
+
+
+@dataclass(frozen=True)
+class FlightSoftwareConfig:
+    """Configuration of all five flight-software nodes (one section per core)."""
+
+    rates: Rates = field(default_factory=Rates)
+    navigation: NavigationConfig = field(default_factory=NavigationConfig)
+    guidance: GuidanceConfig = field(default_factory=GuidanceConfig)
+    itae: ItaeFilterConfig = field(default_factory=ItaeFilterConfig)
+    reference: ReferenceConfig = field(default_factory=ReferenceConfig)
+    attitude_controller: AttitudeControlConfig = field(default_factory=AttitudeControlConfig)
+    modulator: ModulatorConfig = field(default_factory=ModulatorConfig)
+    target_latitude_rad: float = 0.0
+    target_longitude_rad: float = 0.0
+    seed: int = 0
+
+
+class NavigationTask:
+    """Navigation node tick: truth -> navigation state (NavState fields)."""
+
+    def __init__(self, config: NavigationConfig, seed: int, batch_size: int = 1) -> None:
+        self.core = NavigationCore(config, seed=seed, batch_size=batch_size)
+
+    def tick(self, truth: Values) -> Values:
+        out = self.core.step(
+            time_s=truth["time_s"],
+            position_eci=truth["position_eci"],
+            velocity_eci=truth["velocity_eci"],
+            orientation=truth["orientation"],
+            angular_velocity=truth["angular_velocity"],
+        )
+        return dict(out)
+
+
+class GuidanceTask:
+    """Guidance node tick (50 Hz): the guidance law on its 1 Hz ticks, the ITAE filter always."""
+
+    def __init__(self, config: FlightSoftwareConfig, batch_size: int = 1) -> None:
+        rates = config.rates
+        self.period_steps = rates.control_period_steps
+        self.law_period_steps = rates.period_steps(rates.guidance_hz, "guidance_hz")
+        if self.law_period_steps % self.period_steps:
+            msg = f"rates.guidance_hz = {rates.guidance_hz} must divide the control rate"
+            raise ValueError(msg)
+        self.core = GuidanceCore(config.guidance, ReferenceTrajectory.load(), batch_size=batch_size)
+        self.itae = ItaeFilter(config.itae)
+        self._law: Values | None = None
+
+    def tick(self, step: int, nav: Values) -> Values:
+        if self._law is None or step % self.law_period_steps == 0:
+            out = self.core.step(nav["time_s"], nav["position_eci"], nav["velocity_eci"])
+            self._law = {
+                "angle_of_attack_rad": out.angle_of_attack_rad,
+                "sideslip_rad": out.sideslip_rad,
+                "bank_angle_raw_rad": out.bank_angle_raw_rad,
+                "range_to_go_m": out.range_to_go_m,
+                "crossrange_m": out.crossrange_m,
+                "heading_error_rad": out.heading_error_rad,
+                "reversal_count": out.reversal_count,
+            }
+        smoothed = self.itae.step(self._law["bank_angle_raw_rad"])
+        return {
+            **self._law,
+            "bank_angle_rad": smoothed.bank_angle,
+            "bank_angle_rate_rad_s": smoothed.bank_angle_rate,
+        }
+
+
+class ReferenceTask:
+    """Reference node tick: (alpha, beta, sigma) commands + navigation -> q_hat, w_hat."""
+
+    def __init__(self, config: ReferenceConfig) -> None:
+        self.core = ReferenceGenerator(config)
+
+    def tick(self, nav: Values, command: Values) -> Values:
+        out = self.core.step(
+            command["angle_of_attack_rad"],
+            command["sideslip_rad"],
+            command["bank_angle_rad"],
+            nav["position_eci"],
+            nav["velocity_eci"],
+            nav["time_s"],
+            measured_orientation=nav["orientation"],
+        )
+        return {"orientation": out.orientation, "angular_velocity": out.angular_velocity}
+
+
+class AttitudeTask:
+    """Attitude-controller node tick: Theorem 2 law (Eq. 38) -> continuous torque."""
+
+    def __init__(self, config: AttitudeControlConfig) -> None:
+        self.core = SlidingManifoldController(config)
+
+    def tick(self, nav: Values, reference: Values) -> Values:
+        out = self.core.step(
+            nav["time_s"],
+            nav["orientation"],
+            nav["angular_velocity"],
+            reference["orientation"],
+            reference["angular_velocity"],
+        )
+        return {
+            "torque": out.torque,
+            "sliding_surface": out.sliding_surface,
+            "quaternion_error": out.quaternion_error,
+            "angular_velocity_error": out.angular_velocity_error,
+            "equivalent_torque": out.equivalent_torque,
+        }
+
+
+class ModulatorTask:
+    """Modulator node tick: one control period of 100 Hz substeps, torque held (ZOH)."""
+
+    def __init__(self, config: FlightSoftwareConfig) -> None:
+        rates = config.rates
+        control = rates.control_period_steps
+        self.substep_steps = rates.period_steps(rates.modulator_hz, "modulator_hz")
+        if control % self.substep_steps:
+            msg = "rates.modulator_hz must be a multiple of the control rate"
+            raise ValueError(msg)
+        self.substeps = control // self.substep_steps
+        self.core = ThrusterModulator(config.modulator)
+
+    def tick(self, step: int, torque_command: Values) -> list[tuple[int, Values]]:
+        """[(plant step, ThrusterCommand fields)] for each substep of this control period."""
+        commands = []
+        for i in range(self.substeps):
+            out = self.core.step(torque_command["torque"])
+            commands.append(
+                (
+                    step + i * self.substep_steps,
+                    {
+                        "axis_state": out.axis_state,
+                        "torque": out.torque,
+                        "thruster_on": out.thruster_on,
+                        "firing_count": out.firing_count,
+                        "propellant_used_kg": out.propellant_used_kg,
+                    },
+                )
+            )
+        return commands

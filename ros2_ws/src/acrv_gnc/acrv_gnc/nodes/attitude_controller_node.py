@@ -1,0 +1,40 @@
+"""/acrv/attitude_controller: sliding-manifold law of Theorem 2 -> continuous torque command."""
+
+from __future__ import annotations
+
+import sys
+from typing import Any
+
+from acrv_msgs.msg import AttitudeReference, NavState, TorqueCommand
+
+from acrv_gnc.attitude_control import AttitudeControlConfig
+from acrv_gnc.flight_software import AttitudeTask
+from acrv_gnc.nodes.conversions import message_arrays
+from acrv_gnc.nodes.lockstep import STEP_QOS, LockstepNode, run_node
+from acrv_gnc.topics import ATTITUDE_REFERENCE, NAV_STATE, TORQUE_COMMAND
+
+
+class AttitudeControllerNode(LockstepNode):
+    def __init__(self) -> None:
+        super().__init__("attitude_controller")
+        config = self.section_config("attitude_controller", AttitudeControlConfig)
+        self.task = AttitudeTask(config)
+        check = self.task.core.theorem2
+        self.get_logger().info(f"Theorem 2 conditions: {check}")
+        self.add_input(NAV_STATE, NavState)
+        self.add_input(ATTITUDE_REFERENCE, AttitudeReference)
+        self.publisher = self.create_publisher(TorqueCommand, TORQUE_COMMAND, STEP_QOS)
+
+    def compute(self, step: int, inputs: dict[str, Any]) -> None:
+        torque = self.task.tick(
+            message_arrays(inputs[NAV_STATE]), message_arrays(inputs[ATTITUDE_REFERENCE])
+        )
+        self.publish(self.publisher, TorqueCommand(), step, torque)
+
+
+def main(argv: list[str] | None = None) -> int:
+    return run_node(AttitudeControllerNode, argv)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,40 @@
+"""/acrv/guidance: trajectory guidance (1 Hz law) + ITAE bank filter (control rate) -> command."""
+
+from __future__ import annotations
+
+import sys
+from typing import Any
+
+from acrv_msgs.msg import GuidanceCommand, NavState
+
+from acrv_gnc.flight_software import FlightSoftwareConfig, GuidanceTask
+from acrv_gnc.guidance import GuidanceConfig
+from acrv_gnc.itae_filter import ItaeFilterConfig
+from acrv_gnc.nodes.conversions import message_arrays
+from acrv_gnc.nodes.lockstep import STEP_QOS, LockstepNode, run_node
+from acrv_gnc.topics import GUIDANCE_COMMAND, NAV_STATE
+
+
+class GuidanceNode(LockstepNode):
+    def __init__(self) -> None:
+        super().__init__("guidance")
+        config = FlightSoftwareConfig(
+            rates=self.rates,
+            guidance=self.section_config("guidance", GuidanceConfig),
+            itae=self.section_config("itae", ItaeFilterConfig),
+        )
+        self.task = GuidanceTask(config)
+        self.add_input(NAV_STATE, NavState)
+        self.publisher = self.create_publisher(GuidanceCommand, GUIDANCE_COMMAND, STEP_QOS)
+
+    def compute(self, step: int, inputs: dict[str, Any]) -> None:
+        command = self.task.tick(step, message_arrays(inputs[NAV_STATE]))
+        self.publish(self.publisher, GuidanceCommand(), step, command)
+
+
+def main(argv: list[str] | None = None) -> int:
+    return run_node(GuidanceNode, argv)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,42 @@
+"""/acrv/modulator: continuous torque -> thruster pulses (Fig. 7), a control period at a time.
+
+On each control tick it runs the modulator's substeps (100 Hz) with the torque held and publishes
+one ThrusterCommand per substep at once, so the plant integrates the whole period without another
+round trip (the pulse schedule of the period, at the modulator's resolution).
+"""
+
+from __future__ import annotations
+
+import sys
+from typing import Any
+
+from acrv_msgs.msg import ThrusterCommand, TorqueCommand
+
+from acrv_gnc.flight_software import FlightSoftwareConfig, ModulatorTask
+from acrv_gnc.modulator import ModulatorConfig
+from acrv_gnc.nodes.conversions import message_arrays
+from acrv_gnc.nodes.lockstep import STEP_QOS, LockstepNode, run_node
+from acrv_gnc.topics import RCS_COMMAND, TORQUE_COMMAND
+
+
+class ModulatorNode(LockstepNode):
+    def __init__(self) -> None:
+        super().__init__("modulator")
+        config = FlightSoftwareConfig(
+            rates=self.rates, modulator=self.section_config("modulator", ModulatorConfig)
+        )
+        self.task = ModulatorTask(config)
+        self.add_input(TORQUE_COMMAND, TorqueCommand)
+        self.publisher = self.create_publisher(ThrusterCommand, RCS_COMMAND, STEP_QOS)
+
+    def compute(self, step: int, inputs: dict[str, Any]) -> None:
+        for substep, command in self.task.tick(step, message_arrays(inputs[TORQUE_COMMAND])):
+            self.publish(self.publisher, ThrusterCommand(), substep, command)
+
+
+def main(argv: list[str] | None = None) -> int:
+    return run_node(ModulatorNode, argv)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

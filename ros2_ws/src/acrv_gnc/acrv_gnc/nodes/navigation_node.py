@@ -1,0 +1,35 @@
+"""/acrv/navigation: truth (VehicleState) -> navigation solution (NavState) on control ticks."""
+
+from __future__ import annotations
+
+import sys
+from typing import Any
+
+from acrv_msgs.msg import NavState, VehicleState
+
+from acrv_gnc.flight_software import NavigationTask
+from acrv_gnc.navigation import NavigationConfig
+from acrv_gnc.nodes.conversions import message_arrays
+from acrv_gnc.nodes.lockstep import STEP_QOS, LockstepNode, run_node
+from acrv_gnc.topics import NAV_STATE, PLANT_STATE
+
+
+class NavigationNode(LockstepNode):
+    def __init__(self) -> None:
+        super().__init__("navigation")
+        seed = int(self.declare_parameter("seed", 0).value)
+        self.task = NavigationTask(self.section_config("navigation", NavigationConfig), seed)
+        self.add_input(PLANT_STATE, VehicleState)
+        self.publisher = self.create_publisher(NavState, NAV_STATE, STEP_QOS)
+
+    def compute(self, step: int, inputs: dict[str, Any]) -> None:
+        nav = self.task.tick(message_arrays(inputs[PLANT_STATE]))
+        self.publish(self.publisher, NavState(), step, nav)
+
+
+def main(argv: list[str] | None = None) -> int:
+    return run_node(NavigationNode, argv)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

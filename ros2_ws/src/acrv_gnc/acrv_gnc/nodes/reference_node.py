@@ -1,0 +1,39 @@
+"""/acrv/reference: guidance command + navigation -> reference quaternion and rate (Eq. 40-47)."""
+
+from __future__ import annotations
+
+import sys
+from typing import Any
+
+from acrv_msgs.msg import AttitudeReference, GuidanceCommand, NavState
+
+from acrv_gnc.flight_software import ReferenceTask
+from acrv_gnc.nodes.conversions import message_arrays
+from acrv_gnc.nodes.lockstep import STEP_QOS, LockstepNode, run_node
+from acrv_gnc.reference import ReferenceConfig
+from acrv_gnc.topics import ATTITUDE_REFERENCE, GUIDANCE_COMMAND, NAV_STATE
+
+
+class ReferenceNode(LockstepNode):
+    def __init__(self) -> None:
+        super().__init__("reference")
+        self.task = ReferenceTask(self.section_config("reference", ReferenceConfig))
+        period = self.period_steps
+        self.add_input(NAV_STATE, NavState)
+        # One-cycle pipelining: the command of the previous control tick (see flight_software).
+        self.add_input(GUIDANCE_COMMAND, GuidanceCommand, lambda k: max(0, k - period))
+        self.publisher = self.create_publisher(AttitudeReference, ATTITUDE_REFERENCE, STEP_QOS)
+
+    def compute(self, step: int, inputs: dict[str, Any]) -> None:
+        reference = self.task.tick(
+            message_arrays(inputs[NAV_STATE]), message_arrays(inputs[GUIDANCE_COMMAND])
+        )
+        self.publish(self.publisher, AttitudeReference(), step, reference)
+
+
+def main(argv: list[str] | None = None) -> int:
+    return run_node(ReferenceNode, argv)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

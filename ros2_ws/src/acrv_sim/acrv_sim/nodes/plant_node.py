@@ -1,0 +1,162 @@
+"""/acrv/plant: the 6-DOF vehicle; owns sim time and drives the step protocol.
+
+For each step k: publish /clock and VehicleState k, wait for the ThrusterCommand of k (the
+modulator sends the commands of a whole control period at once, so most steps need no wait),
+integrate one RK4 step with those thrusters, k += 1. Stops after the first control tick at or
+below the termination altitude (that tick's commands are awaited too, so every topic is
+complete), or at the time limit. The physics is `acrv_sim.plant.PlantCore`.
+"""
+
+from __future__ import annotations
+
+import signal
+import sys
+import time
+from typing import Any
+
+import numpy as np
+import rclpy
+from acrv_msgs.msg import ThrusterCommand, VehicleState
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.signals import SignalHandlerOptions
+from rosgraph_msgs.msg import Clock as ClockMsg
+
+from acrv_gnc.flight_software import Rates
+from acrv_gnc.nodes.conversions import fill_message, stamp_from_step
+from acrv_gnc.nodes.lockstep import CLOCK_PUBLISH_QOS, EXIT_CONFIG, EXIT_TIMEOUT, STEP_QOS
+from acrv_gnc.topics import CLOCK, NODES, PLANT_STATE, RCS_COMMAND
+from acrv_sim.plant import PlantCore
+from acrv_sim.scenario import ScenarioError, load_scenario
+
+
+class PlantNode(Node):
+    """Publishes truth, consumes RCS commands, integrates."""
+
+    def __init__(self) -> None:
+        super().__init__(
+            "plant",
+            namespace="/acrv",
+            parameter_overrides=[Parameter("use_sim_time", Parameter.Type.BOOL, True)],
+        )
+        scenario_file = str(self.declare_parameter("scenario_file", "").value)
+        self.input_timeout_s = float(self.declare_parameter("input_timeout_s", 10.0).value)
+        self.startup_timeout_s = float(self.declare_parameter("startup_timeout_s", 120.0).value)
+        self.realtime_factor = float(self.declare_parameter("realtime_factor", 0.0).value)
+        self.wait_for_nodes = list(
+            self.declare_parameter("wait_for_nodes", [*NODES.keys(), "recorder"]).value
+        )
+        self.scenario = load_scenario(scenario_file or None)
+        self.core = PlantCore(self.scenario, batch_size=1)
+        rates = Rates(**self.scenario["rates"])
+        self.plant_rate_hz = rates.plant_hz
+        self.initial_time_s = float(self.scenario["initial"]["time_s"])
+        self.control_period_steps = rates.control_period_steps
+        self.command_period_steps = rates.period_steps(rates.modulator_hz, "modulator_hz")
+        self.end_altitude_m = float(self.scenario["termination"]["altitude_m"])
+        self.max_steps = round(float(self.scenario["termination"]["max_time_s"]) * self.plant_rate_hz)
+        self.state_pub = self.create_publisher(VehicleState, PLANT_STATE, STEP_QOS)
+        self.clock_pub = self.create_publisher(ClockMsg, CLOCK, CLOCK_PUBLISH_QOS)
+        self.commands: dict[int, Any] = {}
+        self.create_subscription(ThrusterCommand, RCS_COMMAND, self._on_command, STEP_QOS)
+        self.thruster_on = np.zeros(12, dtype=bool)
+        self.failure: str | None = None
+
+    def _on_command(self, message: Any) -> None:
+        self.commands[int(message.step)] = message
+
+    def graph_complete(self) -> bool:
+        names = {name for name, namespace in self.get_node_names_and_namespaces() if namespace == "/acrv"}
+        return set(self.wait_for_nodes) <= names and self.count_publishers(RCS_COMMAND) > 0
+
+    def publish_state(self) -> float:
+        k = self.core.step_index
+        stamp = stamp_from_step(k, self.plant_rate_hz, self.initial_time_s)
+        self.clock_pub.publish(ClockMsg(clock=stamp))
+        outputs = {name: value[0] for name, value in self.core.outputs().items()}
+        message = fill_message(VehicleState(), outputs)
+        message.header.stamp = stamp
+        message.header.frame_id = "eci"
+        message.step = k
+        self.state_pub.publish(message)
+        return float(outputs["altitude_m"])
+
+
+def _spin_until(
+    executor: SingleThreadedExecutor, condition: Any, timeout_s: float, stop: dict[str, bool]
+) -> bool:
+    deadline = time.monotonic() + timeout_s
+    while not condition():
+        if stop["requested"] or time.monotonic() > deadline:
+            return False
+        executor.spin_once(timeout_sec=0.05)
+    return True
+
+
+def fly(node: PlantNode, executor: SingleThreadedExecutor, stop: dict[str, bool]) -> int:
+    """The step loop; returns the exit status (0 = reached the end condition)."""
+    log = node.get_logger()
+    if not _spin_until(executor, node.graph_complete, node.startup_timeout_s, stop):
+        if stop["requested"]:
+            return 130
+        seen = sorted(n for n, ns in node.get_node_names_and_namespaces() if ns == "/acrv")
+        log.error(f"graph incomplete after {node.startup_timeout_s:.0f} s: waiting for {node.wait_for_nodes}, saw {seen}")
+        return EXIT_TIMEOUT
+    log.info("graph complete; flying")
+    wall_start = time.monotonic()
+    while True:
+        k = node.core.step_index
+        altitude_m = node.publish_state()
+        at_control_tick = k % node.control_period_steps == 0
+        finished = at_control_tick and (altitude_m <= node.end_altitude_m or k >= node.max_steps)
+        if k % node.command_period_steps == 0:
+            timeout = node.startup_timeout_s if k == 0 else node.input_timeout_s
+            if not _spin_until(executor, lambda k=k: k in node.commands, timeout, stop):
+                if stop["requested"]:
+                    return 130
+                log.error(
+                    f"/acrv/plant: timed out after {timeout:.1f} s waiting for {RCS_COMMAND} (step {k})"
+                )
+                return EXIT_TIMEOUT
+            node.thruster_on = np.asarray(node.commands.pop(k).thruster_on, dtype=bool)
+        if finished:
+            log.info(f"end condition at step {k} (t = {node.core.time_s:.2f} s, h = {altitude_m:.1f} m)")
+            return 0
+        if stop["requested"]:
+            return 130
+        node.core.step(node.thruster_on[np.newaxis, :])
+        if node.realtime_factor > 0.0:
+            ahead = node.core.time_s / node.realtime_factor - (time.monotonic() - wall_start)
+            if ahead > 0:
+                time.sleep(ahead)
+        executor.spin_once(timeout_sec=0.0)
+
+
+def main(argv: list[str] | None = None) -> int:
+    rclpy.init(args=argv if argv is not None else sys.argv, signal_handler_options=SignalHandlerOptions.NO)
+    stop = {"requested": False}
+
+    def request_stop(signum: int, _frame: object) -> None:
+        stop["requested"] = True
+
+    signal.signal(signal.SIGINT, request_stop)
+    signal.signal(signal.SIGTERM, request_stop)
+    node: PlantNode | None = None
+    try:
+        try:
+            node = PlantNode()
+        except (ScenarioError, ValueError, FileNotFoundError) as error:
+            print(f"error: /acrv/plant: {error}", file=sys.stderr, flush=True)
+            return EXIT_CONFIG
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        return fly(node, executor, stop)
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == "__main__":
+    sys.exit(main())

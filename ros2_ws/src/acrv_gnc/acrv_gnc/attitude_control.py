@@ -52,7 +52,7 @@ def nominal_inertia_matrix() -> FloatArray:
     return np.diag(NOMINAL_INERTIA_DIAG_KG_M2)
 
 
-def _matrix3(value: object, key: str) -> FloatArray:
+def _matrix3(value: ArrayLike, key: str) -> FloatArray:
     arr = np.asarray(value, dtype=np.float64)
     if arr.shape == (3,):
         arr = np.diag(arr)
@@ -64,7 +64,7 @@ def _matrix3(value: object, key: str) -> FloatArray:
     return arr
 
 
-def _diagonal(value: object, key: str, n: int) -> FloatArray:
+def _diagonal(value: ArrayLike, key: str, n: int) -> FloatArray:
     arr = np.asarray(value, dtype=np.float64)
     if arr.shape == ():
         arr = np.full(n, float(arr))
@@ -147,7 +147,7 @@ class Theorem2Check:
     (|margin_36| <= tolerance), which is the case for the paper's gains (-0.1 vs -0.1).
     """
 
-    gamma_eigenvalues: FloatArray
+    gamma_eigenvalues: NDArray[np.complex128]
     margin_35: float
     ratio_symmetric: bool
     ratio_eigenvalues: FloatArray
@@ -178,11 +178,11 @@ def check_theorem2_conditions(
     """
     J = config.J0 if inertia_kg_m2 is None else _matrix3(inertia_kg_m2, "inertia_kg_m2")
     gamma = config.H2 @ np.linalg.inv(J)
-    gamma_eig = np.linalg.eigvals(gamma)
+    gamma_eig = np.linalg.eigvals(gamma).astype(np.complex128)
     margin_35 = float(np.min(gamma_eig.real))
     ratio = np.linalg.solve(config.H2, config.H1p)
     symmetric = bool(np.allclose(ratio, ratio.T, atol=tolerance * max(1.0, np.abs(ratio).max())))
-    ratio_eig = np.linalg.eigvals(0.5 * (ratio + ratio.T)).real
+    ratio_eig = np.linalg.eigvalsh(0.5 * (ratio + ratio.T)).astype(np.float64)
     spd = symmetric and bool(np.min(ratio_eig) > 0.0)
     c_max = float(max(config.Cq.max(), config.Cw.max()))
     margin_36 = float(-np.min(ratio_eig) - c_max)

@@ -13,9 +13,9 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 import rclpy
-from acrv_gnc.topics import ACRV_MESSAGE_TYPES
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
+from acrv_gnc.topics import ACRV_MESSAGE_TYPES
 from support.messages import filled_message, message_class
 
 LATCHED = QoSProfile(

@@ -24,6 +24,7 @@ setup(
     entry_points={
         "console_scripts": [
             "plant_node = acrv_sim.nodes.plant_node:main",
+            "recorder_node = acrv_sim.nodes.recorder_node:main",
         ],
     },
 )

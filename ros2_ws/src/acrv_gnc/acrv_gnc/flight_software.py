@@ -13,7 +13,7 @@ flight software has that one-cycle latency anyway (20 ms, against the 12 s bank 
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from typing import Any
 
 import numpy as np
@@ -44,6 +44,14 @@ def step_time_s(step: int, plant_rate_hz: float, initial_time_s: float = 0.0) ->
     """Sim time (s) of plant step `step`, as a flight-software node reads it from a header."""
     ns = stamp_ns(step, plant_rate_hz, initial_time_s)
     return stamp_seconds(ns // 1_000_000_000, ns % 1_000_000_000)
+
+
+def time_through_stamp(time_s: Any) -> Any:
+    """`time_s` after the trip through an integer-nanosecond header stamp (what a node reads)."""
+    t = np.asarray(time_s, dtype=np.float64)
+    ns = np.round(t * 1e9).astype(np.int64)
+    out = (ns // 1_000_000_000).astype(np.float64) + (ns % 1_000_000_000).astype(np.float64) * 1e-9
+    return out if out.shape else float(out)
 
 
 @dataclass(frozen=True)
@@ -98,20 +106,26 @@ class FlightSoftwareConfig:
 
 
 class NavigationTask:
-    """Navigation node tick: truth -> navigation state (NavState fields)."""
+    """Navigation node tick: truth -> navigation state (NavState fields).
 
-    def __init__(self, config: NavigationConfig, seed: int, batch_size: int = 1) -> None:
-        self.core = NavigationCore(config, seed=seed, batch_size=batch_size)
+    `time_s` of the output is the time of the truth sample the solution was computed from (the
+    NavState header stamp, as ROS stamps data with the time it refers to).
+    """
+
+    def __init__(self, config: NavigationConfig) -> None:
+        self.core = NavigationCore(config)
 
     def tick(self, truth: Values) -> Values:
         out = self.core.step(
-            time_s=truth["time_s"],
-            position_eci=truth["position_eci"],
-            velocity_eci=truth["velocity_eci"],
-            orientation=truth["orientation"],
-            angular_velocity=truth["angular_velocity"],
+            truth["position_eci"],
+            truth["velocity_eci"],
+            truth["orientation"],
+            truth["angular_velocity"],
+            truth["time_s"],
         )
-        return dict(out)
+        values = {f.name: getattr(out, f.name) for f in fields(out)}
+        values["time_s"] = time_through_stamp(values["time_s"])
+        return values
 
 
 class GuidanceTask:

@@ -41,13 +41,48 @@ def _to_param(value: Any) -> ParamValue:
 
 
 def config_to_params(config: Any) -> dict[str, ParamValue]:
-    """The init fields of a config dataclass as ROS-compatible parameter values."""
+    """The init fields of a config dataclass as ROS-compatible parameter values.
+
+    A field that is itself a dataclass is flattened into dotted names (`position.bias`).
+    """
     if not dataclasses.is_dataclass(config) or isinstance(config, type):
         msg = f"expected a dataclass instance, got {type(config).__name__}"
         raise TypeError(msg)
-    return {
-        f.name: _to_param(getattr(config, f.name)) for f in dataclasses.fields(config) if f.init
-    }
+    out: dict[str, ParamValue] = {}
+    for f in dataclasses.fields(config):
+        if not f.init:
+            continue
+        value = getattr(config, f.name)
+        if dataclasses.is_dataclass(value) and not isinstance(value, type):
+            for key, inner in config_to_params(value).items():
+                out[f"{f.name}.{key}"] = inner
+        else:
+            out[f.name] = _to_param(value)
+    return out
+
+
+def nest_params(params: Mapping[str, Any]) -> dict[str, Any]:
+    """Dotted names -> nested dicts (`{"position.bias": 1}` -> `{"position": {"bias": 1}}`)."""
+    out: dict[str, Any] = {}
+    for dotted, value in params.items():
+        node = out
+        *parents, leaf = dotted.split(".")
+        for part in parents:
+            node = node.setdefault(part, {})
+        node[leaf] = value
+    return out
+
+
+def flatten_params(params: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
+    """Nested dicts -> dotted names (inverse of `nest_params`)."""
+    out: dict[str, Any] = {}
+    for key, value in params.items():
+        name = f"{prefix}{key}"
+        if isinstance(value, Mapping):
+            out.update(flatten_params(value, f"{name}."))
+        else:
+            out[name] = value
+    return out
 
 
 def _from_param(name: str, value: Any, default: Any, owner: str) -> Any:
@@ -89,19 +124,34 @@ def _from_param(name: str, value: Any, default: Any, owner: str) -> Any:
 
 
 def config_from_params(cls: type[ConfigT], params: Mapping[str, Any]) -> ConfigT:
-    """Build `cls` from its defaults overridden by `params` (unknown keys are refused)."""
-    default = cls()
-    fields = {f.name: f for f in dataclasses.fields(default) if f.init}  # type: ignore[arg-type]
-    unknown = sorted(set(params) - set(fields))
-    if unknown:
-        msg = f"{cls.__name__}: unknown parameter(s) {unknown}; allowed: {sorted(fields)}"
-        raise ParameterError(msg)
-    values = {
-        name: _from_param(name, params[name], getattr(default, name), cls.__name__)
-        for name in params
-    }
+    """Build `cls` from its defaults overridden by `params` (dotted or nested; unknown refused)."""
+    return _config_from(cls(), flatten_params(params), cls.__name__)
+
+
+def _config_from(default: Any, params: Mapping[str, Any], owner: str) -> Any:
+    fields = {f.name: f for f in dataclasses.fields(default) if f.init}
+    nested: dict[str, dict[str, Any]] = {}
+    flat: dict[str, Any] = {}
+    for dotted, value in params.items():
+        head, _, rest = dotted.partition(".")
+        if head not in fields:
+            msg = f"{owner}: unknown parameter {dotted!r}; allowed: {sorted(fields)}"
+            raise ParameterError(msg)
+        if rest:
+            nested.setdefault(head, {})[rest] = value
+        else:
+            flat[head] = value
+    values: dict[str, Any] = {}
+    for name, value in flat.items():
+        values[name] = _from_param(name, value, getattr(default, name), owner)
+    for name, inner in nested.items():
+        inner_default = getattr(default, name)
+        if not dataclasses.is_dataclass(inner_default):
+            msg = f"{owner}.{name} is not a group; got sub-keys {sorted(inner)}"
+            raise ParameterError(msg)
+        values[name] = _config_from(inner_default, inner, f"{owner}.{name}")
     try:
-        return dataclasses.replace(default, **values)  # type: ignore[type-var]
+        return dataclasses.replace(default, **values)
     except (TypeError, ValueError) as error:
-        msg = f"{cls.__name__}: {error}"
+        msg = f"{owner}: {error}"
         raise ParameterError(msg) from error

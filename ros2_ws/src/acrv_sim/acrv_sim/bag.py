@@ -12,7 +12,6 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from acrv_gnc.topics import ACRV_MESSAGE_TYPES
 from rosbags.interfaces import (
     Qos,
     QosDurability,
@@ -23,6 +22,8 @@ from rosbags.interfaces import (
 )
 from rosbags.rosbag2 import Reader, StoragePlugin, Writer
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+
+from acrv_gnc.topics import ACRV_MESSAGE_TYPES
 
 _SOURCE_MSG_DIR = Path(__file__).resolve().parents[2] / "acrv_msgs" / "msg"
 _INFINITE = QosTime(sec=2147483647, nsec=4294967295)
@@ -147,3 +148,13 @@ __all__ = [
     "make_typestore",
     "read_messages",
 ]
+
+
+def read_raw(bag_dir: Path, topics: Sequence[str]) -> dict[str, list[tuple[int, bytes]]]:
+    """{topic: [(timestamp_ns, CDR bytes), ...]} in bag order, for the given topics."""
+    out: dict[str, list[tuple[int, bytes]]] = {topic: [] for topic in topics}
+    with Reader(bag_dir) as reader:
+        connections = [c for c in reader.connections if c.topic in out]
+        for connection, timestamp, raw in reader.messages(connections=connections):
+            out[connection.topic].append((timestamp, bytes(raw)))
+    return out

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import sys
 from collections.abc import Callable
+from typing import Any
 
 Command = Callable[[argparse.Namespace], int]
 
@@ -18,7 +19,13 @@ def build_parser() -> tuple[argparse.ArgumentParser, dict[str, Command]]:
     return parser, handlers
 
 
-_REGISTRARS: list[Callable[[argparse._SubParsersAction, dict[str, Command]], None]] = []
+def _registrars() -> list[Callable[[Any, dict[str, Command]], None]]:
+    from acrv_sim import runner
+
+    return [runner.register]
+
+
+_REGISTRARS = _registrars()
 
 
 def main(argv: list[str] | None = None) -> int:

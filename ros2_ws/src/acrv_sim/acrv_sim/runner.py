@@ -25,7 +25,15 @@ from acrv_gnc.topics import NODES
 EXIT_INTERRUPTED = 130
 RECORDER = ("acrv_sim", "recorder_node")
 #: start order: the recorder first (it must see step 0), the plant last (it drives the steps)
-START_ORDER = ("recorder", "navigation", "guidance", "reference", "attitude_controller", "modulator", "plant")
+START_ORDER = (
+    "recorder",
+    "navigation",
+    "guidance",
+    "reference",
+    "attitude_controller",
+    "modulator",
+    "plant",
+)
 
 
 class RunError(RuntimeError):
@@ -175,7 +183,9 @@ class RosRun:
 
     def _last_log_line(self, name: str) -> str:
         try:
-            lines = [ln for ln in self.processes[name].log_path.read_text().splitlines() if ln.strip()]
+            lines = [
+                ln for ln in self.processes[name].log_path.read_text().splitlines() if ln.strip()
+            ]
         except OSError:
             return ""
         errors = [ln for ln in lines if "error" in ln.lower()]
@@ -265,3 +275,202 @@ class RosRun:
             wall_time_s=time.monotonic() - started,
             recorded_counts=self.recorded_counts,
         )
+
+
+# -- ./acrv run ------------------------------------------------------------------------------
+
+
+def _default_run_dir() -> Path:
+    return Path("runs") / time.strftime("%Y%m%dT%H%M%SZ", time.gmtime())
+
+
+def prepare_run_dir(out: Path | None) -> Path:
+    run_dir = out if out is not None else _default_run_dir()
+    if run_dir.exists() and any(run_dir.iterdir()):
+        msg = f"output directory {run_dir} exists and is not empty; choose another --out"
+        raise RunError(msg)
+    run_dir.mkdir(parents=True, exist_ok=True)
+    return run_dir
+
+
+def write_run_files(run_dir: Path, config: Any, realtime: float, input_timeout_s: float) -> Path:
+    """config.yaml (everything), scenario.yaml (the plant's part) and params.yaml (ROS)."""
+    import yaml
+
+    from acrv_sim.run_config import ros_parameters
+    from acrv_sim.scenario import to_yaml
+
+    (run_dir / "config.yaml").write_text(config.to_yaml())
+    scenario_file = run_dir / "scenario.yaml"
+    scenario_file.write_text(to_yaml(config.scenario))
+    params = ros_parameters(
+        config,
+        scenario_file=scenario_file.resolve(),
+        bag_path=(run_dir / "bag").resolve(),
+        realtime_factor=realtime,
+        input_timeout_s=input_timeout_s,
+    )
+    params_file = run_dir / "params.yaml"
+    params_file.write_text(yaml.safe_dump(params, sort_keys=False, default_flow_style=None))
+    return params_file
+
+
+def summarise(record: Any, config: Any, *, wall_time_s: float, engine: str) -> dict[str, Any]:
+    import numpy as np
+
+    from acrv_sim.summary import flight_summary
+
+    target = config.scenario["target"]
+    return flight_summary(
+        record,
+        target_latitude_rad=float(np.radians(target["latitude_deg"])),
+        target_longitude_rad=float(np.radians(target["longitude_deg"])),
+        end_altitude_m=float(config.scenario["termination"]["altitude_m"]),
+        wall_time_s=wall_time_s,
+        engine=engine,
+        seed=config.seed,
+        config_hash=config.hash(),
+    )
+
+
+def _print_inprocess_progress(
+    step: int, outputs: dict[str, Any], started: float, plant_hz: float
+) -> None:
+    if step % 1000:
+        return
+    t = step / plant_hz
+    wall = time.monotonic() - started
+    print(
+        _format_progress(
+            {
+                "sim_time_s": t,
+                "altitude_km": float(outputs["altitude_m"][0]) / 1000.0,
+                "speed_km_s": float(outputs["speed_relative_m_s"][0]) / 1000.0,
+                "load_factor_g": float(outputs["load_factor_g"][0]),
+                "real_time_factor": round(t / wall, 1) if wall > 0 else None,
+            }
+        ),
+        file=sys.stderr,
+        flush=True,
+    )
+
+
+def run_command(args: Any) -> int:
+    """`./acrv run`: returns the exit status (0 complete, 1 failed, 2 bad config, 130 Ctrl-C)."""
+    from acrv_sim.run_config import ConfigError, load_run_config
+    from acrv_sim.summary import format_summary
+
+    try:
+        config = load_run_config(args.config, args.set, args.seed)
+        run_dir = prepare_run_dir(args.out)
+    except (ConfigError, RunError) as error:
+        print(f"acrv run: error: {error}", file=sys.stderr)
+        return 2
+    params_file = write_run_files(run_dir, config, args.realtime, args.input_timeout)
+    print(f"acrv run: {args.engine} engine, output in {run_dir}", file=sys.stderr, flush=True)
+    failure: str | None = None
+    interrupted = False
+    record = None
+    if args.engine == "inprocess":
+        from acrv_sim.engine import InProcessFlight
+
+        started = time.monotonic()
+        try:
+            flight = InProcessFlight(config)
+            plant_hz = flight.rates.plant_hz
+            result = flight.fly(
+                None
+                if args.quiet
+                else lambda k, o: _print_inprocess_progress(k, o, started, plant_hz)
+            )
+            record = result.records[0]
+        except KeyboardInterrupt:
+            interrupted, failure = True, "interrupted (SIGINT)"
+        wall_time_s = time.monotonic() - started
+    else:
+        from acrv_sim.flight_log import flight_record, load_flight_log
+
+        domain = args.domain if args.domain is not None else pick_domain_id()
+        print(
+            f"acrv run: ROS_DOMAIN_ID={domain} ({'network' if args.network else 'localhost only'})",
+            file=sys.stderr,
+            flush=True,
+        )
+        ros_run = RosRun(
+            run_dir,
+            params_file,
+            domain_id=domain,
+            network=args.network,
+            show_progress=not args.quiet,
+        )
+        outcome = ros_run.fly()
+        failure, interrupted, wall_time_s = (
+            outcome.failure,
+            outcome.interrupted,
+            outcome.wall_time_s,
+        )
+        try:
+            log = load_flight_log(run_dir)
+            if log[next(iter(log.topics))]:
+                record = flight_record(log)
+        except (FileNotFoundError, KeyError, IndexError) as error:
+            failure = failure or f"bag unreadable: {error}"
+    summary: dict[str, Any] = {}
+    if record is not None and len(record.time_s):
+        summary = summarise(record, config, wall_time_s=wall_time_s, engine=args.engine)
+        if failure:
+            summary["completed"] = False
+            summary["failure"] = failure
+        (run_dir / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+        print(format_summary(summary))
+    if interrupted:
+        print(f"acrv run: interrupted; partial summary and bag kept in {run_dir}", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    if failure:
+        print(f"acrv run: failed: {failure}", file=sys.stderr)
+        return 1
+    if not summary.get("completed", False):
+        print("acrv run: failed: the flight did not reach the end altitude", file=sys.stderr)
+        return 1
+    return 0
+
+
+def register(subparsers: Any, handlers: dict[str, Any]) -> None:
+    parser = subparsers.add_parser(
+        "run",
+        help="fly the nominal entry (six ROS 2 nodes + recorder), record a bag, print the summary",
+        description="Fly an entry with the six ACRV nodes in lockstep and record it.",
+    )
+    parser.add_argument(
+        "--config", type=Path, help="run configuration YAML (scenario + flight_software)"
+    )
+    parser.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override one setting (repeatable)",
+    )
+    parser.add_argument("--out", type=Path, help="run directory (default runs/<UTC time>/)")
+    parser.add_argument("--seed", type=int, help="random seed (navigation errors; dispersions)")
+    parser.add_argument(
+        "--realtime",
+        type=float,
+        default=0.0,
+        metavar="FACTOR",
+        help="pace sim time against the wall clock (1.0 = real time; 0 = as fast as possible)",
+    )
+    parser.add_argument("--engine", choices=("ros", "inprocess"), default="ros")
+    parser.add_argument("--domain", type=int, help="ROS_DOMAIN_ID (default: a fresh one per run)")
+    parser.add_argument(
+        "--network", action="store_true", help="allow DDS discovery beyond localhost"
+    )
+    parser.add_argument(
+        "--input-timeout",
+        type=float,
+        default=10.0,
+        metavar="S",
+        help="seconds a node waits for an input before the run fails",
+    )
+    parser.add_argument("--quiet", action="store_true", help="no progress lines")
+    handlers["run"] = run_command

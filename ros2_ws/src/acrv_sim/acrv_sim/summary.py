@@ -67,7 +67,9 @@ class FlightRecord:
     extra: dict[str, Any] = field(default_factory=dict)
 
 
-def landing_point(record: FlightRecord, end_altitude_m: float) -> tuple[bool, float, float, float, float]:
+def landing_point(
+    record: FlightRecord, end_altitude_m: float
+) -> tuple[bool, float, float, float, float]:
     """(crossed, time_s, latitude, longitude, heading) at the end-altitude crossing (or last state)."""
     below = np.nonzero(record.altitude_m <= end_altitude_m)[0]
     if below.size == 0 or below[0] == 0:
@@ -119,7 +121,9 @@ def max_attitude_error_rad(record: FlightRecord, start_s: float = ATTITUDE_ERROR
     if not rows:
         return float("nan")
     state_rows, ref_rows = (np.array(c) for c in zip(*rows, strict=True))
-    dots = np.abs(np.sum(record.orientation[state_rows] * record.reference_orientation[ref_rows], axis=1))
+    dots = np.abs(
+        np.sum(record.orientation[state_rows] * record.reference_orientation[ref_rows], axis=1)
+    )
     return float(np.max(2.0 * np.arccos(np.clip(dots, -1.0, 1.0))))
 
 

@@ -11,6 +11,7 @@ log line naming the input and the step, and exit status 3 (the runner reports it
 
 from __future__ import annotations
 
+import functools
 import sys
 import time
 from abc import ABC, abstractmethod
@@ -19,6 +20,8 @@ from dataclasses import dataclass
 from typing import Any
 
 import rclpy
+from builtin_interfaces.msg import Time
+from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.clock import Clock, ClockType
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
@@ -30,8 +33,8 @@ from rclpy.qos import (
     ReliabilityPolicy,
 )
 
-from acrv_gnc.nodes.conversions import fill_message, stamp_from_step
 from acrv_gnc.flight_software import Rates
+from acrv_gnc.nodes.conversions import fill_message, stamp_from_step
 from acrv_gnc.params import ConfigT, ParamValue, config_from_params, config_to_params
 
 #: Step-chain topics: nothing may be lost (a lost step breaks determinism); transient-local so
@@ -51,6 +54,9 @@ CLOCK_PUBLISH_QOS = QoSProfile(
     reliability=ReliabilityPolicy.RELIABLE,
     durability=DurabilityPolicy.VOLATILE,
 )
+
+#: core parameters may be given as a scalar or a per-axis list, so their type is not fixed
+_DYNAMIC = ParameterDescriptor(dynamic_typing=True)
 
 EXIT_TIMEOUT = 3
 EXIT_CONFIG = 4
@@ -106,28 +112,40 @@ class LockstepNode(Node, ABC):
         values = self.declare_config_parameters(section, config_to_params(cls()))
         return config_from_params(cls, values)
 
-    def declare_config_parameters(self, prefix: str, params: dict[str, ParamValue]) -> dict[str, Any]:
+    def declare_config_parameters(
+        self, prefix: str, params: dict[str, ParamValue]
+    ) -> dict[str, Any]:
         """Declare one ROS parameter per config field (default = the core's default); read back."""
         values: dict[str, Any] = {}
         for key, default in params.items():
             name = f"{prefix}.{key}" if prefix else key
             if isinstance(default, list) and not default:
-                descriptor_value = self.declare_parameter(name, Parameter.Type.DOUBLE_ARRAY)
-                value = descriptor_value.value
-                values[key] = [] if value is None else list(value)
+                # "None" (optional and unset): declared untyped, given as a list when used.
+                value = self.declare_parameter(name, None, _DYNAMIC).value
+                values[key] = (
+                    []
+                    if value is None
+                    else (value if isinstance(value, (bool, int, float, str)) else list(value))
+                )
             else:
-                value = self.declare_parameter(name, default).value
-                values[key] = list(value) if not isinstance(value, (bool, int, float, str)) else value
+                value = self.declare_parameter(name, default, _DYNAMIC).value
+                values[key] = (
+                    list(value) if not isinstance(value, (bool, int, float, str)) else value
+                )
         return values
 
     # -- inputs -----------------------------------------------------------------------------
 
-    def add_input(self, topic: str, msg_type: type, needed_step: Callable[[int], int] | None = None) -> None:
+    def add_input(
+        self, topic: str, msg_type: type, needed_step: Callable[[int], int] | None = None
+    ) -> None:
         """Subscribe to `topic`; `needed_step(k)` is the step of it that tick k uses (default k)."""
         spec = InputSpec(topic, msg_type, needed_step or (lambda k: k))
         self._inputs.append(spec)
         self._buffers[topic] = {}
-        self.create_subscription(msg_type, topic, lambda m, t=topic: self._on_message(t, m), STEP_QOS)
+        self.create_subscription(
+            msg_type, topic, functools.partial(self._on_message, topic), STEP_QOS
+        )
 
     def _on_message(self, topic: str, message: Any) -> None:
         self._buffers[topic][int(message.step)] = message
@@ -174,10 +192,21 @@ class LockstepNode(Node, ABC):
         self.get_logger().error(self.failure)
         self.done = True
 
-    def publish(self, publisher: Any, message: Any, step: int, values: dict[str, Any]) -> None:
-        """Fill `message` from `values`, stamp it with the sim time of `step`, publish."""
+    def publish(
+        self,
+        publisher: Any,
+        message: Any,
+        step: int,
+        values: dict[str, Any],
+        stamp_time_s: float | None = None,
+    ) -> None:
+        """Fill `message` from `values`, stamp it (sim time of `step` by default), publish."""
         fill_message(message, values)
-        message.header.stamp = stamp_from_step(step, self.plant_rate_hz, self.initial_time_s)
+        if stamp_time_s is None:
+            message.header.stamp = stamp_from_step(step, self.plant_rate_hz, self.initial_time_s)
+        else:
+            ns = round(float(stamp_time_s) * 1e9)
+            message.header.stamp = Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
         message.header.frame_id = "eci"
         message.step = step
         publisher.publish(message)

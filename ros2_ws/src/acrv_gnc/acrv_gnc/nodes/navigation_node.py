@@ -17,14 +17,13 @@ from acrv_gnc.topics import NAV_STATE, PLANT_STATE
 class NavigationNode(LockstepNode):
     def __init__(self) -> None:
         super().__init__("navigation")
-        seed = int(self.declare_parameter("seed", 0).value)
-        self.task = NavigationTask(self.section_config("navigation", NavigationConfig), seed)
+        self.task = NavigationTask(self.section_config("navigation", NavigationConfig))
         self.add_input(PLANT_STATE, VehicleState)
         self.publisher = self.create_publisher(NavState, NAV_STATE, STEP_QOS)
 
     def compute(self, step: int, inputs: dict[str, Any]) -> None:
         nav = self.task.tick(message_arrays(inputs[PLANT_STATE]))
-        self.publish(self.publisher, NavState(), step, nav)
+        self.publish(self.publisher, NavState(), step, nav, stamp_time_s=nav["time_s"])
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -55,7 +55,9 @@ class PlantNode(Node):
         self.control_period_steps = rates.control_period_steps
         self.command_period_steps = rates.period_steps(rates.modulator_hz, "modulator_hz")
         self.end_altitude_m = float(self.scenario["termination"]["altitude_m"])
-        self.max_steps = round(float(self.scenario["termination"]["max_time_s"]) * self.plant_rate_hz)
+        self.max_steps = round(
+            float(self.scenario["termination"]["max_time_s"]) * self.plant_rate_hz
+        )
         self.state_pub = self.create_publisher(VehicleState, PLANT_STATE, STEP_QOS)
         self.clock_pub = self.create_publisher(ClockMsg, CLOCK, CLOCK_PUBLISH_QOS)
         self.commands: dict[int, Any] = {}
@@ -67,7 +69,9 @@ class PlantNode(Node):
         self.commands[int(message.step)] = message
 
     def graph_complete(self) -> bool:
-        names = {name for name, namespace in self.get_node_names_and_namespaces() if namespace == "/acrv"}
+        names = {
+            name for name, namespace in self.get_node_names_and_namespaces() if namespace == "/acrv"
+        }
         return set(self.wait_for_nodes) <= names and self.count_publishers(RCS_COMMAND) > 0
 
     def publish_state(self) -> float:
@@ -101,7 +105,9 @@ def fly(node: PlantNode, executor: SingleThreadedExecutor, stop: dict[str, bool]
         if stop["requested"]:
             return 130
         seen = sorted(n for n, ns in node.get_node_names_and_namespaces() if ns == "/acrv")
-        log.error(f"graph incomplete after {node.startup_timeout_s:.0f} s: waiting for {node.wait_for_nodes}, saw {seen}")
+        log.error(
+            f"graph incomplete after {node.startup_timeout_s:.0f} s: waiting for {node.wait_for_nodes}, saw {seen}"
+        )
         return EXIT_TIMEOUT
     log.info("graph complete; flying")
     wall_start = time.monotonic()
@@ -121,7 +127,9 @@ def fly(node: PlantNode, executor: SingleThreadedExecutor, stop: dict[str, bool]
                 return EXIT_TIMEOUT
             node.thruster_on = np.asarray(node.commands.pop(k).thruster_on, dtype=bool)
         if finished:
-            log.info(f"end condition at step {k} (t = {node.core.time_s:.2f} s, h = {altitude_m:.1f} m)")
+            log.info(
+                f"end condition at step {k} (t = {node.core.time_s:.2f} s, h = {altitude_m:.1f} m)"
+            )
             return 0
         if stop["requested"]:
             return 130
@@ -134,7 +142,9 @@ def fly(node: PlantNode, executor: SingleThreadedExecutor, stop: dict[str, bool]
 
 
 def main(argv: list[str] | None = None) -> int:
-    rclpy.init(args=argv if argv is not None else sys.argv, signal_handler_options=SignalHandlerOptions.NO)
+    rclpy.init(
+        args=argv if argv is not None else sys.argv, signal_handler_options=SignalHandlerOptions.NO
+    )
     stop = {"requested": False}
 
     def request_stop(signum: int, _frame: object) -> None:

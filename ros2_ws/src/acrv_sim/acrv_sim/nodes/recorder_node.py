@@ -9,6 +9,7 @@ altitude, speed) goes to stdout as JSON lines once per simulated second for the 
 
 from __future__ import annotations
 
+import functools
 import json
 import signal
 import struct
@@ -25,8 +26,8 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rclpy.serialization import deserialize_message
 from rclpy.signals import SignalHandlerOptions
 
-from acrv_gnc.nodes.lockstep import STEP_QOS
 from acrv_gnc.nodes.conversions import message_class_for
+from acrv_gnc.nodes.lockstep import STEP_QOS
 from acrv_gnc.topics import CLOCK, PLANT_STATE, TOPIC_TYPES
 from acrv_sim.bag import BagWriter, TopicSpec, bag_qos
 
@@ -76,7 +77,7 @@ class Recorder(Node):
             self.create_subscription(
                 message_class_for(msgtype),
                 topic,
-                lambda raw, t=topic: self._on_raw(t, raw),
+                functools.partial(self._on_raw, topic),
                 qos,
                 raw=True,
             )
@@ -110,7 +111,9 @@ class Recorder(Node):
 
 
 def main(argv: list[str] | None = None) -> int:
-    rclpy.init(args=argv if argv is not None else sys.argv, signal_handler_options=SignalHandlerOptions.NO)
+    rclpy.init(
+        args=argv if argv is not None else sys.argv, signal_handler_options=SignalHandlerOptions.NO
+    )
     stop_requested = {"at": None}
 
     def request_stop(signum: int, _frame: object) -> None:
@@ -145,4 +148,3 @@ def main(argv: list[str] | None = None) -> int:
 
 if __name__ == "__main__":
     sys.exit(main())
-

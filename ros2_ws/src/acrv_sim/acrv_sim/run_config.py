@@ -1,0 +1,264 @@
+"""The configuration of a run: the plant scenario plus the flight-software parameters.
+
+A run configuration file is a scenario YAML (`acrv_sim.scenario`) with an optional
+`flight_software:` section, one sub-section per core (`navigation`, `guidance`, `itae`,
+`reference`, `attitude_controller`, `modulator`) holding that core's parameters. Defaults come from
+`config/nominal_entry.yaml` and `config/flight_software.yaml`; `--set key=value` overrides one
+setting (`vehicle.mass_kg=5900`, `flight_software.attitude_controller.epsilon=0.001`).
+
+Values the two halves share have one source, the scenario: the rates (`rates.*`) set every
+core's `rate_hz`; the seed sets the navigation error seed; the target is the guidance target.
+Everything is validated before any process starts, and errors name the key and the value.
+"""
+
+from __future__ import annotations
+
+import copy
+import dataclasses
+import hashlib
+import json
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+
+from acrv_gnc.attitude_control import AttitudeControlConfig
+from acrv_gnc.flight_software import FlightSoftwareConfig, Rates
+from acrv_gnc.guidance import GuidanceConfig
+from acrv_gnc.itae_filter import ItaeFilterConfig
+from acrv_gnc.modulator import ModulatorConfig
+from acrv_gnc.navigation import NavigationConfig
+from acrv_gnc.params import (
+    ParameterError,
+    config_from_params,
+    config_to_params,
+    flatten_params,
+    nest_params,
+)
+from acrv_gnc.reference import ReferenceConfig
+from acrv_sim.scenario import DEFAULT_SCENARIO_PATH, ScenarioError, parse_overrides, resolve
+
+CONFIG_DIR = DEFAULT_SCENARIO_PATH.parent
+DEFAULT_FLIGHT_SOFTWARE_PATH = CONFIG_DIR / "flight_software.yaml"
+
+#: flight-software section -> (core config class, scenario rate that sets its rate_hz)
+SECTIONS: dict[str, tuple[type, str | None]] = {
+    "navigation": (NavigationConfig, None),
+    "guidance": (GuidanceConfig, None),
+    "itae": (ItaeFilterConfig, "attitude_hz"),
+    "reference": (ReferenceConfig, "reference_hz"),
+    "attitude_controller": (AttitudeControlConfig, "attitude_hz"),
+    "modulator": (ModulatorConfig, "modulator_hz"),
+}
+#: ROS node -> the flight-software sections it reads
+NODE_SECTIONS: dict[str, tuple[str, ...]] = {
+    "navigation": ("navigation",),
+    "guidance": ("guidance", "itae"),
+    "reference": ("reference",),
+    "attitude_controller": ("attitude_controller",),
+    "modulator": ("modulator",),
+}
+
+
+class ConfigError(ValueError):
+    """The run configuration is invalid; the message names the key and the value."""
+
+
+@dataclass(frozen=True)
+class RunConfig:
+    """A resolved, validated run configuration."""
+
+    scenario: dict[str, Any]
+    flight_software: dict[str, dict[str, Any]]  # section -> flat params (complete)
+
+    @property
+    def seed(self) -> int:
+        return int(self.scenario["seed"])
+
+    @property
+    def rates(self) -> Rates:
+        return Rates(**self.scenario["rates"])
+
+    def fsw_config(self) -> FlightSoftwareConfig:
+        sections = {
+            name: config_from_params(cls, self.flight_software[name])
+            for name, (cls, _) in SECTIONS.items()
+        }
+        target = self.scenario["target"]
+        return FlightSoftwareConfig(
+            rates=self.rates,
+            target_latitude_rad=float(np.radians(target["latitude_deg"])),
+            target_longitude_rad=float(np.radians(target["longitude_deg"])),
+            seed=self.seed,
+            **sections,
+        )
+
+    def document(self) -> dict[str, Any]:
+        """The full configuration as one YAML-able document (what config.yaml holds)."""
+        doc = copy.deepcopy(self.scenario)
+        doc["flight_software"] = {k: nest_params(v) for k, v in self.flight_software.items()}
+        return doc
+
+    def to_yaml(self) -> str:
+        return yaml.safe_dump(self.document(), sort_keys=True, default_flow_style=None)
+
+    def hash(self) -> str:
+        canonical = json.dumps(self.document(), sort_keys=True, separators=(",", ":"))
+        return hashlib.sha256(canonical.encode()).hexdigest()
+
+
+def _read_yaml(path: Path, what: str) -> dict[str, Any]:
+    try:
+        with open(path, encoding="utf-8") as stream:
+            document = yaml.safe_load(stream) or {}
+    except FileNotFoundError as error:
+        msg = f"{what} {path} not found"
+        raise ConfigError(msg) from error
+    except yaml.YAMLError as error:
+        msg = f"{what} {path} is not valid YAML: {error}"
+        raise ConfigError(msg) from error
+    if not isinstance(document, dict):
+        msg = f"{what} {path}: expected a mapping at the top level, got {type(document).__name__}"
+        raise ConfigError(msg)
+    return document
+
+
+def _guidance_target_params(scenario: dict[str, Any]) -> dict[str, Any]:
+    names = {f.name for f in dataclasses.fields(GuidanceConfig) if f.init}
+    target = scenario["target"]
+    if {"target_latitude_deg", "target_longitude_deg"} <= names:
+        return {
+            "target_latitude_deg": float(target["latitude_deg"]),
+            "target_longitude_deg": float(target["longitude_deg"]),
+        }
+    return {
+        "target_latitude_rad": float(np.radians(target["latitude_deg"])),
+        "target_longitude_rad": float(np.radians(target["longitude_deg"])),
+    }
+
+
+def resolve_run_config(
+    document: dict[str, Any] | None = None,
+    overrides: list[str] | None = None,
+    seed: int | None = None,
+) -> RunConfig:
+    """Defaults <- document <- overrides <- seed, validated (raises ConfigError)."""
+    base = _read_yaml(DEFAULT_SCENARIO_PATH, "default scenario")
+    fsw_doc = _read_yaml(DEFAULT_FLIGHT_SOFTWARE_PATH, "default flight-software parameters")
+    fsw_doc = fsw_doc.get("flight_software", fsw_doc)
+    user = copy.deepcopy(document or {})
+    user_fsw = user.pop("flight_software", None) or {}
+    if not isinstance(user_fsw, dict):
+        msg = f"flight_software: expected a mapping of sections {sorted(SECTIONS)}"
+        raise ConfigError(msg)
+    try:
+        pairs = parse_overrides(list(overrides or []))
+    except ScenarioError as error:
+        raise ConfigError(str(error)) from error
+    scenario_overrides = {k: v for k, v in pairs.items() if not k.startswith("flight_software.")}
+    fsw_overrides = {
+        k.removeprefix("flight_software."): v
+        for k, v in pairs.items()
+        if k.startswith("flight_software.")
+    }
+    if seed is not None:
+        scenario_overrides["seed"] = str(int(seed))
+    merged = _deep_merge(base, user)
+    try:
+        scenario = resolve(merged, scenario_overrides)
+    except ScenarioError as error:
+        raise ConfigError(str(error)) from error
+
+    flat: dict[str, dict[str, Any]] = {name: {} for name in SECTIONS}
+    for source, label in ((fsw_doc, "defaults"), (user_fsw, "flight_software")):
+        for section, values in source.items():
+            if section not in SECTIONS:
+                msg = f"flight_software.{section}: unknown section; allowed: {sorted(SECTIONS)}"
+                raise ConfigError(msg)
+            if not isinstance(values, dict):
+                msg = f"flight_software.{section} ({label}): expected a mapping of parameters"
+                raise ConfigError(msg)
+            flat[section].update(flatten_params(values))
+    for dotted, text in fsw_overrides.items():
+        section, _, key = dotted.partition(".")
+        if section not in SECTIONS or not key:
+            msg = f"--set flight_software.{dotted}: expected flight_software.<section>.<parameter>, sections {sorted(SECTIONS)}"
+            raise ConfigError(msg)
+        flat[section][key] = yaml.safe_load(text)
+
+    rates = scenario["rates"]
+    for section, (_, rate_key) in SECTIONS.items():
+        if rate_key is not None:
+            flat[section]["rate_hz"] = float(rates[rate_key])
+    flat["navigation"]["seed"] = int(scenario["seed"])
+    flat["guidance"].update(_guidance_target_params(scenario))
+
+    complete: dict[str, dict[str, Any]] = {}
+    for section, (cls, _) in SECTIONS.items():
+        try:
+            config = config_from_params(cls, flat[section])
+        except (ParameterError, ValueError, TypeError) as error:
+            msg = f"flight_software.{section}: {error}"
+            raise ConfigError(msg) from error
+        complete[section] = config_to_params(config)
+    try:
+        Rates(**rates).control_period_steps  # noqa: B018 (validates the rate ratios)
+    except ValueError as error:
+        raise ConfigError(str(error)) from error
+    return RunConfig(scenario=scenario, flight_software=complete)
+
+
+def load_run_config(
+    path: Path | None = None, overrides: list[str] | None = None, seed: int | None = None
+) -> RunConfig:
+    """Load a run configuration file (default: the nominal entry) and resolve it."""
+    document = _read_yaml(path, "configuration file") if path is not None else {}
+    return resolve_run_config(document, overrides, seed)
+
+
+def _deep_merge(base: dict[str, Any], update: dict[str, Any]) -> dict[str, Any]:
+    out = copy.deepcopy(base)
+    for key, value in update.items():
+        if isinstance(value, dict) and isinstance(out.get(key), dict):
+            out[key] = _deep_merge(out[key], value)
+        else:
+            out[key] = copy.deepcopy(value)
+    return out
+
+
+def ros_parameters(
+    config: RunConfig,
+    *,
+    scenario_file: Path,
+    bag_path: Path,
+    realtime_factor: float = 0.0,
+    input_timeout_s: float = 10.0,
+) -> dict[str, Any]:
+    """The ROS 2 parameter file of a run (`--params-file`; `ros2 launch` takes it too)."""
+    rates = config_to_params(config.rates)
+    common = {
+        "use_sim_time": True,
+        "rates": rates,
+        "initial_time_s": float(config.scenario["initial"]["time_s"]),
+        "input_timeout_s": float(input_timeout_s),
+    }
+    params: dict[str, Any] = {
+        "/acrv/plant": {
+            "ros__parameters": {
+                "use_sim_time": True,
+                "scenario_file": str(scenario_file),
+                "realtime_factor": float(realtime_factor),
+                "input_timeout_s": float(input_timeout_s),
+            }
+        },
+        "/acrv/recorder": {"ros__parameters": {"bag_path": str(bag_path)}},
+    }
+    for node, sections in NODE_SECTIONS.items():
+        node_params = dict(common)
+        for section in sections:
+            values = {k: v for k, v in config.flight_software[section].items() if v != []}
+            node_params[section] = nest_params(values)
+        params[f"/acrv/{node}"] = {"ros__parameters": node_params}
+    return params

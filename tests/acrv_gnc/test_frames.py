@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+
 from acrv_gnc import frames
 from acrv_gnc.constants import (
     EARTH_EQUATORIAL_RADIUS_M,

@@ -10,6 +10,7 @@ import math
 
 import numpy as np
 import pytest
+
 from acrv_sim.models import atmosphere
 
 # Published U.S. Standard Atmosphere 1976 (NOAA-S/T 76-1562): layer bases of the lower

@@ -13,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+
 from acrv_gnc import frames
 from acrv_gnc.quaternion import dcm_from_quaternion, quaternion_from_dcm
 from acrv_sim.plant import PlantCore

@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+
 from acrv_gnc import frames
 from acrv_gnc.constants import EARTH_EQUATORIAL_RADIUS_M, EARTH_GM_M3_S2, EARTH_J2
 from acrv_gnc.quaternion import dcm_from_quaternion
-
 from acrv_sim.models import aerodynamics, atmosphere, gravity, kernel, rcs, rigid_body
 from acrv_sim.plant import VEHICLE_STATE_FIELDS, PlantCore
 from acrv_sim.scenario import resolve
@@ -84,8 +84,12 @@ def test_j2_gravity_closed_form_pole_and_equator() -> None:
     r_eq, r_pole = 7.0e6, 6.9e6
     g = gravity.gravity_acceleration_eci(np.array([[r_eq, 0.0, 0.0], [0.0, 0.0, r_pole]]))
     mu, ae = EARTH_GM_M3_S2, EARTH_EQUATORIAL_RADIUS_M
-    assert g[0, 0] == pytest.approx(-mu / r_eq**2 * (1 + 1.5 * EARTH_J2 * (ae / r_eq) ** 2), rel=1e-14)
-    assert g[1, 2] == pytest.approx(-mu / r_pole**2 * (1 - 3.0 * EARTH_J2 * (ae / r_pole) ** 2), rel=1e-14)
+    assert g[0, 0] == pytest.approx(
+        -mu / r_eq**2 * (1 + 1.5 * EARTH_J2 * (ae / r_eq) ** 2), rel=1e-14
+    )
+    assert g[1, 2] == pytest.approx(
+        -mu / r_pole**2 * (1 - 3.0 * EARTH_J2 * (ae / r_pole) ** 2), rel=1e-14
+    )
     np.testing.assert_allclose(g[0, 1:], 0.0)
     np.testing.assert_allclose(g[1, :2], 0.0)
     # Gradient of the potential (central differences) at a random point.
@@ -155,13 +159,19 @@ def test_kernel_derivative_matches_numpy_models() -> None:
     torque = aero.moment_body + rcs.thrust_torque_body(on[0])
     J = np.asarray(s["vehicle"]["inertia_kg_m2"])
     np.testing.assert_allclose(aux[0, kernel.A_ALTITUDE], alt, atol=1e-6)
-    np.testing.assert_allclose(aux[0, kernel.A_FORCE:kernel.A_FORCE + 3], aero.force_body, rtol=1e-9)
-    np.testing.assert_allclose(aux[0, kernel.A_TORQUE:kernel.A_TORQUE + 3], aero.moment_body, rtol=1e-9)
+    np.testing.assert_allclose(
+        aux[0, kernel.A_FORCE : kernel.A_FORCE + 3], aero.force_body, rtol=1e-9
+    )
+    np.testing.assert_allclose(
+        aux[0, kernel.A_TORQUE : kernel.A_TORQUE + 3], aero.moment_body, rtol=1e-9
+    )
     accel = rigid_body.translational_acceleration(gravity.gravity_acceleration_eci(r), q,
                                                   aero.force_body, m)  # fmt: skip
     np.testing.assert_allclose(dy[0, 3:6], accel, rtol=1e-9)
     np.testing.assert_allclose(dy[0, 6:10], rigid_body.attitude_rate(q, w), rtol=1e-12)
-    np.testing.assert_allclose(dy[0, 10:13], rigid_body.angular_acceleration(J, w, torque), rtol=1e-9)
+    np.testing.assert_allclose(
+        dy[0, 10:13], rigid_body.angular_acceleration(J, w, torque), rtol=1e-9
+    )
     assert dy[0, 13] == pytest.approx(-rcs.mass_flow_kg_s(on[0]))
     speed = np.linalg.norm(v_air)
     assert dy[0, 14] == pytest.approx(1.7415e-4 * np.sqrt(rho / 5.4) * speed**3, rel=1e-9)

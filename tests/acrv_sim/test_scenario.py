@@ -28,7 +28,9 @@ def test_nominal_file_loads_with_entry_interface_and_target() -> None:
 
 def test_overrides_merge_and_hash_changes() -> None:
     base = load_scenario()
-    s = load_scenario(overrides=parse_overrides(["vehicle.mass_kg=5900", "vehicle.aero.model=constant"]))
+    s = load_scenario(
+        overrides=parse_overrides(["vehicle.mass_kg=5900", "vehicle.aero.model=constant"])
+    )
     assert s["vehicle"]["mass_kg"] == 5900.0 and s["vehicle"]["aero"]["model"] == "constant"
     assert s["vehicle"]["inertia_kg_m2"] == base["vehicle"]["inertia_kg_m2"]  # deep merge
     assert scenario_hash(s) != scenario_hash(base)

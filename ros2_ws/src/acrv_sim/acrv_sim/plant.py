@@ -17,11 +17,11 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
 from acrv_gnc import frames
 from acrv_gnc.constants import STANDARD_GRAVITY_M_S2
 from acrv_gnc.quaternion import dcm_from_quaternion, quaternion_from_dcm
-from numpy.typing import ArrayLike, NDArray
-
 from acrv_sim.models import kernel, rcs
 from acrv_sim.models.aerodynamics import newtonian_table
 from acrv_sim.models.atmosphere import DensityPerturbation, us76_table

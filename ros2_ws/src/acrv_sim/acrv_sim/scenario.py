@@ -20,6 +20,7 @@ from pathlib import Path
 from typing import Any
 
 import yaml
+
 from acrv_gnc.constants import (
     HEAT_SHIELD_RADIUS_M,
     INERTIA_NOMINAL_KG_M2,
@@ -28,7 +29,6 @@ from acrv_gnc.constants import (
     VEHICLE_MASS_KG,
     VEHICLE_REFERENCE_AREA_M2,
 )
-
 from acrv_sim.models.aerodynamics import DEFAULT_X_CG_FROM_VERTEX_M, DEFAULT_Z_CG_M
 
 DEFAULT_SCENARIO_PATH = Path(__file__).resolve().parents[1] / "config" / "nominal_entry.yaml"

@@ -35,6 +35,8 @@ from pathlib import Path
 from typing import NamedTuple
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
 from acrv_gnc.constants import (
     AFT_CONE_HALF_ANGLE_RAD,
     HEAT_SHIELD_RADIUS_M,
@@ -43,7 +45,6 @@ from acrv_gnc.constants import (
     VEHICLE_DIAMETER_M,
     VEHICLE_REFERENCE_AREA_M2,
 )
-from numpy.typing import ArrayLike, NDArray
 
 FloatArray = NDArray[np.float64]
 

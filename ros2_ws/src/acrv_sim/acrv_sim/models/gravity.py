@@ -9,8 +9,9 @@ the Earth's rotation axis, so no Earth rotation angle is needed.
 from __future__ import annotations
 
 import numpy as np
-from acrv_gnc.constants import EARTH_EQUATORIAL_RADIUS_M, EARTH_GM_M3_S2, EARTH_J2
 from numpy.typing import ArrayLike, NDArray
+
+from acrv_gnc.constants import EARTH_EQUATORIAL_RADIUS_M, EARTH_GM_M3_S2, EARTH_J2
 
 
 def gravity_acceleration_eci(

@@ -6,8 +6,8 @@ microseconds per step and a batch runs at memory speed. The same models as ``acr
 
 * gravity: point mass + J2 in ECI (``models.gravity``),
 * atmosphere: US76 table or exponential, per-vehicle multiplicative profile, co-rotating,
-  constant local-NED wind (``models.atmosphere``); altitude is the exact WGS-84 height
-  (Bowring iteration, < 1 mm, same as ``acrv_gnc.frames.ecef_to_geodetic``),
+  constant local-NED wind (``models.atmosphere``); altitude is the WGS-84 height
+  (one Bowring iteration, < 5 nm below 200 km vs ``acrv_gnc.frames.ecef_to_geodetic``),
 * aerodynamics: Newtonian capsule table or constant CD/CL, damping moments
   (``models.aerodynamics``),
 * RCS thrust, torque and mass flow from an on-mask (``models.rcs``),
@@ -22,6 +22,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numba import njit, prange
+
 from acrv_gnc.constants import (
     EARTH_ECCENTRICITY_SQ,
     EARTH_EQUATORIAL_RADIUS_M,
@@ -32,7 +34,6 @@ from acrv_gnc.constants import (
     EARTH_SECOND_ECCENTRICITY_SQ,
     SUTTON_GRAVES_K,
 )
-from numba import njit, prange
 
 STATE_SIZE = 15
 AUX_SIZE = 16
@@ -78,15 +79,16 @@ _SG = SUTTON_GRAVES_K
 
 @njit(cache=True, inline="always")
 def geodetic_altitude(x: float, y: float, z: float) -> float:
-    """WGS-84 ellipsoidal height [m]; rotation about Z does not change it, so ECI works."""
+    """WGS-84 ellipsoidal height [m]; rotation about Z does not change it, so ECI works.
+
+    One Bowring iteration from the parametric latitude: within 5 nm of the exact height from
+    -100 m to 200 km altitude at all latitudes (checked against acrv_gnc.frames, 3 iterations).
+    """
     p = math.sqrt(x * x + y * y)
     beta = math.atan2(_A * z, _B * p)
-    lat = beta
-    for _ in range(3):
-        sb = math.sin(beta)
-        cb = math.cos(beta)
-        lat = math.atan2(z + _EP2 * _B * sb * sb * sb, p - _E2 * _A * cb * cb * cb)
-        beta = math.atan2(math.sqrt(1.0 - _E2) * math.sin(lat), math.cos(lat))
+    sb = math.sin(beta)
+    cb = math.cos(beta)
+    lat = math.atan2(z + _EP2 * _B * sb * sb * sb, p - _E2 * _A * cb * cb * cb)
     sl = math.sin(lat)
     n = _A / math.sqrt(1.0 - _E2 * sl * sl)
     return p * math.cos(lat) + z * sl - _A * _A / n
@@ -288,18 +290,19 @@ def derivative(
 @njit(cache=True, inline="always")
 def _rk4_one(
     n, state, params, on, dt, aero_table, aero_step, atm_table, atm_start, atm_step,
-    pert, pert_start, pert_step, wind_ned, thr_force, thr_torque, thr_mdot,
+    pert, pert_start, pert_step, wind_ned, thr_force, thr_torque, thr_mdot, scratch,
 ):  # fmt: skip
     y = state[n]
     p = params[n]
     o = on[n]
     pf = pert[n]
-    k1 = np.empty(STATE_SIZE)
-    k2 = np.empty(STATE_SIZE)
-    k3 = np.empty(STATE_SIZE)
-    k4 = np.empty(STATE_SIZE)
-    yt = np.empty(STATE_SIZE)
-    aux = np.empty(AUX_SIZE)
+    work = scratch[n]  # (6, AUX_SIZE) preallocated: no heap allocation per step
+    k1 = work[0]
+    k2 = work[1]
+    k3 = work[2]
+    k4 = work[3]
+    yt = work[4]
+    aux = work[5]
     derivative(y, p, o, k1, aux, aero_table, aero_step, atm_table, atm_start, atm_step,
                pf, pert_start, pert_step, wind_ned, thr_force, thr_torque, thr_mdot)  # fmt: skip
     for i in range(STATE_SIZE):
@@ -327,11 +330,12 @@ def rk4_steps_serial(
     pert, pert_start, pert_step, wind_ned, thr_force, thr_torque, thr_mdot,
 ):  # fmt: skip
     """Advance every vehicle n_steps RK4 steps of dt seconds in place (thrusters held)."""
+    scratch = np.empty((state.shape[0], 6, AUX_SIZE))
     for n in range(state.shape[0]):
         for _ in range(n_steps):
             _rk4_one(n, state, params, on, dt, aero_table, aero_step, atm_table, atm_start,
                      atm_step, pert, pert_start, pert_step, wind_ned, thr_force, thr_torque,
-                     thr_mdot)  # fmt: skip
+                     thr_mdot, scratch)  # fmt: skip
 
 
 @njit(cache=True, parallel=True)
@@ -340,11 +344,12 @@ def rk4_steps_parallel(
     pert, pert_start, pert_step, wind_ned, thr_force, thr_torque, thr_mdot,
 ):  # fmt: skip
     """As :func:`rk4_steps_serial`, vehicles spread over threads (bit-identical per vehicle)."""
+    scratch = np.empty((state.shape[0], 6, AUX_SIZE))
     for n in prange(state.shape[0]):
         for _ in range(n_steps):
             _rk4_one(n, state, params, on, dt, aero_table, aero_step, atm_table, atm_start,
                      atm_step, pert, pert_start, pert_step, wind_ned, thr_force, thr_torque,
-                     thr_mdot)  # fmt: skip
+                     thr_mdot, scratch)  # fmt: skip
 
 
 @njit(cache=True)

@@ -18,8 +18,9 @@ Isp = 225 s (hydrazine monopropellant, DESIGN.md section 5: 220-230 s).
 from __future__ import annotations
 
 import numpy as np
-from acrv_gnc.constants import RCS_AXIS_TORQUE_N_M, RCS_ISP_S, STANDARD_GRAVITY_M_S2
 from numpy.typing import ArrayLike, NDArray
+
+from acrv_gnc.constants import RCS_AXIS_TORQUE_N_M, RCS_ISP_S, STANDARD_GRAVITY_M_S2
 
 FloatArray = NDArray[np.float64]
 

@@ -9,9 +9,10 @@
 from __future__ import annotations
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
 from acrv_gnc.constants import INERTIA_NOMINAL_KG_M2
 from acrv_gnc.quaternion import dcm_from_quaternion, quaternion_derivative, skew
-from numpy.typing import ArrayLike, NDArray
 
 FloatArray = NDArray[np.float64]
 

@@ -1,0 +1,365 @@
+"""Trajectory controller of the paper's Ref. 3: time-varying LQ (vertical plane) + VSS bank reversals.
+
+Inputs per call (1 Hz): time [s], ECI position [m] and inertial velocity [m/s] of the navigation
+solution, shape (3,) or (N, 3). Nothing else: no accelerometer. Outputs: commanded angle of
+attack (trim 160 deg), sideslip (0) and the raw bank angle sigma_raw, which the guidance node feeds
+through the ITAE filter F(s) (paper Eq. 46, :mod:`acrv_gnc.itae_filter`) at 50 Hz.
+
+Vertical plane (LQ). Scheduling variable: the energy E = |v_rel|^2/2 - mu/r
+(:func:`~acrv_gnc.guidance.geometry.specific_energy`). Energy decreases monotonically wherever
+drag acts and does not depend on how fast the vehicle got there, so a denser atmosphere or a
+higher L/D, which shift the time line by tens of seconds, do not desynchronise the reference;
+relative speed would also do but is not monotonic above ~80 km (gravity accelerates the capsule
+before drag builds up), and time is the least robust. With x = (h, V, gamma, s) (geodetic
+altitude, relative speed, flight-path angle, range to go) and the reference interpolated at the
+current energy,
+
+    cos(sigma) = cos(|sigma_ref|(E)) - K(E) (x - x_ref(E)),     K = R^-1 B' P  (lq.solve_riccati)
+
+saturated to [cos(max_bank), cos(min_bank)] = [0, cos 15 deg] by default: no lift-down, and at
+least sin 15 deg of the lift stays lateral so the reversal logic always has authority.
+
+Lateral plane (variable structure). Heading error dpsi = bearing to target - heading. Corridor
+
+    |dpsi| <= dpsi_max(V) = corridor_bias + corridor_gain (V / corridor_reference_speed)^2,
+
+narrowing as the vehicle slows. Bank sign s in {-1, +1} (positive: lift to the right):
+
+    dpsi >  dpsi_max  ->  s = +1,     dpsi < -dpsi_max  ->  s = -1,     else keep s,
+
+i.e. the lift is pointed toward the target whenever the heading error leaves the corridor;
+inside it the sign is held (the sign switch is the sliding surface; the corridor is its boundary
+layer, which bounds the reversal rate). Reversals are inhibited while the estimated load factor
+exceeds ``reversal_max_load_factor`` (the roll through wings-level adds lift, hence g, near the
+peak), below ``reversal_min_speed_m_s`` (final phase: a late reversal cannot be completed and only
+disturbs the range) and within ``reversal_min_interval_s`` of the previous one (the ITAE filter
+needs ~12 s to complete a reversal).
+
+Comparison with the Apollo lateral logic (Colossus): Apollo reverses when the cross-range angle
+(cross-range / Earth radius) leaves Y = K (V / VS)^2 + bias (K = LATSLOPE, VS = 25 766 ft/s), i.e.
+a quadratic-in-speed corridor exactly like dpsi_max(V) above, and inhibits reversals above about
+4 g. The differences: (1) our corridor is on the heading error, the paper's Ref. 3 feedback
+variable; the heading error times the range to go is the cross-range the vehicle would have at
+the target if it stopped turning, so the heading corridor is a *predicted* cross-range corridor
+(Apollo's is the current one and anticipates through the bias); (2) the bias here is an angle
+floor that keeps the reversal count small at low speed; (3) Apollo's final phase (V < 1000 ft/s
+... lateral switch at low speed) corresponds to reversal_min_speed_m_s.
+
+Onboard estimates (no accelerometer): the aerodynamic acceleration is the change of inertial
+velocity between guidance calls minus the onboard J2 gravity at both ends (trapezoid),
+a_aero ~= (v_k - v_k-1)/dt - (g(r_k) + g(r_k-1))/2; load factor n = |a_aero|/g0, drag acceleration
+= -a_aero . v_rel_hat. It lags by half a guidance period (0.5 s) and needs no density model, so it
+stays right under the +-20 % density dispersions. On the first call the estimate is 0.
+"""
+
+from __future__ import annotations
+
+import math
+import copy
+from dataclasses import asdict, dataclass, fields
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from acrv_gnc.constants import STANDARD_GRAVITY_M_S2
+from acrv_gnc.frames import flight_path_state, relative_velocity_eci
+from acrv_gnc.guidance.geometry import (
+    altitude_geodetic,
+    gravity_j2_eci,
+    specific_energy,
+    target_ecef,
+    target_relations,
+)
+from acrv_gnc.guidance.lq import solve_riccati
+from acrv_gnc.guidance.reference import ReferenceTrajectory
+
+FloatArray = NDArray[np.float64]
+
+_WEIGHT_FIELDS = (
+    "lq_altitude_scale_m",
+    "lq_speed_scale_m_s",
+    "lq_flight_path_scale_rad",
+    "lq_range_scale_m",
+    "lq_control_scale",
+    "lq_terminal_altitude_scale_m",
+    "lq_terminal_range_scale_m",
+)
+
+
+@dataclass(frozen=True)
+class GuidanceConfig:
+    """Configuration of the trajectory controller (SI units, radians).
+
+    LQ weights (Bryson's rule: weight = 1 / (largest acceptable deviation)^2):
+      lq_altitude_scale_m = 2000 m: altitude deviations of ~2 km are acceptable along the way;
+        tighter would make the loop chase the altitude the density dispersion moves anyway.
+      lq_speed_scale_m_s = 200 m/s: speed is almost fixed by the energy the schedule runs on, so a
+        loose weight keeps it from fighting the altitude term.
+      lq_flight_path_scale_rad = 0.5 deg: gamma is the fast state that the bank acts on (through
+        dgamma/dt = L u / V); weighting it damps the phugoid-like altitude oscillation.
+      lq_range_scale_m = 5 km: the mission requirement is range; 5 km tolerated mid-course.
+      lq_control_scale = 0.25: a cos(sigma) change of 0.25 (about 15 deg of bank around 60 deg)
+        is a normal correction; it keeps the command mostly inside its saturation.
+      lq_terminal_range_scale_m = 300 m, lq_terminal_altitude_scale_m = 1000 m: P(tf) = Qf; the
+        terminal range weight is what makes the loop steer the range to go at 7 km to zero.
+    Limits: min_bank_rad = 15 deg (|cos sigma| <= cos 15 deg keeps a lateral component),
+    max_bank_rad = 90 deg (no lift-down, cos sigma >= 0).
+    Corridor (see the module docstring): corridor_bias_rad, corridor_gain_rad,
+    corridor_reference_speed_m_s (VS), reversal_max_load_factor [g], reversal_min_speed_m_s,
+    reversal_min_interval_s. Target: geodetic latitude/longitude [rad]; None = the reference's.
+    """
+
+    guidance_rate_hz: float = 1.0
+    angle_of_attack_rad: float = math.radians(160.0)
+    sideslip_rad: float = 0.0
+    target_latitude_rad: float | None = None
+    target_longitude_rad: float | None = None
+    lq_altitude_scale_m: float = 2000.0
+    lq_speed_scale_m_s: float = 200.0
+    lq_flight_path_scale_rad: float = math.radians(0.5)
+    lq_range_scale_m: float = 5000.0
+    lq_control_scale: float = 0.25
+    lq_terminal_altitude_scale_m: float = 1000.0
+    lq_terminal_range_scale_m: float = 300.0
+    min_bank_rad: float = math.radians(15.0)
+    max_bank_rad: float = math.radians(90.0)
+    corridor_bias_rad: float = math.radians(1.0)
+    corridor_gain_rad: float = math.radians(5.0)
+    corridor_reference_speed_m_s: float = 7500.0
+    reversal_max_load_factor: float = 3.5
+    reversal_min_speed_m_s: float = 1200.0
+    reversal_min_interval_s: float = 15.0
+    riccati_substeps: int = 4
+
+    def __post_init__(self) -> None:
+        positive = (
+            "guidance_rate_hz",
+            *_WEIGHT_FIELDS,
+            "corridor_reference_speed_m_s",
+            "reversal_max_load_factor",
+        )
+        for key in positive:
+            value = getattr(self, key)
+            if not (math.isfinite(value) and value > 0.0):
+                raise ValueError(f"GuidanceConfig.{key} = {value!r}: must be finite and > 0")
+        for key in ("corridor_bias_rad", "corridor_gain_rad", "reversal_min_speed_m_s", "reversal_min_interval_s"):
+            value = getattr(self, key)
+            if not (math.isfinite(value) and value >= 0.0):
+                raise ValueError(f"GuidanceConfig.{key} = {value!r}: must be finite and >= 0")
+        if not 0.0 <= self.min_bank_rad < self.max_bank_rad <= math.pi:
+            raise ValueError(
+                f"GuidanceConfig: need 0 <= min_bank_rad < max_bank_rad <= pi, got "
+                f"{self.min_bank_rad!r}, {self.max_bank_rad!r}"
+            )
+        if self.corridor_bias_rad + self.corridor_gain_rad <= 0.0:
+            raise ValueError("GuidanceConfig: corridor_bias_rad + corridor_gain_rad must be > 0")
+        if (self.target_latitude_rad is None) != (self.target_longitude_rad is None):
+            raise ValueError("GuidanceConfig: give both target_latitude_rad and target_longitude_rad or neither")
+        if self.riccati_substeps < 1:
+            raise ValueError(f"GuidanceConfig.riccati_substeps must be >= 1, got {self.riccati_substeps}")
+
+    def lq_state_weights(self) -> FloatArray:
+        """Diagonal of Q for (h, V, gamma, s)."""
+        return 1.0 / np.array(
+            [self.lq_altitude_scale_m, self.lq_speed_scale_m_s, self.lq_flight_path_scale_rad, self.lq_range_scale_m]
+        ) ** 2
+
+    def lq_control_weight(self) -> float:
+        """R for u = cos(sigma)."""
+        return 1.0 / self.lq_control_scale**2
+
+    def lq_terminal_weights(self) -> FloatArray:
+        """Diagonal of Qf (speed and gamma unweighted at the end: only position matters)."""
+        return np.array(
+            [1.0 / self.lq_terminal_altitude_scale_m**2, 0.0, 0.0, 1.0 / self.lq_terminal_range_scale_m**2]
+        )
+
+    def weights_dict(self) -> dict[str, float]:
+        return {k: float(getattr(self, k)) for k in _WEIGHT_FIELDS}
+
+    def as_dict(self) -> dict[str, object]:
+        return asdict(self)
+
+
+@dataclass
+class GuidanceOutput:
+    """Per-vehicle outputs, shape (N,) (or () for a single (3,) input); angles [rad].
+
+    Command: angle_of_attack_rad, sideslip_rad, bank_angle_raw_rad (before F(s)).
+    Geometry: range_to_go_m, crossrange_m (target right of the ground-track plane > 0),
+    heading_error_rad (bearing to target - heading).
+    Logic: reversal_count, bank_sign (+1 lift right), reversal_inhibited, corridor_rad.
+    Diagnostics: energy_j_kg, cos_bank_reference, cos_bank_command (after saturation), lq_correction
+    (-K dx before saturation), state_error (N, 4) = x - x_ref(E), reference_time_s,
+    load_factor_estimate [g], drag_acceleration_estimate_m_s2, altitude_m, speed_relative_m_s,
+    flight_path_angle_rad, heading_rad.
+    """
+
+    angle_of_attack_rad: FloatArray
+    sideslip_rad: FloatArray
+    bank_angle_raw_rad: FloatArray
+    range_to_go_m: FloatArray
+    crossrange_m: FloatArray
+    heading_error_rad: FloatArray
+    reversal_count: NDArray[np.int64]
+    bank_sign: FloatArray
+    reversal_inhibited: NDArray[np.bool_]
+    corridor_rad: FloatArray
+    energy_j_kg: FloatArray
+    cos_bank_reference: FloatArray
+    cos_bank_command: FloatArray
+    lq_correction: FloatArray
+    state_error: FloatArray
+    reference_time_s: FloatArray
+    load_factor_estimate: FloatArray
+    drag_acceleration_estimate_m_s2: FloatArray
+    altitude_m: FloatArray
+    speed_relative_m_s: FloatArray
+    flight_path_angle_rad: FloatArray
+    heading_rad: FloatArray
+
+
+class GuidanceCore:
+    """Batch trajectory controller with explicit state (bank sign, reversal count, last sample).
+
+    ``step`` is called at the guidance rate; every array has the leading batch axis N.
+    """
+
+    def __init__(
+        self,
+        config: GuidanceConfig | None = None,
+        reference: ReferenceTrajectory | None = None,
+        batch_size: int = 1,
+    ) -> None:
+        if batch_size < 1:
+            raise ValueError(f"GuidanceCore.batch_size must be >= 1, got {batch_size}")
+        self.config = config if config is not None else GuidanceConfig()
+        self.reference = reference if reference is not None else ReferenceTrajectory.load()
+        self.batch_size = batch_size
+        c = self.config
+        if c.target_latitude_rad is not None and c.target_longitude_rad is not None:
+            lat, lon = c.target_latitude_rad, c.target_longitude_rad
+        else:
+            lat, lon = self.reference.target_latitude_rad, self.reference.target_longitude_rad
+        self.target_position_ecef = target_ecef(lat, lon)
+        stored = self.reference.gain_weights
+        if any(not math.isclose(stored.get(k, math.nan), v) for k, v in c.weights_dict().items()):
+            # Other weights than the data file's: redo the Riccati sweep on the stored A(t), B(t).
+            ref = self.reference
+            _, gains = solve_riccati(
+                ref.arrays["time_s"],
+                ref.arrays["lq_a"],
+                ref.arrays["lq_b"],
+                c.lq_state_weights(),
+                c.lq_control_weight(),
+                c.lq_terminal_weights(),
+                c.riccati_substeps,
+            )
+            self.reference = copy.copy(ref)  # shallow: set_gains rebinds, the shared data stays
+            self.reference.set_gains(gains)
+        self._u_min = math.cos(c.max_bank_rad)
+        self._u_max = math.cos(c.min_bank_rad)
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget the history (sign chosen toward the target on the next call)."""
+        n = self.batch_size
+        self._sign = np.zeros(n)
+        self._count = np.zeros(n, dtype=np.int64)
+        self._last_reversal_time = np.full(n, -np.inf)
+        self._prev_time: float | None = None
+        self._prev_r: FloatArray | None = None
+        self._prev_v: FloatArray | None = None
+
+    @property
+    def reversal_count(self) -> NDArray[np.int64]:
+        return self._count.copy()
+
+    def _aero_acceleration(self, time_s: float, r: FloatArray, v: FloatArray) -> FloatArray:
+        if self._prev_time is None or self._prev_r is None or self._prev_v is None or time_s <= self._prev_time:
+            return np.zeros_like(v)
+        dt = time_s - self._prev_time
+        gravity = 0.5 * (gravity_j2_eci(r) + gravity_j2_eci(self._prev_r))
+        return (v - self._prev_v) / dt - gravity
+
+    def step(self, time_s: float, position_eci: ArrayLike, velocity_eci: ArrayLike) -> GuidanceOutput:
+        """One guidance cycle at time_s [s] from the navigation position [m] / velocity [m/s] (ECI)."""
+        r_in = np.asarray(position_eci, dtype=float)
+        single = r_in.ndim == 1
+        r = np.atleast_2d(r_in)
+        v = np.atleast_2d(np.asarray(velocity_eci, dtype=float))
+        if r.shape != (self.batch_size, 3) or v.shape != (self.batch_size, 3):
+            raise ValueError(
+                f"GuidanceCore.step: position and velocity must be ({self.batch_size}, 3), "
+                f"got {r.shape} and {v.shape}"
+            )
+        c = self.config
+        t = float(time_s)
+
+        # Navigation-derived state.
+        speed, gamma, _ = flight_path_state(r, v)
+        altitude = altitude_geodetic(r)
+        range_to_go, crossrange, heading_error, heading = target_relations(t, r, v, self.target_position_ecef)
+        energy = specific_energy(r, v)
+
+        # Onboard aero acceleration (velocity differences minus gravity), load factor, drag.
+        a_aero = self._aero_acceleration(t, r, v)
+        load_factor = np.sqrt(np.einsum("ni,ni->n", a_aero, a_aero)) / STANDARD_GRAVITY_M_S2
+        v_rel = relative_velocity_eci(r, v)
+        drag = -np.einsum("ni,ni->n", a_aero, v_rel) / speed
+
+        # Vertical plane: energy-scheduled LQ on cos(sigma).
+        ref = self.reference.at_energy(energy)
+        x = np.stack([altitude, speed, gamma, range_to_go], axis=-1)
+        dx = x - ref.state
+        u_ref = np.cos(ref.bank_magnitude_rad)
+        correction = -np.einsum("ni,ni->n", ref.gains, dx)
+        u = np.clip(u_ref + correction, self._u_min, self._u_max)
+        bank_magnitude = np.arccos(u)
+
+        # Lateral plane: heading-error corridor with bank reversals.
+        corridor = c.corridor_bias_rad + c.corridor_gain_rad * (speed / c.corridor_reference_speed_m_s) ** 2
+        first = self._sign == 0.0
+        initial_sign = np.where(heading_error >= 0.0, 1.0, -1.0)
+        wanted = np.where(heading_error > corridor, 1.0, np.where(heading_error < -corridor, -1.0, self._sign))
+        inhibited = (
+            (load_factor > c.reversal_max_load_factor)
+            | (speed < c.reversal_min_speed_m_s)
+            | (t - self._last_reversal_time < c.reversal_min_interval_s)
+        )
+        reverse = ~first & (wanted != self._sign) & ~inhibited
+        sign = np.where(first, initial_sign, np.where(reverse, wanted, self._sign))
+        self._count = self._count + reverse.astype(np.int64)
+        self._last_reversal_time = np.where(reverse, t, self._last_reversal_time)
+        self._sign = sign
+        self._prev_time, self._prev_r, self._prev_v = t, r.copy(), v.copy()
+
+        n = self.batch_size
+        out = GuidanceOutput(
+            angle_of_attack_rad=np.full(n, c.angle_of_attack_rad),
+            sideslip_rad=np.full(n, c.sideslip_rad),
+            bank_angle_raw_rad=sign * bank_magnitude,
+            range_to_go_m=range_to_go,
+            crossrange_m=crossrange,
+            heading_error_rad=heading_error,
+            reversal_count=self._count.copy(),
+            bank_sign=sign.copy(),
+            reversal_inhibited=inhibited & (wanted != sign),
+            corridor_rad=corridor,
+            energy_j_kg=energy,
+            cos_bank_reference=u_ref,
+            cos_bank_command=u,
+            lq_correction=correction,
+            state_error=dx,
+            reference_time_s=ref.time_s,
+            load_factor_estimate=load_factor,
+            drag_acceleration_estimate_m_s2=drag,
+            altitude_m=altitude,
+            speed_relative_m_s=speed,
+            flight_path_angle_rad=gamma,
+            heading_rad=heading,
+        )
+        if single:
+            for f in fields(out):
+                setattr(out, f.name, getattr(out, f.name)[0])
+        return out

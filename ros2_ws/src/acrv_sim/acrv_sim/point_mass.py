@@ -36,6 +36,8 @@ from dataclasses import dataclass, field
 from typing import NamedTuple
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
 from acrv_gnc.constants import (
     HEAT_SHIELD_RADIUS_M,
     STANDARD_GRAVITY_M_S2,
@@ -51,8 +53,6 @@ from acrv_gnc.frames import (
     local_from_eci_matrix,
     relative_velocity_eci,
 )
-from numpy.typing import ArrayLike, NDArray
-
 from acrv_sim.models.aerodynamics import capsule_aero, lift_drag
 from acrv_sim.models.atmosphere import DensityPerturbation, us76
 from acrv_sim.models.gravity import gravity_acceleration_eci
@@ -60,6 +60,7 @@ from acrv_sim.models.gravity import gravity_acceleration_eci
 FloatArray = NDArray[np.float64]
 
 TRIM_ALPHA_DEG = 160.0
+TRIM_ALPHA_RAD = math.radians(TRIM_ALPHA_DEG)
 
 
 def trim_coefficients(alpha_rad: ArrayLike) -> tuple[FloatArray, FloatArray]:
@@ -69,7 +70,9 @@ def trim_coefficients(alpha_rad: ArrayLike) -> tuple[FloatArray, FloatArray]:
     """
     a = np.atleast_1d(np.asarray(alpha_rad, dtype=float))
     v_body = np.stack([np.cos(a), np.zeros_like(a), np.sin(a)], axis=-1)
-    aero = capsule_aero(v_body, np.full(a.shape, 2.0 / VEHICLE_REFERENCE_AREA_M2), np.zeros_like(v_body))
+    aero = capsule_aero(
+        v_body, np.full(a.shape, 2.0 / VEHICLE_REFERENCE_AREA_M2), np.zeros_like(v_body)
+    )
     lift, drag = lift_drag(aero.force_body, v_body)
     return lift.reshape(np.shape(alpha_rad)), drag.reshape(np.shape(alpha_rad))
 
@@ -85,7 +88,7 @@ class PointMassVehicle:
     mass_kg, reference_area_m2, nose_radius_m: vehicle data (paper / DESIGN.md section 5).
     """
 
-    trim_alpha_rad: ArrayLike = math.radians(TRIM_ALPHA_DEG)
+    trim_alpha_rad: ArrayLike = TRIM_ALPHA_RAD
     lift_to_drag_scale: ArrayLike = 1.0
     density_scale: ArrayLike = 1.0
     density_perturbation: DensityPerturbation | None = None
@@ -104,13 +107,18 @@ class PointMassVehicle:
             "reference_area_m2",
             "nose_radius_m",
         ):
-            value = np.broadcast_to(np.asarray(getattr(self, key), dtype=float), (batch_size,)).copy()
+            value = np.broadcast_to(
+                np.asarray(getattr(self, key), dtype=float), (batch_size,)
+            ).copy()
             if not np.all(np.isfinite(value)):
                 raise ValueError(f"PointMassVehicle.{key} must be finite, got {value}")
             if key != "trim_alpha_rad" and np.any(value <= 0.0):
                 raise ValueError(f"PointMassVehicle.{key} must be > 0, got {value}")
             out[key] = value
-        if self.density_perturbation is not None and self.density_perturbation.factors.shape[0] != batch_size:
+        if (
+            self.density_perturbation is not None
+            and self.density_perturbation.factors.shape[0] != batch_size
+        ):
             raise ValueError(
                 f"density_perturbation has {self.density_perturbation.factors.shape[0]} rows, "
                 f"batch size is {batch_size}"
@@ -264,7 +272,7 @@ def simulate(
     t = t0_s
     prev_out: PointMassOutputs | None = None
     prev_heat = None
-    steps = int(math.ceil((max_time_s - t0_s) / dt_s))
+    steps = math.ceil((max_time_s - t0_s) / dt_s)
     for _ in range(steps):
         bank = np.asarray(bank_law(t, r, v, prev_out), dtype=float)
         r_new, v_new, out = model.rk4_step(r, v, bank, dt_s)
@@ -504,7 +512,9 @@ def fly_guidance_cases(
     guidance core for N vehicles, filter_factory() the bank filter.
     """
     n = len(cases)
-    gamma = np.radians(entry["flight_path_angle_deg"] + np.array([c.flight_path_angle_delta_deg for c in cases]))
+    gamma = np.radians(
+        entry["flight_path_angle_deg"] + np.array([c.flight_path_angle_delta_deg for c in cases])
+    )
     speed = entry["speed_m_s"] + np.array([c.speed_delta_m_s for c in cases])
     r0, v0 = entry_state_eci(
         np.full(n, math.radians(entry["latitude_deg"])),
@@ -515,7 +525,9 @@ def fly_guidance_cases(
         np.full(n, math.radians(entry["heading_deg"])),
     )
     vehicle = PointMassVehicle(
-        trim_alpha_rad=np.radians(TRIM_ALPHA_DEG + np.array([c.trim_alpha_delta_deg for c in cases])),
+        trim_alpha_rad=np.radians(
+            TRIM_ALPHA_DEG + np.array([c.trim_alpha_delta_deg for c in cases])
+        ),
         lift_to_drag_scale=np.array([c.lift_to_drag_scale for c in cases]),
         density_scale=np.array([c.density_scale for c in cases]),
     )

@@ -43,17 +43,23 @@ from typing import Any
 
 import numpy as np
 import yaml
+from numpy.typing import NDArray
+from scipy.optimize import minimize
+
 from acrv_gnc.constants import EARTH_GM_M3_S2, EARTH_ROTATION_RATE_RAD_S
-from acrv_gnc.frames import eci_to_ecef, ecef_to_geodetic, flight_path_state
+from acrv_gnc.frames import ecef_to_geodetic, eci_to_ecef, flight_path_state
 from acrv_gnc.guidance.core import GuidanceConfig
 from acrv_gnc.guidance.geometry import specific_energy, target_ecef, target_relations
 from acrv_gnc.guidance.lq import solve_riccati
 from acrv_gnc.guidance.reference import DEFAULT_REFERENCE_PATH, FORMAT_VERSION
-from numpy.typing import NDArray
-from scipy.optimize import minimize
-
 from acrv_sim.models.atmosphere import us76
-from acrv_sim.point_mass import PointMassModel, PointMassVehicle, Trajectory, entry_state_eci, simulate
+from acrv_sim.point_mass import (
+    PointMassModel,
+    PointMassVehicle,
+    Trajectory,
+    entry_state_eci,
+    simulate,
+)
 
 FloatArray = NDArray[np.float64]
 
@@ -172,7 +178,9 @@ class DesignSettings:
         )
 
     def target_position_ecef(self) -> FloatArray:
-        return target_ecef(math.radians(self.target_latitude_deg), math.radians(self.target_longitude_deg))
+        return target_ecef(
+            math.radians(self.target_latitude_deg), math.radians(self.target_longitude_deg)
+        )
 
 
 def target_offset_from_entry(
@@ -223,7 +231,9 @@ class _Problem:
     @property
     def bounds(self) -> list[tuple[float, float]]:
         s = self.settings
-        return [(s.bank_min_deg, s.bank_max_deg)] * self.n_bank + [(20.0, s.max_time_s)] * s.reversal_count
+        return [(s.bank_min_deg, s.bank_max_deg)] * self.n_bank + [
+            (20.0, s.max_time_s)
+        ] * s.reversal_count
 
     def normalised_energy(self, r: FloatArray, v: FloatArray) -> FloatArray:
         e = specific_energy(r, v)
@@ -269,8 +279,12 @@ class _Problem:
         """Objective and constraint values for each row of params (M, n_p)."""
         tr = self.fly(params)
         tf = np.where(np.isfinite(tr.terminal_time_s), tr.terminal_time_s, self.settings.max_time_s)
-        rt = np.where(np.isfinite(tr.terminal_position_eci), tr.terminal_position_eci, tr.position_eci[-1])
-        vt = np.where(np.isfinite(tr.terminal_velocity_eci), tr.terminal_velocity_eci, tr.velocity_eci[-1])
+        rt = np.where(
+            np.isfinite(tr.terminal_position_eci), tr.terminal_position_eci, tr.position_eci[-1]
+        )
+        vt = np.where(
+            np.isfinite(tr.terminal_velocity_eci), tr.terminal_velocity_eci, tr.velocity_eci[-1]
+        )
         rng, _, dpsi, _ = target_relations(tf, rt, vt, self.target)
         return {
             "heat_load_mj_m2": tr.heat_load_j_m2 / 1e6,
@@ -342,12 +356,19 @@ class _Problem:
                 g[n + k + 1], g[n + k] = 1.0, -1.0
                 return g
 
-            out.append({"type": "ineq", "fun": fun_sep, "jac": jac_sep, "name": f"reversal_gap_{k}"})
+            out.append(
+                {"type": "ineq", "fun": fun_sep, "jac": jac_sep, "name": f"reversal_gap_{k}"}
+            )
         return out
 
 
 def _linearise(
-    settings: DesignSettings, vehicle: PointMassVehicle, states: FloatArray, u_ref: FloatArray, radius_offset: FloatArray, cos_dpsi: FloatArray
+    settings: DesignSettings,
+    vehicle: PointMassVehicle,
+    states: FloatArray,
+    u_ref: FloatArray,
+    radius_offset: FloatArray,
+    cos_dpsi: FloatArray,
 ) -> tuple[FloatArray, FloatArray]:
     """Jacobians A (K, 4, 4), B (K, 4) of the vertical-plane model at the reference samples.
 
@@ -431,17 +452,32 @@ def _history(problem: _Problem, x_opt: FloatArray) -> dict[str, FloatArray]:
 
 
 def lq_gains(
-    history: dict[str, FloatArray], config: GuidanceConfig, vehicle: PointMassVehicle, settings: DesignSettings
+    history: dict[str, FloatArray],
+    config: GuidanceConfig,
+    vehicle: PointMassVehicle,
+    settings: DesignSettings,
 ) -> tuple[FloatArray, FloatArray, FloatArray]:
     """(A, B, K) of the vertical-plane LQ along the reference (weights from the GuidanceConfig)."""
     states = np.column_stack(
-        [history["altitude_m"], history["speed_relative_m_s"], history["flight_path_angle_rad"], history["range_to_go_m"]]
+        [
+            history["altitude_m"],
+            history["speed_relative_m_s"],
+            history["flight_path_angle_rad"],
+            history["range_to_go_m"],
+        ]
     )
     u_ref = np.cos(history["bank_magnitude_rad"])
     radius_offset = history["radius_m"] - history["altitude_m"]
-    a, b = _linearise(settings, vehicle, states, u_ref, radius_offset, np.cos(history["heading_error_rad"]))
+    a, b = _linearise(
+        settings, vehicle, states, u_ref, radius_offset, np.cos(history["heading_error_rad"])
+    )
     _, gains = solve_riccati(
-        history["time_s"], a, b, config.lq_state_weights(), config.lq_control_weight(), config.lq_terminal_weights()
+        history["time_s"],
+        a,
+        b,
+        config.lq_state_weights(),
+        config.lq_control_weight(),
+        config.lq_terminal_weights(),
     )
     return a, b, gains
 
@@ -473,14 +509,24 @@ def _plot(history: dict[str, FloatArray], settings: DesignSettings, path: Path) 
     ax[2].legend()
     ax[3].plot(t, history["heat_flux_w_m2"] / 1e3)
     ax[3].axhline(settings.max_heat_flux_w_m2 / 1e3, color="r", ls="--", label="limit")
-    ax[3].set(xlabel="time [s]", ylabel="heat flux [kW/m$^2$]", title="Stagnation heat flux (Sutton-Graves)")
+    ax[3].set(
+        xlabel="time [s]",
+        ylabel="heat flux [kW/m$^2$]",
+        title="Stagnation heat flux (Sutton-Graves)",
+    )
     ax[3].legend()
     ax[4].plot(t, np.degrees(history["bank_angle_rad"]), label="bank (signed)")
     ax[4].plot(t, np.degrees(history["bank_magnitude_rad"]), "--", label="|bank| profile")
     ax[4].set(xlabel="time [s]", ylabel="bank angle [deg]", title="Reference bank angle")
     ax[4].legend()
-    ax[5].plot(np.degrees(history["longitude_rad"]), np.degrees(history["latitude_rad"]), label="ground track")
-    ax[5].plot(settings.target_longitude_deg, settings.target_latitude_deg, "r*", ms=12, label="target")
+    ax[5].plot(
+        np.degrees(history["longitude_rad"]),
+        np.degrees(history["latitude_rad"]),
+        label="ground track",
+    )
+    ax[5].plot(
+        settings.target_longitude_deg, settings.target_latitude_deg, "r*", ms=12, label="target"
+    )
     ax[5].set(xlabel="longitude [deg]", ylabel="latitude [deg]", title="Ground track")
     ax[5].legend()
     for a in ax:
@@ -491,7 +537,9 @@ def _plot(history: dict[str, FloatArray], settings: DesignSettings, path: Path) 
     plt.close(fig)
 
 
-def _active_set(metrics: dict[str, float], x: FloatArray, problem: _Problem, multipliers_tol: float = 2e-3) -> dict[str, Any]:
+def _active_set(
+    metrics: dict[str, float], x: FloatArray, problem: _Problem, multipliers_tol: float = 2e-3
+) -> dict[str, Any]:
     s = problem.settings
     slack = {
         "load_factor": 1.0 - metrics["peak_load_factor"] / s.max_load_factor,
@@ -548,7 +596,9 @@ def design_reference_trajectory(
         jac=lambda x: problem.gradient(x, "heat_load_mj_m2"),
         method="SLSQP",
         bounds=problem.bounds,
-        constraints=[{k: v for k, v in c.items() if k != "name"} for c in problem.constraint_functions()],
+        constraints=[
+            {k: v for k, v in c.items() if k != "name"} for c in problem.constraint_functions()
+        ],
         options={"maxiter": settings.max_iterations, "ftol": settings.tolerance},
         callback=callback,
     )
@@ -589,7 +639,12 @@ def design_reference_trajectory(
         "settings": dataclasses.asdict(settings),
         "guidance_weights": config.weights_dict(),
         "results": results,
-        "state_order": ["altitude_m", "speed_relative_m_s", "flight_path_angle_rad", "range_to_go_m"],
+        "state_order": [
+            "altitude_m",
+            "speed_relative_m_s",
+            "flight_path_angle_rad",
+            "range_to_go_m",
+        ],
         "generator": "acrv_sim.trajectory_design.design_reference_trajectory",
     }
     arrays = {k: v for k, v in history.items()}
@@ -618,7 +673,14 @@ def design_reference_trajectory(
     yaml_path = out_path.with_suffix(".yaml")
     yaml_path.write_text(
         "# Settings and results of the reference-trajectory design (acrv_sim.trajectory_design).\n"
-        + yaml.safe_dump({"settings": metadata["settings"], "guidance_weights": metadata["guidance_weights"], "results": results}, sort_keys=False)
+        + yaml.safe_dump(
+            {
+                "settings": metadata["settings"],
+                "guidance_weights": metadata["guidance_weights"],
+                "results": results,
+            },
+            sort_keys=False,
+        )
     )
     _plot(history, settings, out_path.with_suffix(".png"))
     if verbose:
@@ -628,13 +690,20 @@ def design_reference_trajectory(
     return out_path
 
 
-def register(subparsers: argparse._SubParsersAction, handlers: dict[str, Callable[[argparse.Namespace], int]]) -> None:
+def register(
+    subparsers: argparse._SubParsersAction, handlers: dict[str, Callable[[argparse.Namespace], int]]
+) -> None:
     """Add ``design-trajectory`` to the ./acrv CLI."""
     p = subparsers.add_parser(
         "design-trajectory",
         help="design the minimum-heat-load reference entry and LQ gains (about a minute)",
     )
-    p.add_argument("--out", type=Path, default=DEFAULT_REFERENCE_PATH, help="output .npz (yaml and png next to it)")
+    p.add_argument(
+        "--out",
+        type=Path,
+        default=DEFAULT_REFERENCE_PATH,
+        help="output .npz (yaml and png next to it)",
+    )
     p.add_argument(
         "--scenario",
         type=Path,

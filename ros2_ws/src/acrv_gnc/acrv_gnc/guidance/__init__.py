@@ -7,7 +7,11 @@ package data (``data/reference_trajectory.npz``), made offline by ``./acrv desig
 
 from acrv_gnc.guidance.core import GuidanceConfig, GuidanceCore, GuidanceOutput
 from acrv_gnc.guidance.lq import solve_riccati
-from acrv_gnc.guidance.reference import DEFAULT_REFERENCE_PATH, ReferenceAtEnergy, ReferenceTrajectory
+from acrv_gnc.guidance.reference import (
+    DEFAULT_REFERENCE_PATH,
+    ReferenceAtEnergy,
+    ReferenceTrajectory,
+)
 
 __all__ = [
     "DEFAULT_REFERENCE_PATH",

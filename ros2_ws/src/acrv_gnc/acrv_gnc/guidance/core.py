@@ -32,7 +32,7 @@ inside it the sign is held (the sign switch is the sliding surface; the corridor
 layer, which bounds the reversal rate). Reversals are inhibited while the estimated load factor
 exceeds ``reversal_max_load_factor`` (the roll through wings-level adds lift, hence g, near the
 peak), below ``reversal_min_speed_m_s`` (final phase: a late reversal cannot be completed and only
-disturbs the range) and within ``reversal_min_interval_s`` of the previous one (the ITAE filter
+disturbs the range; 300 m/s, about 20 km altitude) and within ``reversal_min_interval_s`` of the previous one (the ITAE filter
 needs ~12 s to complete a reversal).
 
 Comparison with the Apollo lateral logic (Colossus): Apollo reverses when the cross-range angle
@@ -54,8 +54,8 @@ stays right under the +-20 % density dispersions. On the first call the estimate
 
 from __future__ import annotations
 
-import math
 import copy
+import math
 from dataclasses import asdict, dataclass, fields
 
 import numpy as np
@@ -97,7 +97,9 @@ class GuidanceConfig:
         loose weight keeps it from fighting the altitude term.
       lq_flight_path_scale_rad = 0.5 deg: gamma is the fast state that the bank acts on (through
         dgamma/dt = L u / V); weighting it damps the phugoid-like altitude oscillation.
-      lq_range_scale_m = 5 km: the mission requirement is range; 5 km tolerated mid-course.
+      lq_range_scale_m = 20 km: range errors found early are large (a +-0.15 deg entry gives
+        ~80 km at equal energy) and are best removed over the whole flight; 5 km made the loop
+        saturate and porpoise (tested), the terminal weight below does the final tightening.
       lq_control_scale = 0.25: a cos(sigma) change of 0.25 (about 15 deg of bank around 60 deg)
         is a normal correction; it keeps the command mostly inside its saturation.
       lq_terminal_range_scale_m = 300 m, lq_terminal_altitude_scale_m = 1000 m: P(tf) = Qf; the
@@ -107,6 +109,13 @@ class GuidanceConfig:
     Corridor (see the module docstring): corridor_bias_rad, corridor_gain_rad,
     corridor_reference_speed_m_s (VS), reversal_max_load_factor [g], reversal_min_speed_m_s,
     reversal_min_interval_s. Target: geodetic latitude/longitude [rad]; None = the reference's.
+    lq_activation_load_factor = 0.1 g: the LQ feedback is latched on once the sensed load factor
+      exceeds it (above, the energy barely changes and x_ref(E) is ill-conditioned).
+    pre_peak_max_lift_down = 0.2: before the reference's peak-g energy, cos(sigma) may drop at
+      most this much below the reference (lift-down pre-peak raises the peak g; 0.1 kept a shallow
+      entry at 4.5 g but missed by 14 km, 0.2 hits within 3.5 km at 4.9 g: see the benchmark).
+    g_guard_load_factor = 3.6 g (no lift-down beyond the reference above it),
+    g_guard_lift_up_load_factor = 4.5 g (full lift-up above it).
     """
 
     guidance_rate_hz: float = 1.0
@@ -117,7 +126,7 @@ class GuidanceConfig:
     lq_altitude_scale_m: float = 2000.0
     lq_speed_scale_m_s: float = 200.0
     lq_flight_path_scale_rad: float = math.radians(0.5)
-    lq_range_scale_m: float = 5000.0
+    lq_range_scale_m: float = 20000.0
     lq_control_scale: float = 0.25
     lq_terminal_altitude_scale_m: float = 1000.0
     lq_terminal_range_scale_m: float = 300.0
@@ -127,8 +136,12 @@ class GuidanceConfig:
     corridor_gain_rad: float = math.radians(5.0)
     corridor_reference_speed_m_s: float = 7500.0
     reversal_max_load_factor: float = 3.5
-    reversal_min_speed_m_s: float = 1200.0
+    reversal_min_speed_m_s: float = 300.0
     reversal_min_interval_s: float = 15.0
+    lq_activation_load_factor: float = 0.1
+    g_guard_load_factor: float = 3.6
+    g_guard_lift_up_load_factor: float = 4.5
+    pre_peak_max_lift_down: float = 0.2
     riccati_substeps: int = 4
 
     def __post_init__(self) -> None:
@@ -137,12 +150,21 @@ class GuidanceConfig:
             *_WEIGHT_FIELDS,
             "corridor_reference_speed_m_s",
             "reversal_max_load_factor",
+            "g_guard_load_factor",
+            "g_guard_lift_up_load_factor",
         )
         for key in positive:
             value = getattr(self, key)
             if not (math.isfinite(value) and value > 0.0):
                 raise ValueError(f"GuidanceConfig.{key} = {value!r}: must be finite and > 0")
-        for key in ("corridor_bias_rad", "corridor_gain_rad", "reversal_min_speed_m_s", "reversal_min_interval_s"):
+        for key in (
+            "corridor_bias_rad",
+            "corridor_gain_rad",
+            "reversal_min_speed_m_s",
+            "reversal_min_interval_s",
+            "lq_activation_load_factor",
+            "pre_peak_max_lift_down",
+        ):
             value = getattr(self, key)
             if not (math.isfinite(value) and value >= 0.0):
                 raise ValueError(f"GuidanceConfig.{key} = {value!r}: must be finite and >= 0")
@@ -154,15 +176,28 @@ class GuidanceConfig:
         if self.corridor_bias_rad + self.corridor_gain_rad <= 0.0:
             raise ValueError("GuidanceConfig: corridor_bias_rad + corridor_gain_rad must be > 0")
         if (self.target_latitude_rad is None) != (self.target_longitude_rad is None):
-            raise ValueError("GuidanceConfig: give both target_latitude_rad and target_longitude_rad or neither")
+            raise ValueError(
+                "GuidanceConfig: give both target_latitude_rad and target_longitude_rad or neither"
+            )
         if self.riccati_substeps < 1:
-            raise ValueError(f"GuidanceConfig.riccati_substeps must be >= 1, got {self.riccati_substeps}")
+            raise ValueError(
+                f"GuidanceConfig.riccati_substeps must be >= 1, got {self.riccati_substeps}"
+            )
 
     def lq_state_weights(self) -> FloatArray:
         """Diagonal of Q for (h, V, gamma, s)."""
-        return 1.0 / np.array(
-            [self.lq_altitude_scale_m, self.lq_speed_scale_m_s, self.lq_flight_path_scale_rad, self.lq_range_scale_m]
-        ) ** 2
+        return (
+            1.0
+            / np.array(
+                [
+                    self.lq_altitude_scale_m,
+                    self.lq_speed_scale_m_s,
+                    self.lq_flight_path_scale_rad,
+                    self.lq_range_scale_m,
+                ]
+            )
+            ** 2
+        )
 
     def lq_control_weight(self) -> float:
         """R for u = cos(sigma)."""
@@ -171,7 +206,12 @@ class GuidanceConfig:
     def lq_terminal_weights(self) -> FloatArray:
         """Diagonal of Qf (speed and gamma unweighted at the end: only position matters)."""
         return np.array(
-            [1.0 / self.lq_terminal_altitude_scale_m**2, 0.0, 0.0, 1.0 / self.lq_terminal_range_scale_m**2]
+            [
+                1.0 / self.lq_terminal_altitude_scale_m**2,
+                0.0,
+                0.0,
+                1.0 / self.lq_terminal_range_scale_m**2,
+            ]
         )
 
     def weights_dict(self) -> dict[str, float]:
@@ -190,7 +230,7 @@ class GuidanceOutput:
     heading_error_rad (bearing to target - heading).
     Logic: reversal_count, bank_sign (+1 lift right), reversal_inhibited, corridor_rad.
     Diagnostics: energy_j_kg, cos_bank_reference, cos_bank_command (after saturation), lq_correction
-    (-K dx before saturation), state_error (N, 4) = x - x_ref(E), reference_time_s,
+    (-K dx before saturation), lq_active (feedback latched on by the load factor), state_error (N, 4) = x - x_ref(E), reference_time_s,
     load_factor_estimate [g], drag_acceleration_estimate_m_s2, altitude_m, speed_relative_m_s,
     flight_path_angle_rad, heading_rad.
     """
@@ -209,6 +249,7 @@ class GuidanceOutput:
     cos_bank_reference: FloatArray
     cos_bank_command: FloatArray
     lq_correction: FloatArray
+    lq_active: NDArray[np.bool_]
     state_error: FloatArray
     reference_time_s: FloatArray
     load_factor_estimate: FloatArray
@@ -267,6 +308,7 @@ class GuidanceCore:
         self._sign = np.zeros(n)
         self._count = np.zeros(n, dtype=np.int64)
         self._last_reversal_time = np.full(n, -np.inf)
+        self._lq_active = np.zeros(n, dtype=bool)
         self._prev_time: float | None = None
         self._prev_r: FloatArray | None = None
         self._prev_v: FloatArray | None = None
@@ -276,13 +318,20 @@ class GuidanceCore:
         return self._count.copy()
 
     def _aero_acceleration(self, time_s: float, r: FloatArray, v: FloatArray) -> FloatArray:
-        if self._prev_time is None or self._prev_r is None or self._prev_v is None or time_s <= self._prev_time:
+        if (
+            self._prev_time is None
+            or self._prev_r is None
+            or self._prev_v is None
+            or time_s <= self._prev_time
+        ):
             return np.zeros_like(v)
         dt = time_s - self._prev_time
         gravity = 0.5 * (gravity_j2_eci(r) + gravity_j2_eci(self._prev_r))
         return (v - self._prev_v) / dt - gravity
 
-    def step(self, time_s: float, position_eci: ArrayLike, velocity_eci: ArrayLike) -> GuidanceOutput:
+    def step(
+        self, time_s: float, position_eci: ArrayLike, velocity_eci: ArrayLike
+    ) -> GuidanceOutput:
         """One guidance cycle at time_s [s] from the navigation position [m] / velocity [m/s] (ECI)."""
         r_in = np.asarray(position_eci, dtype=float)
         single = r_in.ndim == 1
@@ -299,7 +348,9 @@ class GuidanceCore:
         # Navigation-derived state.
         speed, gamma, _ = flight_path_state(r, v)
         altitude = altitude_geodetic(r)
-        range_to_go, crossrange, heading_error, heading = target_relations(t, r, v, self.target_position_ecef)
+        range_to_go, crossrange, heading_error, heading = target_relations(
+            t, r, v, self.target_position_ecef
+        )
         energy = specific_energy(r, v)
 
         # Onboard aero acceleration (velocity differences minus gravity), load factor, drag.
@@ -313,15 +364,32 @@ class GuidanceCore:
         x = np.stack([altitude, speed, gamma, range_to_go], axis=-1)
         dx = x - ref.state
         u_ref = np.cos(ref.bank_magnitude_rad)
-        correction = -np.einsum("ni,ni->n", ref.gains, dx)
-        u = np.clip(u_ref + correction, self._u_min, self._u_max)
+        # Latched start of the feedback once the sensed load factor shows real drag: above it the
+        # energy hardly changes, so x_ref(E) is ill-defined (Apollo's 0.05 g start, same idea).
+        self._lq_active = self._lq_active | (load_factor >= c.lq_activation_load_factor)
+        correction = np.where(self._lq_active, -np.einsum("ni,ni->n", ref.gains, dx), 0.0)
+        u = u_ref + correction
+        # Before the reference's peak-g energy a lift-down correction steepens the plunge and drives
+        # the load factor up: limit it to pre_peak_max_lift_down (the rest waits for the pull-out).
+        pre_peak = energy > self.reference.peak_load_energy_j_kg
+        u = np.where(pre_peak, np.maximum(u, u_ref - c.pre_peak_max_lift_down), u)
+        # Load-factor guard: near the limit no lift-down beyond the reference, at it full lift-up
+        # (pulls the flight path up, the only way to cap the peak deceleration).
+        u = np.where(load_factor > c.g_guard_load_factor, np.maximum(u, u_ref), u)
+        u = np.where(load_factor > c.g_guard_lift_up_load_factor, self._u_max, u)
+        u = np.clip(u, self._u_min, self._u_max)
         bank_magnitude = np.arccos(u)
 
         # Lateral plane: heading-error corridor with bank reversals.
-        corridor = c.corridor_bias_rad + c.corridor_gain_rad * (speed / c.corridor_reference_speed_m_s) ** 2
+        corridor = (
+            c.corridor_bias_rad
+            + c.corridor_gain_rad * (speed / c.corridor_reference_speed_m_s) ** 2
+        )
         first = self._sign == 0.0
         initial_sign = np.where(heading_error >= 0.0, 1.0, -1.0)
-        wanted = np.where(heading_error > corridor, 1.0, np.where(heading_error < -corridor, -1.0, self._sign))
+        wanted = np.where(
+            heading_error > corridor, 1.0, np.where(heading_error < -corridor, -1.0, self._sign)
+        )
         inhibited = (
             (load_factor > c.reversal_max_load_factor)
             | (speed < c.reversal_min_speed_m_s)
@@ -350,6 +418,7 @@ class GuidanceCore:
             cos_bank_reference=u_ref,
             cos_bank_command=u,
             lq_correction=correction,
+            lq_active=self._lq_active.copy(),
             state_error=dx,
             reference_time_s=ref.time_s,
             load_factor_estimate=load_factor,

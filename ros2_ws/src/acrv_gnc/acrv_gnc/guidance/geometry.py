@@ -22,8 +22,8 @@ from numpy.typing import ArrayLike, NDArray
 
 from acrv_gnc.constants import EARTH_EQUATORIAL_RADIUS_M, EARTH_GM_M3_S2, EARTH_J2
 from acrv_gnc.frames import (
-    eci_to_ecef,
     ecef_to_geodetic,
+    eci_to_ecef,
     geodetic_to_ecef,
     local_from_eci_matrix,
     relative_velocity_eci,

@@ -52,6 +52,7 @@ _REQUIRED = (
     "bank_magnitude_rad",
     "drag_acceleration_m_s2",
     "energy_j_kg",
+    "load_factor",
     "lq_a",
     "lq_b",
     "lq_gains",
@@ -76,7 +77,12 @@ class ReferenceAtEnergy:
     def state(self) -> FloatArray:
         """(N, 4) reference state (h, V, gamma, s)."""
         return np.stack(
-            [self.altitude_m, self.speed_relative_m_s, self.flight_path_angle_rad, self.range_to_go_m],
+            [
+                self.altitude_m,
+                self.speed_relative_m_s,
+                self.flight_path_angle_rad,
+                self.range_to_go_m,
+            ],
             axis=-1,
         )
 
@@ -84,7 +90,9 @@ class ReferenceAtEnergy:
 class ReferenceTrajectory:
     """Reference histories plus an energy-scheduled lookup (linear interpolation, end values held)."""
 
-    def __init__(self, arrays: dict[str, FloatArray], metadata: dict[str, Any], path: Path | None = None):
+    def __init__(
+        self, arrays: dict[str, FloatArray], metadata: dict[str, Any], path: Path | None = None
+    ):
         missing = [k for k in _REQUIRED if k not in arrays]
         if missing:
             raise ValueError(f"reference trajectory {path}: missing arrays {missing}")
@@ -99,7 +107,9 @@ class ReferenceTrajectory:
         idx = np.asarray(arrays["energy_table_index"], dtype=np.intp)
         energy = np.asarray(arrays["energy_j_kg"])[idx]
         if np.any(np.diff(energy) >= 0.0):
-            raise ValueError(f"reference trajectory {path}: energy table is not strictly decreasing")
+            raise ValueError(
+                f"reference trajectory {path}: energy table is not strictly decreasing"
+            )
         self._table_index = idx
         # Increasing abscissa -E for the lookup.
         self._abscissa = -energy
@@ -147,9 +157,17 @@ class ReferenceTrajectory:
         """Install LQ gains (K, 4) on the time samples (e.g. recomputed for other weights)."""
         g = np.asarray(gains_vs_time, dtype=float)
         if g.shape != (self.arrays["time_s"].size, 4):
-            raise ValueError(f"gains must be (K, 4) = ({self.arrays['time_s'].size}, 4), got {g.shape}")
+            raise ValueError(
+                f"gains must be (K, 4) = ({self.arrays['time_s'].size}, 4), got {g.shape}"
+            )
         self._gains_table = g[self._table_index]
         self._lookup = np.column_stack([self._columns, self._gains_table])
+
+    @property
+    def peak_load_energy_j_kg(self) -> float:
+        """Energy [J/kg] at the reference's peak load factor (end of the pre-peak phase)."""
+        k = int(np.argmax(self.arrays["load_factor"]))
+        return float(self.arrays["energy_j_kg"][k])
 
     @property
     def energy_range_j_kg(self) -> tuple[float, float]:

@@ -22,7 +22,7 @@ def build_parser() -> tuple[argparse.ArgumentParser, dict[str, Command]]:
 def _registrars() -> list[Callable[[Any, dict[str, Command]], None]]:
     from acrv_sim import runner, trajectory_design
 
-    return [runner.register, trajectory_design.register]
+    return [runner.register, runner.register_params, trajectory_design.register]
 
 
 _REGISTRARS = _registrars()

@@ -160,7 +160,8 @@ class InProcessFlight:
                 )
                 firing = np.broadcast_to(np.asarray(last_thrusters["firing_count"]), (n, 3))
                 propellant = np.broadcast_to(np.asarray(last_thrusters["propellant_used_kg"]), (n,))
-                for i in np.nonzero(done_now)[0]:
+                for j in np.nonzero(done_now)[0]:
+                    i = int(j)
                     final_step[i] = k
                     final_outputs[i] = {
                         key: np.array(v[i], copy=True) for key, v in outputs.items()
@@ -180,7 +181,7 @@ class InProcessFlight:
         ref_stack = np.stack(ref_q)  # (ticks, n, 4)
         records = []
         for i in range(n):
-            last: int = int(final_step[i]) + 1
+            last = int(final_step[i]) + 1
             ref_last = int(np.searchsorted(np.asarray(ref_steps), final_step[i], side="right"))
             records.append(
                 FlightRecord(

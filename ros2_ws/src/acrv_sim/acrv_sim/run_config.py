@@ -228,6 +228,18 @@ def _deep_merge(base: dict[str, Any], update: dict[str, Any]) -> dict[str, Any]:
     return out
 
 
+class _NoAliasDumper(yaml.SafeDumper):
+    """rcl's parameter-file parser refuses YAML aliases; write repeated values out in full."""
+
+    def ignore_aliases(self, data: Any) -> bool:
+        return True
+
+
+def dump_ros_parameters(params: dict[str, Any]) -> str:
+    """A parameter dict as YAML that rcl (`--params-file`) accepts."""
+    return yaml.dump(params, Dumper=_NoAliasDumper, sort_keys=False, default_flow_style=None)
+
+
 def ros_parameters(
     config: RunConfig,
     *,

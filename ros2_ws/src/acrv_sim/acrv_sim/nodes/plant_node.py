@@ -17,7 +17,6 @@ from typing import Any
 import numpy as np
 import rclpy
 from acrv_msgs.msg import ThrusterCommand, VehicleState
-from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.signals import SignalHandlerOptions
@@ -25,7 +24,13 @@ from rosgraph_msgs.msg import Clock as ClockMsg
 
 from acrv_gnc.flight_software import Rates
 from acrv_gnc.nodes.conversions import fill_message, stamp_from_step
-from acrv_gnc.nodes.lockstep import CLOCK_PUBLISH_QOS, EXIT_CONFIG, EXIT_TIMEOUT, STEP_QOS
+from acrv_gnc.nodes.lockstep import (
+    CLOCK_PUBLISH_QOS,
+    EXIT_CONFIG,
+    EXIT_TIMEOUT,
+    STEP_QOS,
+    make_executor,
+)
 from acrv_gnc.topics import CLOCK, NODES, PLANT_STATE, RCS_COMMAND
 from acrv_sim.plant import PlantCore
 from acrv_sim.scenario import ScenarioError, load_scenario
@@ -44,6 +49,12 @@ class PlantNode(Node):
         self.input_timeout_s = float(self.declare_parameter("input_timeout_s", 10.0).value)
         self.startup_timeout_s = float(self.declare_parameter("startup_timeout_s", 120.0).value)
         self.realtime_factor = float(self.declare_parameter("realtime_factor", 0.0).value)
+        # /clock every n plant steps: tools need sim time, not every integration step, and each
+        # /clock sample wakes every use_sim_time node of the graph.
+        self.clock_period_steps = int(self.declare_parameter("clock_period_steps", 1).value)
+        if self.clock_period_steps < 1:
+            msg = f"/acrv/plant: clock_period_steps = {self.clock_period_steps}: must be >= 1"
+            raise ValueError(msg)
         self.wait_for_nodes = list(
             self.declare_parameter("wait_for_nodes", [*NODES.keys(), "recorder"]).value
         )
@@ -77,7 +88,8 @@ class PlantNode(Node):
     def publish_state(self) -> float:
         k = self.core.step_index
         stamp = stamp_from_step(k, self.plant_rate_hz, self.initial_time_s)
-        self.clock_pub.publish(ClockMsg(clock=stamp))
+        if k % self.clock_period_steps == 0:
+            self.clock_pub.publish(ClockMsg(clock=stamp))
         outputs = {name: value[0] for name, value in self.core.outputs().items()}
         message = fill_message(VehicleState(), outputs)
         message.header.stamp = stamp
@@ -87,9 +99,7 @@ class PlantNode(Node):
         return float(outputs["altitude_m"])
 
 
-def _spin_until(
-    executor: SingleThreadedExecutor, condition: Any, timeout_s: float, stop: dict[str, bool]
-) -> bool:
+def _spin_until(executor: Any, condition: Any, timeout_s: float, stop: dict[str, bool]) -> bool:
     deadline = time.monotonic() + timeout_s
     while not condition():
         if stop["requested"] or time.monotonic() > deadline:
@@ -98,7 +108,7 @@ def _spin_until(
     return True
 
 
-def fly(node: PlantNode, executor: SingleThreadedExecutor, stop: dict[str, bool]) -> int:
+def fly(node: PlantNode, executor: Any, stop: dict[str, bool]) -> int:
     """The step loop; returns the exit status (0 = reached the end condition)."""
     log = node.get_logger()
     if not _spin_until(executor, node.graph_complete, node.startup_timeout_s, stop):
@@ -159,7 +169,7 @@ def main(argv: list[str] | None = None) -> int:
         except (ScenarioError, ValueError, FileNotFoundError) as error:
             print(f"error: /acrv/plant: {error}", file=sys.stderr, flush=True)
             return EXIT_CONFIG
-        executor = SingleThreadedExecutor()
+        executor = make_executor()
         executor.add_node(node)
         return fly(node, executor, stop)
     finally:

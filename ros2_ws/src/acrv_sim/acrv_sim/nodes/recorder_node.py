@@ -20,14 +20,13 @@ from typing import Any
 
 import rclpy
 from acrv_msgs.msg import VehicleState
-from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message
 from rclpy.signals import SignalHandlerOptions
 
 from acrv_gnc.nodes.conversions import message_class_for
-from acrv_gnc.nodes.lockstep import STEP_QOS
+from acrv_gnc.nodes.lockstep import STEP_QOS, make_executor
 from acrv_gnc.topics import CLOCK, PLANT_STATE, TOPIC_TYPES
 from acrv_sim.bag import BagWriter, TopicSpec, bag_qos
 
@@ -129,7 +128,7 @@ def main(argv: list[str] | None = None) -> int:
         except (ValueError, FileExistsError) as error:
             print(f"error: {error}", file=sys.stderr, flush=True)
             return 4
-        executor = SingleThreadedExecutor()
+        executor = make_executor()
         executor.add_node(recorder)
         print(json.dumps({"ready": True}), flush=True)
         while True:

@@ -1,0 +1,61 @@
+"""Real-time factor of the nominal entry: `--engine ros` (six processes + recorder) and
+`--engine inprocess`, median of N runs each.
+
+    ./acrv env -- python benchmarks/run_speed.py [--runs 3] [--engines ros inprocess]
+
+Prints a Markdown table (the README quotes it). Each run is a full `./acrv run` of the nominal
+entry to 7 km; the real-time factor is sim time / wall time of the flight (process start-up
+included for ros).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+
+def one_run(engine: str, out: Path, domain: int) -> dict[str, float]:
+    cmd = [sys.executable, "-m", "acrv_sim.cli", "run", "--engine", engine, "--out", str(out)]
+    cmd += ["--quiet", "--domain", str(domain)]
+    result = subprocess.run(cmd, capture_output=True, text=True)
+    if result.returncode != 0:
+        raise SystemExit(f"{engine} run failed: {result.stderr[-2000:]}")
+    return json.loads((out / "summary.json").read_text())
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--runs", type=int, default=3)
+    parser.add_argument("--engines", nargs="+", default=["ros", "inprocess"])
+    args = parser.parse_args()
+    rows = []
+    with tempfile.TemporaryDirectory() as tmp:
+        for engine in args.engines:
+            summaries = [
+                one_run(engine, Path(tmp) / f"{engine}-{i}", 60 + i) for i in range(args.runs)
+            ]
+            rtf = [s["real_time_factor"] for s in summaries]
+            wall = [s["wall_time_s"] for s in summaries]
+            rows.append(
+                (
+                    engine,
+                    summaries[0]["sim_time_s"],
+                    statistics.median(wall),
+                    statistics.median(rtf),
+                    rtf,
+                )
+            )
+    print("| engine | sim time (s) | wall time, median (s) | real-time factor, median | all runs |")
+    print("|---|---|---|---|---|")
+    for engine, sim, wall, rtf, all_rtf in rows:
+        runs = ", ".join(f"{r:.1f}" for r in all_rtf)
+        print(f"| {engine} | {sim:.1f} | {wall:.1f} | {rtf:.1f}x | {runs} |")
+
+
+if __name__ == "__main__":
+    main()

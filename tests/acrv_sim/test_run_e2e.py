@@ -1,0 +1,290 @@
+"""End to end: `./acrv run` flies the nominal entry with six node processes and a recorder.
+
+One full nominal flight with each engine (module fixtures), then short flights for determinism,
+the live graph and a crashed node. Real processes, real DDS, real bags.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+import yaml
+from mcap.reader import make_reader
+from mcap_ros2.decoder import DecoderFactory
+
+from acrv_gnc.topics import NODES, TOPIC_TYPES
+from acrv_sim.bag import read_raw
+from acrv_sim.flight_log import load_flight_log
+from support.ros import fresh_domain_id
+
+pytestmark = pytest.mark.slow
+
+SHORT_FLIGHT = ["--set", "termination.max_time_s=30"]
+
+
+def acrv_run(
+    out: Path, *args: str, domain: int | None = None, timeout: float = 1800
+) -> subprocess.CompletedProcess[str]:
+    cmd = [sys.executable, "-m", "acrv_sim.cli", "run", "--out", str(out), "--quiet", *args]
+    cmd += ["--domain", str(domain if domain is not None else fresh_domain_id())]
+    return subprocess.run(cmd, capture_output=True, text=True, timeout=timeout)
+
+
+def start_acrv_run(out: Path, *args: str, domain: int) -> subprocess.Popen[str]:
+    cmd = [
+        sys.executable,
+        "-m",
+        "acrv_sim.cli",
+        "run",
+        "--out",
+        str(out),
+        "--domain",
+        str(domain),
+        *args,
+    ]
+    return subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+
+
+@pytest.fixture(scope="module")
+def nominal_ros(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    out = tmp_path_factory.mktemp("nominal") / "ros"
+    result = acrv_run(out)
+    assert result.returncode == 0, result.stderr[-3000:]
+    return out
+
+
+@pytest.fixture(scope="module")
+def nominal_inprocess(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    out = tmp_path_factory.mktemp("nominal") / "inprocess"
+    result = acrv_run(out, "--engine", "inprocess")
+    assert result.returncode == 0, result.stderr[-3000:]
+    return out
+
+
+def summary_of(run_dir: Path) -> dict[str, Any]:
+    return json.loads((run_dir / "summary.json").read_text())
+
+
+def test_nominal_run_completes_and_records_every_topic(nominal_ros: Path) -> None:
+    summary = summary_of(nominal_ros)
+    assert summary["completed"] is True
+    assert summary["engine"] == "ros"
+    for name in ("config.yaml", "params.yaml", "summary.json", "bag/metadata.yaml"):
+        assert (nominal_ros / name).exists(), name
+    assert {p.stem for p in (nominal_ros / "logs").glob("*.log")} >= {*NODES, "recorder"}
+
+    metadata = yaml.safe_load((nominal_ros / "bag" / "metadata.yaml").read_text())
+    info = metadata["rosbag2_bagfile_information"]
+    assert info["version"] == 9 and info["storage_identifier"] == "mcap"
+    counts = {
+        t["topic_metadata"]["name"]: t["message_count"] for t in info["topics_with_message_count"]
+    }
+    assert set(counts) == set(TOPIC_TYPES)
+
+    # Message counts follow each node's rate over the flight (100 Hz plant, 50 Hz chain).
+    log = load_flight_log(nominal_ros)
+    final_step = int(log["/acrv/plant/state"]["step"][-1])
+    assert counts["/acrv/plant/state"] == final_step + 1
+    assert counts["/clock"] == final_step + 1
+    control_ticks = final_step // 2 + 1
+    for topic in (
+        "/acrv/nav/state",
+        "/acrv/guidance/command",
+        "/acrv/attitude/reference",
+        "/acrv/attitude/torque_command",
+    ):
+        assert counts[topic] == control_ticks, topic
+    assert counts["/acrv/rcs/command"] == 2 * control_ticks
+    raw_guidance = log["/acrv/guidance/command"]["bank_angle_raw_rad"]
+    changes = np.count_nonzero(np.diff(raw_guidance))
+    flight_time_s = final_step / 100.0
+    assert changes <= flight_time_s + 1  # the raw command changes at most once a second
+
+
+def test_bag_decodes_with_the_independent_mcap_reader(nominal_ros: Path) -> None:
+    [mcap_file] = list((nominal_ros / "bag").glob("*.mcap"))
+    seen: dict[str, int] = {}
+    with mcap_file.open("rb") as stream:
+        reader = make_reader(stream, decoder_factories=[DecoderFactory()])
+        for _, channel, _, decoded in reader.iter_decoded_messages(topics=["/acrv/plant/state"]):
+            seen[channel.topic] = seen.get(channel.topic, 0) + 1
+            last = decoded
+    assert seen["/acrv/plant/state"] > 1000
+    assert last.altitude_m <= 7000.0
+
+
+def test_summary_is_consistent_with_the_bag(nominal_ros: Path) -> None:
+    summary = summary_of(nominal_ros)
+    state = load_flight_log(nominal_ros)["/acrv/plant/state"]
+    assert summary["peak_load_factor_g"] == pytest.approx(
+        float(np.max(state["load_factor_g"])), rel=1e-12
+    )
+    assert summary["peak_heat_flux_kw_m2"] == pytest.approx(
+        float(np.max(state["heat_flux_w_m2"])) / 1e3, rel=1e-12
+    )
+    assert summary["heat_load_mj_m2"] == pytest.approx(
+        float(state["heat_load_j_m2"][-1]) / 1e6, rel=1e-12
+    )
+    assert summary["peak_load_factor_g"] < 4.5
+    assert summary["bank_reversals"] >= 1
+    assert summary["propellant_kg"] > 0.0
+    assert summary["max_attitude_error_deg"] < 10.0
+
+
+def test_inprocess_engine_flies_the_same_trajectory(
+    nominal_ros: Path, nominal_inprocess: Path
+) -> None:
+    ros, inproc = summary_of(nominal_ros), summary_of(nominal_inprocess)
+    assert inproc["engine"] == "inprocess" and inproc["completed"] is True
+    assert ros["config_hash"] == inproc["config_hash"]
+    skip = {"wall_time_s", "real_time_factor", "engine", "config_hash", "completed"}
+    worst = 0.0
+    for key, value in ros.items():
+        if key in skip:
+            continue
+        if isinstance(value, float):
+            scale = max(abs(value), 1e-9)
+            worst = max(worst, abs(value - inproc[key]) / scale)
+            assert inproc[key] == pytest.approx(value, rel=1e-6, abs=1e-9), key
+        else:
+            assert inproc[key] == value, key
+    print(f"largest relative summary difference ros vs inprocess: {worst:.3e}")
+
+
+def _topic_payloads(run_dir: Path) -> dict[str, list[tuple[int, bytes]]]:
+    return read_raw(run_dir / "bag", list(TOPIC_TYPES))
+
+
+def test_two_ros_runs_with_the_same_seed_give_identical_bags(tmp_path: Path) -> None:
+    first, second = tmp_path / "a", tmp_path / "b"
+    for out in (first, second):
+        result = acrv_run(out, *SHORT_FLIGHT, "--seed", "7")
+        assert result.returncode == 0, result.stderr[-3000:]
+    a, b = _topic_payloads(first), _topic_payloads(second)
+    for topic in TOPIC_TYPES:
+        assert len(a[topic]) > 0, topic
+        assert sorted(a[topic]) == sorted(b[topic]), topic
+
+
+def test_bad_config_fails_before_any_process_starts(tmp_path: Path) -> None:
+    result = acrv_run(tmp_path / "bad", "--set", "vehicle.mass_kg=-5")
+    assert result.returncode == 2
+    assert "vehicle.mass_kg" in result.stderr
+    assert not (tmp_path / "bad" / "logs").exists()
+
+
+def _wait_for_progress(process: subprocess.Popen[str], timeout_s: float = 120.0) -> None:
+    assert process.stderr is not None
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        line = process.stderr.readline()
+        if "altitude" in line:
+            return
+        if process.poll() is not None:
+            pytest.fail(f"run ended early: {process.stderr.read()[-2000:]}")
+    pytest.fail("no progress from the run")
+
+
+def test_live_graph_has_six_nodes_with_their_topics(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import rclpy
+
+    domain = fresh_domain_id()
+    run = start_acrv_run(
+        tmp_path / "live", "--set", "termination.max_time_s=120", "--realtime", "2.0", domain=domain
+    )
+    monkeypatch.setenv("ROS_DOMAIN_ID", str(domain))
+    monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    context = rclpy.Context()
+    try:
+        _wait_for_progress(run)
+        rclpy.init(context=context)
+        node = rclpy.create_node("acrv_graph_probe", context=context)
+        deadline = time.monotonic() + 20
+        expected = set(NODES)
+        names: set[str] = set()
+        while time.monotonic() < deadline and not expected <= names:
+            rclpy.spin_once(node, timeout_sec=0.2)
+            names = {n for n, ns in node.get_node_names_and_namespaces() if ns == "/acrv"}
+        assert expected <= names
+        topics = dict(node.get_topic_names_and_types())
+        for topic, msgtype in TOPIC_TYPES.items():
+            assert msgtype in topics[topic], topic
+        wiring = {
+            "plant": ({"/acrv/plant/state", "/clock"}, {"/acrv/rcs/command"}),
+            "navigation": ({"/acrv/nav/state"}, {"/acrv/plant/state"}),
+            "guidance": ({"/acrv/guidance/command"}, {"/acrv/nav/state"}),
+            "reference": (
+                {"/acrv/attitude/reference"},
+                {"/acrv/nav/state", "/acrv/guidance/command"},
+            ),
+            "attitude_controller": (
+                {"/acrv/attitude/torque_command"},
+                {"/acrv/nav/state", "/acrv/attitude/reference"},
+            ),
+            "modulator": ({"/acrv/rcs/command"}, {"/acrv/attitude/torque_command"}),
+        }
+        for name, (publishes, subscribes) in wiring.items():
+            pubs = {t for t, _ in node.get_publisher_names_and_types_by_node(name, "/acrv")}
+            subs = {t for t, _ in node.get_subscriber_names_and_types_by_node(name, "/acrv")}
+            assert publishes <= pubs, (name, pubs)
+            assert subscribes <= subs, (name, subs)
+        pids = _node_pids(tmp_path / "live")
+        assert len(set(pids.values())) >= 6
+    finally:
+        rclpy.try_shutdown(context=context)
+        run.send_signal(signal.SIGINT)
+        run.communicate(timeout=120)
+    assert run.returncode == 130
+    assert (tmp_path / "live" / "summary.json").exists()
+    assert json.loads((tmp_path / "live" / "summary.json").read_text())["completed"] is False
+
+
+def _node_pids(run_dir: Path) -> dict[str, int]:
+    """PIDs of the run's node processes, from /proc (each node is its own OS process)."""
+    pids: dict[str, int] = {}
+    executables = {exe: name for name, (_, exe) in NODES.items()}
+    for proc in Path("/proc").iterdir():
+        if not proc.name.isdigit():
+            continue
+        try:
+            cmdline = (proc / "cmdline").read_bytes().split(b"\0")
+        except OSError:
+            continue
+        args = [c.decode(errors="replace") for c in cmdline]
+        if not any(str(run_dir.resolve()) in a for a in args):
+            continue
+        for arg in args:
+            name = executables.get(os.path.basename(arg))
+            if name:
+                pids[name] = int(proc.name)
+    return pids
+
+
+def test_killing_a_node_ends_the_run_naming_it_and_keeps_the_bag(tmp_path: Path) -> None:
+    out = tmp_path / "killed"
+    run = start_acrv_run(
+        out, "--set", "termination.max_time_s=300", "--realtime", "5.0", domain=fresh_domain_id()
+    )
+    try:
+        _wait_for_progress(run)
+        pids = _node_pids(out)
+        os.kill(pids["navigation"], signal.SIGKILL)
+        _, stderr = run.communicate(timeout=180)
+    finally:
+        if run.poll() is None:
+            run.kill()
+    assert run.returncode not in (0, 130)
+    assert "navigation" in stderr
+    log = load_flight_log(out)
+    assert len(log["/acrv/plant/state"]["step"]) > 0

@@ -102,7 +102,7 @@ class GuidanceConfig:
         saturate and porpoise (tested), the terminal weight below does the final tightening.
       lq_control_scale = 0.25: a cos(sigma) change of 0.25 (about 15 deg of bank around 60 deg)
         is a normal correction; it keeps the command mostly inside its saturation.
-      lq_terminal_range_scale_m = 300 m, lq_terminal_altitude_scale_m = 1000 m: P(tf) = Qf; the
+      lq_terminal_range_scale_m = 100 m, lq_terminal_altitude_scale_m = 1000 m: P(tf) = Qf; the
         terminal range weight is what makes the loop steer the range to go at 7 km to zero.
     Limits: min_bank_rad = 15 deg (|cos sigma| <= cos 15 deg keeps a lateral component),
     max_bank_rad = 90 deg (no lift-down, cos sigma >= 0).
@@ -129,7 +129,7 @@ class GuidanceConfig:
     lq_range_scale_m: float = 20000.0
     lq_control_scale: float = 0.25
     lq_terminal_altitude_scale_m: float = 1000.0
-    lq_terminal_range_scale_m: float = 300.0
+    lq_terminal_range_scale_m: float = 100.0
     min_bank_rad: float = math.radians(15.0)
     max_bank_rad: float = math.radians(90.0)
     corridor_bias_rad: float = math.radians(1.0)

@@ -53,14 +53,14 @@ guidance_weights:
   lq_range_scale_m: 20000.0
   lq_control_scale: 0.25
   lq_terminal_altitude_scale_m: 1000.0
-  lq_terminal_range_scale_m: 300.0
+  lq_terminal_range_scale_m: 100.0
 results:
   optimizer:
     method: SLSQP
     success: true
     message: Optimization terminated successfully
     iterations: 35
-    wall_time_s: 45.8
+    wall_time_s: 32.9
   bank_nodes_deg:
   - 75.0
   - 75.0

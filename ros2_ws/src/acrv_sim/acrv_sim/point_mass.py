@@ -33,7 +33,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -431,10 +431,10 @@ def simulate_guided(
             times.append(t)
             raws.append(raw)
             outputs.append(g)
-        raw = state["raw"]
-        bank = np.asarray(bank_filter.step(raw).bank_angle, dtype=float)  # type: ignore[attr-defined]
+        raw_held: Any = state["raw"]
+        bank: FloatArray = np.asarray(bank_filter.step(raw_held).bank_angle, dtype=np.float64)  # type: ignore[attr-defined]
         for _ in range(n_sub - 1):
-            bank_filter.step(raw)  # type: ignore[attr-defined]
+            bank_filter.step(raw_held)  # type: ignore[attr-defined]
         state["k"] = k + 1
         return bank
 

@@ -240,7 +240,11 @@ class _Problem:
         return (self.energy_entry - e) / (self.energy_entry - self.energy_final)
 
     def bank_magnitude(
-        self, nodes_deg: FloatArray, r: FloatArray, v: FloatArray, rows: FloatArray | None = None
+        self,
+        nodes_deg: FloatArray,
+        r: FloatArray,
+        v: FloatArray,
+        rows: NDArray[np.intp] | None = None,
     ) -> FloatArray:
         """|sigma|(e) [rad]: piecewise-linear interpolation of the node values (rows of nodes_deg)."""
         e = np.clip(self.normalised_energy(r, v), self.nodes[0], self.nodes[-1])
@@ -482,7 +486,7 @@ def lq_gains(
     return a, b, gains
 
 
-def _energy_table(history: dict[str, FloatArray]) -> FloatArray:
+def _energy_table(history: dict[str, FloatArray]) -> NDArray[np.intp]:
     """Indices of a strictly decreasing energy subsequence (monotone table for interpolation)."""
     e = history["energy_j_kg"]
     running = np.minimum.accumulate(e)
@@ -647,7 +651,7 @@ def design_reference_trajectory(
         ],
         "generator": "acrv_sim.trajectory_design.design_reference_trajectory",
     }
-    arrays = {k: v for k, v in history.items()}
+    arrays: dict[str, Any] = dict(history)
     arrays["lq_a"] = a
     arrays["lq_b"] = b
     arrays["lq_gains"] = gains

@@ -3,9 +3,9 @@
 name: nominal_entry
 description: >-
   ACRV (paper) LEO return: 120 km, 7870 m/s inertial, -2 deg inertial flight-path angle,
-  trim alpha 160 deg. Target = midpoint of the open-loop landing points at bank +-60 deg
-  (6.31 N 139.37 W and 8.48 N 141.02 W, about 300 km apart), so +-100 km cross-range is
-  reachable; the guidance engineer refines it.
+  trim alpha 160 deg. Target = 2450 km down the entry ground track and 100 km to its right
+  (the nominal 100 km cross-range mission of the minimum-heat-load reference,
+  acrv_gnc/guidance/data/reference_trajectory.yaml).
 vehicle:
   mass_kg: 6000.0
   inertia_kg_m2: [[8889.0, 0.0, 0.0], [0.0, 12015.0, 0.0], [0.0, 0.0, 12015.0]]
@@ -46,5 +46,5 @@ termination:
   altitude_m: 7000.0
   max_time_s: 2000.0
 target:
-  latitude_deg: 7.4
-  longitude_deg: -140.2
+  latitude_deg: 5.9777
+  longitude_deg: -140.8048

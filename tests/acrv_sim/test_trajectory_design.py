@@ -73,3 +73,8 @@ def test_objective_and_constraints_on_a_tiny_case() -> None:
     cons = {c["name"]: c for c in p.constraint_functions()}
     assert cons["load_factor"]["fun"](x) == pytest.approx(1.0 - m["peak_load_factor"][0] / 4.0)
     assert math.isfinite(cons["along_track_miss"]["fun"](x))
+
+
+def test_scenario_file_is_the_design_mission() -> None:
+    # nominal_entry.yaml (plant engineer's schema) carries the entry state and target designed for
+    assert DesignSettings.from_scenario() == DesignSettings()

@@ -63,7 +63,7 @@ from acrv_sim.point_mass import (
 
 FloatArray = NDArray[np.float64]
 
-SCENARIO_PATH = Path(__file__).resolve().parent / "config" / "nominal_entry.yaml"
+SCENARIO_PATH = Path(__file__).resolve().parents[1] / "config" / "nominal_entry.yaml"
 
 
 @dataclass

@@ -418,6 +418,7 @@ def run_command(args: Any) -> int:
         summary = summarise(record, config, wall_time_s=wall_time_s, engine=args.engine)
         if failure:
             summary["completed"] = False
+            summary["end_condition"] = "interrupted" if interrupted else "failed"
             summary["failure"] = failure
         (run_dir / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
         print(format_summary(summary))
@@ -427,8 +428,8 @@ def run_command(args: Any) -> int:
     if failure:
         print(f"acrv run: failed: {failure}", file=sys.stderr)
         return 1
-    if not summary.get("completed", False):
-        print("acrv run: failed: the flight did not reach the end altitude", file=sys.stderr)
+    if not summary:
+        print("acrv run: failed: no plant state was recorded", file=sys.stderr)
         return 1
     return 0
 

@@ -23,6 +23,7 @@ ATTITUDE_ERROR_START_S = 60.0
 
 SUMMARY_KEYS = (
     "completed",
+    "end_condition",
     "miss_distance_km",
     "downrange_error_km",
     "crossrange_error_km",
@@ -138,14 +139,20 @@ def flight_summary(
     seed: int,
     config_hash: str,
 ) -> dict[str, Any]:
-    """The summary table of a run (see SUMMARY_KEYS for the fields; SI-derived units in names)."""
+    """The summary table of a run (see SUMMARY_KEYS for the fields; SI-derived units in names).
+
+    `end_condition` is "altitude" when the flight crossed the end altitude (the miss is then the
+    landing miss) or "time_limit" (miss and flight time refer to the last state). The caller sets
+    `completed` False for a run that failed or was interrupted.
+    """
     crossed, t_land, lat, lon, heading = landing_point(record, end_altitude_m)
     miss, along, right = miss_components(
         lat, lon, heading, target_latitude_rad, target_longitude_rad, end_altitude_m
     )
     sim_time_s = float(record.time_s[-1])
     return {
-        "completed": bool(crossed),
+        "completed": True,
+        "end_condition": "altitude" if crossed else "time_limit",
         "miss_distance_km": miss / 1000.0,
         "downrange_error_km": along / 1000.0,
         "crossrange_error_km": right / 1000.0,

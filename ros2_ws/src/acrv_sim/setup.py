@@ -25,6 +25,7 @@ setup(
         "console_scripts": [
             "plant_node = acrv_sim.nodes.plant_node:main",
             "recorder_node = acrv_sim.nodes.recorder_node:main",
+            "replay_plant_node = acrv_sim.nodes.replay_plant_node:main",
         ],
     },
 )

@@ -562,4 +562,11 @@ def register(subparsers: Any, handlers: dict[str, Any]) -> None:
     parser.add_argument(
         "--out", type=Path, help="--fsw: output directory (default DIR/fsw_replay_<UTC time>)"
     )
+    parser.add_argument(
+        "--input-timeout",
+        type=float,
+        default=10.0,
+        metavar="S",
+        help="--fsw: seconds a node waits for an input before the replay fails",
+    )
     handlers["replay"] = replay_command

@@ -1,0 +1,176 @@
+"""/acrv/replay_plant: the plant's step protocol driven by a recorded truth (`./acrv replay --fsw`).
+
+Stands in for /acrv/plant in a flight-software regression replay: for each recorded step k it
+publishes the recorded /clock sample of k (if the bag has one) and the recorded VehicleState k,
+as the recorded CDR bytes, then waits for the new ThrusterCommand of k (on the steps the plant
+waits at, every `command_period_steps`) before publishing k + 1. The commands are not
+integrated: the truth is the recorded one, so the loop is open and the flight software must
+reproduce its recorded outputs exactly when nothing changed. Exits 0 after the last recorded
+step's command arrived, 3 on a timeout, 4 on a bad parameter, 130 when interrupted.
+"""
+
+from __future__ import annotations
+
+import signal
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import rclpy
+from acrv_msgs.msg import ThrusterCommand, VehicleState
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.serialization import deserialize_message
+from rclpy.signals import SignalHandlerOptions
+from rosgraph_msgs.msg import Clock as ClockMsg
+
+from acrv_gnc.nodes.lockstep import (
+    CLOCK_PUBLISH_QOS,
+    EXIT_CONFIG,
+    EXIT_TIMEOUT,
+    STEP_QOS,
+    make_executor,
+)
+from acrv_gnc.topics import CLOCK, PLANT_STATE, RCS_COMMAND
+from acrv_sim.bag import find_bag_dir, read_raw
+from acrv_sim.nodes.recorder_node import sim_time_ns
+
+EXIT_INTERRUPTED = 130
+FSW_NODES = ("navigation", "guidance", "reference", "attitude_controller", "modulator")
+
+
+def recorded_steps(
+    bag_dir: Path,
+) -> tuple[list[tuple[int, bytes]], dict[int, bytes]]:
+    """([(step, VehicleState CDR)] in step order, {clock ns: /clock CDR}) of a bag."""
+    raw = read_raw(bag_dir, [PLANT_STATE, CLOCK])
+    states = [
+        (int(deserialize_message(data, VehicleState).step), data) for _, data in raw[PLANT_STATE]
+    ]
+    states.sort(key=lambda item: item[0])
+    if not states:
+        msg = f"{bag_dir}: no {PLANT_STATE} messages to replay"
+        raise ValueError(msg)
+    steps = [s for s, _ in states]
+    if len(set(steps)) != len(steps):
+        msg = f"{bag_dir}: {PLANT_STATE} holds repeated steps; one message per step is needed"
+        raise ValueError(msg)
+    clocks = {timestamp: data for timestamp, data in raw[CLOCK]}
+    return states, clocks
+
+
+class ReplayPlantNode(Node):
+    """Publishes recorded truth in lockstep with the flight software's ThrusterCommands."""
+
+    def __init__(self) -> None:
+        super().__init__(
+            "replay_plant",
+            namespace="/acrv",
+            parameter_overrides=[Parameter("use_sim_time", Parameter.Type.BOOL, True)],
+        )
+        source = str(self.declare_parameter("source_bag", "").value)
+        self.command_period_steps = int(self.declare_parameter("command_period_steps", 1).value)
+        self.input_timeout_s = float(self.declare_parameter("input_timeout_s", 10.0).value)
+        self.startup_timeout_s = float(self.declare_parameter("startup_timeout_s", 120.0).value)
+        self.wait_for_nodes = list(
+            self.declare_parameter("wait_for_nodes", [*FSW_NODES, "recorder"]).value
+        )
+        if not source:
+            msg = "/acrv/replay_plant: parameter source_bag is empty; give the recorded run or bag"
+            raise ValueError(msg)
+        if self.command_period_steps < 1:
+            msg = f"/acrv/replay_plant: command_period_steps = {self.command_period_steps}: must be >= 1"
+            raise ValueError(msg)
+        self.states, self.clocks = recorded_steps(find_bag_dir(Path(source)))
+        self.state_pub = self.create_publisher(VehicleState, PLANT_STATE, STEP_QOS)
+        self.clock_pub = self.create_publisher(ClockMsg, CLOCK, CLOCK_PUBLISH_QOS)
+        self.commands: set[int] = set()
+        self.create_subscription(ThrusterCommand, RCS_COMMAND, self._on_command, STEP_QOS)
+
+    def _on_command(self, message: Any) -> None:
+        self.commands.add(int(message.step))
+
+    def graph_complete(self) -> bool:
+        names = {n for n, ns in self.get_node_names_and_namespaces() if ns == "/acrv"}
+        return set(self.wait_for_nodes) <= names and self.count_publishers(RCS_COMMAND) > 0
+
+    def publish_step(self, index: int) -> int:
+        """Publish the recorded /clock (if any) and state of row `index`; return its step."""
+        step, data = self.states[index]
+        clock = self.clocks.get(sim_time_ns(data))
+        if clock is not None:
+            self.clock_pub.publish(clock)
+        self.state_pub.publish(data)
+        return step
+
+
+def _spin_until(executor: Any, condition: Any, timeout_s: float, stop: dict[str, bool]) -> bool:
+    deadline = time.monotonic() + timeout_s
+    while not condition():
+        if stop["requested"] or time.monotonic() > deadline:
+            return False
+        executor.spin_once(timeout_sec=0.05)
+    return True
+
+
+def drive(node: ReplayPlantNode, executor: Any, stop: dict[str, bool]) -> int:
+    """The step loop over the recorded states; returns the exit status."""
+    log = node.get_logger()
+    if not _spin_until(executor, node.graph_complete, node.startup_timeout_s, stop):
+        if stop["requested"]:
+            return EXIT_INTERRUPTED
+        seen = sorted(n for n, ns in node.get_node_names_and_namespaces() if ns == "/acrv")
+        log.error(
+            f"graph incomplete after {node.startup_timeout_s:.0f} s: waiting for {node.wait_for_nodes}, saw {seen}"
+        )
+        return EXIT_TIMEOUT
+    log.info(f"graph complete; replaying {len(node.states)} recorded states")
+    for index in range(len(node.states)):
+        k = node.publish_step(index)
+        if k % node.command_period_steps == 0:
+            timeout = node.startup_timeout_s if index == 0 else node.input_timeout_s
+            if not _spin_until(executor, lambda k=k: k in node.commands, timeout, stop):
+                if stop["requested"]:
+                    return EXIT_INTERRUPTED
+                log.error(
+                    f"/acrv/replay_plant: timed out after {timeout:.1f} s waiting for {RCS_COMMAND} (step {k})"
+                )
+                return EXIT_TIMEOUT
+            node.commands.discard(k)
+        if stop["requested"]:
+            return EXIT_INTERRUPTED
+        executor.spin_once(timeout_sec=0.0)
+    log.info(f"replayed the last recorded state (step {node.states[-1][0]})")
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    rclpy.init(
+        args=argv if argv is not None else sys.argv, signal_handler_options=SignalHandlerOptions.NO
+    )
+    stop = {"requested": False}
+
+    def request_stop(signum: int, _frame: object) -> None:
+        stop["requested"] = True
+
+    signal.signal(signal.SIGINT, request_stop)
+    signal.signal(signal.SIGTERM, request_stop)
+    node: ReplayPlantNode | None = None
+    try:
+        try:
+            node = ReplayPlantNode()
+        except (ValueError, FileNotFoundError) as error:
+            print(f"error: /acrv/replay_plant: {error}", file=sys.stderr, flush=True)
+            return EXIT_CONFIG
+        executor = make_executor()
+        executor.add_node(node)
+        return drive(node, executor, stop)
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -33,7 +33,7 @@ initial:
   attitude: aerodynamic
   angle_of_attack_deg: 160.0
   sideslip_deg: 0.0
-  bank_angle_deg: 0.0
+  bank_angle_deg: 75.0   # the reference trajectory's entry bank (guidance data), so the capsule starts on its reference attitude
   angular_velocity_body_rad_s: [0.0, 0.0, 0.0]
 rates:
   plant_hz: 100.0

@@ -210,11 +210,13 @@ def test_live_graph_has_six_nodes_with_their_topics(
         _wait_for_progress(run)
         rclpy.init(context=context)
         node = rclpy.create_node("acrv_graph_probe", context=context)
+        executor = rclpy.executors.SingleThreadedExecutor(context=context)
+        executor.add_node(node)
         deadline = time.monotonic() + 20
         expected = set(NODES)
         names: set[str] = set()
         while time.monotonic() < deadline and not expected <= names:
-            rclpy.spin_once(node, timeout_sec=0.2)
+            executor.spin_once(timeout_sec=0.2)
             names = {n for n, ns in node.get_node_names_and_namespaces() if ns == "/acrv"}
         assert expected <= names
         topics = dict(node.get_topic_names_and_types())

@@ -12,6 +12,7 @@ from collections.abc import Callable
 
 import numpy as np
 import pytest
+
 from acrv_gnc import quaternion as qt
 from acrv_gnc.attitude_control import (
     AttitudeControlConfig,

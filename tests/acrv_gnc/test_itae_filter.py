@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+
 from acrv_gnc.itae_filter import ItaeFilter, ItaeFilterConfig
 
 OMEGA_N = 1.0 / 6.0  # rad/s, sqrt(1/36)

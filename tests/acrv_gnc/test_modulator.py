@@ -6,6 +6,7 @@ import itertools
 
 import numpy as np
 import pytest
+
 from acrv_gnc.modulator import ModulatorConfig, ThrusterLayout, ThrusterModulator
 from acrv_sim.models import rcs
 

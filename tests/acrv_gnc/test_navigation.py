@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+
 from acrv_gnc import frames
 from acrv_gnc import quaternion as qt
 from acrv_gnc.navigation import ChannelErrorConfig, NavigationConfig, NavigationCore

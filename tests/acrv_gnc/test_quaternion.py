@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+
 from acrv_gnc import quaternion as qt
 
 RNG = np.random.default_rng(20240601)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+
 from acrv_gnc import quaternion as qt
 from acrv_gnc.constants import EARTH_ROTATION_RATE_RAD_S
 from acrv_gnc.itae_filter import ItaeFilter

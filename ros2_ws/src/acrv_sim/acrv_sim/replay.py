@@ -6,8 +6,8 @@ subscriber sees exactly the recorded contents. Each topic is offered with the Qo
 in the bag metadata (`offered_qos_profiles`); messages go out in bag-timestamp (sim-time) order,
 paced against the wall clock by `--rate` (0 = as fast as possible). /clock carries the recorded sim
 time: the bag's own /clock messages when it has them, otherwise one Clock per new message
-timestamp. Reliable KEEP_LAST publishers are throttled to what their subscribers acknowledge, so a
-full-speed replay into a slower subscriber loses nothing.
+timestamp. At full speed (`--rate 0`) reliable KEEP_LAST publishers are throttled to what their
+subscribers acknowledge (`AckThrottle`), so a replay into a slower subscriber loses nothing.
 
 The pure part (bag topics, QoS conversion, type resolution, the pacing schedule) is plain
 functions; `PlayerNode` only holds the publishers.
@@ -44,10 +44,11 @@ EXIT_INTERRUPTED = 130
 CLOCK_TYPE = "rosgraph_msgs/msg/Clock"
 #: rosbag2 writes "infinite" durations as (2^31 - 1 s, 2^32 - 1 ns); rclpy's default (0) means the same
 _INFINITE_SEC, _INFINITE_NSEC = 2147483647, 4294967295
-#: /clock when the bag has none: what the plant offers (reliable serves best-effort TimeSources too)
+#: /clock when the bag has none: what ./acrv run bags record for /clock (reliable, which serves
+#: best-effort TimeSources too; volatile, as clocks are)
 SYNTHESIZED_CLOCK_QOS = QoSProfile(
     history=HistoryPolicy.KEEP_LAST,
-    depth=100,
+    depth=5000,
     reliability=ReliabilityPolicy.RELIABLE,
     durability=DurabilityPolicy.VOLATILE,
 )
@@ -298,6 +299,57 @@ class ReplayStats:
     interrupted: bool = False
 
 
+class AckThrottle:
+    """Keeps a full-speed replay from overwriting samples its subscribers have not received yet.
+
+    A reliable KEEP_LAST writer drops its oldest sample when `depth` newer ones are waiting, even
+    unacknowledged. So, when active (`--rate 0`), once any reliable KEEP_LAST topic has published
+    `fill` of its depth since the last check, wait until every subscriber acknowledged every
+    reliable publisher's samples (at most `timeout_s`). Acknowledgements ride on the writers'
+    heartbeats (Fast DDS: every 3 s), so one wait covers all topics at once. `flush(final=True)`
+    (always, at the end) lets the last samples arrive before the publishers are destroyed.
+    """
+
+    def __init__(
+        self,
+        publishers: dict[str, Any],
+        topics: Sequence[BagTopic],
+        *,
+        active: bool,
+        fill: float = 0.8,
+        timeout_s: float = ACK_TIMEOUT_S,
+    ) -> None:
+        self.publishers = publishers
+        self.active = active
+        self.limits = {
+            t.name: max(1, int(t.qos.depth * fill))
+            for t in topics
+            if t.qos.reliability == ReliabilityPolicy.RELIABLE
+            and t.qos.history == HistoryPolicy.KEEP_LAST
+        }
+        self.pending = dict.fromkeys(self.limits, 0)
+        self.timeout = Duration(seconds=timeout_s)
+        self.waits = 0
+
+    def published(self, topic: str) -> None:
+        """Count one sample of `topic`; wait for acknowledgements when its history is filling."""
+        if topic not in self.pending:
+            return
+        self.pending[topic] += 1
+        if self.active and self.pending[topic] >= self.limits[topic]:
+            self.flush()
+
+    def flush(self, *, final: bool = False) -> None:
+        """Wait until the reliable publishers' samples so far are acknowledged (or time out)."""
+        if not (self.active or final):
+            return
+        waiting = [topic for topic, n in self.pending.items() if n > 0 or final]
+        for topic in waiting:
+            self.publishers[topic].wait_for_all_acked(self.timeout)
+            self.pending[topic] = 0
+        self.waits += 1
+
+
 class BagPlayer:
     """Publishes the selected topics of a bag in sim-time order (see the module docstring)."""
 
@@ -359,14 +411,7 @@ class BagPlayer:
     def play(self, node: PlayerNode, progress: Callable[[str], None] | None = None) -> ReplayStats:
         """Publish every selected message (every pass with --loop) until done or stopped."""
         stats = ReplayStats(published=dict.fromkeys(node.publishers_by_topic, 0), passes=0)
-        reliable_keep_last = {
-            t.name: max(1, t.qos.depth // 2)
-            for t in self.topics
-            if t.qos.reliability == ReliabilityPolicy.RELIABLE
-            and t.qos.history == HistoryPolicy.KEEP_LAST
-        }
-        since_ack = dict.fromkeys(reliable_keep_last, 0)
-        ack_timeout = Duration(seconds=ACK_TIMEOUT_S)
+        throttle = AckThrottle(node.publishers_by_topic, self.topics, active=self.options.rate == 0)
         total = sum(t.count for t in self.topics if t.name in self.available)
         self.wait_for_subscribers(node)
         while not self.stop_requested:
@@ -384,11 +429,7 @@ class BagPlayer:
                 publisher.publish(raw)
                 stats.published[topic] += 1
                 sent += 1
-                if topic in since_ack:
-                    since_ack[topic] += 1
-                    if since_ack[topic] >= reliable_keep_last[topic]:
-                        publisher.wait_for_all_acked(ack_timeout)
-                        since_ack[topic] = 0
+                throttle.published(topic)
                 if progress is not None and time.monotonic() - last_report >= 1.0:
                     last_report = time.monotonic()
                     progress(
@@ -402,8 +443,7 @@ class BagPlayer:
                     break
                 continue
             break
-        for topic in reliable_keep_last:
-            node.publishers_by_topic[topic].wait_for_all_acked(ack_timeout)
+        throttle.flush(final=True)
         stats.interrupted = self.stop_requested
         return stats
 

@@ -1,0 +1,41 @@
+"""One short recorded `./acrv run` per pytest process, shared by the replay and report tests."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from support.ros import fresh_domain_id
+
+SHORT_RUN_S = 20
+_cache: dict[str, Path] = {}
+
+
+def acrv(*args: str, timeout: float = 600) -> subprocess.CompletedProcess[str]:
+    """Run `./acrv <args>` (the CLI module, in this environment) and capture its output."""
+    cmd = [sys.executable, "-m", "acrv_sim.cli", *args]
+    return subprocess.run(cmd, capture_output=True, text=True, timeout=timeout)
+
+
+def short_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A `termination.max_time_s=20` run directory (recorded once per process)."""
+    if "short" not in _cache:
+        out = tmp_path_factory.mktemp("recorded") / "run"
+        result = acrv(
+            "run",
+            "--out",
+            str(out),
+            "--quiet",
+            "--domain",
+            str(fresh_domain_id()),
+            "--set",
+            f"termination.max_time_s={SHORT_RUN_S}",
+        )
+        # A time-limited run ends above 7 km: exit 1 "did not reach the end altitude" is expected.
+        assert (out / "bag" / "metadata.yaml").exists(), result.stderr[-3000:]
+        assert (out / "summary.json").exists(), result.stderr[-3000:]
+        _cache["short"] = out
+    return _cache["short"]

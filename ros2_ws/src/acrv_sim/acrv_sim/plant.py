@@ -9,7 +9,8 @@ heat load, integrated together by RK4 at dt = 1 / rates.plant_hz (quaternion ren
 each step). Time t = initial.time_s + step_index * dt; ECEF = ECI at t = 0.
 
 The derivative (``models.kernel``) is compiled with numba (cache=True); derived outputs (geodesy,
-wind angles) are computed only in :meth:`PlantCore.outputs` with ``acrv_gnc.frames``.
+wind angles) are computed only in :meth:`PlantCore.outputs`, by one compiled pass over the batch
+built on the scalar kernels of ``acrv_gnc.frames``.
 """
 
 from __future__ import annotations
@@ -21,7 +22,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from acrv_gnc import frames
 from acrv_gnc.constants import STANDARD_GRAVITY_M_S2
-from acrv_gnc.quaternion import dcm_from_quaternion, quaternion_from_dcm
+from acrv_gnc.quaternion import quaternion_from_dcm
 from acrv_sim.models import kernel, rcs
 from acrv_sim.models.aerodynamics import newtonian_table
 from acrv_sim.models.atmosphere import DensityPerturbation, us76_table
@@ -54,6 +55,10 @@ VEHICLE_STATE_FIELDS = (
     "thrust_torque_body",
     "propellant_used_kg",
 )
+
+
+_VECTOR_NAMES = tuple(name for name, _ in kernel.VECTOR_OUTPUTS)
+assert set(_VECTOR_NAMES) | set(kernel.SCALAR_OUTPUTS) == set(VEHICLE_STATE_FIELDS)
 
 
 def initial_state_from_scenario(scenario: dict[str, Any]) -> tuple[FloatArray, ...]:
@@ -224,45 +229,25 @@ class PlantCore:
         return kernel.evaluate(self.state, self.params, self.thruster_on, *self._tables)
 
     def outputs(self) -> dict[str, np.ndarray]:
-        """Every VehicleState field (vectors (N, 3), quaternion (N, 4), scalars (N,))."""
-        _, aux = self.derivatives()
-        t = self.time_s
-        r = self.state[:, 0:3].copy()
-        v = self.state[:, 3:6].copy()
-        q = self.state[:, 6:10].copy()
-        lat, lon, alt = frames.ecef_to_geodetic(frames.eci_to_ecef(r, t))
-        speed, gamma, psi = frames.flight_path_state(r, v, t)
-        body_from_eci = np.swapaxes(dcm_from_quaternion(q), -1, -2)
-        alpha, beta, sigma = frames.aerodynamic_angles(body_from_eci, r, v, t)
-        mass = self.state[:, 13].copy()
-        aero_force = aux[:, kernel.A_FORCE : kernel.A_FORCE + 3]
-        return {
-            "position_eci": r,
-            "velocity_eci": v,
-            "orientation": q,
-            "angular_velocity": self.state[:, 10:13].copy(),
-            "mass_kg": mass,
-            "latitude_rad": lat,
-            "longitude_rad": lon,
-            "altitude_m": alt,
-            "geocentric_latitude_rad": frames.geocentric_latitude(r),
-            "speed_relative_m_s": speed,
-            "flight_path_angle_rad": gamma,
-            "heading_rad": psi,
-            "angle_of_attack_rad": alpha,
-            "sideslip_rad": beta,
-            "bank_angle_rad": sigma,
-            "mach": aux[:, kernel.A_MACH].copy(),
-            "dynamic_pressure_pa": aux[:, kernel.A_QBAR].copy(),
-            "heat_flux_w_m2": aux[:, kernel.A_HEAT_FLUX].copy(),
-            "heat_load_j_m2": self.state[:, 14].copy(),
-            "load_factor_g": np.linalg.norm(aero_force, axis=1) / mass / STANDARD_GRAVITY_M_S2,
-            "aero_torque_body": aux[:, kernel.A_TORQUE : kernel.A_TORQUE + 3].copy(),
-            "thrust_torque_body": aux[
-                :, kernel.A_THRUST_TORQUE : kernel.A_THRUST_TORQUE + 3
-            ].copy(),
-            "propellant_used_kg": self.initial_mass_kg - mass,
-        }
+        """Every VehicleState field (vectors (N, 3), quaternion (N, 4), scalars (N,)).
+
+        One compiled pass (``kernel.vehicle_outputs``); every array is freshly allocated."""
+        n = self.batch_size
+        vectors = tuple(np.empty((n, width)) for _, width in kernel.VECTOR_OUTPUTS)
+        scalars = tuple(np.empty(n) for _ in kernel.SCALAR_OUTPUTS)
+        kernel.vehicle_outputs(
+            self.state,
+            self.params,
+            self.thruster_on,
+            self.time_s,
+            self.initial_mass_kg,
+            vectors,
+            scalars,
+            *self._tables,
+        )
+        out = dict(zip(_VECTOR_NAMES, vectors, strict=True))
+        out.update(zip(kernel.SCALAR_OUTPUTS, scalars, strict=True))
+        return {name: out[name] for name in VEHICLE_STATE_FIELDS}
 
     def atmosphere_outputs(self) -> dict[str, np.ndarray]:
         """Density, speed of sound and geodetic altitude used by the derivative (diagnostics)."""

@@ -41,7 +41,9 @@ class AtmosphereTable:
 
     @property
     def altitude_m(self) -> FloatArray:
-        return self.altitude_start_m + self.altitude_step_m * np.arange(self.log_density.size)
+        return self.altitude_start_m + self.altitude_step_m * np.arange(
+            self.log_density.size, dtype=np.float64
+        )
 
 
 @lru_cache(maxsize=1)
@@ -73,7 +75,7 @@ class AtmosphereState(NamedTuple):
 
 def _table_interpolate(
     table: AtmosphereTable, altitude_m: FloatArray
-) -> tuple[FloatArray, FloatArray]:
+) -> tuple[NDArray[np.intp], FloatArray]:
     """Index of the left sample (clamped to the end intervals) and the (unclamped) fraction."""
     position = (altitude_m - table.altitude_start_m) / table.altitude_step_m
     index = np.clip(np.floor(position), 0, table.log_density.size - 2).astype(np.intp)

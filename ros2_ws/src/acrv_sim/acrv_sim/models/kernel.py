@@ -32,8 +32,10 @@ from acrv_gnc.constants import (
     EARTH_POLAR_RADIUS_M,
     EARTH_ROTATION_RATE_RAD_S,
     EARTH_SECOND_ECCENTRICITY_SQ,
+    STANDARD_GRAVITY_M_S2,
     SUTTON_GRAVES_K,
 )
+from acrv_gnc.frames import aerodynamic_angles_scalar, flight_path_scalar, geodetic_scalar
 
 STATE_SIZE = 15
 AUX_SIZE = 16
@@ -75,6 +77,7 @@ _GM = EARTH_GM_M3_S2
 _J2 = EARTH_J2
 _OMEGA = EARTH_ROTATION_RATE_RAD_S
 _SG = SUTTON_GRAVES_K
+_G0 = STANDARD_GRAVITY_M_S2
 
 
 @njit(cache=True, inline="always")
@@ -366,3 +369,94 @@ def evaluate(
                    atm_start, atm_step, pert[n], pert_start, pert_step, wind_ned, thr_force,
                    thr_torque, thr_mdot)  # fmt: skip
     return dy, aux
+
+
+# Output columns of :func:`vehicle_outputs`: vector blocks and scalar fields (acrv_sim.plant).
+VECTOR_OUTPUTS = (
+    ("position_eci", 3),
+    ("velocity_eci", 3),
+    ("orientation", 4),
+    ("angular_velocity", 3),
+    ("aero_torque_body", 3),
+    ("thrust_torque_body", 3),
+)
+SCALAR_OUTPUTS = (
+    "mass_kg",
+    "latitude_rad",
+    "longitude_rad",
+    "altitude_m",
+    "geocentric_latitude_rad",
+    "speed_relative_m_s",
+    "flight_path_angle_rad",
+    "heading_rad",
+    "angle_of_attack_rad",
+    "sideslip_rad",
+    "bank_angle_rad",
+    "mach",
+    "dynamic_pressure_pa",
+    "heat_flux_w_m2",
+    "heat_load_j_m2",
+    "load_factor_g",
+    "propellant_used_kg",
+)
+
+
+@njit(cache=True, error_model="numpy")
+def vehicle_outputs(
+    state, params, on, time_s, initial_mass, vectors, scalars, aero_table, aero_step, atm_table,
+    atm_start, atm_step, pert, pert_start, pert_step, wind_ned, thr_force, thr_torque, thr_mdot,
+):  # fmt: skip
+    """Every VehicleState field of every vehicle at time_s [s], in one pass (acrv_sim.plant).
+
+    vectors, scalars: preallocated outputs in the order of VECTOR_OUTPUTS / SCALAR_OUTPUTS. The
+    derived quantities follow acrv_gnc.frames exactly (same compiled scalar kernels): WGS-84
+    geodesy of the ECEF position (three Bowring passes), gamma/psi of the air-relative velocity in
+    the local geocentric frame, alpha/beta/sigma from E = R(q/|q|)^T.
+    """
+    pos, vel, quat, rate, aero_torque, thrust_torque = vectors
+    (mass_o, lat_o, lon_o, alt_o, geoc_o, speed_o, gamma_o, psi_o, alpha_o, beta_o, sigma_o,
+     mach_o, qbar_o, flux_o, load_o, nz_o, prop_o) = scalars  # fmt: skip
+    dy = np.empty(STATE_SIZE)
+    aux = np.empty(AUX_SIZE)
+    theta = _OMEGA * time_s
+    c = math.cos(theta)
+    s = math.sin(theta)
+    for n in range(state.shape[0]):
+        y = state[n]
+        derivative(y, params[n], on[n], dy, aux, aero_table, aero_step, atm_table, atm_start,
+                   atm_step, pert[n], pert_start, pert_step, wind_ned, thr_force, thr_torque,
+                   thr_mdot)  # fmt: skip
+        rx, ry, rz = y[0], y[1], y[2]
+        vx, vy, vz = y[3], y[4], y[5]
+        for i in range(3):
+            pos[n, i] = y[i]
+            vel[n, i] = y[3 + i]
+            rate[n, i] = y[10 + i]
+            aero_torque[n, i] = aux[A_TORQUE + i]
+            thrust_torque[n, i] = aux[A_THRUST_TORQUE + i]
+        for i in range(4):
+            quat[n, i] = y[6 + i]
+        mass = y[13]
+        mass_o[n] = mass
+        lat_o[n], lon_o[n], alt_o[n] = geodetic_scalar(c * rx + s * ry, -s * rx + c * ry, rz)
+        geoc_o[n] = math.atan2(rz, math.hypot(rx, ry))
+        speed_o[n], gamma_o[n], psi_o[n] = flight_path_scalar(rx, ry, rz, vx, vy, vz)
+        # E = R(q)^T with q normalised first (acrv_gnc.quaternion.dcm_from_quaternion).
+        qn = math.sqrt(y[6] * y[6] + y[7] * y[7] + y[8] * y[8] + y[9] * y[9])
+        qx, qy, qz, qw = y[6] / qn, y[7] / qn, y[8] / qn, y[9] / qn
+        xx, yy, zz = qx * qx, qy * qy, qz * qz
+        xy, xz, yz = qx * qy, qx * qz, qy * qz
+        wx, wy, wz = qw * qx, qw * qy, qw * qz
+        alpha_o[n], beta_o[n], sigma_o[n] = aerodynamic_angles_scalar(
+            1.0 - 2.0 * (yy + zz), 2.0 * (xy + wz), 2.0 * (xz - wy),
+            2.0 * (xy - wz), 1.0 - 2.0 * (xx + zz), 2.0 * (yz + wx),
+            2.0 * (xz + wy), 2.0 * (yz - wx), 1.0 - 2.0 * (xx + yy),
+            rx, ry, rz, vx, vy, vz,
+        )  # fmt: skip
+        mach_o[n] = aux[A_MACH]
+        qbar_o[n] = aux[A_QBAR]
+        flux_o[n] = aux[A_HEAT_FLUX]
+        load_o[n] = y[14]
+        fx, fy, fz = aux[A_FORCE], aux[A_FORCE + 1], aux[A_FORCE + 2]
+        nz_o[n] = math.sqrt(fx * fx + fy * fy + fz * fz) / mass / _G0
+        prop_o[n] = initial_mass[n] - mass

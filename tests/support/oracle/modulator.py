@@ -1,0 +1,329 @@
+"""Closed-loop thruster modulator of paper Fig. 7 (Eq. 53-55), batch over a leading vehicle axis.
+
+Per body axis i the modulator integrates the error between the commanded torque u_i and its own
+output torque y_i, I_i = ∫ (u_i - y_i) dt, and feeds I_i to a three-level Schmitt trigger with
+outputs -E_i, 0, +E_i. The loop keeps ∫(u - y) bounded, so the mean of the pulsed torque follows
+the command (pulse-ratio modulator property).
+
+Trigger thresholds. The paper gives a hysteresis *shift* c (centre of each hysteresis loop) and a
+hysteresis *amplitude* 2Δ (loop width). Each of the two loops therefore spans [c - Δ, c + Δ]:
+    off -> +E  when I >= c + Δ          +E -> off  when I <= c - Δ   (mirror for -E)
+and |I| < c - Δ is the dead zone. With the paper's numbers c_i/E_i = 0.5 s and Δ_i/E_i = 0.25 s
+on all three axes (Eq. 53-55; Eq. 54-55 print c_x, Δ_x where c_y, Δ_y and c_z, Δ_z are meant).
+For a constant command 0 < u < E the limit cycle is on for 2Δ/(E - u), off for 2Δ/u, mean
+E * on/(on + off) = u exactly; the shortest natural pulse is 2Δ/E = 0.5 s, so the hysteresis is
+what "takes into account the MIB" in the paper.
+
+Minimum on/off time. Enforced as whole modulator ticks: a state is held for at least
+ceil(t_min * rate) ticks. Default 20 ms on / 20 ms off (2 ticks at 100 Hz): the order of the minimum
+electrical pulse of a catalytic hydrazine thruster (10-50 ms), far below the 0.5 s natural pulse,
+so it binds only in transients (command jumps, integrator wind-up), never in the limit cycle.
+
+Timing. ``step(u_k)`` decides the state y_k from I_k = ∫_0^{t_k}(u - y) (the torque is then held
+over [t_k, t_k + dt]) and advances I_{k+1} = I_k + (u_k - y_k) dt. Hence over any window of whole
+ticks mean(u) - mean(y) = ΔI / T exactly, and |mean(u) - mean(y)| <= (I_max - I_min)/T with
+    I in [-(c + Δ) - δ, c + Δ + δ],  δ = (E + |u|max) * max(dt, t_min_on, t_min_off)
+(the δ is the overshoot past a threshold before the switch can happen): the mean-torque error over T
+is at most 2 (c + Δ + δ)/T, and 2 (Δ + δ)/T inside the limit cycle of a one-signed command.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from acrv_gnc.constants import STANDARD_GRAVITY_M_S2
+
+FloatArray = NDArray[np.float64]
+
+__all__ = [
+    "ModulatorConfig",
+    "ModulatorOutput",
+    "ThrusterLayout",
+    "ThrusterModulator",
+    "default_thruster_layout",
+]
+
+
+@dataclass(frozen=True)
+class ThrusterLayout:
+    """RCS layout the modulator drives.
+
+    thrusters_for_axis_states: maps axis states (..., 3) in {-1, 0, 1} to an on-mask (..., n).
+    thrust_n: (n,) thrust of each thruster when on (N).
+    isp_s: (n,) or scalar specific impulse (s).
+    torque_body_n_m: (n, 3) torque of each thruster when on, body axes (N m).
+    """
+
+    thrusters_for_axis_states: Callable[[NDArray[np.int8]], NDArray[np.bool_]]
+    thrust_n: FloatArray
+    isp_s: FloatArray | float
+    torque_body_n_m: FloatArray
+
+    @property
+    def thruster_count(self) -> int:
+        return int(np.asarray(self.thrust_n).shape[0])
+
+    @property
+    def mass_flow_kg_s(self) -> FloatArray:
+        """m_dot = F / (Isp g0) of each thruster (kg/s)."""
+        return np.asarray(self.thrust_n, float) / (
+            np.asarray(self.isp_s, float) * STANDARD_GRAVITY_M_S2
+        )
+
+
+def default_thruster_layout() -> ThrusterLayout:
+    """The plant's 12-thruster couple layout (acrv_sim.models.rcs)."""
+    from acrv_sim.models import rcs
+
+    return ThrusterLayout(
+        thrusters_for_axis_states=rcs.thrusters_for_axis_states,
+        thrust_n=np.asarray(rcs.THRUSTER_THRUST_N, dtype=np.float64),
+        isp_s=float(rcs.RCS_ISP),
+        torque_body_n_m=np.asarray(rcs.THRUSTER_TORQUE_BODY_N_M, dtype=np.float64),
+    )
+
+
+def _positive3(value: object, key: str, allow_zero: bool = False) -> FloatArray:
+    arr = np.asarray(value, dtype=np.float64)
+    ok = (
+        arr.shape == (3,)
+        and np.all(np.isfinite(arr))
+        and np.all(arr >= 0.0 if allow_zero else arr > 0.0)
+    )
+    if not ok:
+        bound = ">= 0" if allow_zero else "> 0"
+        raise ValueError(f"ModulatorConfig.{key} = {value!r}: expected 3 finite values {bound}")
+    return arr
+
+
+@dataclass(frozen=True)
+class ModulatorConfig:
+    """Modulator parameters; defaults = paper Eq. 53-55 at 100 Hz.
+
+    torque_amplitude_n_m: E per axis (N m).
+    hysteresis_shift_n_m_s: c per axis (N m s), centre of the hysteresis loop.
+    hysteresis_half_width_n_m_s: Δ per axis (N m s), the loop is 2Δ wide; requires Δ < c.
+    min_on_time_s, min_off_time_s: minimum impulse bit constraints (s).
+    integral_limit_n_m_s: optional |I| clamp per axis (anti-windup, N m s); None = paper (none).
+    rate_hz: modulator step rate (Hz).
+    """
+
+    torque_amplitude_n_m: tuple[float, float, float] = (800.0, 200.0, 400.0)
+    hysteresis_shift_n_m_s: tuple[float, float, float] = (400.0, 100.0, 200.0)
+    hysteresis_half_width_n_m_s: tuple[float, float, float] = (200.0, 50.0, 100.0)
+    min_on_time_s: float = 0.020
+    min_off_time_s: float = 0.020
+    integral_limit_n_m_s: tuple[float, float, float] | None = None
+    rate_hz: float = 100.0
+
+    def __post_init__(self) -> None:
+        E = _positive3(self.torque_amplitude_n_m, "torque_amplitude_n_m")
+        c = _positive3(self.hysteresis_shift_n_m_s, "hysteresis_shift_n_m_s")
+        delta = _positive3(self.hysteresis_half_width_n_m_s, "hysteresis_half_width_n_m_s")
+        del E
+        if np.any(delta >= c):
+            raise ValueError(
+                "ModulatorConfig.hysteresis_half_width_n_m_s must be < hysteresis_shift_n_m_s per "
+                f"axis (switch-off level c - Δ must stay > 0), got Δ = {delta}, c = {c}"
+            )
+        for key in ("min_on_time_s", "min_off_time_s"):
+            value = getattr(self, key)
+            if not np.isfinite(value) or value < 0.0:
+                raise ValueError(f"ModulatorConfig.{key} = {value!r}: must be finite and >= 0 s")
+        if not np.isfinite(self.rate_hz) or self.rate_hz <= 0.0:
+            raise ValueError(f"ModulatorConfig.rate_hz = {self.rate_hz!r}: must be > 0 Hz")
+        if self.integral_limit_n_m_s is not None:
+            limit = _positive3(self.integral_limit_n_m_s, "integral_limit_n_m_s")
+            if np.any(limit <= c + delta):
+                raise ValueError(
+                    "ModulatorConfig.integral_limit_n_m_s must exceed c + Δ per axis (else the "
+                    f"trigger can never switch on), got {limit} vs c + Δ = {c + delta}"
+                )
+
+    @property
+    def dt(self) -> float:
+        """Modulator period (s)."""
+        return 1.0 / self.rate_hz
+
+    @property
+    def min_on_ticks(self) -> int:
+        return int(np.ceil(self.min_on_time_s * self.rate_hz - 1e-9))
+
+    @property
+    def min_off_ticks(self) -> int:
+        return int(np.ceil(self.min_off_time_s * self.rate_hz - 1e-9))
+
+    def mean_torque_error_bound(
+        self, window_s: float, max_abs_command_n_m: ArrayLike, limit_cycle: bool = False
+    ) -> FloatArray:
+        """Bound on |mean(u) - mean(y)| over a window of whole ticks (N m), per axis.
+
+        2 (c + Δ + δ)/T in general, 2 (Δ + δ)/T inside the limit cycle of a one-signed command,
+        δ = (E + |u|max) max(dt, t_min_on, t_min_off). See the module docstring.
+        """
+        E = np.asarray(self.torque_amplitude_n_m, float)
+        c = np.asarray(self.hysteresis_shift_n_m_s, float)
+        delta = np.asarray(self.hysteresis_half_width_n_m_s, float)
+        hold = max(self.dt, self.min_on_time_s, self.min_off_time_s)
+        overshoot = (E + np.abs(np.asarray(max_abs_command_n_m, float))) * hold
+        span = 2.0 * (delta + overshoot) if limit_cycle else 2.0 * (c + delta + overshoot)
+        return span / window_s
+
+
+@dataclass(frozen=True)
+class ModulatorOutput:
+    """One modulator tick; leading batch shape (...) as the command.
+
+    axis_state: int8 (..., 3) in {-1, 0, +1}.
+    torque: pulsed torque applied over this tick, body axes (N m), (..., 3) (from the layout).
+    thruster_on: bool (..., n_thrusters).
+    firing_count: uint32 (..., 3), cumulative off->on transitions per axis.
+    thruster_firing_count: uint32 (..., n_thrusters), cumulative off->on transitions.
+    thruster_on_time_s: (..., n_thrusters), cumulative on-time including this tick (s).
+    propellant_used_kg: (...), cumulative including this tick.
+    integral: I_k (N m s), (..., 3), the trigger input of this tick.
+    """
+
+    axis_state: NDArray[np.int8]
+    torque: FloatArray
+    thruster_on: NDArray[np.bool_]
+    firing_count: NDArray[np.uint32]
+    thruster_firing_count: NDArray[np.uint32]
+    thruster_on_time_s: FloatArray
+    propellant_used_kg: FloatArray
+    integral: FloatArray
+
+
+class ThrusterModulator:
+    """Fig. 7 modulator: integrator + three-level Schmitt trigger + min on/off time, per axis."""
+
+    def __init__(
+        self, config: ModulatorConfig | None = None, layout: ThrusterLayout | None = None
+    ) -> None:
+        self.config = config if config is not None else ModulatorConfig()
+        self.layout = layout if layout is not None else default_thruster_layout()
+        c = self.config
+        self._E = np.asarray(c.torque_amplitude_n_m, dtype=np.float64)
+        shift = np.asarray(c.hysteresis_shift_n_m_s, dtype=np.float64)
+        half = np.asarray(c.hysteresis_half_width_n_m_s, dtype=np.float64)
+        self._on_level = shift + half
+        self._off_level = shift - half
+        self._limit = (
+            None
+            if c.integral_limit_n_m_s is None
+            else np.asarray(c.integral_limit_n_m_s, dtype=np.float64)
+        )
+        self._torque_table = np.asarray(self.layout.torque_body_n_m, dtype=np.float64)
+        self._mass_flow = self.layout.mass_flow_kg_s
+        self._check_layout()
+        self._state: dict[str, np.ndarray] | None = None
+
+    def _check_layout(self) -> None:
+        n = self.layout.thruster_count
+        if self._torque_table.shape != (n, 3):
+            raise ValueError(
+                f"ThrusterLayout.torque_body_n_m must have shape ({n}, 3), "
+                f"got {self._torque_table.shape}"
+            )
+        unit_states = np.vstack([np.eye(3, dtype=np.int8), -np.eye(3, dtype=np.int8)])
+        produced = (
+            self.layout.thrusters_for_axis_states(unit_states).astype(float) @ self._torque_table
+        )
+        expected = unit_states * self._E
+        if not np.allclose(produced, expected, rtol=1e-9, atol=1e-9 * self._E.max()):
+            raise ValueError(
+                "ModulatorConfig.torque_amplitude_n_m does not match the thruster layout: the "
+                f"layout gives per-axis torques {produced[:3].diagonal()} (+) and "
+                f"{-produced[3:].diagonal()} (-) N m, config E = {self._E}; the trigger amplitude "
+                "must equal the torque the thrusters really apply"
+            )
+
+    def reset(self) -> None:
+        """Zero the integrators, states, timers and cumulative counters (all vehicles)."""
+        self._state = None
+
+    def _initial_state(self, batch: tuple[int, ...]) -> dict[str, np.ndarray]:
+        n = self.layout.thruster_count
+        return {
+            "integral": np.zeros((*batch, 3)),
+            "axis_state": np.zeros((*batch, 3), dtype=np.int8),
+            "ticks_in_state": np.full(
+                (*batch, 3), max(self.config.min_off_ticks, 1), dtype=np.int64
+            ),
+            "firing_count": np.zeros((*batch, 3), dtype=np.uint32),
+            "thruster_on": np.zeros((*batch, n), dtype=bool),
+            "thruster_firing_count": np.zeros((*batch, n), dtype=np.uint32),
+            "thruster_on_time_s": np.zeros((*batch, n)),
+            "propellant_used_kg": np.zeros(batch),
+        }
+
+    def step(self, torque_command: ArrayLike) -> ModulatorOutput:
+        """One tick with the commanded torque u (N m, body axes, (..., 3)) held over the tick."""
+        cfg = self.config
+        u = np.asarray(torque_command, dtype=np.float64)
+        if u.shape[-1:] != (3,):
+            raise ValueError(f"torque_command must have shape (..., 3), got {u.shape}")
+        if self._state is None:
+            self._state = self._initial_state(u.shape[:-1])
+        st = self._state
+        if st["integral"].shape != u.shape:
+            raise ValueError(
+                f"batch shape changed from {st['integral'].shape[:-1]} to {u.shape[:-1]}; call reset()"
+            )
+        integral = st["integral"]
+        prev = st["axis_state"]
+        ticks = st["ticks_in_state"]
+
+        # Three-level Schmitt trigger with hysteresis (desired level before timing constraints);
+        # from +E or -E the only transition is to off, so +E -> -E always passes through 0.
+        on_level, off_level = self._on_level, self._off_level
+        from_off = np.where(integral >= on_level, 1, np.where(integral <= -on_level, -1, 0))
+        from_pos = np.where(integral > off_level, 1, 0)
+        from_neg = np.where(integral < -off_level, -1, 0)
+        desired = np.where(prev > 0, from_pos, np.where(prev < 0, from_neg, from_off))
+        # Minimum impulse bit: hold an on state min_on ticks and an off state min_off ticks.
+        blocked_off = (prev != 0) & (desired == 0) & (ticks < cfg.min_on_ticks)
+        blocked_on = (prev == 0) & (desired != 0) & (ticks < cfg.min_off_ticks)
+        new = np.where(blocked_off | blocked_on, prev, desired).astype(np.int8)
+
+        changed = new != prev
+        ticks = np.where(changed, 1, ticks + 1)
+        fired = (prev == 0) & (new != 0)
+        firing_count = st["firing_count"] + fired.astype(np.uint32)
+
+        thruster_on = np.asarray(self.layout.thrusters_for_axis_states(new), dtype=bool)
+        thruster_fired = thruster_on & ~st["thruster_on"]
+        thruster_firing_count = st["thruster_firing_count"] + thruster_fired.astype(np.uint32)
+        on_f = thruster_on.astype(np.float64)
+        thruster_on_time = st["thruster_on_time_s"] + on_f * cfg.dt
+        propellant = st["propellant_used_kg"] + (on_f @ self._mass_flow) * cfg.dt
+        torque = on_f @ self._torque_table
+
+        next_integral = integral + (u - torque) * cfg.dt
+        if self._limit is not None:
+            next_integral = np.clip(next_integral, -self._limit, self._limit)
+
+        self._state = {
+            "integral": next_integral,
+            "axis_state": new,
+            "ticks_in_state": ticks,
+            "firing_count": firing_count,
+            "thruster_on": thruster_on,
+            "thruster_firing_count": thruster_firing_count,
+            "thruster_on_time_s": thruster_on_time,
+            "propellant_used_kg": propellant,
+        }
+        return ModulatorOutput(
+            axis_state=new,
+            torque=torque,
+            thruster_on=thruster_on,
+            firing_count=firing_count,
+            thruster_firing_count=thruster_firing_count,
+            thruster_on_time_s=thruster_on_time,
+            propellant_used_kg=propellant,
+            integral=integral,
+        )

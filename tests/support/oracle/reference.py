@@ -1,0 +1,157 @@
+"""Reference attitude generator (paper Eq. 1-4, 40-44, 47), batch over a leading vehicle axis.
+
+Commanded (alpha, beta, sigma) + navigation state -> E = body-from-ECI through the local, wind and
+body frames (``acrv_gnc.frames``: Eq. 2/3 re-derived for Z-north ECI, Eq. 1, Eq. 4) -> q_hat by
+Eq. 40-43 (Shepperd's robust form, so nothing breaks where |q4| is small) with the sign of Eq. 40
+chosen continuous with the previous q_hat at every step (no jump through a 180 deg roll reversal
+or when q4 crosses zero). The first sign is put on the hemisphere of a measured attitude if one is
+given, else q4 >= 0.
+
+dq_hat/dt comes from the high-pass filter H(s) = a s/(s + a), a = 100 rad/s (Eq. 47), applied to
+each sign-continuous component of q_hat, and w_hat = 2 Omega(q_hat)^T dq_hat/dt (Eq. 44 with the
+dot that the printed equation lost).
+
+Discretisation of H(s) at the node rate (a T = 2 at 50 Hz, so a naive forward-Euler form would be
+at its stability limit and the matched-pole-zero one badly biased):
+* ``"ramp_invariant"`` (default): first-order-hold equivalent, exact for piecewise-linear input,
+      y_k = p y_{k-1} + ((1 - p)/T) (x_k - x_{k-1}),  p = exp(-a T).
+  Stable and non-oscillating at every rate (0 < p < 1), exact derivative of a ramp (unit DC gain
+  of the derivative). Effective lag on a smooth signal L = T/2 + p T/(1 - p): 13.1 ms at 50 Hz
+  (continuous H: 1/a = 10 ms). At 50 Hz the transient decays by e^-2 per step.
+* ``"tustin"``: bilinear, p = (2 - a T)/(2 + a T), gain 2a/(2 + a T). At exactly a T = 2 (50 Hz)
+  p = 0 and it degenerates to the backward difference (x_k - x_{k-1})/T (lag T/2 = 10 ms); for
+  a T > 2 (rates below 50 Hz) its pole turns negative and the estimate rings, hence not default.
+The filter starts on the first sample with x_{-1} = x_0 and zero output (no start-up spike).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from support.oracle.frames import body_from_eci_matrix, flight_path_state
+from support.oracle.quaternion import omega_transpose_times, quaternion_from_E, same_hemisphere
+
+FloatArray = NDArray[np.float64]
+
+__all__ = ["ReferenceConfig", "ReferenceGenerator", "ReferenceOutput"]
+
+_DISCRETISATIONS = ("ramp_invariant", "tustin")
+
+
+@dataclass(frozen=True)
+class ReferenceConfig:
+    """high_pass_corner_rad_s: a of H(s) = a s/(s + a) (Eq. 47), rad/s. rate_hz: node rate (Hz).
+    discretisation: "ramp_invariant" (default) or "tustin" (see module docstring)."""
+
+    high_pass_corner_rad_s: float = 100.0
+    rate_hz: float = 50.0
+    discretisation: str = "ramp_invariant"
+
+    def __post_init__(self) -> None:
+        for key in ("high_pass_corner_rad_s", "rate_hz"):
+            value = getattr(self, key)
+            if not np.isfinite(value) or value <= 0.0:
+                raise ValueError(f"ReferenceConfig.{key} = {value!r}: must be finite and > 0")
+        if self.discretisation not in _DISCRETISATIONS:
+            raise ValueError(
+                f"ReferenceConfig.discretisation = {self.discretisation!r}: "
+                f"allowed values are {_DISCRETISATIONS}"
+            )
+
+    @property
+    def dt(self) -> float:
+        return 1.0 / self.rate_hz
+
+    def filter_coefficients(self) -> tuple[float, float]:
+        """(pole p, gain g) of y_k = p y_{k-1} + g (x_k - x_{k-1})."""
+        aT = self.high_pass_corner_rad_s * self.dt
+        if self.discretisation == "ramp_invariant":
+            pole = float(np.exp(-aT))
+            return pole, (1.0 - pole) / self.dt
+        return (2.0 - aT) / (2.0 + aT), 2.0 * self.high_pass_corner_rad_s / (2.0 + aT)
+
+    @property
+    def effective_lag_s(self) -> float:
+        """Steady lag of the derivative estimate on a constant-acceleration signal (s).
+
+        Both forms have gain (1 - p)/T, so L = T/2 + p T/(1 - p) for either."""
+        pole, _ = self.filter_coefficients()
+        return self.dt / 2.0 + pole * self.dt / (1.0 - pole)
+
+
+@dataclass(frozen=True)
+class ReferenceOutput:
+    """orientation: q_hat (..., 4), body -> ECI, sign-continuous.
+    angular_velocity: w_hat (..., 3), rad/s, body axes (Eq. 44).
+    orientation_rate: filtered dq_hat/dt (..., 4), 1/s.
+    body_from_eci: E (..., 3, 3), the matrix of Eq. 40-43.
+    speed_relative_m_s, flight_path_angle_rad, heading_rad: navigation-derived (...), used in E."""
+
+    orientation: FloatArray
+    angular_velocity: FloatArray
+    orientation_rate: FloatArray
+    body_from_eci: FloatArray
+    speed_relative_m_s: FloatArray
+    flight_path_angle_rad: FloatArray
+    heading_rad: FloatArray
+
+
+class ReferenceGenerator:
+    """Eq. 40-44 reference generator with the Eq. 47 high-pass rate estimate."""
+
+    def __init__(self, config: ReferenceConfig | None = None) -> None:
+        self.config = config if config is not None else ReferenceConfig()
+        self._pole, self._gain = self.config.filter_coefficients()
+        self._previous_q: FloatArray | None = None
+        self._rate: FloatArray | None = None
+
+    def reset(self) -> None:
+        """Forget the sign history and the filter state (next step is a first sample)."""
+        self._previous_q = None
+        self._rate = None
+
+    def step(
+        self,
+        angle_of_attack_rad: ArrayLike,
+        sideslip_rad: ArrayLike,
+        bank_angle_rad: ArrayLike,
+        position_eci: ArrayLike,
+        velocity_eci: ArrayLike,
+        time_s: ArrayLike,
+        measured_orientation: ArrayLike | None = None,
+    ) -> ReferenceOutput:
+        """One node tick. Angles (rad), position (m), inertial velocity (m/s) in ECI, time (s).
+
+        measured_orientation (..., 4): used only on the first sample, to put q_hat on the same
+        hemisphere as the vehicle's attitude.
+        """
+        speed, gamma, psi = flight_path_state(position_eci, velocity_eci, time_s)
+        E = body_from_eci_matrix(
+            angle_of_attack_rad, sideslip_rad, bank_angle_rad, gamma, psi, position_eci, time_s
+        )
+        if self._previous_q is None:
+            q_hat = quaternion_from_E(E, measured_orientation)
+            self._rate = np.zeros_like(q_hat)
+        else:
+            q_hat = same_hemisphere(quaternion_from_E(E), self._previous_q)
+            if q_hat.shape != self._previous_q.shape:
+                raise ValueError(
+                    f"batch shape changed from {self._previous_q.shape[:-1]} to "
+                    f"{q_hat.shape[:-1]}; call reset()"
+                )
+            assert self._rate is not None
+            self._rate = self._pole * self._rate + self._gain * (q_hat - self._previous_q)
+        self._previous_q = q_hat
+        w_hat = 2.0 * omega_transpose_times(q_hat, self._rate)  # Eq. 44
+        return ReferenceOutput(
+            orientation=q_hat,
+            angular_velocity=w_hat,
+            orientation_rate=self._rate,
+            body_from_eci=E,
+            speed_relative_m_s=speed,
+            flight_path_angle_rad=gamma,
+            heading_rad=psi,
+        )

@@ -7,8 +7,9 @@ Per channel (position m, velocity m/s, attitude rad, angular velocity rad/s), pe
 step between calls). Position/velocity/rate errors add in ECI / ECI / body axes; the attitude error
 is a small body-axis rotation, q_nav = q_true ⊗ exp(error) (exact for any size). The derived
 quantities (geodetic latitude/longitude/altitude, geocentric latitude, speed relative to the rotating
-atmosphere, flight-path angle, heading) are computed with ``acrv_gnc.frames`` from the *erroneous*
-position and velocity, as a real navigation system would report them.
+atmosphere, flight-path angle, heading) are computed with ``acrv_gnc.frames`` (its compiled scalar
+kernels, one pass over the batch) from the *erroneous* position and velocity, as a real navigation
+system would report them.
 
 Randomness: one numpy Generator(PCG64(seed)). Every step draws one standard-normal block of shape
 (*batch, 12) for the white noise (position, velocity, attitude, rate, 3 each) and one of (*batch, 12)
@@ -22,13 +23,17 @@ solution is repeated with ``valid = False``.
 
 from __future__ import annotations
 
+import math
 from collections import deque
 from dataclasses import dataclass, field, fields, replace
+from typing import Any
 
 import numpy as np
+from numba import njit
 from numpy.typing import ArrayLike, NDArray
 
-from acrv_gnc.frames import ecef_to_geodetic, eci_to_ecef, flight_path_state, geocentric_latitude
+from acrv_gnc.constants import EARTH_ROTATION_RATE_RAD_S
+from acrv_gnc.frames import flight_path_scalar, geodetic_scalar
 from acrv_gnc.quaternion import normalize, quaternion_from_rotation_vector, quaternion_multiply
 
 FloatArray = NDArray[np.float64]
@@ -42,6 +47,38 @@ __all__ = [
 ]
 
 _CHANNELS = ("position", "velocity", "attitude", "angular_velocity")
+_OMEGA = EARTH_ROTATION_RATE_RAD_S
+
+
+@njit(cache=True, error_model="numpy")
+def _derived_kernel(r, v, q, w, t, lat, lon, alt, geoc, speed, gamma, psi, valid):  # type: ignore[no-untyped-def]
+    """Per vehicle: the acrv_gnc.frames quantities of (r, v) at t (ecef_to_geodetic of
+    eci_to_ecef, geocentric_latitude, flight_path_state) and the finite/non-zero validity."""
+    for n in range(r.shape[0]):
+        rx, ry, rz = r[n, 0], r[n, 1], r[n, 2]
+        theta = _OMEGA * t[n]
+        c, s = math.cos(theta), math.sin(theta)
+        lat[n], lon[n], alt[n] = geodetic_scalar(c * rx + s * ry, -s * rx + c * ry, rz)
+        geoc[n] = math.atan2(rz, math.hypot(rx, ry))
+        speed[n], gamma[n], psi[n] = flight_path_scalar(rx, ry, rz, v[n, 0], v[n, 1], v[n, 2])
+        ok = True
+        for i in range(3):
+            ok = ok and math.isfinite(r[n, i]) and math.isfinite(v[n, i])
+            ok = ok and math.isfinite(w[n, i]) and math.isfinite(q[n, i])
+        ok = ok and math.isfinite(q[n, 3]) and math.sqrt(rx * rx + ry * ry + rz * rz) > 0.0
+        valid[n] = ok
+
+
+def _batched(a: np.ndarray, batch: tuple[int, ...]) -> Any:
+    """Kernel output (M,) as shape batch, or a numpy scalar for batch ()."""
+    return a.reshape(batch) if batch else a[0]
+
+
+def _owned(a: FloatArray, shape: tuple[int, ...]) -> FloatArray:
+    """A fresh C-contiguous copy of a, broadcast to shape."""
+    if a.shape == shape:
+        return a.copy()
+    return np.broadcast_to(a, shape).copy()
 
 
 def _vector3(value: object, where: str, non_negative: bool = False) -> FloatArray:
@@ -193,42 +230,42 @@ class NavigationCore:
         v = np.asarray(velocity_eci, dtype=np.float64)
         q = np.asarray(orientation, dtype=np.float64)
         w = np.asarray(angular_velocity, dtype=np.float64)
-        batch = np.broadcast_shapes(r.shape[:-1], v.shape[:-1], q.shape[:-1], w.shape[:-1])
-        t = np.broadcast_to(np.asarray(time_s, dtype=np.float64), batch)
+        batch = r.shape[:-1]
+        if not (v.shape[:-1] == q.shape[:-1] == w.shape[:-1] == batch):
+            batch = np.broadcast_shapes(r.shape[:-1], v.shape[:-1], q.shape[:-1], w.shape[:-1])
+        t = _owned(np.asarray(time_s, dtype=np.float64), batch)
         if self._enabled:
             err = self._errors(batch, t)
             r = r + err[..., 0:3]
             v = v + err[..., 3:6]
             q = normalize(quaternion_multiply(q, quaternion_from_rotation_vector(err[..., 6:9])))
             w = w + err[..., 9:12]
-        r = np.broadcast_to(r, (*batch, 3)).copy()
-        v = np.broadcast_to(v, (*batch, 3)).copy()
-        q = np.broadcast_to(q, (*batch, 4)).copy()
-        w = np.broadcast_to(w, (*batch, 3)).copy()
+        r = _owned(r, (*batch, 3))
+        v = _owned(v, (*batch, 3))
+        q = _owned(q, (*batch, 4))
+        w = _owned(w, (*batch, 3))
 
-        lat, lon, alt = ecef_to_geodetic(eci_to_ecef(r, t))
-        speed, gamma, psi = flight_path_state(r, v, t)
-        finite = (
-            np.all(np.isfinite(r), axis=-1)
-            & np.all(np.isfinite(v), axis=-1)
-            & np.all(np.isfinite(q), axis=-1)
-            & np.all(np.isfinite(w), axis=-1)
-            & (np.linalg.norm(r, axis=-1) > 0.0)
-        )
+        m = math.prod(batch)
+        lat, lon, alt, geoc, speed, gamma, psi = (np.empty(m) for _ in range(7))
+        valid = np.empty(m, dtype=np.bool_)
+        _derived_kernel(
+            r.reshape(m, 3), v.reshape(m, 3), q.reshape(m, 4), w.reshape(m, 3), t.reshape(m),
+            lat, lon, alt, geoc, speed, gamma, psi, valid,
+        )  # fmt: skip
         solution = NavigationOutput(
             position_eci=r,
             velocity_eci=v,
             orientation=q,
             angular_velocity=w,
-            latitude_rad=lat,
-            longitude_rad=lon,
-            altitude_m=alt,
-            geocentric_latitude_rad=geocentric_latitude(r),
-            speed_relative_m_s=speed,
-            flight_path_angle_rad=gamma,
-            heading_rad=psi,
-            valid=finite,
-            time_s=t.copy(),
+            latitude_rad=_batched(lat, batch),
+            longitude_rad=_batched(lon, batch),
+            altitude_m=_batched(alt, batch),
+            geocentric_latitude_rad=_batched(geoc, batch),
+            speed_relative_m_s=_batched(speed, batch),
+            flight_path_angle_rad=_batched(gamma, batch),
+            heading_rad=_batched(psi, batch),
+            valid=_batched(valid, batch),
+            time_s=t,
         )
         if self._buffer and self._buffer[0].position_eci.shape != solution.position_eci.shape:
             raise ValueError("batch shape changed between steps; call reset()")

@@ -26,19 +26,113 @@ The filter starts on the first sample with x_{-1} = x_0 and zero output (no star
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 from numpy.typing import ArrayLike, NDArray
 
-from acrv_gnc.frames import body_from_eci_matrix, flight_path_state
-from acrv_gnc.quaternion import omega_transpose_times, quaternion_from_E, same_hemisphere
+from acrv_gnc.frames import body_from_eci_scalar, flight_path_scalar
 
 FloatArray = NDArray[np.float64]
 
 __all__ = ["ReferenceConfig", "ReferenceGenerator", "ReferenceOutput"]
 
 _DISCRETISATIONS = ("ramp_invariant", "tustin")
+
+# Sign rule of the Shepperd quaternion in _reference_kernel.
+_SIGN_Q4 = 0  # q4 >= 0 (quaternion_from_E without a previous quaternion)
+_SIGN_REF = 1  # same hemisphere as ref (quaternion_from_E(E, ref))
+_SIGN_Q4_THEN_REF = 2  # same_hemisphere(quaternion_from_E(E), ref)
+
+
+@njit(cache=True, error_model="numpy")
+def _reference_kernel(  # type: ignore[no-untyped-def]
+    angles, r, v, sign_mode, ref, rate_prev, pole, gain, speed, gamma, psi, E, q_out, rate_out,
+    w_out,
+):  # fmt: skip
+    """Per vehicle: flight_path_state, body_from_eci_matrix (acrv_gnc.frames scalar kernels),
+    Shepperd q_hat of E with the sign rule (acrv_gnc.quaternion.quaternion_from_E /
+    same_hemisphere), the Eq. 47 filter update (first sample: zero) and w_hat (Eq. 44).
+    Inputs of one row are broadcast over the batch."""
+    na, nr, nv, nref = angles.shape[0], r.shape[0], v.shape[0], ref.shape[0]
+    cand = np.empty(4)
+    for n in range(E.shape[0]):
+        k, i, j = (n if na > 1 else 0), (n if nr > 1 else 0), (n if nv > 1 else 0)
+        rx, ry, rz = r[i, 0], r[i, 1], r[i, 2]
+        sp, g, h = flight_path_scalar(rx, ry, rz, v[j, 0], v[j, 1], v[j, 2])
+        speed[n], gamma[n], psi[n] = sp, g, h
+        e = E[n].reshape(9)
+        body_from_eci_scalar(angles[k, 0], angles[k, 1], angles[k, 2], g, h, rx, ry, rz, e)
+        # Shepperd on R = E^T: R[a, b] = e[3 b + a].
+        r11, r22, r33 = e[0], e[4], e[8]
+        trace = r11 + r22 + r33
+        choice = 0
+        best = r11
+        if r22 > best:
+            choice, best = 1, r22
+        if r33 > best:
+            choice, best = 2, r33
+        if trace > best:
+            choice = 3
+        if choice == 3:
+            cand[0], cand[1], cand[2], cand[3] = e[5] - e[7], e[6] - e[2], e[1] - e[3], 1.0 + trace
+        elif choice == 0:
+            cand[0], cand[1], cand[2], cand[3] = (
+                1.0 + 2.0 * r11 - trace,
+                e[3] + e[1],
+                e[6] + e[2],
+                e[5] - e[7],
+            )
+        elif choice == 1:
+            cand[0], cand[1], cand[2], cand[3] = (
+                e[3] + e[1],
+                1.0 + 2.0 * r22 - trace,
+                e[7] + e[5],
+                e[6] - e[2],
+            )
+        else:
+            cand[0], cand[1], cand[2], cand[3] = (
+                e[6] + e[2],
+                e[7] + e[5],
+                1.0 + 2.0 * r33 - trace,
+                e[1] - e[3],
+            )
+        norm = math.sqrt(
+            cand[0] * cand[0] + cand[1] * cand[1] + cand[2] * cand[2] + cand[3] * cand[3]
+        )
+        if norm == 0.0:
+            raise ValueError("cannot normalise a zero-norm quaternion/vector")
+        q0, q1, q2, q3 = cand[0] / norm, cand[1] / norm, cand[2] / norm, cand[3] / norm
+        if sign_mode != _SIGN_REF and q3 < 0.0:
+            q0, q1, q2, q3 = -q0, -q1, -q2, -q3
+        m = n if nref > 1 else 0
+        if sign_mode != _SIGN_Q4:
+            dot = q0 * ref[m, 0] + q1 * ref[m, 1] + q2 * ref[m, 2] + q3 * ref[m, 3]
+            if dot < 0.0:
+                q0, q1, q2, q3 = -q0, -q1, -q2, -q3
+        q_out[n, 0], q_out[n, 1], q_out[n, 2], q_out[n, 3] = q0, q1, q2, q3
+        if sign_mode == _SIGN_Q4_THEN_REF:
+            p0 = pole * rate_prev[m, 0] + gain * (q0 - ref[m, 0])
+            p1 = pole * rate_prev[m, 1] + gain * (q1 - ref[m, 1])
+            p2 = pole * rate_prev[m, 2] + gain * (q2 - ref[m, 2])
+            p3 = pole * rate_prev[m, 3] + gain * (q3 - ref[m, 3])
+        else:
+            p0 = p1 = p2 = p3 = 0.0
+        rate_out[n, 0], rate_out[n, 1], rate_out[n, 2], rate_out[n, 3] = p0, p1, p2, p3
+        # w_hat = 2 Omega^T(q_hat) rate = 2 (q4 p_v - p4 q_v - q_v x p_v).
+        w_out[n, 0] = 2.0 * (q3 * p0 - p3 * q0 - (q1 * p2 - q2 * p1))
+        w_out[n, 1] = 2.0 * (q3 * p1 - p3 * q1 - (q2 * p0 - q0 * p2))
+        w_out[n, 2] = 2.0 * (q3 * p2 - p3 * q2 - (q0 * p1 - q1 * p0))
+
+
+def _rows(a: FloatArray, batch: tuple[int, ...], width: int) -> FloatArray:
+    """(..., width) as C-contiguous kernel rows: one (broadcast in the kernel) or one per vehicle."""
+    own = a.shape[:-1]
+    if own != batch and math.prod(own) != 1:
+        a = np.broadcast_to(a, (*batch, width))
+    return np.ascontiguousarray(a.reshape(-1, width))
 
 
 @dataclass(frozen=True)
@@ -128,24 +222,54 @@ class ReferenceGenerator:
         measured_orientation (..., 4): used only on the first sample, to put q_hat on the same
         hemisphere as the vehicle's attitude.
         """
-        speed, gamma, psi = flight_path_state(position_eci, velocity_eci, time_s)
-        E = body_from_eci_matrix(
-            angle_of_attack_rad, sideslip_rad, bank_angle_rad, gamma, psi, position_eci, time_s
-        )
-        if self._previous_q is None:
-            q_hat = quaternion_from_E(E, measured_orientation)
-            self._rate = np.zeros_like(q_hat)
+        del time_s  # the local frame of Eq. 2/3 depends on the ECI position only
+        a = np.asarray(angle_of_attack_rad, dtype=np.float64)
+        b = np.asarray(sideslip_rad, dtype=np.float64)
+        c = np.asarray(bank_angle_rad, dtype=np.float64)
+        r = np.asarray(position_eci, dtype=np.float64)
+        v = np.asarray(velocity_eci, dtype=np.float64)
+        shapes = [a.shape, b.shape, c.shape, r.shape[:-1], v.shape[:-1]]
+        first = self._previous_q is None
+        if first:
+            if measured_orientation is None:
+                mode, ref = _SIGN_Q4, np.zeros((1, 4))
+            else:
+                mode, ref = _SIGN_REF, np.asarray(measured_orientation, dtype=np.float64)
+                shapes.append(ref.shape[:-1])
+            rate_prev = np.zeros((1, 4))
         else:
-            q_hat = same_hemisphere(quaternion_from_E(E), self._previous_q)
-            if q_hat.shape != self._previous_q.shape:
-                raise ValueError(
-                    f"batch shape changed from {self._previous_q.shape[:-1]} to "
-                    f"{q_hat.shape[:-1]}; call reset()"
-                )
-            assert self._rate is not None
-            self._rate = self._pole * self._rate + self._gain * (q_hat - self._previous_q)
+            assert self._previous_q is not None and self._rate is not None
+            mode, ref, rate_prev = _SIGN_Q4_THEN_REF, self._previous_q, self._rate
+            shapes.append(ref.shape[:-1])
+        batch = shapes[0]
+        if any(shape != batch for shape in shapes[1:]):
+            batch = np.broadcast_shapes(*shapes)
+        if not first and self._previous_q is not None and self._previous_q.shape[:-1] != batch:
+            raise ValueError(
+                f"batch shape changed from {self._previous_q.shape[:-1]} to {batch}; call reset()"
+            )
+        if a.shape == b.shape == c.shape:
+            angles = np.stack([a, b, c], axis=-1) if a.ndim else np.array([a, b, c])
+        else:
+            angles = np.stack(np.broadcast_arrays(a, b, c), axis=-1)
+        m = math.prod(batch)
+        speed, gamma, psi = np.empty(m), np.empty(m), np.empty(m)
+        E = np.empty((m, 3, 3))
+        q_hat, rate, w_hat = np.empty((m, 4)), np.empty((m, 4)), np.empty((m, 3))
+        _reference_kernel(
+            _rows(angles, batch, 3), _rows(r, batch, 3), _rows(v, batch, 3), mode,
+            _rows(ref, batch, 4), _rows(rate_prev, batch, 4), self._pole, self._gain,
+            speed, gamma, psi, E, q_hat, rate, w_hat,
+        )  # fmt: skip
+        q_hat = q_hat.reshape((*batch, 4))
         self._previous_q = q_hat
-        w_hat = 2.0 * omega_transpose_times(q_hat, self._rate)  # Eq. 44
+        self._rate = rate.reshape((*batch, 4))
+        w_hat = w_hat.reshape((*batch, 3))
+        E = E.reshape((*batch, 3, 3))
+        if batch:
+            speed, gamma, psi = speed.reshape(batch), gamma.reshape(batch), psi.reshape(batch)
+        else:
+            speed, gamma, psi = speed[0], gamma[0], psi[0]
         return ReferenceOutput(
             orientation=q_hat,
             angular_velocity=w_hat,

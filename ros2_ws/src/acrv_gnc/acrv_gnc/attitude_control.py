@@ -19,18 +19,12 @@ C is taken diagonal (as in Eq. 49-50), so e^{Ct} is an element-wise exponential 
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
+from numba import njit
 from numpy.typing import ArrayLike, NDArray
-
-from acrv_gnc.quaternion import (
-    cross,
-    normalize,
-    omega_transpose_times,
-    quaternion_derivative,
-    same_hemisphere,
-)
 
 FloatArray = NDArray[np.float64]
 
@@ -42,6 +36,181 @@ __all__ = [
     "check_theorem2_conditions",
     "nominal_inertia_matrix",
 ]
+
+# --- Compiled per-vehicle law ----------------------------------------------------------------
+
+
+# Packed configuration (cfg) and output blocks (out) of _controller_kernel.
+_CFG_H1P, _CFG_H2, _CFG_H2INV, _CFG_J0 = 0, 9, 18, 27
+_CFG_CQ, _CFG_CW, _CFG_U0, _CFG_EPS, _CFG_HAS_LIMIT, _CFG_LIMIT = 36, 40, 43, 46, 47, 48
+_CFG_SIZE = 51
+_OUT_U_RAW, _OUT_U, _OUT_S, _OUT_EQ, _OUT_EW, _OUT_USTAR, _OUT_U39, _OUT_ELAPSED = (
+    0, 3, 6, 9, 13, 16, 19, 22,
+)  # fmt: skip
+_OUT_SIZE = 23
+
+
+@njit(cache=True, error_model="numpy")
+def _mv(m, x0, y0, z0):  # type: ignore[no-untyped-def]
+    """m @ (x0, y0, z0) for a 3x3 array m."""
+    return (
+        m[0, 0] * x0 + m[0, 1] * y0 + m[0, 2] * z0,
+        m[1, 0] * x0 + m[1, 1] * y0 + m[1, 2] * z0,
+        m[2, 0] * x0 + m[2, 1] * y0 + m[2, 2] * z0,
+    )
+
+
+@njit(cache=True, error_model="numpy")
+def _omega_t(q0, q1, q2, q3, p0, p1, p2, p3):  # type: ignore[no-untyped-def]
+    """Omega^T(q) p = q4 p_v - p4 q_v - q_v x p_v (acrv_gnc.quaternion.omega_transpose_times)."""
+    return (
+        q3 * p0 - p3 * q0 - (q1 * p2 - q2 * p1),
+        q3 * p1 - p3 * q1 - (q2 * p0 - q0 * p2),
+        q3 * p2 - p3 * q2 - (q0 * p1 - q1 * p0),
+    )
+
+
+@njit(cache=True, error_model="numpy")
+def _half_omega(q0, q1, q2, q3, w0, w1, w2):  # type: ignore[no-untyped-def]
+    """dq/dt = 1/2 Omega(q) w = 1/2 (q4 w + q_v x w, -q_v . w) (quaternion_derivative)."""
+    return (
+        0.5 * (q3 * w0 + (q1 * w2 - q2 * w1)),
+        0.5 * (q3 * w1 + (q2 * w0 - q0 * w2)),
+        0.5 * (q3 * w2 + (q0 * w1 - q1 * w0)),
+        0.5 * -(q0 * w0 + q1 * w1 + q2 * w2),
+    )
+
+
+@njit(cache=True, error_model="numpy")
+def _unit4(a, i):  # type: ignore[no-untyped-def]
+    """Row i of a (..., 4) normalised (acrv_gnc.quaternion.normalize); raises on zero norm."""
+    x0, x1, x2, x3 = a[i, 0], a[i, 1], a[i, 2], a[i, 3]
+    norm = math.sqrt(x0 * x0 + x1 * x1 + x2 * x2 + x3 * x3)
+    if norm == 0.0:
+        raise ValueError("cannot normalise a zero-norm quaternion/vector")
+    return x0 / norm, x1 / norm, x2 / norm, x3 / norm
+
+
+@njit(cache=True, error_model="numpy")
+def _controller_kernel(  # type: ignore[no-untyped-def]
+    t, q_in, w_in, qh_in, wh_in, qhd_in, whd_in, ma_in, latch, x0, t0, cfg, out, sat_o
+):  # fmt: skip
+    """Eq. 26-39 for every vehicle; rows of length-1 inputs are broadcast, qhd_in with no rows
+    means dq_hat/dt = 1/2 Omega(q_hat) w_hat. Latches x0, t0 in place where latch. cfg: the
+    _CFG_* layout; out: flat field-major buffer of the _OUT_* blocks (M rows each)."""
+    nt, nq, nw, nqh, nwh = t.shape[0], q_in.shape[0], w_in.shape[0], qh_in.shape[0], wh_in.shape[0]
+    nqd, nwd, nma, nl = qhd_in.shape[0], whd_in.shape[0], ma_in.shape[0], latch.shape[0]
+    m = x0.shape[0]
+    H1p = cfg[_CFG_H1P : _CFG_H1P + 9].reshape(3, 3)
+    H2 = cfg[_CFG_H2 : _CFG_H2 + 9].reshape(3, 3)
+    H2inv = cfg[_CFG_H2INV : _CFG_H2INV + 9].reshape(3, 3)
+    J0 = cfg[_CFG_J0 : _CFG_J0 + 9].reshape(3, 3)
+    Cq = cfg[_CFG_CQ : _CFG_CQ + 4]
+    Cw = cfg[_CFG_CW : _CFG_CW + 3]
+    u0 = cfg[_CFG_U0 : _CFG_U0 + 3]
+    eps = cfg[_CFG_EPS]
+    has_limit = cfg[_CFG_HAS_LIMIT] > 0.5
+    limit = cfg[_CFG_LIMIT : _CFG_LIMIT + 3]
+    u_raw_o = out[_OUT_U_RAW * m : (_OUT_U_RAW + 3) * m].reshape(m, 3)
+    u_o = out[_OUT_U * m : (_OUT_U + 3) * m].reshape(m, 3)
+    s_o = out[_OUT_S * m : (_OUT_S + 3) * m].reshape(m, 3)
+    eq_o = out[_OUT_EQ * m : (_OUT_EQ + 4) * m].reshape(m, 4)
+    ew_o = out[_OUT_EW * m : (_OUT_EW + 3) * m].reshape(m, 3)
+    ustar_o = out[_OUT_USTAR * m : (_OUT_USTAR + 3) * m].reshape(m, 3)
+    u39_o = out[_OUT_U39 * m : (_OUT_U39 + 3) * m].reshape(m, 3)
+    elapsed_o = out[_OUT_ELAPSED * m : (_OUT_ELAPSED + 1) * m]
+    for n in range(x0.shape[0]):
+        # Normalise every quaternion first (the numpy form raises before computing anything).
+        _unit4(q_in, n if nq > 1 else 0)
+        _unit4(qh_in, n if nqh > 1 else 0)
+    for n in range(x0.shape[0]):
+        h0, h1, h2, h3 = _unit4(qh_in, n if nqh > 1 else 0)
+        a0, a1, a2, a3 = _unit4(q_in, n if nq > 1 else 0)
+        if a0 * h0 + a1 * h1 + a2 * h2 + a3 * h3 < 0.0:
+            a0, a1, a2, a3 = -a0, -a1, -a2, -a3
+        i = n if nw > 1 else 0
+        w0, w1, w2 = w_in[i, 0], w_in[i, 1], w_in[i, 2]
+        i = n if nwh > 1 else 0
+        v0, v1, v2 = wh_in[i, 0], wh_in[i, 1], wh_in[i, 2]
+        tn = t[n if nt > 1 else 0]
+        e = (h0 - a0, h1 - a1, h2 - a2, h3 - a3, v0 - w0, v1 - w1, v2 - w2)
+        if latch[n if nl > 1 else 0]:
+            for k in range(7):
+                x0[n, k] = e[k]
+            t0[n] = tn
+        elapsed = tn - t0[n]
+        fq0 = math.exp(Cq[0] * elapsed) * x0[n, 0]
+        fq1 = math.exp(Cq[1] * elapsed) * x0[n, 1]
+        fq2 = math.exp(Cq[2] * elapsed) * x0[n, 2]
+        fq3 = math.exp(Cq[3] * elapsed) * x0[n, 3]
+        fw0 = math.exp(Cw[0] * elapsed) * x0[n, 4]
+        fw1 = math.exp(Cw[1] * elapsed) * x0[n, 5]
+        fw2 = math.exp(Cw[2] * elapsed) * x0[n, 6]
+        d0, d1, d2, d3 = e[0] - fq0, e[1] - fq1, e[2] - fq2, e[3] - fq3
+        g0, g1, g2 = _omega_t(a0, a1, a2, a3, d0, d1, d2, d3)
+        k0, k1, k2 = _mv(H1p, g0, g1, g2)
+        m0, m1, m2 = _mv(H2, e[4] - fw0, e[5] - fw1, e[6] - fw2)
+        s0, s1, s2 = k0 + m0, k1 + m1, k2 + m2
+        ur = (u0[0] + s0 / eps, u0[1] + s1 / eps, u0[2] + s2 / eps)
+        for k in range(3):
+            u_raw_o[n, k] = ur[k]
+            if has_limit:
+                u_o[n, k] = min(max(ur[k], -limit[k]), limit[k])
+                sat_o[n, k] = abs(ur[k]) > limit[k]
+            else:
+                u_o[n, k] = ur[k]
+                sat_o[n, k] = False
+        s_o[n, 0], s_o[n, 1], s_o[n, 2] = s0, s1, s2
+        eq_o[n, 0], eq_o[n, 1], eq_o[n, 2], eq_o[n, 3] = e[0], e[1], e[2], e[3]
+        ew_o[n, 0], ew_o[n, 1], ew_o[n, 2] = e[4], e[5], e[6]
+        elapsed_o[n] = elapsed
+
+        # Equivalent control u* (Eq. 21) and the Eq. 39 closed form.
+        if nqd > 0:
+            i = n if nqd > 1 else 0
+            c0, c1, c2, c3 = qhd_in[i, 0], qhd_in[i, 1], qhd_in[i, 2], qhd_in[i, 3]
+        else:
+            c0, c1, c2, c3 = _half_omega(h0, h1, h2, h3, v0, v1, v2)
+        i = n if nwd > 1 else 0
+        wd0, wd1, wd2 = whd_in[i, 0], whd_in[i, 1], whd_in[i, 2]
+        i = n if nma > 1 else 0
+        ma0, ma1, ma2 = ma_in[i, 0], ma_in[i, 1], ma_in[i, 2]
+        b0, b1, b2, b3 = _half_omega(a0, a1, a2, a3, w0, w1, w2)
+        o0, o1, o2 = _omega_t(b0, b1, b2, b3, d0, d1, d2, d3)
+        p0, p1, p2 = _omega_t(
+            a0, a1, a2, a3, c0 - Cq[0] * fq0, c1 - Cq[1] * fq1, c2 - Cq[2] * fq2, c3 - Cq[3] * fq3
+        )
+        br0, br1, br2 = o0 + p0 - 0.5 * w0, o1 + p1 - 0.5 * w1, o2 + p2 - 0.5 * w2
+        k0, k1, k2 = _mv(H1p, br0, br1, br2)
+        y0, y1, y2 = wd0 - Cw[0] * fw0, wd1 - Cw[1] * fw1, wd2 - Cw[2] * fw2
+        m0, m1, m2 = _mv(H2, y0, y1, y2)
+        z0, z1, z2 = _mv(H2inv, k0 + m0, k1 + m1, k2 + m2)
+        j0, j1, j2 = _mv(J0, w0, w1, w2)
+        x_0, x_1, x_2 = _mv(J0, z0, z1, z2)
+        ustar_o[n, 0] = x_0 + (w1 * j2 - w2 * j1) - ma0
+        ustar_o[n, 1] = x_1 + (w2 * j0 - w0 * j2) - ma1
+        ustar_o[n, 2] = x_2 + (w0 * j1 - w1 * j0) - ma2
+        r0, r1, r2 = v0 - fw0, v1 - fw1, v2 - fw2
+        j0, j1, j2 = _mv(J0, r0, r1, r2)
+        x_0, x_1, x_2 = _mv(J0, y0, y1, y2)
+        u39_o[n, 0] = x_0 + (r1 * j2 - r2 * j1) - ma0
+        u39_o[n, 1] = x_1 + (r2 * j0 - r0 * j2) - ma1
+        u39_o[n, 2] = x_2 + (r0 * j1 - r1 * j0) - ma2
+
+
+def _kernel_rows(
+    value: ArrayLike | None, batch: tuple[int, ...], width: int, default_rows: int = 1
+) -> FloatArray:
+    """Input (..., width) as C-contiguous kernel rows: one (broadcast) or one per vehicle;
+    None -> default_rows rows of zeros."""
+    if value is None:
+        return np.zeros((default_rows, width))
+    a = np.asarray(value, dtype=np.float64)
+    own = a.shape[:-1]
+    if own != batch and math.prod(own) != 1:
+        a = np.broadcast_to(a, (*batch, width))
+    return np.ascontiguousarray(a.reshape(-1, width))
+
 
 # Paper Eq. 45, kg m^2.
 NOMINAL_INERTIA_DIAG_KG_M2 = (8889.0, 12015.0, 12015.0)
@@ -266,6 +435,19 @@ class SlidingManifoldController:
         self._limit = (
             None if c.torque_limit_n_m is None else np.asarray(c.torque_limit_n_m, dtype=np.float64)
         )
+        cfg = np.zeros(_CFG_SIZE)  # everything the compiled kernel needs, one array
+        cfg[_CFG_H1P : _CFG_H1P + 9] = c.H1p.ravel()
+        cfg[_CFG_H2 : _CFG_H2 + 9] = c.H2.ravel()
+        cfg[_CFG_H2INV : _CFG_H2INV + 9] = self._H2_inv.ravel()
+        cfg[_CFG_J0 : _CFG_J0 + 9] = c.J0.ravel()
+        cfg[_CFG_CQ : _CFG_CQ + 4] = c.Cq
+        cfg[_CFG_CW : _CFG_CW + 3] = c.Cw
+        cfg[_CFG_U0 : _CFG_U0 + 3] = self._u0
+        cfg[_CFG_EPS] = c.epsilon
+        if self._limit is not None:
+            cfg[_CFG_HAS_LIMIT] = 1.0
+            cfg[_CFG_LIMIT : _CFG_LIMIT + 3] = self._limit
+        self._cfg = cfg
         self._x_mismatch0: FloatArray | None = None  # (..., 7): x_hat0 - x0
         self._t0: FloatArray | None = None
         self._pending: NDArray[np.bool_] | None = None
@@ -301,89 +483,69 @@ class SlidingManifoldController:
         reference_angular_acceleration dw_hat/dt (rad/s^2): used only for u*; default 0.
         aerodynamic_torque_estimate M_a (N m): used only for u*; default 0.
         """
-        c = self.config
-        q_hat = normalize(np.asarray(reference_orientation, dtype=np.float64))
-        q = same_hemisphere(normalize(np.asarray(orientation, dtype=np.float64)), q_hat)
+        q_hat = np.asarray(reference_orientation, dtype=np.float64)
+        q = np.asarray(orientation, dtype=np.float64)
         w = np.asarray(angular_velocity, dtype=np.float64)
         w_hat = np.asarray(reference_angular_velocity, dtype=np.float64)
-        batch = np.broadcast_shapes(q.shape[:-1], q_hat.shape[:-1], w.shape[:-1], w_hat.shape[:-1])
-        t = np.broadcast_to(np.asarray(time_s, dtype=np.float64), batch)
-        mismatch = np.concatenate(
-            [np.broadcast_to(q_hat - q, (*batch, 4)), np.broadcast_to(w_hat - w, (*batch, 3))],
-            axis=-1,
-        )
+        t = np.asarray(time_s, dtype=np.float64)
+        batch = q.shape[:-1]
+        if not (q_hat.shape[:-1] == w.shape[:-1] == w_hat.shape[:-1] == batch):
+            batch = np.broadcast_shapes(
+                q.shape[:-1], q_hat.shape[:-1], w.shape[:-1], w_hat.shape[:-1]
+            )
+        if t.shape != batch:
+            t = np.broadcast_to(t, batch)
+        m = math.prod(batch)
 
         if self._x_mismatch0 is None or self._t0 is None or self._pending is None:
-            self._x_mismatch0 = mismatch.copy()
-            self._t0 = t.copy()
+            self._x_mismatch0 = np.empty((*batch, 7))
+            self._t0 = np.empty(batch)
             self._pending = np.zeros(batch, dtype=bool)
-        elif self._pending.any():
-            self._x_mismatch0 = np.where(self._pending[..., None], mismatch, self._x_mismatch0)
-            self._t0 = np.where(self._pending, t, self._t0)
-            self._pending = np.zeros(batch, dtype=bool)
-        if self._x_mismatch0.shape[:-1] != batch:
+            latch = np.ones(1, dtype=bool)
+        elif self._x_mismatch0.shape[:-1] != batch:
             raise ValueError(
                 f"batch shape changed from {self._x_mismatch0.shape[:-1]} to {batch}; call reset()"
             )
-
-        elapsed = t - self._t0
-        decay_q = np.exp(c.Cq * elapsed[..., None])
-        decay_w = np.exp(c.Cw * elapsed[..., None])
-        f_q = decay_q * self._x_mismatch0[..., :4]  # Eq. 34, quaternion part
-        f_w = decay_w * self._x_mismatch0[..., 4:]
-        e_q = mismatch[..., :4]
-        e_w = mismatch[..., 4:]
-        quat_term = omega_transpose_times(q, e_q - f_q)
-        s = quat_term @ c.H1p.T + (e_w - f_w) @ c.H2.T  # Eq. 26, 31, 33
-        u_raw = self._u0 + s / c.epsilon  # Eq. 38
-        if self._limit is None:
-            u = u_raw
-            saturated = np.zeros(u.shape, dtype=bool)
+        elif self._pending.any():
+            latch = self._pending.reshape(m)
+            self._pending = np.zeros(batch, dtype=bool)
         else:
-            u = np.clip(u_raw, -self._limit, self._limit)
-            saturated = np.abs(u_raw) > self._limit
+            latch = np.zeros(1, dtype=bool)
 
-        # Equivalent control (Eq. 21) for this s, with the controller's nominal J0:
-        # H2 J^-1 (u* + M_a - w x J w) = H1'[Omega^T(dq/dt)(e_q - f_q)
-        #        + Omega^T(q)(dq_hat/dt - C_q f_q) - w/2] + H2 (dw_hat/dt - C_w f_w)
-        q_hat_dot = (
-            quaternion_derivative(q_hat, w_hat)
-            if reference_orientation_rate is None
-            else np.asarray(reference_orientation_rate, dtype=np.float64)
+        out = np.empty(_OUT_SIZE * m)
+        saturated = np.empty((m, 3), dtype=np.bool_)
+        _controller_kernel(
+            np.ascontiguousarray(t.reshape(m)),
+            _kernel_rows(q, batch, 4),
+            _kernel_rows(w, batch, 3),
+            _kernel_rows(q_hat, batch, 4),
+            _kernel_rows(w_hat, batch, 3),
+            _kernel_rows(reference_orientation_rate, batch, 4, default_rows=0),
+            _kernel_rows(reference_angular_acceleration, batch, 3),
+            _kernel_rows(aerodynamic_torque_estimate, batch, 3),
+            latch,
+            self._x_mismatch0.reshape(m, 7),
+            self._t0.reshape(m),
+            self._cfg,
+            out,
+            saturated,
         )
-        w_hat_dot = (
-            np.zeros(3)
-            if reference_angular_acceleration is None
-            else np.asarray(reference_angular_acceleration, dtype=np.float64)
-        )
-        m_a = (
-            np.zeros(3)
-            if aerodynamic_torque_estimate is None
-            else np.asarray(aerodynamic_torque_estimate, dtype=np.float64)
-        )
-        q_dot = quaternion_derivative(q, w)
-        bracket = (
-            omega_transpose_times(q_dot, e_q - f_q)
-            + omega_transpose_times(q, q_hat_dot - c.Cq * f_q)
-            - 0.5 * w
-        )
-        rhs = bracket @ c.H1p.T + (w_hat_dot - c.Cw * f_w) @ c.H2.T
-        w_dot_star = rhs @ self._H2_inv.T
-        gyro = cross(w, w @ c.J0.T)
-        u_star = w_dot_star @ c.J0.T + gyro - m_a
+        vec3, vec4 = (*batch, 3), (*batch, 4)
 
-        # Eq. 39 (reduced system, quaternion term dropped): w = w_hat - f_w on the manifold.
-        w_red = w_hat - f_w
-        u_star39 = (w_hat_dot - c.Cw * f_w) @ c.J0.T + cross(w_red, w_red @ c.J0.T) - m_a
+        def block(start: int, width: int, shape: tuple[int, ...]) -> FloatArray:
+            return out[start * m : (start + width) * m].reshape(shape)
 
+        u_raw = block(_OUT_U_RAW, 3, vec3)
+        u = u_raw if self._limit is None else block(_OUT_U, 3, vec3)
+        elapsed = block(_OUT_ELAPSED, 1, batch) if batch else out[_OUT_ELAPSED * m]
         return AttitudeControlOutput(
             torque=u,
             torque_unsaturated=u_raw,
-            saturated=saturated,
-            sliding_surface=s,
-            quaternion_error=e_q,
-            angular_velocity_error=e_w,
-            equivalent_torque=u_star,
-            equivalent_torque_eq39=u_star39,
+            saturated=saturated.reshape(vec3),
+            sliding_surface=block(_OUT_S, 3, vec3),
+            quaternion_error=block(_OUT_EQ, 4, vec4),
+            angular_velocity_error=block(_OUT_EW, 3, vec3),
+            equivalent_torque=block(_OUT_USTAR, 3, vec3),
+            equivalent_torque_eq39=block(_OUT_U39, 3, vec3),
             elapsed_s=elapsed,
         )

@@ -29,10 +29,12 @@ is at most 2 (c + Δ + δ)/T, and 2 (Δ + δ)/T inside the limit cycle of a one-
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 from numpy.typing import ArrayLike, NDArray
 
 from acrv_gnc.constants import STANDARD_GRAVITY_M_S2
@@ -52,7 +54,8 @@ __all__ = [
 class ThrusterLayout:
     """RCS layout the modulator drives.
 
-    thrusters_for_axis_states: maps axis states (..., 3) in {-1, 0, 1} to an on-mask (..., n).
+    thrusters_for_axis_states: maps axis states (..., 3) in {-1, 0, 1} to an on-mask (..., n),
+        row by row (the modulator tabulates it once for the 27 possible rows).
     thrust_n: (n,) thrust of each thruster when on (N).
     isp_s: (n,) or scalar specific impulse (s).
     torque_body_n_m: (n, 3) torque of each thruster when on, body axes (N m).
@@ -198,6 +201,101 @@ class ModulatorOutput:
     integral: FloatArray
 
 
+# Packed configuration of _modulator_kernel.
+_CFG_ON, _CFG_OFF, _CFG_LIMIT = 0, 3, 6
+_CFG_DT, _CFG_MIN_ON, _CFG_MIN_OFF, _CFG_HAS_LIMIT = 9, 10, 11, 12
+_CFG_SIZE = 13
+
+
+@njit(cache=True, error_model="numpy")
+def _modulator_kernel(  # type: ignore[no-untyped-def]
+    u, f_prev, u32_prev, axis_prev, ticks_prev, on_prev, f_new, u32_new, axis_new, ticks_new,
+    on_new, cfg, on_table, thruster_table,
+):  # fmt: skip
+    """One tick for every vehicle (the numpy formulas of ThrusterModulator.step, per element).
+
+    Float blocks (flat, field-major, M rows each): integral (3), thruster on-time (n),
+    propellant (1), torque (3). uint32 blocks: firing count (3), thruster firing count (n).
+    axis (M, 3) int8, ticks (M, 3) int64, on (M, n) bool. on_table (27, n): on-mask of each axis
+    state row, index 9 (s0 + 1) + 3 (s1 + 1) + (s2 + 1). thruster_table (n, 4): torque, mass flow.
+    """
+    m, n_thr = axis_prev.shape[0], on_prev.shape[1]
+    integral_p = f_prev[0 : 3 * m].reshape(m, 3)
+    on_time_p = f_prev[3 * m : (3 + n_thr) * m].reshape(m, n_thr)
+    prop_p = f_prev[(3 + n_thr) * m : (4 + n_thr) * m]
+    integral_n = f_new[0 : 3 * m].reshape(m, 3)
+    on_time_n = f_new[3 * m : (3 + n_thr) * m].reshape(m, n_thr)
+    prop_n = f_new[(3 + n_thr) * m : (4 + n_thr) * m]
+    torque_n = f_new[(4 + n_thr) * m : (7 + n_thr) * m].reshape(m, 3)
+    fc_p = u32_prev[0 : 3 * m].reshape(m, 3)
+    tfc_p = u32_prev[3 * m : (3 + n_thr) * m].reshape(m, n_thr)
+    fc_n = u32_new[0 : 3 * m].reshape(m, 3)
+    tfc_n = u32_new[3 * m : (3 + n_thr) * m].reshape(m, n_thr)
+    dt = cfg[_CFG_DT]
+    min_on, min_off = cfg[_CFG_MIN_ON], cfg[_CFG_MIN_OFF]
+    has_limit = cfg[_CFG_HAS_LIMIT] > 0.5
+    for r in range(m):
+        row = 0
+        for a in range(3):
+            level = integral_p[r, a]
+            prev = axis_prev[r, a]
+            on_level, off_level = cfg[_CFG_ON + a], cfg[_CFG_OFF + a]
+            if prev > 0:
+                desired = 1 if level > off_level else 0
+            elif prev < 0:
+                desired = -1 if level < -off_level else 0
+            elif level >= on_level:
+                desired = 1
+            elif level <= -on_level:
+                desired = -1
+            else:
+                desired = 0
+            ticks = ticks_prev[r, a]
+            blocked = (prev != 0 and desired == 0 and ticks < min_on) or (
+                prev == 0 and desired != 0 and ticks < min_off
+            )
+            new = prev if blocked else desired
+            axis_new[r, a] = new
+            ticks_new[r, a] = 1 if new != prev else ticks + 1
+            fc_n[r, a] = fc_p[r, a] + (1 if (prev == 0 and new != 0) else 0)
+            row = 3 * row + (new + 1)
+        t0 = t1 = t2 = 0.0
+        mdot = 0.0
+        for k in range(n_thr):
+            on = on_table[row, k]
+            on_new[r, k] = on
+            tfc_n[r, k] = tfc_p[r, k] + (1 if (on and not on_prev[r, k]) else 0)
+            on_f = 1.0 if on else 0.0
+            on_time_n[r, k] = on_time_p[r, k] + on_f * dt
+            t0 += on_f * thruster_table[k, 0]
+            t1 += on_f * thruster_table[k, 1]
+            t2 += on_f * thruster_table[k, 2]
+            mdot += on_f * thruster_table[k, 3]
+        prop_n[r] = prop_p[r] + mdot * dt
+        torque_n[r, 0], torque_n[r, 1], torque_n[r, 2] = t0, t1, t2
+        for a, ta in ((0, t0), (1, t1), (2, t2)):
+            nxt = integral_p[r, a] + (u[r, a] - ta) * dt
+            if has_limit:
+                lim = cfg[_CFG_LIMIT + a]
+                nxt = min(max(nxt, -lim), lim)
+            integral_n[r, a] = nxt
+
+
+class _ModulatorState:
+    """Per-vehicle modulator state, packed for the kernel (see _modulator_kernel)."""
+
+    __slots__ = ("axis", "batch", "floats", "m", "on", "ticks", "u32")
+
+    def __init__(self, batch: tuple[int, ...], n_thr: int) -> None:
+        self.batch = batch
+        self.m = math.prod(batch)
+        self.floats = np.empty((7 + n_thr) * self.m)
+        self.u32 = np.empty((3 + n_thr) * self.m, dtype=np.uint32)
+        self.axis = np.empty((self.m, 3), dtype=np.int8)
+        self.ticks = np.empty((self.m, 3), dtype=np.int64)
+        self.on = np.empty((self.m, n_thr), dtype=np.bool_)
+
+
 class ThrusterModulator:
     """Fig. 7 modulator: integrator + three-level Schmitt trigger + min on/off time, per axis."""
 
@@ -220,7 +318,28 @@ class ThrusterModulator:
         self._torque_table = np.asarray(self.layout.torque_body_n_m, dtype=np.float64)
         self._mass_flow = self.layout.mass_flow_kg_s
         self._check_layout()
-        self._state: dict[str, np.ndarray] | None = None
+        n = self.layout.thruster_count
+        levels = np.array(
+            [(i // 9 - 1, (i // 3) % 3 - 1, i % 3 - 1) for i in range(27)], dtype=np.int8
+        )
+        self._on_table = np.ascontiguousarray(
+            np.asarray(self.layout.thrusters_for_axis_states(levels), dtype=np.bool_)
+        )
+        table = np.empty((n, 4))
+        table[:, 0:3] = self._torque_table
+        table[:, 3] = self._mass_flow
+        self._thruster_table = table
+        cfg = np.zeros(_CFG_SIZE)
+        cfg[_CFG_ON : _CFG_ON + 3] = self._on_level
+        cfg[_CFG_OFF : _CFG_OFF + 3] = self._off_level
+        cfg[_CFG_DT] = c.dt
+        cfg[_CFG_MIN_ON] = c.min_on_ticks
+        cfg[_CFG_MIN_OFF] = c.min_off_ticks
+        if self._limit is not None:
+            cfg[_CFG_HAS_LIMIT] = 1.0
+            cfg[_CFG_LIMIT : _CFG_LIMIT + 3] = self._limit
+        self._cfg = cfg
+        self._state: _ModulatorState | None = None
 
     def _check_layout(self) -> None:
         n = self.layout.thruster_count
@@ -246,84 +365,47 @@ class ThrusterModulator:
         """Zero the integrators, states, timers and cumulative counters (all vehicles)."""
         self._state = None
 
-    def _initial_state(self, batch: tuple[int, ...]) -> dict[str, np.ndarray]:
-        n = self.layout.thruster_count
-        return {
-            "integral": np.zeros((*batch, 3)),
-            "axis_state": np.zeros((*batch, 3), dtype=np.int8),
-            "ticks_in_state": np.full(
-                (*batch, 3), max(self.config.min_off_ticks, 1), dtype=np.int64
-            ),
-            "firing_count": np.zeros((*batch, 3), dtype=np.uint32),
-            "thruster_on": np.zeros((*batch, n), dtype=bool),
-            "thruster_firing_count": np.zeros((*batch, n), dtype=np.uint32),
-            "thruster_on_time_s": np.zeros((*batch, n)),
-            "propellant_used_kg": np.zeros(batch),
-        }
+    def _initial_state(self, batch: tuple[int, ...]) -> _ModulatorState:
+        st = _ModulatorState(batch, self.layout.thruster_count)
+        st.floats[:] = 0.0
+        st.u32[:] = 0
+        st.axis[:] = 0
+        st.ticks[:] = max(self.config.min_off_ticks, 1)
+        st.on[:] = False
+        return st
 
     def step(self, torque_command: ArrayLike) -> ModulatorOutput:
         """One tick with the commanded torque u (N m, body axes, (..., 3)) held over the tick."""
-        cfg = self.config
         u = np.asarray(torque_command, dtype=np.float64)
         if u.shape[-1:] != (3,):
             raise ValueError(f"torque_command must have shape (..., 3), got {u.shape}")
+        batch = u.shape[:-1]
         if self._state is None:
-            self._state = self._initial_state(u.shape[:-1])
-        st = self._state
-        if st["integral"].shape != u.shape:
-            raise ValueError(
-                f"batch shape changed from {st['integral'].shape[:-1]} to {u.shape[:-1]}; call reset()"
-            )
-        integral = st["integral"]
-        prev = st["axis_state"]
-        ticks = st["ticks_in_state"]
-
-        # Three-level Schmitt trigger with hysteresis (desired level before timing constraints);
-        # from +E or -E the only transition is to off, so +E -> -E always passes through 0.
-        on_level, off_level = self._on_level, self._off_level
-        from_off = np.where(integral >= on_level, 1, np.where(integral <= -on_level, -1, 0))
-        from_pos = np.where(integral > off_level, 1, 0)
-        from_neg = np.where(integral < -off_level, -1, 0)
-        desired = np.where(prev > 0, from_pos, np.where(prev < 0, from_neg, from_off))
-        # Minimum impulse bit: hold an on state min_on ticks and an off state min_off ticks.
-        blocked_off = (prev != 0) & (desired == 0) & (ticks < cfg.min_on_ticks)
-        blocked_on = (prev == 0) & (desired != 0) & (ticks < cfg.min_off_ticks)
-        new = np.where(blocked_off | blocked_on, prev, desired).astype(np.int8)
-
-        changed = new != prev
-        ticks = np.where(changed, 1, ticks + 1)
-        fired = (prev == 0) & (new != 0)
-        firing_count = st["firing_count"] + fired.astype(np.uint32)
-
-        thruster_on = np.asarray(self.layout.thrusters_for_axis_states(new), dtype=bool)
-        thruster_fired = thruster_on & ~st["thruster_on"]
-        thruster_firing_count = st["thruster_firing_count"] + thruster_fired.astype(np.uint32)
-        on_f = thruster_on.astype(np.float64)
-        thruster_on_time = st["thruster_on_time_s"] + on_f * cfg.dt
-        propellant = st["propellant_used_kg"] + (on_f @ self._mass_flow) * cfg.dt
-        torque = on_f @ self._torque_table
-
-        next_integral = integral + (u - torque) * cfg.dt
-        if self._limit is not None:
-            next_integral = np.clip(next_integral, -self._limit, self._limit)
-
-        self._state = {
-            "integral": next_integral,
-            "axis_state": new,
-            "ticks_in_state": ticks,
-            "firing_count": firing_count,
-            "thruster_on": thruster_on,
-            "thruster_firing_count": thruster_firing_count,
-            "thruster_on_time_s": thruster_on_time,
-            "propellant_used_kg": propellant,
-        }
+            self._state = self._initial_state(batch)
+        prev = self._state
+        if prev.batch != batch:
+            raise ValueError(f"batch shape changed from {prev.batch} to {batch}; call reset()")
+        n, m = self.layout.thruster_count, prev.m
+        st = _ModulatorState(batch, n)
+        _modulator_kernel(
+            np.ascontiguousarray(u.reshape(m, 3)),
+            prev.floats, prev.u32, prev.axis, prev.ticks, prev.on,
+            st.floats, st.u32, st.axis, st.ticks, st.on,
+            self._cfg, self._on_table, self._thruster_table,
+        )  # fmt: skip
+        self._state = st
+        vec3, vecn = (*batch, 3), (*batch, n)
         return ModulatorOutput(
-            axis_state=new,
-            torque=torque,
-            thruster_on=thruster_on,
-            firing_count=firing_count,
-            thruster_firing_count=thruster_firing_count,
-            thruster_on_time_s=thruster_on_time,
-            propellant_used_kg=propellant,
-            integral=integral,
+            axis_state=st.axis.reshape(vec3),
+            torque=st.floats[(4 + n) * m : (7 + n) * m].reshape(vec3),
+            thruster_on=st.on.reshape(vecn),
+            firing_count=st.u32[0 : 3 * m].reshape(vec3),
+            thruster_firing_count=st.u32[3 * m : (3 + n) * m].reshape(vecn),
+            thruster_on_time_s=st.floats[3 * m : (3 + n) * m].reshape(vecn),
+            propellant_used_kg=(
+                st.floats[(3 + n) * m : (4 + n) * m].reshape(batch)
+                if batch
+                else st.floats[(3 + n) * m]
+            ),
+            integral=prev.floats[0 : 3 * m].reshape(vec3),
         )

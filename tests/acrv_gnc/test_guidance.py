@@ -60,6 +60,10 @@ def test_config_errors() -> None:
         GuidanceConfig(lq_range_scale_m=0.0)
     with pytest.raises(ValueError, match="max_bank_rad"):
         GuidanceConfig(min_bank_rad=1.0, max_bank_rad=0.5)
+    with pytest.raises(ValueError, match="final_phase_speed_m_s"):
+        GuidanceConfig(final_phase_speed_m_s=-1.0)
+    with pytest.raises(ValueError, match="g_guard_scale_height_m"):
+        GuidanceConfig(g_guard_scale_height_m=0.0)
     with pytest.raises(ValueError, match="target_longitude_rad"):
         GuidanceConfig(target_latitude_rad=0.1)
 

@@ -10,7 +10,7 @@ from acrv_gnc.itae_filter import ItaeFilter
 from acrv_sim.point_mass import GUIDANCE_DISPERSION_CASES, GuidedFlight, fly_guidance_cases
 
 MISS_REQUIREMENT_M = 7.6e3
-NOMINAL_MISS_M = 2.5e3  # achieved 2.06 km; the 1 km goal is not met (see the guidance report)
+NOMINAL_MISS_M = 1.0e3  # goal; achieved 0.27 km (final-phase zero-effort-miss steering)
 HEAT_FLUX_LIMIT_W_M2 = 550e3
 LOAD_LIMIT_G = 4.5
 
@@ -43,11 +43,8 @@ def test_all_cases_reach_7_km_inside_requirements(
     assert np.all(np.isfinite(tr.terminal_time_s))
     assert np.all(result.terminal_range_to_go_m < MISS_REQUIREMENT_M)
     assert np.all(tr.peak_heat_flux_w_m2 < HEAT_FLUX_LIMIT_W_M2)
-    names = [c.name for c in GUIDANCE_DISPERSION_CASES]
-    over = [n for n, g in zip(names, tr.peak_load_factor, strict=True) if g >= LOAD_LIMIT_G]
-    # Known limitation: the shallow entry (gamma +0.15 deg) peaks at 4.9 g.
-    assert over == ["gamma +0.15 deg"]
-    assert tr.peak_load_factor.max() < 5.0
+    # the shallow entry (gamma +0.15 deg) is the worst: 4.38 g with the predictive g guard
+    assert np.all(tr.peak_load_factor < LOAD_LIMIT_G)
 
 
 def test_nominal(flight: tuple[GuidedFlight, ReferenceTrajectory]) -> None:
@@ -70,9 +67,10 @@ def test_reversals_happen_and_stop_before_final_phase(
         times = np.asarray(result.reversal_times_s[i])
         assert times.size == result.reversal_count[i]
         assert np.all(np.diff(times) >= cfg.reversal_min_interval_s)
-        # speed at each reversal above the final speed, and none in the last 60 s
+        # speed at each reversal above the final-phase speed, and none in the last 60 s
         k = np.searchsorted(tr.time_s, times)
         assert np.all(tr.speed_relative_m_s[k, i] >= cfg.reversal_min_speed_m_s)
+        assert np.all(tr.speed_relative_m_s[k, i] >= cfg.final_phase_speed_m_s)
         assert times.max() < tr.terminal_time_s[i] - 60.0
 
 
@@ -118,3 +116,20 @@ def test_batch_equals_single_closed_loop(flight: tuple[GuidedFlight, ReferenceTr
         result.terminal_range_to_go_m[0], abs=1.0
     )
     assert single.reversal_times_s[0] == result.reversal_times_s[0]
+
+
+def test_final_phase_steers_to_the_target(
+    flight: tuple[GuidedFlight, ReferenceTrajectory],
+) -> None:
+    result, _ = flight
+    cfg = GuidanceConfig()
+    final = [
+        np.asarray(g.speed_relative_m_s) < cfg.final_phase_speed_m_s
+        for g in result.guidance_outputs
+    ]
+    raw = result.bank_angle_raw_rad
+    in_final = np.stack(final)
+    # the final-phase command never wraps through +-180 deg and stays within its limit
+    assert np.all(np.abs(raw[in_final]) <= cfg.final_phase_max_bank_rad + 1e-12)
+    # every case is within 1.5 km at 7 km altitude (requirement 7.6 km, nominal goal 1 km)
+    assert np.all(result.terminal_range_to_go_m < 1.5e3)

@@ -16,8 +16,9 @@ current energy,
 
     cos(sigma) = cos(|sigma_ref|(E)) - K(E) (x - x_ref(E)),     K = R^-1 B' P  (lq.solve_riccati)
 
-saturated to [cos(max_bank), cos(min_bank)] = [0, cos 15 deg] by default: no lift-down, and at
-least sin 15 deg of the lift stays lateral so the reversal logic always has authority.
+saturated to [cos(max_bank), cos(min_bank)] = [cos 120 deg, cos 15 deg] by default: lift-down is
+limited to cos(sigma) >= -0.5, and at least sin 15 deg of the lift stays lateral so the reversal
+logic always has authority.
 
 Lateral plane (variable structure). Heading error dpsi = bearing to target - heading. Corridor
 
@@ -45,6 +46,20 @@ the target if it stopped turning, so the heading corridor is a *predicted* cross
 floor that keeps the reversal count small at low speed; (3) Apollo's final phase (V < 1000 ft/s
 ... lateral switch at low speed) corresponds to reversal_min_speed_m_s.
 
+Final phase (speed < ``final_phase_speed_m_s``, latched). Near the target the range to go is
+unsigned and the heading error ill-defined, and the flight path steepens (-30 to -80 deg), so the
+lift is mostly horizontal: its horizontal part is L (-sin(gamma) cos(sigma), sin(sigma)) in
+(along-track, cross-track). The bank then points that horizontal lift at the zero-effort miss
+
+    ZEM = p - v_h tau (1 - exp(-t_go / tau)),  t_go = (h - h_f) / (-h_dot),  tau = V / D,
+
+(p target offset and v_h velocity in the local horizontal, (along, cross); the horizontal speed
+coasts down under drag with time constant V/D): sigma = atan2(k (-sin gamma) ZEM_cross, ZEM_along),
+|sigma| <= final_phase_max_bank_rad with the sign held beyond it. Lift up extends the glide, lift
+down (sigma ~ 180 deg) shortens it, +-90 deg moves it sideways: the final phase nulls down-range
+and cross-range together and absorbs the reversal-timing and spiral (ground-track curl) errors of
+the reference's last kilometres. The energy-scheduled LQ and the corridor are not used there.
+
 Onboard estimates (no accelerometer): the aerodynamic acceleration is the change of inertial
 velocity between guidance calls minus the onboard J2 gravity at both ends (trapezoid),
 a_aero ~= (v_k - v_k-1)/dt - (g(r_k) + g(r_k-1))/2; load factor n = |a_aero|/g0, drag acceleration
@@ -66,6 +81,7 @@ from acrv_gnc.frames import flight_path_state, relative_velocity_eci
 from acrv_gnc.guidance.geometry import (
     altitude_geodetic,
     gravity_j2_eci,
+    horizontal_relations,
     specific_energy,
     target_ecef,
     target_relations,
@@ -105,7 +121,9 @@ class GuidanceConfig:
       lq_terminal_range_scale_m = 100 m, lq_terminal_altitude_scale_m = 1000 m: P(tf) = Qf; the
         terminal range weight is what makes the loop steer the range to go at 7 km to zero.
     Limits: min_bank_rad = 15 deg (|cos sigma| <= cos 15 deg keeps a lateral component),
-    max_bank_rad = 90 deg (no lift-down, cos sigma >= 0).
+    max_bank_rad = 120 deg (cos sigma >= -0.5: some lift-down after the peak, which the shallow
+    entry needs to shed its ~100 km range surplus; 90 deg left it 10 km long; the predictive g
+    guard below keeps the secondary g peak that lift-down causes under 4.5 g).
     Corridor (see the module docstring): corridor_bias_rad, corridor_gain_rad,
     corridor_reference_speed_m_s (VS), reversal_max_load_factor [g], reversal_min_speed_m_s,
     reversal_min_interval_s. Target: geodetic latitude/longitude [rad]; None = the reference's.
@@ -116,6 +134,16 @@ class GuidanceConfig:
       entry at 4.5 g but missed by 14 km, 0.2 hits within 3.5 km at 4.9 g: see the benchmark).
     g_guard_load_factor = 3.6 g (no lift-down beyond the reference above it),
     g_guard_lift_up_load_factor = 4.5 g (full lift-up above it).
+    g_guard_lead_time_s = 10 s, g_guard_scale_height_m = 7 km: both guards act on the load factor
+      predicted 10 s ahead, n exp(T (-h_dot / H - 2 D / V)) (n ~ rho V^2, rho ~ exp(-h / H)), so
+      the lift-up starts before the peak instead of at it (the ITAE filter needs ~6 s to move
+      the bank halfway); 0 = the reactive guard. 10 s: shallow entry 4.38 g (4.94 g reactive);
+      15 s kept every case under 4.1 g but left the shallow entry 10 km long.
+    final_phase_speed_m_s = 700 m/s (about 27 km altitude, 15 km to go; 0 disables): below it the
+      bank steers the horizontal lift to null the zero-effort miss at the terminal altitude (see
+      the module docstring); the reversal logic is frozen. final_phase_gain = 2 (weight of the
+      cross-track miss against the along-track one in the bank angle), final_phase_max_bank_rad =
+      150 deg (beyond it the bank sign is held, so the command never rolls through +-180 deg).
     """
 
     guidance_rate_hz: float = 1.0
@@ -131,7 +159,7 @@ class GuidanceConfig:
     lq_terminal_altitude_scale_m: float = 1000.0
     lq_terminal_range_scale_m: float = 100.0
     min_bank_rad: float = math.radians(15.0)
-    max_bank_rad: float = math.radians(90.0)
+    max_bank_rad: float = math.radians(120.0)
     corridor_bias_rad: float = math.radians(1.0)
     corridor_gain_rad: float = math.radians(5.0)
     corridor_reference_speed_m_s: float = 7500.0
@@ -143,6 +171,11 @@ class GuidanceConfig:
     g_guard_lift_up_load_factor: float = 4.5
     pre_peak_max_lift_down: float = 0.2
     riccati_substeps: int = 4
+    final_phase_speed_m_s: float = 700.0
+    g_guard_lead_time_s: float = 10.0
+    g_guard_scale_height_m: float = 7000.0
+    final_phase_gain: float = 2.0
+    final_phase_max_bank_rad: float = math.radians(150.0)
 
     def __post_init__(self) -> None:
         positive = (
@@ -152,6 +185,8 @@ class GuidanceConfig:
             "reversal_max_load_factor",
             "g_guard_load_factor",
             "g_guard_lift_up_load_factor",
+            "g_guard_scale_height_m",
+            "final_phase_max_bank_rad",
         )
         for key in positive:
             value = getattr(self, key)
@@ -164,6 +199,9 @@ class GuidanceConfig:
             "reversal_min_interval_s",
             "lq_activation_load_factor",
             "pre_peak_max_lift_down",
+            "g_guard_lead_time_s",
+            "final_phase_speed_m_s",
+            "final_phase_gain",
         ):
             value = getattr(self, key)
             if not (math.isfinite(value) and value >= 0.0):
@@ -298,6 +336,7 @@ class GuidanceCore:
             )
             self.reference = copy.copy(ref)  # shallow: set_gains rebinds, the shared data stays
             self.reference.set_gains(gains)
+        self._terminal_altitude = float(self.reference.arrays["altitude_m"][-1])
         self._u_min = math.cos(c.max_bank_rad)
         self._u_max = math.cos(c.min_bank_rad)
         self.reset()
@@ -309,6 +348,8 @@ class GuidanceCore:
         self._count = np.zeros(n, dtype=np.int64)
         self._last_reversal_time = np.full(n, -np.inf)
         self._lq_active = np.zeros(n, dtype=bool)
+        self._final = np.zeros(n, dtype=bool)
+        self._final_sign = np.ones(n)
         self._prev_time: float | None = None
         self._prev_r: FloatArray | None = None
         self._prev_v: FloatArray | None = None
@@ -367,16 +408,21 @@ class GuidanceCore:
         # Latched start of the feedback once the sensed load factor shows real drag: above it the
         # energy hardly changes, so x_ref(E) is ill-defined (Apollo's 0.05 g start, same idea).
         self._lq_active = self._lq_active | (load_factor >= c.lq_activation_load_factor)
+        self._final = self._final | (self._lq_active & (speed < c.final_phase_speed_m_s))
         correction = np.where(self._lq_active, -np.einsum("ni,ni->n", ref.gains, dx), 0.0)
         u = u_ref + correction
         # Before the reference's peak-g energy a lift-down correction steepens the plunge and drives
         # the load factor up: limit it to pre_peak_max_lift_down (the rest waits for the pull-out).
         pre_peak = energy > self.reference.peak_load_energy_j_kg
         u = np.where(pre_peak, np.maximum(u, u_ref - c.pre_peak_max_lift_down), u)
-        # Load-factor guard: near the limit no lift-down beyond the reference, at it full lift-up
-        # (pulls the flight path up, the only way to cap the peak deceleration).
-        u = np.where(load_factor > c.g_guard_load_factor, np.maximum(u, u_ref), u)
-        u = np.where(load_factor > c.g_guard_lift_up_load_factor, self._u_max, u)
+        # Load-factor guard on the predicted load factor: near the limit no lift-down beyond the
+        # reference, at it full lift-up (pulls the flight path up, the only way to cap the peak).
+        # Predicted load factor g_guard_lead_time_s ahead: n ~ rho V^2, rho ~ exp(-h / H), so
+        # d ln n / dt = -h_dot / H - 2 D / V (sink into denser air against the deceleration).
+        growth = -speed * np.sin(gamma) / c.g_guard_scale_height_m - 2.0 * drag / speed
+        predicted_load = load_factor * np.exp(c.g_guard_lead_time_s * np.clip(growth, 0.0, 0.2))
+        u = np.where(predicted_load > c.g_guard_load_factor, np.maximum(u, u_ref), u)
+        u = np.where(predicted_load > c.g_guard_lift_up_load_factor, self._u_max, u)
         u = np.clip(u, self._u_min, self._u_max)
         bank_magnitude = np.arccos(u)
 
@@ -394,19 +440,39 @@ class GuidanceCore:
             (load_factor > c.reversal_max_load_factor)
             | (speed < c.reversal_min_speed_m_s)
             | (t - self._last_reversal_time < c.reversal_min_interval_s)
+            | self._final
         )
         reverse = ~first & (wanted != self._sign) & ~inhibited
         sign = np.where(first, initial_sign, np.where(reverse, wanted, self._sign))
         self._count = self._count + reverse.astype(np.int64)
         self._last_reversal_time = np.where(reverse, t, self._last_reversal_time)
         self._sign = sign
+        bank_raw = sign * bank_magnitude
+
+        # Final phase: point the horizontal lift at the zero-effort miss (module docstring).
+        lim = c.final_phase_max_bank_rad
+        offset, v_h = horizontal_relations(t, r, v, self.target_position_ecef)
+        h_dot = speed * np.sin(gamma)
+        t_go = np.maximum(altitude - self._terminal_altitude, 0.0) / np.maximum(-h_dot, 1.0)
+        tau = speed / np.maximum(drag, 0.5)
+        coast = tau * (1.0 - np.exp(-t_go / tau))
+        zem = offset - v_h * coast[:, None]
+        final_bank = np.arctan2(
+            c.final_phase_gain * np.maximum(-np.sin(gamma), 0.2) * zem[:, 1], zem[:, 0]
+        )
+        proportional = np.abs(final_bank) < lim
+        self._final_sign = np.where(
+            proportional, np.where(final_bank >= 0.0, 1.0, -1.0), self._final_sign
+        )
+        final_bank = np.where(proportional, final_bank, self._final_sign * lim)
+        bank_raw = np.where(self._final, final_bank, bank_raw)
         self._prev_time, self._prev_r, self._prev_v = t, r.copy(), v.copy()
 
         n = self.batch_size
         out = GuidanceOutput(
             angle_of_attack_rad=np.full(n, c.angle_of_attack_rad),
             sideslip_rad=np.full(n, c.sideslip_rad),
-            bank_angle_raw_rad=sign * bank_magnitude,
+            bank_angle_raw_rad=bank_raw,
             range_to_go_m=range_to_go,
             crossrange_m=crossrange,
             heading_error_rad=heading_error,

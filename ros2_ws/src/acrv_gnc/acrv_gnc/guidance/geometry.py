@@ -108,3 +108,26 @@ def target_relations(
 def altitude_geodetic(r_eci: ArrayLike) -> FloatArray:
     """Height above WGS-84 [m] (rotation about Z does not change it, so ECI works directly)."""
     return ecef_to_geodetic(np.asarray(r_eci, dtype=float))[2]
+
+
+def horizontal_relations(
+    time_s: ArrayLike, r_eci: ArrayLike, v_eci: ArrayLike, target_position_ecef: ArrayLike
+) -> tuple[FloatArray, FloatArray]:
+    """(target offset [m], relative velocity [m/s]) in the local horizontal plane, each (N, 2).
+
+    Components (forward along the ground track, right of it); the offset is the chord to the
+    target (flat-Earth over the last tens of km) projected on the vehicle's local horizontal.
+    """
+    r = np.asarray(r_eci, dtype=float)
+    r_ecef = eci_to_ecef(r, time_s)
+    v_rel_ecef = eci_to_ecef(relative_velocity_eci(r, v_eci), time_s)
+    local = local_from_eci_matrix(r_ecef)
+    north, east = local[..., 0, :], local[..., 1, :]
+    d = np.asarray(target_position_ecef, dtype=float) - r_ecef
+    vn, ve = _dot(north, v_rel_ecef), _dot(east, v_rel_ecef)
+    heading = np.arctan2(ve, vn)
+    fwd_n, fwd_e = np.cos(heading), np.sin(heading)
+    dn, de = _dot(north, d), _dot(east, d)
+    offset = np.stack([fwd_n * dn + fwd_e * de, -fwd_e * dn + fwd_n * de], axis=-1)
+    velocity = np.stack([fwd_n * vn + fwd_e * ve, -fwd_e * vn + fwd_n * ve], axis=-1)
+    return offset, velocity

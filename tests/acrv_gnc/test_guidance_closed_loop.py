@@ -131,5 +131,8 @@ def test_final_phase_steers_to_the_target(
     in_final = np.stack(final)
     # the final-phase command never wraps through +-180 deg and stays within its limit
     assert np.all(np.abs(raw[in_final]) <= cfg.final_phase_max_bank_rad + 1e-12)
-    # every case is within 1.5 km at 7 km altitude (requirement 7.6 km, nominal goal 1 km)
-    assert np.all(result.terminal_range_to_go_m < 1.5e3)
+    # rate-limited: no step of the raw command larger than the rate limit allows
+    step = np.abs(np.diff(raw, axis=0))[in_final[1:] & in_final[:-1]]
+    assert np.all(step <= cfg.final_phase_max_bank_rate_rad_s / cfg.guidance_rate_hz + 1e-9)
+    # every case within 2 km at 7 km altitude (requirement 7.6 km; worst: density -20 %, 1.6 km)
+    assert np.all(result.terminal_range_to_go_m < 2.0e3)

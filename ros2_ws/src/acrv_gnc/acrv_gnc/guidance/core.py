@@ -143,7 +143,9 @@ class GuidanceConfig:
       bank steers the horizontal lift to null the zero-effort miss at the terminal altitude (see
       the module docstring); the reversal logic is frozen. final_phase_gain = 2 (weight of the
       cross-track miss against the along-track one in the bank angle), final_phase_max_bank_rad =
-      150 deg (beyond it the bank sign is held, so the command never rolls through +-180 deg).
+      150 deg (beyond it the bank sign is held, so the command never rolls through +-180 deg),
+      final_phase_max_bank_rate_rad_s = 15 deg/s (raw-command rate limit: a change of side is
+      rolled through lift-up at about the ITAE reversal rate instead of a 300 deg step).
     """
 
     guidance_rate_hz: float = 1.0
@@ -176,6 +178,7 @@ class GuidanceConfig:
     g_guard_scale_height_m: float = 7000.0
     final_phase_gain: float = 2.0
     final_phase_max_bank_rad: float = math.radians(150.0)
+    final_phase_max_bank_rate_rad_s: float = math.radians(15.0)
 
     def __post_init__(self) -> None:
         positive = (
@@ -187,6 +190,7 @@ class GuidanceConfig:
             "g_guard_lift_up_load_factor",
             "g_guard_scale_height_m",
             "final_phase_max_bank_rad",
+            "final_phase_max_bank_rate_rad_s",
         )
         for key in positive:
             value = getattr(self, key)
@@ -350,6 +354,7 @@ class GuidanceCore:
         self._lq_active = np.zeros(n, dtype=bool)
         self._final = np.zeros(n, dtype=bool)
         self._final_sign = np.ones(n)
+        self._prev_bank = np.zeros(n)
         self._prev_time: float | None = None
         self._prev_r: FloatArray | None = None
         self._prev_v: FloatArray | None = None
@@ -465,7 +470,12 @@ class GuidanceCore:
             proportional, np.where(final_bank >= 0.0, 1.0, -1.0), self._final_sign
         )
         final_bank = np.where(proportional, final_bank, self._final_sign * lim)
+        # Rate limit (the ITAE filter's reversal rate): a change of side through lift-up is rolled
+        # like a reversal instead of being a 300 deg step.
+        step_max = c.final_phase_max_bank_rate_rad_s / c.guidance_rate_hz
+        final_bank = self._prev_bank + np.clip(final_bank - self._prev_bank, -step_max, step_max)
         bank_raw = np.where(self._final, final_bank, bank_raw)
+        self._prev_bank = bank_raw
         self._prev_time, self._prev_r, self._prev_v = t, r.copy(), v.copy()
 
         n = self.batch_size

@@ -20,9 +20,15 @@ def build_parser() -> tuple[argparse.ArgumentParser, dict[str, Command]]:
 
 
 def _registrars() -> list[Callable[[Any, dict[str, Command]], None]]:
-    from acrv_sim import replay, runner, trajectory_design
+    from acrv_sim import replay, report, runner, trajectory_design
 
-    return [runner.register, runner.register_params, trajectory_design.register, replay.register]
+    return [
+        runner.register,
+        runner.register_params,
+        trajectory_design.register,
+        replay.register,
+        report.register,
+    ]
 
 
 _REGISTRARS = _registrars()

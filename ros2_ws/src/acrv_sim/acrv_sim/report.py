@@ -1,0 +1,537 @@
+"""`./acrv report DIR`: the paper's result figures (Figs. 2-6, 8-11) and more, from a run's bag.
+
+Writes DIR/report/: one PNG per figure (matplotlib, Agg backend) and report.md embedding them
+with the run's summary table (DIR/summary.json; computed from the bag and DIR/config.yaml when a
+run directory has none, e.g. a `./acrv replay --fsw` output). Every quantity comes from the
+recorded messages:
+
+* Fig. 2  quaternion tracking errors q1, q2: TorqueCommand.quaternion_error (q-hat - q)
+* Fig. 3  rate error w_x: TorqueCommand.angular_velocity_error.x
+* Fig. 4  control torque M_x: TorqueCommand.torque.x (continuous u) and ThrusterCommand.torque.x
+* Fig. 5  geodetic altitude: VehicleState.altitude_m, nominal = the guidance reference trajectory
+* Fig. 6  ground track of the last 340 s, actual and nominal
+* Fig. 8  q1 with thrusters: VehicleState.orientation.x and AttitudeReference.orientation.x
+* Fig. 9  w_x with thrusters: VehicleState.angular_velocity.x and AttitudeReference.angular_velocity.x
+* Fig. 10 alpha, beta errors: VehicleState alpha/beta minus GuidanceCommand alpha/beta
+* Fig. 11 bank angle: VehicleState.bank_angle_rad, GuidanceCommand bank_angle_rad (F(s)) and
+  bank_angle_raw_rad
+* load factor, heat flux, dynamic pressure against 4 g, 500 kW/m^2, 15 kPa; RCS firing chart
+  (ThrusterCommand.axis_state) with propellant used.
+
+Time axes are sim time in seconds. The figure functions take a `FlightLog` and are pure apart
+from writing their PNG.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from acrv_gnc.topics import (
+    ATTITUDE_REFERENCE,
+    GUIDANCE_COMMAND,
+    PLANT_STATE,
+    RCS_COMMAND,
+    TORQUE_COMMAND,
+)
+from acrv_sim.flight_log import FlightLog
+
+FloatArray = NDArray[np.float64]
+GROUND_TRACK_WINDOW_S = 340.0
+LOAD_FACTOR_LIMIT_G = 4.0
+HEAT_FLUX_LIMIT_KW_M2 = 500.0
+DYNAMIC_PRESSURE_LIMIT_KPA = 15.0
+FIGURE_SIZE = (10.0, 5.2)
+DPI = 110
+AXIS_NAMES = ("x (roll)", "y", "z")
+
+
+class ReportError(RuntimeError):
+    """The report cannot be made; the message names what is missing."""
+
+
+@dataclass
+class Nominal:
+    """The nominal (reference) entry against time, for the actual-vs-nominal figures."""
+
+    time_s: FloatArray
+    altitude_m: FloatArray
+    latitude_rad: FloatArray
+    longitude_rad: FloatArray
+    load_factor_g: FloatArray | None = None
+    heat_flux_w_m2: FloatArray | None = None
+    dynamic_pressure_pa: FloatArray | None = None
+    source: str = ""
+
+
+def load_nominal(path: Path | None = None) -> Nominal | None:
+    """The guidance reference trajectory (`ReferenceTrajectory.load()`), or None if unavailable."""
+    from acrv_gnc.guidance import ReferenceTrajectory
+
+    try:
+        reference = ReferenceTrajectory.load(path)
+    except (FileNotFoundError, ValueError, KeyError):
+        return None
+    arrays = reference.arrays
+    return Nominal(
+        time_s=np.asarray(arrays["time_s"]),
+        altitude_m=np.asarray(arrays["altitude_m"]),
+        latitude_rad=np.asarray(arrays["latitude_rad"]),
+        longitude_rad=np.asarray(arrays["longitude_rad"]),
+        load_factor_g=np.asarray(arrays["load_factor"]) if "load_factor" in arrays else None,
+        heat_flux_w_m2=np.asarray(arrays["heat_flux_w_m2"]) if "heat_flux_w_m2" in arrays else None,
+        dynamic_pressure_pa=(
+            np.asarray(arrays["dynamic_pressure_pa"]) if "dynamic_pressure_pa" in arrays else None
+        ),
+        source=str(reference.path),
+    )
+
+
+# -- helpers --------------------------------------------------------------------------------------
+
+
+def wrap_rad(angle: ArrayLike) -> FloatArray:
+    """Angles wrapped to [-pi, pi)."""
+    return np.asarray((np.asarray(angle) + np.pi) % (2.0 * np.pi) - np.pi, dtype=np.float64)
+
+
+def hold_at(times: FloatArray, sample_times: FloatArray, values: FloatArray) -> FloatArray:
+    """Zero-order hold of `values` (given at `sample_times`, increasing) at `times`."""
+    index = np.clip(
+        np.searchsorted(sample_times, times, side="right") - 1, 0, len(sample_times) - 1
+    )
+    return np.asarray(values)[index]
+
+
+def unwrap_longitude(longitude_rad: FloatArray) -> FloatArray:
+    """Longitude in degrees, unwrapped so a track across the antimeridian stays continuous."""
+    return np.degrees(np.unwrap(np.asarray(longitude_rad)))
+
+
+def _require(log: FlightLog, topic: str) -> dict[str, np.ndarray]:
+    columns = log.topics.get(topic) or {}
+    if not columns:
+        msg = f"the bag has no {topic} messages; every figure of the report needs this topic"
+        raise ReportError(msg)
+    return columns
+
+
+def _figure(
+    title: str, rows: int = 1, height: float | None = None, sharex: bool = True
+) -> tuple[Any, Any]:
+    import matplotlib.pyplot as plt
+
+    size = (FIGURE_SIZE[0], height if height is not None else FIGURE_SIZE[1])
+    fig, axes = plt.subplots(rows, 1, figsize=size, sharex=sharex and rows > 1, squeeze=False)
+    fig.suptitle(title, fontsize=13)
+    return fig, [a for a in axes[:, 0]]
+
+
+def _finish(fig: Any, axes: Sequence[Any], path: Path, xlabel: str = "sim time t [s]") -> Path:
+    import matplotlib.pyplot as plt
+
+    for ax in axes:
+        ax.grid(True, alpha=0.35)
+        if ax.get_legend_handles_labels()[0]:
+            ax.legend(loc="best", fontsize=9, framealpha=0.85)
+    if xlabel:
+        axes[-1].set_xlabel(xlabel)
+    fig.tight_layout()
+    fig.savefig(path, dpi=DPI)
+    plt.close(fig)
+    return path
+
+
+# -- figures --------------------------------------------------------------------------------------
+
+
+def fig_quaternion_errors(log: FlightLog, path: Path) -> Path:
+    """Paper Fig. 2: quaternion tracking errors e_q1, e_q2 (q-hat - q)."""
+    torque = _require(log, TORQUE_COMMAND)
+    fig, (ax,) = _figure("Quaternion tracking errors q1, q2 (cf. paper Fig. 2)")
+    t, error = torque["time_s"], torque["quaternion_error"]
+    ax.plot(t, error[:, 0], "-", color="tab:blue", lw=1.2, label="q1 error")
+    ax.plot(t, error[:, 1], ":", color="tab:red", lw=1.6, label="q2 error")
+    ax.set_ylabel("quaternion error [-]")
+    return _finish(fig, [ax], path)
+
+
+def fig_rate_error(log: FlightLog, path: Path) -> Path:
+    """Paper Fig. 3: angular velocity error e_wx (w-hat - w)."""
+    torque = _require(log, TORQUE_COMMAND)
+    fig, (ax,) = _figure("Angular velocity error w_x (cf. paper Fig. 3)")
+    ax.plot(
+        torque["time_s"], torque["angular_velocity_error"][:, 0], "-", lw=1.0, label="w_x error"
+    )
+    ax.set_ylabel("w_x error [rad/s]")
+    return _finish(fig, [ax], path)
+
+
+def fig_torque_mx(log: FlightLog, path: Path) -> Path:
+    """Paper Fig. 4: control torque M_x, continuous u and the modulator's pulses; zoom on the peak."""
+    torque = _require(log, TORQUE_COMMAND)
+    rcs = _require(log, RCS_COMMAND)
+    fig, axes = _figure("Control torque M_x (cf. paper Fig. 4)", rows=2, height=7.5, sharex=False)
+    t, u = torque["time_s"], torque["torque"][:, 0]
+    tp, pulsed = rcs["time_s"], rcs["torque"][:, 0]
+    peak = float(t[int(np.argmax(np.abs(u)))]) if len(u) else 0.0
+    window = (peak - 15.0, peak + 15.0)
+    for ax, zoom in zip(axes, (False, True), strict=True):
+        ax.step(
+            tp, pulsed, where="post", color="tab:orange", lw=0.8, alpha=0.8, label="pulsed (RCS)"
+        )
+        ax.plot(t, u, "-", color="tab:blue", lw=1.3, label="continuous u (Theorem 2)")
+        ax.set_ylabel("M_x [N m]")
+        if zoom:
+            ax.set_xlim(*window)
+            ax.set_title(f"zoom: +-15 s around the largest |u_x| (t = {peak:.1f} s)", fontsize=10)
+    return _finish(fig, axes, path)
+
+
+def fig_altitude(log: FlightLog, nominal: Nominal | None, path: Path) -> Path:
+    """Paper Fig. 5: geodetic altitude, actual and nominal."""
+    state = _require(log, PLANT_STATE)
+    fig, (ax,) = _figure("Geodetic altitude, actual and nominal (cf. paper Fig. 5)")
+    ax.plot(state["time_s"], state["altitude_m"] / 1000.0, "-", lw=1.6, label="actual")
+    if nominal is not None:
+        ax.plot(
+            nominal.time_s,
+            nominal.altitude_m / 1000.0,
+            "--",
+            lw=1.4,
+            label="nominal (reference trajectory)",
+        )
+    ax.set_ylabel("geodetic altitude [km]")
+    return _finish(fig, [ax], path)
+
+
+def _last(times: FloatArray, window_s: float) -> NDArray[np.bool_]:
+    return np.asarray(times >= times[-1] - window_s)
+
+
+def fig_ground_track(
+    log: FlightLog, nominal: Nominal | None, path: Path, target_deg: tuple[float, float] | None
+) -> Path:
+    """Paper Fig. 6: ground track of the last 340 s, actual and nominal (geodetic degrees).
+
+    The nominal is drawn over the same sim-time window as the actual track.
+    """
+    state = _require(log, PLANT_STATE)
+    fig, (ax,) = _figure(f"Ground track, last {GROUND_TRACK_WINDOW_S:.0f} s (cf. paper Fig. 6)")
+    keep = _last(state["time_s"], GROUND_TRACK_WINDOW_S)
+    lon = unwrap_longitude(state["longitude_rad"])[keep]
+    ax.plot(lon, np.degrees(state["latitude_rad"][keep]), "-", lw=1.6, label="actual")
+    ax.plot(lon[-1:], np.degrees(state["latitude_rad"][keep][-1:]), "o", color="tab:blue", ms=5)
+    if nominal is not None:
+        # the nominal over the same sim-time window (a short run is compared with the same phase)
+        t_actual = state["time_s"][keep]
+        nkeep = (nominal.time_s >= t_actual[0]) & (nominal.time_s <= t_actual[-1])
+        ax.plot(
+            unwrap_longitude(nominal.longitude_rad)[nkeep],
+            np.degrees(nominal.latitude_rad[nkeep]),
+            ":",
+            lw=2.0,
+            color="tab:red",
+            label="nominal",
+        )
+    if target_deg is not None:
+        ax.plot(target_deg[1], target_deg[0], "x", color="k", ms=10, mew=2, label="target")
+    ax.set_ylabel("geodetic latitude [deg]")
+    ax.set_aspect("equal", adjustable="datalim")
+    return _finish(fig, [ax], path, xlabel="longitude [deg]")
+
+
+def fig_q1_tracking(log: FlightLog, path: Path) -> Path:
+    """Paper Fig. 8: q1 with thrusters, actual (truth) and reference (q-hat)."""
+    state = _require(log, PLANT_STATE)
+    reference = _require(log, ATTITUDE_REFERENCE)
+    fig, (ax,) = _figure("Quaternion q1 tracking with thrusters (cf. paper Fig. 8)")
+    ax.plot(state["time_s"], state["orientation"][:, 0], "-", lw=1.4, label="actual q1")
+    ax.plot(
+        reference["time_s"],
+        reference["orientation"][:, 0],
+        ":",
+        lw=1.8,
+        color="tab:red",
+        label="reference q1",
+    )
+    ax.set_ylabel("q1 [-]")
+    return _finish(fig, [ax], path)
+
+
+def fig_wx_tracking(log: FlightLog, path: Path) -> Path:
+    """Paper Fig. 9: w_x with thrusters, actual (truth) and reference (w-hat)."""
+    state = _require(log, PLANT_STATE)
+    reference = _require(log, ATTITUDE_REFERENCE)
+    fig, (ax,) = _figure("Angular velocity w_x tracking with thrusters (cf. paper Fig. 9)")
+    ax.plot(state["time_s"], state["angular_velocity"][:, 0], "-", lw=1.0, label="actual w_x")
+    ax.plot(
+        reference["time_s"],
+        reference["angular_velocity"][:, 0],
+        "--",
+        lw=1.2,
+        color="tab:red",
+        label="reference w_x",
+    )
+    ax.set_ylabel("w_x [rad/s]")
+    return _finish(fig, [ax], path)
+
+
+def alpha_beta_errors(log: FlightLog) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """(t, alpha error, beta error) [s, rad, rad]: truth minus the command held at the plant steps."""
+    state = _require(log, PLANT_STATE)
+    guidance = _require(log, GUIDANCE_COMMAND)
+    t = state["time_s"]
+    alpha_cmd = hold_at(t, guidance["time_s"], guidance["angle_of_attack_rad"])
+    beta_cmd = hold_at(t, guidance["time_s"], guidance["sideslip_rad"])
+    return (
+        t,
+        wrap_rad(state["angle_of_attack_rad"] - alpha_cmd),
+        wrap_rad(state["sideslip_rad"] - beta_cmd),
+    )
+
+
+def fig_alpha_beta_errors(log: FlightLog, path: Path) -> Path:
+    """Paper Fig. 10: alpha and beta errors (truth minus commanded)."""
+    t, alpha_error, beta_error = alpha_beta_errors(log)
+    fig, (ax,) = _figure("Angle of attack and sideslip errors (cf. paper Fig. 10)")
+    ax.plot(t, np.degrees(beta_error), "-.", lw=0.7, color="tab:red", label="beta error")
+    ax.plot(t, np.degrees(alpha_error), "-", lw=0.8, color="tab:blue", label="alpha error")
+    ax.set_ylabel("error [deg]")
+    return _finish(fig, [ax], path)
+
+
+def fig_bank_angle(log: FlightLog, path: Path) -> Path:
+    """Paper Fig. 11: bank angle, actual and commanded (after F(s), and the raw 1 Hz command)."""
+    state = _require(log, PLANT_STATE)
+    guidance = _require(log, GUIDANCE_COMMAND)
+    fig, (ax,) = _figure("Actual and commanded bank angle (cf. paper Fig. 11)")
+    ax.plot(
+        guidance["time_s"],
+        np.degrees(wrap_rad(guidance["bank_angle_raw_rad"])),
+        "-",
+        lw=0.9,
+        color="0.6",
+        label="commanded, raw (guidance law, before F(s))",
+    )
+    ax.plot(
+        state["time_s"], np.degrees(wrap_rad(state["bank_angle_rad"])), "-", lw=1.6, label="actual"
+    )
+    ax.plot(
+        guidance["time_s"],
+        np.degrees(wrap_rad(guidance["bank_angle_rad"])),
+        "-.",
+        lw=1.4,
+        color="tab:red",
+        label="commanded (after ITAE filter F(s))",
+    )
+    ax.set_ylabel("bank angle sigma [deg]")
+    return _finish(fig, [ax], path)
+
+
+def fig_loads(log: FlightLog, nominal: Nominal | None, path: Path) -> Path:
+    """Load factor, stagnation heat flux and dynamic pressure against their limits."""
+    state = _require(log, PLANT_STATE)
+    fig, axes = _figure("Load factor, heat flux and dynamic pressure vs limits", rows=3, height=8.5)
+    t = state["time_s"]
+    panels = (
+        ("load factor [g]", state["load_factor_g"], LOAD_FACTOR_LIMIT_G, "4 g limit",
+         None if nominal is None else nominal.load_factor_g, 1.0),
+        ("heat flux [kW/m^2]", state["heat_flux_w_m2"] / 1000.0, HEAT_FLUX_LIMIT_KW_M2,
+         "500 kW/m^2 limit", None if nominal is None else nominal.heat_flux_w_m2, 1e-3),
+        ("dynamic pressure [kPa]", state["dynamic_pressure_pa"] / 1000.0, DYNAMIC_PRESSURE_LIMIT_KPA,
+         "15 kPa limit", None if nominal is None else nominal.dynamic_pressure_pa, 1e-3),
+    )  # fmt: skip
+    for ax, (label, values, limit, limit_label, nominal_values, scale) in zip(
+        axes, panels, strict=True
+    ):
+        ax.plot(t, values, "-", lw=1.5, label=f"actual (peak {np.max(values):.3g})")
+        if nominal is not None and nominal_values is not None:
+            ax.plot(
+                nominal.time_s, nominal_values * scale, "--", lw=1.1, color="0.45", label="nominal"
+            )
+        ax.axhline(limit, color="tab:red", lw=1.2, ls=(0, (6, 3)), label=limit_label)
+        ax.set_ylabel(label)
+        ax.set_ylim(bottom=0.0, top=max(limit, float(np.max(values))) * 1.12)
+    return _finish(fig, axes, path)
+
+
+def fig_thrusters(log: FlightLog, path: Path) -> Path:
+    """RCS firing chart: modulator axis states (-1/0/+1) per axis and the propellant used."""
+    rcs = _require(log, RCS_COMMAND)
+    t, states = rcs["time_s"], rcs["axis_state"].astype(float)
+    counts = rcs["firing_count"][-1]
+    used = float(rcs["propellant_used_kg"][-1])
+    fig, axes = _figure(
+        f"RCS firings and propellant (total {used:.2f} kg, {int(np.sum(counts))} firings)",
+        rows=4,
+        height=8.5,
+    )
+    for i, ax in enumerate(axes[:3]):
+        ax.fill_between(t, 0.0, states[:, i], step="post", color=f"C{i}", alpha=0.6, lw=0)
+        ax.step(t, states[:, i], where="post", color=f"C{i}", lw=0.6)
+        ax.set_yticks([-1, 0, 1])
+        ax.set_ylim(-1.3, 1.3)
+        ax.set_ylabel(f"axis {AXIS_NAMES[i]}\nstate [-]")
+        ax.set_title(f"{int(counts[i])} firings", fontsize=9, loc="right")
+    axes[3].plot(t, rcs["propellant_used_kg"], "-", color="k", lw=1.4, label="propellant used")
+    axes[3].set_ylabel("propellant [kg]")
+    return _finish(fig, axes, path)
+
+
+@dataclass(frozen=True)
+class FigureSpec:
+    """One figure of the report: file stem, heading, caption, and the function drawing it."""
+
+    stem: str
+    title: str
+    caption: str
+    draw: Callable[[FlightLog, Nominal | None, Path, tuple[float, float] | None], Path]
+
+
+FIGURES: tuple[FigureSpec, ...] = (
+    FigureSpec("fig02_quaternion_errors", "Paper Fig. 2: quaternion tracking errors", "Quaternion tracking errors q1, q2 (paper Fig. 2); TorqueCommand.quaternion_error = q-hat - q.",
+               lambda log, nom, p, tgt: fig_quaternion_errors(log, p)),
+    FigureSpec("fig03_rate_error_wx", "Paper Fig. 3: angular velocity error w_x", "Angular velocity error w_x (paper Fig. 3); TorqueCommand.angular_velocity_error.x = w-hat_x - w_x.",
+               lambda log, nom, p, tgt: fig_rate_error(log, p)),
+    FigureSpec("fig04_torque_mx", "Paper Fig. 4: control torque M_x", "Control torque M_x (paper Fig. 4): continuous law u_x and the modulator's pulsed torque; lower panel zooms on the largest |u_x|.",
+               lambda log, nom, p, tgt: fig_torque_mx(log, p)),
+    FigureSpec("fig05_altitude", "Paper Fig. 5: geodetic altitude", "Geodetic altitude, actual and nominal (paper Fig. 5); nominal = the guidance reference trajectory.",
+               lambda log, nom, p, tgt: fig_altitude(log, nom, p)),
+    FigureSpec("fig06_ground_track", "Paper Fig. 6: ground track, last 340 s", "Ground track of the last 340 s, actual and nominal over the same sim-time window (paper Fig. 6), geodetic coordinates.",
+               lambda log, nom, p, tgt: fig_ground_track(log, nom, p, tgt)),
+    FigureSpec("fig08_q1_tracking", "Paper Fig. 8: q1 tracking with thrusters", "Quaternion q1 tracking with thrusters, actual and reference (paper Fig. 8).",
+               lambda log, nom, p, tgt: fig_q1_tracking(log, p)),
+    FigureSpec("fig09_wx_tracking", "Paper Fig. 9: w_x tracking with thrusters", "Angular velocity w_x tracking with thrusters, actual and reference (paper Fig. 9).",
+               lambda log, nom, p, tgt: fig_wx_tracking(log, p)),
+    FigureSpec("fig10_alpha_beta_errors", "Paper Fig. 10: alpha and beta errors", "Angle of attack and sideslip errors, truth minus GuidanceCommand (paper Fig. 10).",
+               lambda log, nom, p, tgt: fig_alpha_beta_errors(log, p)),
+    FigureSpec("fig11_bank_angle", "Paper Fig. 11: bank angle", "Bank angle, actual and commanded: after the ITAE filter F(s) (what the reference tracks) and the raw guidance command (paper Fig. 11).",
+               lambda log, nom, p, tgt: fig_bank_angle(log, p)),
+    FigureSpec("loads_vs_limits", "Loads against the limits", "Load factor, stagnation-point heat flux and dynamic pressure against the 4 g, 500 kW/m^2 and 15 kPa limits.",
+               lambda log, nom, p, tgt: fig_loads(log, nom, p)),
+    FigureSpec("rcs_firings", "RCS firing chart and propellant", "RCS firing chart (modulator axis state per body axis) and cumulative propellant used.",
+               lambda log, nom, p, tgt: fig_thrusters(log, p)),
+)  # fmt: skip
+
+
+# -- the report -----------------------------------------------------------------------------------
+
+
+def format_value(value: Any) -> str:
+    """A summary value as the report's table shows it (floats to 6 significant digits)."""
+    if isinstance(value, bool) or value is None:
+        return str(value)
+    if isinstance(value, float):
+        return f"{value:.6g}"
+    return str(value)
+
+
+def summary_table(summary: dict[str, Any]) -> str:
+    """The summary as a Markdown table (key | value), in the summary's order."""
+    lines = ["| quantity | value |", "|---|---|"]
+    lines += [f"| {key} | {format_value(value)} |" for key, value in summary.items()]
+    return "\n".join(lines)
+
+
+def run_summary(run_dir: Path, log: FlightLog) -> tuple[dict[str, Any], str]:
+    """(summary, where it came from): DIR/summary.json, else computed from the bag + config.yaml."""
+    path = run_dir / "summary.json"
+    if path.exists():
+        return json.loads(path.read_text()), "summary.json"
+    config_file = run_dir / "config.yaml"
+    if not config_file.exists():
+        return {}, "none (no summary.json or config.yaml in the run directory)"
+    from acrv_sim.flight_log import flight_record
+    from acrv_sim.run_config import load_run_config
+    from acrv_sim.runner import summarise
+
+    config = load_run_config(config_file)
+    summary = summarise(flight_record(log), config, wall_time_s=0.0, engine="bag")
+    return summary, "computed from the bag and config.yaml (the directory has no summary.json)"
+
+
+def target_of(run_dir: Path) -> tuple[float, float] | None:
+    """(latitude, longitude) [deg] of the run's target, from config.yaml (None without one)."""
+    import yaml
+
+    path = run_dir / "config.yaml"
+    if not path.exists():
+        return None
+    target = (yaml.safe_load(path.read_text()) or {}).get("target") or {}
+    if "latitude_deg" not in target or "longitude_deg" not in target:
+        return None
+    return float(target["latitude_deg"]), float(target["longitude_deg"])
+
+
+def write_report(run_dir: Path, out_dir: Path | None = None) -> Path:
+    """Draw every figure and write report.md; returns the report directory."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from acrv_sim.bag import find_bag_dir
+    from acrv_sim.flight_log import load_flight_log
+
+    bag_dir = find_bag_dir(run_dir)
+    run_dir = bag_dir.parent if run_dir.resolve() == bag_dir.resolve() else run_dir
+    log = load_flight_log(bag_dir)
+    _require(log, PLANT_STATE)
+    report_dir = out_dir if out_dir is not None else run_dir / "report"
+    report_dir.mkdir(parents=True, exist_ok=True)
+    nominal = load_nominal()
+    target = target_of(run_dir)
+    summary, summary_source = run_summary(run_dir, log)
+    sections = []
+    for spec in FIGURES:
+        spec.draw(log, nominal, report_dir / f"{spec.stem}.png", target)
+        sections.append(f"### {spec.title}\n\n![{spec.stem}]({spec.stem}.png)\n\n{spec.caption}\n")
+    state = log[PLANT_STATE]
+    lines = [
+        f"# ACRV entry report: {run_dir.name}",
+        "",
+        f"Run directory `{run_dir}`, bag `{bag_dir}`: {len(state['time_s'])} plant states, "
+        f"sim time {state['time_s'][0]:.2f} to {state['time_s'][-1]:.2f} s. "
+        f"Nominal trajectory: {nominal.source if nominal is not None else 'not available'}.",
+        "",
+        "## Summary",
+        "",
+        f"Source: {summary_source}.",
+        "",
+        summary_table(summary) if summary else "(no summary)",
+        "",
+        "## Figures",
+        "",
+        *sections,
+    ]
+    (report_dir / "report.md").write_text("\n".join(lines))
+    return report_dir
+
+
+def report_command(args: Any) -> int:
+    """`./acrv report DIR`: exit 0 written, 2 no bag / missing topic."""
+    try:
+        report_dir = write_report(args.path, args.out)
+    except (FileNotFoundError, ReportError) as error:
+        print(f"acrv report: error: {error}", file=sys.stderr)
+        return 2
+    print(f"acrv report: wrote {report_dir / 'report.md'} and {len(FIGURES)} figures")
+    return 0
+
+
+def register(subparsers: Any, handlers: dict[str, Any]) -> None:
+    """Add `report` to the ./acrv command line."""
+    parser = subparsers.add_parser(
+        "report",
+        help="figures of the paper's results (Figs. 2-11) and the summary, from a run's bag",
+        description="Write DIR/report/: PNG figures and report.md, from the bag of a run.",
+    )
+    parser.add_argument("path", type=Path, metavar="DIR", help="run directory (or its bag)")
+    parser.add_argument("--out", type=Path, help="report directory (default DIR/report)")
+    handlers["report"] = report_command

@@ -1,0 +1,103 @@
+"""`./acrv report`: every figure of the list is a real, non-blank PNG; report.md carries the summary."""
+
+from __future__ import annotations
+
+import json
+import re
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from acrv_sim.report import FIGURES, format_value, hold_at, summary_table, wrap_rad
+from support.recorded_run import acrv, short_run
+
+PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
+EXPECTED_STEMS = {
+    "fig02_quaternion_errors",
+    "fig03_rate_error_wx",
+    "fig04_torque_mx",
+    "fig05_altitude",
+    "fig06_ground_track",
+    "fig08_q1_tracking",
+    "fig09_wx_tracking",
+    "fig10_alpha_beta_errors",
+    "fig11_bank_angle",
+    "loads_vs_limits",
+    "rcs_firings",
+}
+
+
+@pytest.fixture(scope="module")
+def report_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    run = short_run(tmp_path_factory)
+    result = acrv("report", str(run))
+    assert result.returncode == 0, result.stderr[-3000:]
+    return run / "report"
+
+
+def test_every_listed_figure_is_written(report_dir: Path) -> None:
+    assert {spec.stem for spec in FIGURES} == EXPECTED_STEMS
+    assert {p.stem for p in report_dir.glob("*.png")} == EXPECTED_STEMS
+
+
+@pytest.mark.parametrize("stem", sorted(EXPECTED_STEMS))
+def test_figure_is_a_valid_non_blank_png(report_dir: Path, stem: str) -> None:
+    import matplotlib.image
+
+    path = report_dir / f"{stem}.png"
+    assert path.read_bytes()[:8] == PNG_SIGNATURE
+    pixels = matplotlib.image.imread(path)
+    assert pixels.ndim == 3 and pixels.shape[0] > 400 and pixels.shape[1] > 800
+    gray = pixels[..., :3].mean(axis=2)
+    assert gray.var() > 1e-3  # not a blank canvas
+    # drawn data: a good share of pixels is neither white background nor black text
+    coloured = np.mean(np.ptp(pixels[..., :3], axis=2) > 0.2)
+    assert coloured > 0.0005, f"{stem}: almost no coloured (data) pixels"
+
+
+def test_report_md_embeds_figures_and_the_summary(report_dir: Path) -> None:
+    text = (report_dir / "report.md").read_text()
+    for stem in EXPECTED_STEMS:
+        assert f"]({stem}.png)" in text
+    summary = json.loads((report_dir.parent / "summary.json").read_text())
+    rows = dict(re.findall(r"^\| (\w+) \| (.*) \|$", text, flags=re.MULTILINE))
+    assert set(summary) <= set(rows)
+    for key, value in summary.items():
+        assert rows[key] == format_value(value), key
+    assert "Source: summary.json" in text
+
+
+def test_report_without_summary_json_computes_it_from_the_bag(
+    report_dir: Path, tmp_path: Path
+) -> None:
+    run = report_dir.parent
+    copy = tmp_path / "run"
+    copy.mkdir()
+    shutil.copytree(run / "bag", copy / "bag")
+    shutil.copy(run / "config.yaml", copy / "config.yaml")
+    result = acrv("report", str(copy / "bag"), "--out", str(tmp_path / "out"))
+    assert result.returncode == 0, result.stderr[-3000:]
+    text = (tmp_path / "out" / "report.md").read_text()
+    recorded = json.loads((run / "summary.json").read_text())
+    rows = dict(re.findall(r"^\| (\w+) \| (.*) \|$", text, flags=re.MULTILINE))
+    assert "computed from the bag" in text
+    for key in ("peak_load_factor_g", "heat_load_mj_m2", "propellant_kg", "thruster_firings"):
+        assert rows[key] == format_value(recorded[key]), key
+
+
+def test_report_of_a_missing_bag_is_a_clear_error(tmp_path: Path) -> None:
+    result = acrv("report", str(tmp_path))
+    assert result.returncode == 2
+    assert "no rosbag2 bag" in result.stderr
+
+
+def test_helpers() -> None:
+    assert summary_table({"a": 1.23456789, "b": True}).splitlines()[2:] == [
+        "| a | 1.23457 |",
+        "| b | True |",
+    ]
+    assert np.allclose(wrap_rad([np.pi + 0.1, -np.pi - 0.1]), [-np.pi + 0.1, np.pi - 0.1])
+    held = hold_at(np.array([0.0, 0.5, 1.0, 1.7]), np.array([0.0, 1.0]), np.array([10.0, 20.0]))
+    assert held.tolist() == [10.0, 10.0, 20.0, 20.0]

@@ -20,7 +20,7 @@ def build_parser() -> tuple[argparse.ArgumentParser, dict[str, Command]]:
 
 
 def _registrars() -> list[Callable[[Any, dict[str, Command]], None]]:
-    from acrv_sim import replay, report, runner, trajectory_design
+    from acrv_sim import montecarlo, replay, report, runner, trajectory_design
 
     return [
         runner.register,
@@ -28,6 +28,7 @@ def _registrars() -> list[Callable[[Any, dict[str, Command]], None]]:
         trajectory_design.register,
         replay.register,
         report.register,
+        montecarlo.register,
     ]
 
 

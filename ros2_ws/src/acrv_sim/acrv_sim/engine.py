@@ -34,7 +34,12 @@ from acrv_gnc.flight_software import (
 )
 from acrv_sim.plant import PlantCore
 from acrv_sim.run_config import RunConfig
-from acrv_sim.summary import FlightRecord
+from acrv_sim.summary import (
+    ATTITUDE_ERROR_START_S,
+    FlightRecord,
+    FlightStatistics,
+    summary_from_statistics,
+)
 
 FloatArray = NDArray[np.float64]
 Values = dict[str, Any]
@@ -65,6 +70,194 @@ class BatchResult:
     extra: dict[str, Any] = field(default_factory=dict)
 
 
+@dataclass
+class StreamingResult:
+    """Per-vehicle statistics and summaries of a streamed batch (no per-step history kept)."""
+
+    statistics: list[FlightStatistics]
+    summaries: list[dict[str, Any]]
+    final_step: NDArray[np.int64]
+    wall_time_s: float
+    steps: int
+
+
+@dataclass
+class _Finals:
+    """Per-vehicle values captured at the control tick where each vehicle finishes."""
+
+    step: NDArray[np.int64]
+    outputs: list[dict[str, Any]]
+    firings: NDArray[np.int64]
+    propellant: FloatArray
+    reversals: NDArray[np.int64]
+
+
+class _HistoryObserver:
+    """Keeps every step of every vehicle (FlightRecord per vehicle; for N = 1 runs and tests)."""
+
+    def __init__(self) -> None:
+        self.history: dict[str, list[Any]] = {name: [] for name in RECORDED_STATE_FIELDS}
+        self.times: list[float] = []
+        self.ref_steps: list[int] = []
+        self.ref_q: list[FloatArray] = []
+
+    def state(self, k: int, t: float, outputs: Values, active: NDArray[np.bool_]) -> None:
+        self.times.append(t)
+        for name in RECORDED_STATE_FIELDS:
+            self.history[name].append(np.array(outputs[name], copy=True))
+
+    def reference(
+        self, k: int, t: float, q_ref: FloatArray, outputs: Values, active: NDArray[np.bool_]
+    ) -> None:
+        self.ref_steps.append(k)
+        self.ref_q.append(np.array(q_ref, copy=True))
+
+    def records(self, finals: _Finals) -> list[FlightRecord]:
+        time_array = np.asarray(self.times)
+        stacked = {name: np.stack(v) for name, v in self.history.items()}  # (steps, n, ...)
+        ref_stack = np.stack(self.ref_q)  # (ticks, n, 4)
+        records = []
+        for i in range(finals.step.size):
+            last = int(finals.step[i]) + 1
+            ref_last = int(
+                np.searchsorted(np.asarray(self.ref_steps), finals.step[i], side="right")
+            )
+            records.append(
+                FlightRecord(
+                    state_step=np.arange(last, dtype=np.int64),
+                    time_s=time_array[:last],
+                    latitude_rad=stacked["latitude_rad"][:last, i],
+                    longitude_rad=stacked["longitude_rad"][:last, i],
+                    altitude_m=stacked["altitude_m"][:last, i],
+                    heading_rad=stacked["heading_rad"][:last, i],
+                    load_factor_g=stacked["load_factor_g"][:last, i],
+                    heat_flux_w_m2=stacked["heat_flux_w_m2"][:last, i],
+                    heat_load_j_m2=stacked["heat_load_j_m2"][:last, i],
+                    dynamic_pressure_pa=stacked["dynamic_pressure_pa"][:last, i],
+                    orientation=stacked["orientation"][:last, i],
+                    reference_step=np.asarray(self.ref_steps[:ref_last], dtype=np.int64),
+                    reference_orientation=ref_stack[:ref_last, i],
+                    propellant_used_kg=float(finals.propellant[i]),
+                    thruster_firings=int(finals.firings[i]),
+                    bank_reversals=int(finals.reversals[i]),
+                )
+            )
+        return records
+
+
+class _StreamingObserver:
+    """Running per-vehicle statistics, the same values `flight_statistics` takes from a record.
+
+    Updated only for vehicles still flying (`active`: not finished before this step), so each
+    vehicle's statistics cover exactly the steps its FlightRecord would hold (0..final step).
+    Landing crossing: the first step j > 0 with altitude <= end altitude, interpolated linearly
+    against step j - 1 exactly as `summary.landing_point` does; a vehicle already at or below
+    the end altitude at step 0 never "crosses" (as there).
+    """
+
+    def __init__(self, n: int, end_altitude_m: float) -> None:
+        self.end = end_altitude_m
+        self.peak_load = np.full(n, -np.inf)
+        self.peak_flux = np.full(n, -np.inf)
+        self.peak_qbar = np.full(n, -np.inf)
+        self.heat_load = np.zeros(n)
+        self.time = np.zeros(n)
+        self.lat = np.zeros(n)
+        self.lon = np.zeros(n)
+        self.heading = np.zeros(n)
+        self.alt = np.zeros(n)
+        self.decided = np.zeros(n, dtype=bool)  # first step at/below the end altitude seen
+        self.crossed = np.zeros(n, dtype=bool)
+        self.land = np.zeros((n, 4))  # time, latitude, longitude, heading at the crossing
+        self.att_err = np.full(n, np.nan)
+        self.att_seen = np.zeros(n, dtype=bool)
+
+    def state(self, k: int, t: float, outputs: Values, active: NDArray[np.bool_]) -> None:
+        alt = np.asarray(outputs["altitude_m"], dtype=np.float64)
+        lat = np.asarray(outputs["latitude_rad"], dtype=np.float64)
+        lon = np.asarray(outputs["longitude_rad"], dtype=np.float64)
+        heading = np.asarray(outputs["heading_rad"], dtype=np.float64)
+        first_below = active & ~self.decided & (alt <= self.end)
+        cross = first_below & (k > 0)
+        if np.any(cross):
+            h0, h1 = self.alt[cross], alt[cross]
+            same = h0 == h1
+            w = np.where(same, 1.0, (h0 - self.end) / np.where(same, 1.0, h0 - h1))
+
+            def lerp(before: FloatArray, after: FloatArray) -> FloatArray:
+                return before + w * (after - before)
+
+            t0 = np.full(h0.shape, t)
+            self.land[cross, 0] = lerp(self.time[cross], t0)
+            self.land[cross, 1] = lerp(self.lat[cross], lat[cross])
+            self.land[cross, 2] = lerp(self.lon[cross], lon[cross])
+            self.land[cross, 3] = np.arctan2(
+                lerp(np.sin(self.heading[cross]), np.sin(heading[cross])),
+                lerp(np.cos(self.heading[cross]), np.cos(heading[cross])),
+            )
+            self.crossed |= cross
+        self.decided |= first_below
+        self.peak_load = np.where(
+            active, np.maximum(self.peak_load, outputs["load_factor_g"]), self.peak_load
+        )
+        self.peak_flux = np.where(
+            active, np.maximum(self.peak_flux, outputs["heat_flux_w_m2"]), self.peak_flux
+        )
+        self.peak_qbar = np.where(
+            active, np.maximum(self.peak_qbar, outputs["dynamic_pressure_pa"]), self.peak_qbar
+        )
+        self.heat_load = np.where(active, outputs["heat_load_j_m2"], self.heat_load)
+        self.time = np.where(active, t, self.time)
+        self.lat = np.where(active, lat, self.lat)
+        self.lon = np.where(active, lon, self.lon)
+        self.heading = np.where(active, heading, self.heading)
+        self.alt = np.where(active, alt, self.alt)
+
+    def reference(
+        self, k: int, t: float, q_ref: FloatArray, outputs: Values, active: NDArray[np.bool_]
+    ) -> None:
+        if t < ATTITUDE_ERROR_START_S:
+            return
+        q = np.asarray(outputs["orientation"], dtype=np.float64)
+        dots = np.abs(np.sum(q * q_ref, axis=1))
+        angle = 2.0 * np.arccos(np.clip(dots, -1.0, 1.0))
+        first = active & ~self.att_seen
+        later = active & self.att_seen
+        self.att_err = np.where(
+            first, angle, np.where(later, np.maximum(self.att_err, angle), self.att_err)
+        )
+        self.att_seen |= active
+
+    def statistics(self, finals: _Finals) -> list[FlightStatistics]:
+        out = []
+        for i in range(finals.step.size):
+            crossed = bool(self.crossed[i])
+            if crossed:
+                t_land, lat, lon, heading = (float(x) for x in self.land[i])
+            else:
+                t_land, lat, lon = float(self.time[i]), float(self.lat[i]), float(self.lon[i])
+                heading = float(self.heading[i])
+            out.append(
+                FlightStatistics(
+                    crossed=crossed,
+                    landing_time_s=t_land,
+                    landing_latitude_rad=lat,
+                    landing_longitude_rad=lon,
+                    landing_heading_rad=heading,
+                    sim_time_s=float(self.time[i]),
+                    peak_load_factor_g=float(self.peak_load[i]),
+                    peak_heat_flux_w_m2=float(self.peak_flux[i]),
+                    heat_load_j_m2=float(self.heat_load[i]),
+                    peak_dynamic_pressure_pa=float(self.peak_qbar[i]),
+                    propellant_used_kg=float(finals.propellant[i]),
+                    thruster_firings=int(finals.firings[i]),
+                    bank_reversals=int(finals.reversals[i]),
+                    max_attitude_error_rad=float(self.att_err[i]),
+                )
+            )
+        return out
+
+
 def _row(values: Values, i: int) -> Values:
     """Vehicle i of batched values, with the shapes a node gets from its message."""
     out: Values = {}
@@ -77,13 +270,19 @@ def _row(values: Values, i: int) -> Values:
 
 
 class InProcessFlight:
-    """Flies `batch_size` vehicles of one run configuration (identical unless dispersed)."""
+    """Flies `batch_size` vehicles of one run configuration (identical unless dispersed).
+
+    plant_setup(plant) may edit the PlantCore's per-vehicle arrays before the first step
+    (dispersions); navigation_input(truth) -> truth may alter the truth the navigation task sees
+    on each control tick (per-vehicle navigation errors; same shapes in and out).
+    """
 
     def __init__(
         self,
         config: RunConfig,
         batch_size: int = 1,
         plant_setup: Callable[[PlantCore], None] | None = None,
+        navigation_input: Callable[[Values], Values] | None = None,
     ) -> None:
         self.config = config
         self.batch_size = batch_size
@@ -92,6 +291,7 @@ class InProcessFlight:
         self.plant = PlantCore(config.scenario, batch_size=batch_size)
         if plant_setup is not None:
             plant_setup(self.plant)
+        self.navigation_input = navigation_input
         self.navigation = NavigationTask(fsw.navigation)
         self.guidance = GuidanceTask(fsw, batch_size=batch_size)
         self.reference = ReferenceTask(fsw.reference)
@@ -109,40 +309,98 @@ class InProcessFlight:
         return _row(values, 0) if self.batch_size == 1 else values
 
     def fly(self, progress: Callable[[int, Values], None] | None = None) -> BatchResult:
+        """Fly to the end condition keeping every step (a FlightRecord per vehicle)."""
         started = time.monotonic()
+        observer = _HistoryObserver()
+        finals, steps = self._loop(observer, progress)
+        return BatchResult(
+            records=observer.records(finals),
+            final_outputs=finals.outputs,
+            final_step=finals.step,
+            wall_time_s=time.monotonic() - started,
+            steps=steps,
+        )
+
+    def fly_streaming(
+        self,
+        progress: Callable[[int, Values], None] | None = None,
+        *,
+        engine: str = "inprocess",
+    ) -> StreamingResult:
+        """Fly to the end condition keeping only running per-vehicle statistics (campaigns).
+
+        Memory is O(N), independent of the flight length. Each vehicle's summary equals
+        `flight_summary` of the FlightRecord `fly` would return (same numbers, same order of
+        operations); wall_time_s of each summary is the batch wall time divided by N.
+        """
+        started = time.monotonic()
+        observer = _StreamingObserver(self.batch_size, self.end_altitude_m)
+        finals, steps = self._loop(observer, progress)
+        wall = time.monotonic() - started
+        stats = observer.statistics(finals)
+        target = self.config.scenario["target"]
+        config_hash = self.config.hash()
+        summaries = [
+            summary_from_statistics(
+                s,
+                target_latitude_rad=float(np.radians(target["latitude_deg"])),
+                target_longitude_rad=float(np.radians(target["longitude_deg"])),
+                end_altitude_m=self.end_altitude_m,
+                wall_time_s=wall / self.batch_size,
+                engine=engine,
+                seed=self.config.seed,
+                config_hash=config_hash,
+            )
+            for s in stats
+        ]
+        return StreamingResult(
+            statistics=stats,
+            summaries=summaries,
+            final_step=finals.step,
+            wall_time_s=wall,
+            steps=steps,
+        )
+
+    def _loop(
+        self,
+        observer: _HistoryObserver | _StreamingObserver,
+        progress: Callable[[int, Values], None] | None,
+    ) -> tuple[_Finals, int]:
         n = self.batch_size
-        history: dict[str, list[Any]] = {name: [] for name in RECORDED_STATE_FIELDS}
-        times: list[float] = []
-        ref_steps: list[int] = []
-        ref_q: list[FloatArray] = []
         commands: dict[int, Values] = {}
         previous_guidance: Values | None = None
         last_thrusters: Values | None = None
         reversals = np.zeros(n, dtype=np.int64)
         finished = np.zeros(n, dtype=bool)
-        final_step = np.full(n, -1, dtype=np.int64)
-        final_outputs: list[dict[str, Any]] = [{} for _ in range(n)]
+        finals = _Finals(
+            step=np.full(n, -1, dtype=np.int64),
+            outputs=[{} for _ in range(n)],
+            firings=np.zeros(n, dtype=np.int64),
+            propellant=np.zeros(n),
+            reversals=np.zeros(n, dtype=np.int64),
+        )
         thruster_on = np.zeros((n, 12), dtype=bool)
-        final_firings = np.zeros(n, dtype=np.int64)
-        final_propellant = np.zeros(n)
-        final_reversals = np.zeros(n, dtype=np.int64)
         k = 0
         while True:
             outputs = self.plant.outputs()
             t = step_time_s(k, self.rates.plant_hz, self.initial_time_s)
-            times.append(t)
-            for name in RECORDED_STATE_FIELDS:
-                history[name].append(np.array(outputs[name], copy=True))
+            active = ~finished
+            observer.state(k, t, outputs, active)
             at_control = k % self.control_period == 0
             if at_control:
                 truth = self._squeeze({**outputs, "time_s": t})
+                if self.navigation_input is not None:
+                    truth = self.navigation_input(truth)
                 nav = self.navigation.tick(truth)
+                if self.batch_size > 1:
+                    # One sim time for the whole batch: the scalar a node reads from its header.
+                    nav["time_s"] = float(np.asarray(nav["time_s"]).flat[0])
                 guidance = self.guidance.tick(k, nav)
                 reversals = np.broadcast_to(np.asarray(guidance["reversal_count"]), (n,)).copy()
                 command = previous_guidance if previous_guidance is not None else guidance
                 reference = self.reference.tick(nav, command)
-                ref_steps.append(k)
-                ref_q.append(np.array(np.broadcast_to(reference["orientation"], (n, 4)), copy=True))
+                q_ref = np.broadcast_to(reference["orientation"], (n, 4))
+                observer.reference(k, t, q_ref, outputs, active)
                 torque = self.attitude.tick(nav, reference)
                 for step, values in self.modulator.tick(k, torque):
                     commands[step] = values
@@ -162,13 +420,13 @@ class InProcessFlight:
                 propellant = np.broadcast_to(np.asarray(last_thrusters["propellant_used_kg"]), (n,))
                 for j in np.nonzero(done_now)[0]:
                     i = int(j)
-                    final_step[i] = k
-                    final_outputs[i] = {
+                    finals.step[i] = k
+                    finals.outputs[i] = {
                         key: np.array(v[i], copy=True) for key, v in outputs.items()
                     }
-                    final_firings[i] = int(np.sum(firing[i]))
-                    final_propellant[i] = float(propellant[i])
-                    final_reversals[i] = int(reversals[i])
+                    finals.firings[i] = int(np.sum(firing[i]))
+                    finals.propellant[i] = float(propellant[i])
+                    finals.reversals[i] = int(reversals[i])
                 finished |= done_now
             if progress is not None and k % 100 == 0:
                 progress(k, outputs)
@@ -176,37 +434,4 @@ class InProcessFlight:
                 break
             self.plant.step(thruster_on)
             k += 1
-        time_array = np.asarray(times)
-        stacked = {name: np.stack(values) for name, values in history.items()}  # (steps, n, ...)
-        ref_stack = np.stack(ref_q)  # (ticks, n, 4)
-        records = []
-        for i in range(n):
-            last = int(final_step[i]) + 1
-            ref_last = int(np.searchsorted(np.asarray(ref_steps), final_step[i], side="right"))
-            records.append(
-                FlightRecord(
-                    state_step=np.arange(last, dtype=np.int64),
-                    time_s=time_array[:last],
-                    latitude_rad=stacked["latitude_rad"][:last, i],
-                    longitude_rad=stacked["longitude_rad"][:last, i],
-                    altitude_m=stacked["altitude_m"][:last, i],
-                    heading_rad=stacked["heading_rad"][:last, i],
-                    load_factor_g=stacked["load_factor_g"][:last, i],
-                    heat_flux_w_m2=stacked["heat_flux_w_m2"][:last, i],
-                    heat_load_j_m2=stacked["heat_load_j_m2"][:last, i],
-                    dynamic_pressure_pa=stacked["dynamic_pressure_pa"][:last, i],
-                    orientation=stacked["orientation"][:last, i],
-                    reference_step=np.asarray(ref_steps[:ref_last], dtype=np.int64),
-                    reference_orientation=ref_stack[:ref_last, i],
-                    propellant_used_kg=float(final_propellant[i]),
-                    thruster_firings=int(final_firings[i]),
-                    bank_reversals=int(final_reversals[i]),
-                )
-            )
-        return BatchResult(
-            records=records,
-            final_outputs=final_outputs,
-            final_step=final_step,
-            wall_time_s=time.monotonic() - started,
-            steps=k + 1,
-        )
+        return finals, k + 1

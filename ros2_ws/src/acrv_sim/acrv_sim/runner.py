@@ -293,8 +293,18 @@ def prepare_run_dir(out: Path | None) -> Path:
     return run_dir
 
 
-def write_run_files(run_dir: Path, config: Any, realtime: float, input_timeout_s: float) -> Path:
-    """config.yaml (everything), scenario.yaml (the plant's part) and params.yaml (ROS)."""
+def write_run_files(
+    run_dir: Path,
+    config: Any,
+    realtime: float,
+    input_timeout_s: float,
+    dispersion_file: Path | None = None,
+) -> Path:
+    """config.yaml (everything), scenario.yaml (the plant's part) and params.yaml (ROS).
+
+    dispersion_file: a Monte Carlo case draw (acrv_sim.dispersions) that the plant and
+    navigation nodes apply (their `dispersion_file` parameter).
+    """
     from acrv_sim.run_config import dump_ros_parameters, ros_parameters
     from acrv_sim.scenario import to_yaml
 
@@ -308,6 +318,11 @@ def write_run_files(run_dir: Path, config: Any, realtime: float, input_timeout_s
         realtime_factor=realtime,
         input_timeout_s=input_timeout_s,
     )
+    if dispersion_file is not None:
+        for node in ("plant", "navigation"):
+            params[f"/acrv/{node}"]["ros__parameters"]["dispersion_file"] = str(
+                dispersion_file.resolve()
+            )
     params_file = run_dir / "params.yaml"
     params_file.write_text(dump_ros_parameters(params))
     return params_file
@@ -358,13 +373,32 @@ def run_command(args: Any) -> int:
     from acrv_sim.run_config import ConfigError, load_run_config
     from acrv_sim.summary import format_summary
 
+    case = None
     try:
-        config = load_run_config(args.config, args.set, args.seed)
+        if getattr(args, "case", None):
+            from acrv_sim.montecarlo import CampaignError, case_inputs
+
+            if args.config is not None or args.set or args.seed is not None:
+                msg = "--case flies the campaign's own configuration; drop --config/--set/--seed"
+                raise RunError(msg)
+            try:
+                config, case = case_inputs(args.case)
+            except CampaignError as error:
+                raise RunError(str(error)) from error
+        else:
+            config = load_run_config(args.config, args.set, args.seed)
         run_dir = prepare_run_dir(args.out)
     except (ConfigError, RunError) as error:
         print(f"acrv run: error: {error}", file=sys.stderr)
         return 2
-    params_file = write_run_files(run_dir, config, args.realtime, args.input_timeout)
+    dispersion_file = None
+    if case is not None:
+        from acrv_sim.dispersions import write_case_file
+
+        dispersion_file = write_case_file(run_dir / "dispersion.json", case)
+    params_file = write_run_files(
+        run_dir, config, args.realtime, args.input_timeout, dispersion_file
+    )
     print(f"acrv run: {args.engine} engine, output in {run_dir}", file=sys.stderr, flush=True)
     failure: str | None = None
     interrupted = False
@@ -374,7 +408,17 @@ def run_command(args: Any) -> int:
 
         started = time.monotonic()
         try:
-            flight = InProcessFlight(config)
+            if case is not None:
+                from acrv_sim.dispersions import BatchDispersion
+
+                applied = BatchDispersion([case])
+                flight = InProcessFlight(
+                    config,
+                    plant_setup=applied.plant_setup,
+                    navigation_input=applied.navigation_input,
+                )
+            else:
+                flight = InProcessFlight(config)
             plant_hz = flight.rates.plant_hz
             result = flight.fly(
                 None
@@ -472,6 +516,11 @@ def register(subparsers: Any, handlers: dict[str, Any]) -> None:
         help="seconds a node waits for an input before the run fails",
     )
     parser.add_argument("--quiet", action="store_true", help="no progress lines")
+    parser.add_argument(
+        "--case",
+        metavar="DIR:INDEX",
+        help="re-fly case INDEX of the Monte Carlo campaign in DIR (its config and dispersions)",
+    )
     handlers["run"] = run_command
 
 

@@ -128,6 +128,97 @@ def max_attitude_error_rad(record: FlightRecord, start_s: float = ATTITUDE_ERROR
     return float(np.max(2.0 * np.arccos(np.clip(dots, -1.0, 1.0))))
 
 
+@dataclass(frozen=True)
+class FlightStatistics:
+    """What the summary needs of one flight (SI units), from a full record or streamed per step.
+
+    landing_*: the end-altitude crossing (interpolated) or, when `crossed` is False, the last
+    state; peaks over every recorded state; heat load at the last state; the attitude error is
+    the largest reference-attitude error after ATTITUDE_ERROR_START_S (nan if none).
+    """
+
+    crossed: bool
+    landing_time_s: float
+    landing_latitude_rad: float
+    landing_longitude_rad: float
+    landing_heading_rad: float
+    sim_time_s: float
+    peak_load_factor_g: float
+    peak_heat_flux_w_m2: float
+    heat_load_j_m2: float
+    peak_dynamic_pressure_pa: float
+    propellant_used_kg: float
+    thruster_firings: int
+    bank_reversals: int
+    max_attitude_error_rad: float
+
+
+def flight_statistics(record: FlightRecord, end_altitude_m: float) -> FlightStatistics:
+    """The FlightStatistics of a full flight record."""
+    crossed, t_land, lat, lon, heading = landing_point(record, end_altitude_m)
+    return FlightStatistics(
+        crossed=crossed,
+        landing_time_s=t_land,
+        landing_latitude_rad=lat,
+        landing_longitude_rad=lon,
+        landing_heading_rad=heading,
+        sim_time_s=float(record.time_s[-1]),
+        peak_load_factor_g=float(np.max(record.load_factor_g)),
+        peak_heat_flux_w_m2=float(np.max(record.heat_flux_w_m2)),
+        heat_load_j_m2=float(record.heat_load_j_m2[-1]),
+        peak_dynamic_pressure_pa=float(np.max(record.dynamic_pressure_pa)),
+        propellant_used_kg=float(record.propellant_used_kg),
+        thruster_firings=int(record.thruster_firings),
+        bank_reversals=int(record.bank_reversals),
+        max_attitude_error_rad=max_attitude_error_rad(record),
+    )
+
+
+def summary_from_statistics(
+    stats: FlightStatistics,
+    *,
+    target_latitude_rad: float,
+    target_longitude_rad: float,
+    end_altitude_m: float,
+    wall_time_s: float,
+    engine: str,
+    seed: int,
+    config_hash: str,
+) -> dict[str, Any]:
+    """The summary table (SUMMARY_KEYS) of a flight's statistics; see :func:`flight_summary`."""
+    miss, along, right = miss_components(
+        stats.landing_latitude_rad,
+        stats.landing_longitude_rad,
+        stats.landing_heading_rad,
+        target_latitude_rad,
+        target_longitude_rad,
+        end_altitude_m,
+    )
+    sim_time_s = stats.sim_time_s
+    return {
+        "completed": True,
+        "end_condition": "altitude" if stats.crossed else "time_limit",
+        "miss_distance_km": miss / 1000.0,
+        "downrange_error_km": along / 1000.0,
+        "crossrange_error_km": right / 1000.0,
+        "flight_time_s": stats.landing_time_s,
+        "peak_load_factor_g": stats.peak_load_factor_g,
+        "peak_heat_flux_kw_m2": stats.peak_heat_flux_w_m2 / 1000.0,
+        "heat_load_mj_m2": stats.heat_load_j_m2 / 1e6,
+        "peak_dynamic_pressure_kpa": stats.peak_dynamic_pressure_pa / 1000.0,
+        "propellant_kg": stats.propellant_used_kg,
+        "thruster_firings": stats.thruster_firings,
+        "bank_reversals": stats.bank_reversals,
+        "max_attitude_error_deg": float(np.degrees(stats.max_attitude_error_rad)),
+        "sim_time_s": sim_time_s,
+        "wall_time_s": float(wall_time_s),
+        "real_time_factor": sim_time_s / wall_time_s if wall_time_s > 0 else float("inf"),
+        "engine": engine,
+        "seed": int(seed),
+        "config_hash": config_hash,
+    }
+
+
 def flight_summary(
     record: FlightRecord,
     *,
@@ -145,33 +236,16 @@ def flight_summary(
     landing miss) or "time_limit" (miss and flight time refer to the last state). The caller sets
     `completed` False for a run that failed or was interrupted.
     """
-    crossed, t_land, lat, lon, heading = landing_point(record, end_altitude_m)
-    miss, along, right = miss_components(
-        lat, lon, heading, target_latitude_rad, target_longitude_rad, end_altitude_m
+    return summary_from_statistics(
+        flight_statistics(record, end_altitude_m),
+        target_latitude_rad=target_latitude_rad,
+        target_longitude_rad=target_longitude_rad,
+        end_altitude_m=end_altitude_m,
+        wall_time_s=wall_time_s,
+        engine=engine,
+        seed=seed,
+        config_hash=config_hash,
     )
-    sim_time_s = float(record.time_s[-1])
-    return {
-        "completed": True,
-        "end_condition": "altitude" if crossed else "time_limit",
-        "miss_distance_km": miss / 1000.0,
-        "downrange_error_km": along / 1000.0,
-        "crossrange_error_km": right / 1000.0,
-        "flight_time_s": t_land,
-        "peak_load_factor_g": float(np.max(record.load_factor_g)),
-        "peak_heat_flux_kw_m2": float(np.max(record.heat_flux_w_m2)) / 1000.0,
-        "heat_load_mj_m2": float(record.heat_load_j_m2[-1]) / 1e6,
-        "peak_dynamic_pressure_kpa": float(np.max(record.dynamic_pressure_pa)) / 1000.0,
-        "propellant_kg": float(record.propellant_used_kg),
-        "thruster_firings": int(record.thruster_firings),
-        "bank_reversals": int(record.bank_reversals),
-        "max_attitude_error_deg": float(np.degrees(max_attitude_error_rad(record))),
-        "sim_time_s": sim_time_s,
-        "wall_time_s": float(wall_time_s),
-        "real_time_factor": sim_time_s / wall_time_s if wall_time_s > 0 else float("inf"),
-        "engine": engine,
-        "seed": int(seed),
-        "config_hash": config_hash,
-    }
 
 
 def format_summary(summary: Mapping[str, Any]) -> str:

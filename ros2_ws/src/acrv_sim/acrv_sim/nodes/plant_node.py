@@ -32,6 +32,7 @@ from acrv_gnc.nodes.lockstep import (
     make_executor,
 )
 from acrv_gnc.topics import CLOCK, NODES, PLANT_STATE, RCS_COMMAND
+from acrv_sim.dispersions import DispersionError, load_case_file
 from acrv_sim.plant import PlantCore
 from acrv_sim.scenario import ScenarioError, load_scenario
 
@@ -60,6 +61,10 @@ class PlantNode(Node):
         )
         self.scenario = load_scenario(scenario_file or None)
         self.core = PlantCore(self.scenario, batch_size=1)
+        # A Monte Carlo case (./acrv run --case): applied exactly as the campaign engine does.
+        dispersion_file = str(self.declare_parameter("dispersion_file", "").value)
+        if dispersion_file:
+            load_case_file(dispersion_file).plant_setup(self.core)
         rates = Rates(**self.scenario["rates"])
         self.plant_rate_hz = rates.plant_hz
         self.initial_time_s = float(self.scenario["initial"]["time_s"])
@@ -166,7 +171,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         try:
             node = PlantNode()
-        except (ScenarioError, ValueError, FileNotFoundError) as error:
+        except (ScenarioError, DispersionError, ValueError, FileNotFoundError) as error:
             print(f"error: /acrv/plant: {error}", file=sys.stderr, flush=True)
             return EXIT_CONFIG
         executor = make_executor()

@@ -1,0 +1,529 @@
+"""Monte Carlo dispersions: seeded per-case draws and their application to a batch of vehicles.
+
+Every value lives in the ``dispersions:`` section of a campaign YAML (defaults, with sources, in
+``config/montecarlo.yaml``); each leaf is the **1-sigma** of a zero-mean Gaussian in the unit its
+name ends with (``_deg``, ``_m``, ``_m_s``, ``_deg_s``; ``_fraction`` = relative). Sources
+(DESIGN.md section 5 unless noted):
+
+=========================================  ==========================  ==========================
+parameter                                  1 sigma (3 sigma)           source
+=========================================  ==========================  ==========================
+entry flight-path angle                    0.05 deg (0.15)             our assumption (LEO deorbit)
+entry inertial speed                       3 m/s (9)                   our assumption
+entry heading                              0.05 deg (0.15)             our assumption
+entry position down-range / cross-range    1000 m / 300 m              our assumption
+entry altitude                             100 m (300)                 our assumption
+trim angle of attack (via z_cg)            0.667 deg (2)               Orion aero database
+aerodynamic force scale                    1.67 % (5 %)                our assumption
+centre of mass x / y (from the vertex)     10 mm / 5 mm (30 / 15)      our assumption
+principal inertia Ixx, Iyy, Izz            2 % each                    paper ("2 % inertia ...")
+density: 1-sigma profile                   3.5 % (30 km), 8.5 % (50),  NRLMSIS 2.1 vs US76 spread
+                                           12 % (70), 10 % (80-110)
+navigation biases (per ECI/body axis)      30 m, 0.05 m/s, 0.05 deg,   our assumption
+                                           0.001 deg/s
+=========================================  ==========================  ==========================
+
+Not dispersed: RCS thrust level and thruster misalignment (the thruster tables of the plant
+kernel are global, not per vehicle), an independent L/D scale at fixed trim (the kernel has one
+force scale for lift and drag; in the Newtonian model the trim-alpha dispersion carries the L/D
+dispersion: +-2 deg trim <-> -+0.031 L/D, the DESIGN.md pair "alpha +-2 deg / L/D +-0.035").
+
+Density: factor(h) = 1 + sigma(h) (sqrt(beta) b + sqrt(1 - beta) z(h)), b ~ N(0, 1) a bias
+common to all altitudes, z(h) a unit-variance first-order Gauss-Markov process in altitude
+(correlation length L: z_{k+1} = phi z_k + sqrt(1 - phi^2) n_k, phi = exp(-dh / L)), sigma(h)
+interpolated linearly in the band table (held outside it), beta the bias share of the variance.
+The total 1-sigma at every altitude is then exactly sigma(h). Factors are floored at 0.05.
+
+Reproducibility: case i of a campaign with seed s draws from
+``np.random.default_rng(np.random.SeedSequence([s, i]))`` alone (never one stream across the
+batch): first one standard normal per scalar parameter (fixed order, drawn even when its sigma
+is 0, so changing one sigma never changes another's draw), then the density bias, then the
+density profile. The same case is the same draw in any batch, any worker, any order.
+
+Application: :func:`case_scenario` (entry state, aerodynamics, mass properties as an ordinary
+validated scenario), :class:`BatchDispersion` (``plant_setup`` for PlantCore rows and density
+profiles, ``navigation_input`` for the per-vehicle navigation biases). The ROS nodes apply a
+case file (:func:`write_case_file`) with the same functions.
+"""
+
+from __future__ import annotations
+
+import copy
+import itertools
+import json
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from acrv_gnc.constants import EARTH_EQUATORIAL_RADIUS_M
+from acrv_gnc.quaternion import normalize, quaternion_from_rotation_vector, quaternion_multiply
+from acrv_sim.models.aerodynamics import newtonian_table
+from acrv_sim.models.atmosphere import DensityPerturbation
+from acrv_sim.plant import PlantCore, initial_state_from_scenario, vehicle_parameter_row
+
+FloatArray = NDArray[np.float64]
+Values = dict[str, Any]
+
+CONFIG_DIR = Path(__file__).resolve().parents[1] / "config"
+DEFAULT_CAMPAIGN_PATH = CONFIG_DIR / "montecarlo.yaml"
+DENSITY_FACTOR_FLOOR = 0.05
+#: altitudes [km] at which the drawn density factor is reported as a table column
+DENSITY_REPORT_ALTITUDES_KM = (30.0, 50.0, 70.0, 90.0)
+
+
+class DispersionError(ValueError):
+    """A dispersion setting is invalid; the message names the key, the value and what is allowed."""
+
+
+#: scalar parameters: (group, key) in draw order. The table column is f"{group}_{key}".
+SCALAR_PARAMETERS: tuple[tuple[str, str], ...] = (
+    ("entry", "flight_path_angle_deg"),
+    ("entry", "speed_m_s"),
+    ("entry", "heading_deg"),
+    ("entry", "downrange_m"),
+    ("entry", "crossrange_m"),
+    ("entry", "altitude_m"),
+    ("aerodynamics", "trim_alpha_deg"),
+    ("aerodynamics", "force_scale_fraction"),
+    ("mass_properties", "cg_x_m"),
+    ("mass_properties", "cg_y_m"),
+    ("mass_properties", "inertia_xx_fraction"),
+    ("mass_properties", "inertia_yy_fraction"),
+    ("mass_properties", "inertia_zz_fraction"),
+    ("navigation", "position_bias_x_m"),
+    ("navigation", "position_bias_y_m"),
+    ("navigation", "position_bias_z_m"),
+    ("navigation", "velocity_bias_x_m_s"),
+    ("navigation", "velocity_bias_y_m_s"),
+    ("navigation", "velocity_bias_z_m_s"),
+    ("navigation", "attitude_bias_x_deg"),
+    ("navigation", "attitude_bias_y_deg"),
+    ("navigation", "attitude_bias_z_deg"),
+    ("navigation", "rate_bias_x_deg_s"),
+    ("navigation", "rate_bias_y_deg_s"),
+    ("navigation", "rate_bias_z_deg_s"),
+)
+SCALAR_NAMES = tuple(f"{g}_{k}" for g, k in SCALAR_PARAMETERS)
+DENSITY_KEYS = (
+    "sigma_altitudes_km",
+    "sigma_fractions",
+    "bias_variance_fraction",
+    "correlation_length_km",
+    "grid_step_km",
+    "grid_top_km",
+)
+#: names of the drawn density quantities in the case table
+DENSITY_NAMES = (
+    "atmosphere_density_bias_sigmas",
+    *tuple(f"atmosphere_density_factor_{h:.0f}km" for h in DENSITY_REPORT_ALTITUDES_KM),
+)
+DISPERSION_NAMES = SCALAR_NAMES + DENSITY_NAMES
+
+
+@dataclass(frozen=True)
+class DensityModel:
+    """Altitude-correlated density perturbation model (see the module docstring).
+
+    sigma_altitudes_km / sigma_fractions: the 1-sigma band table (km, fraction of the density);
+    bias_variance_fraction: share beta of the variance that is one bias for all altitudes;
+    correlation_length_km: L of the Gauss-Markov process; grid_step_km / grid_top_km: the
+    profile grid 0..top (the plant interpolates linearly and holds the end values).
+    """
+
+    sigma_altitudes_km: tuple[float, ...] = (30.0, 50.0, 70.0, 80.0, 110.0)
+    sigma_fractions: tuple[float, ...] = (0.035, 0.085, 0.12, 0.10, 0.10)
+    bias_variance_fraction: float = 0.5
+    correlation_length_km: float = 10.0
+    grid_step_km: float = 1.0
+    grid_top_km: float = 150.0
+
+    @property
+    def grid_km(self) -> FloatArray:
+        count = round(self.grid_top_km / self.grid_step_km) + 1
+        return np.arange(count, dtype=np.float64) * float(self.grid_step_km)
+
+    def sigma(self, altitude_km: FloatArray) -> FloatArray:
+        """1-sigma relative density dispersion at altitude_km."""
+        return np.asarray(
+            np.interp(altitude_km, self.sigma_altitudes_km, self.sigma_fractions), dtype=np.float64
+        )
+
+    def factors(self, bias: float, profile: FloatArray) -> FloatArray:
+        """Density factors on the grid from the standard normals (bias, profile[K])."""
+        phi = math.exp(-self.grid_step_km / self.correlation_length_km)
+        z = np.empty(profile.size)
+        z[0] = profile[0]
+        gain = math.sqrt(1.0 - phi * phi)
+        for k in range(1, profile.size):
+            z[k] = phi * z[k - 1] + gain * profile[k]
+        beta = self.bias_variance_fraction
+        x = math.sqrt(beta) * bias + math.sqrt(1.0 - beta) * z
+        return np.maximum(1.0 + self.sigma(self.grid_km) * x, DENSITY_FACTOR_FLOOR)
+
+
+@dataclass(frozen=True)
+class DispersionConfig:
+    """1-sigma of every scalar parameter (by SCALAR_NAMES) and the density model."""
+
+    sigmas: Mapping[str, float] = field(default_factory=dict)
+    density: DensityModel = field(default_factory=DensityModel)
+    enabled: bool = True
+
+    def sigma(self, name: str) -> float:
+        return float(self.sigmas.get(name, 0.0)) if self.enabled else 0.0
+
+
+def _number(value: Any, where: str, *, positive: bool = False) -> float:
+    ok = isinstance(value, int | float) and not isinstance(value, bool)
+    if ok and math.isfinite(float(value)) and (float(value) > 0.0 if positive else value >= 0.0):
+        return float(value)
+    msg = f"{where} = {value!r}: expected a number {'> 0' if positive else '>= 0'}"
+    raise DispersionError(msg)
+
+
+def dispersion_config(section: Mapping[str, Any] | None) -> DispersionConfig:
+    """Validate a ``dispersions:`` mapping (groups of 1-sigma values) into a DispersionConfig.
+
+    Keys not given are 0 (not dispersed); ``enabled: false`` turns every dispersion off.
+    """
+    section = dict(section or {})
+    enabled = section.pop("enabled", True)
+    if not isinstance(enabled, bool):
+        msg = f"dispersions.enabled = {enabled!r}: expected true or false"
+        raise DispersionError(msg)
+    groups: dict[str, set[str]] = {}
+    for group, key in SCALAR_PARAMETERS:
+        groups.setdefault(group, set()).add(key)
+    groups.setdefault("atmosphere", set()).update(DENSITY_KEYS)
+    sigmas: dict[str, float] = {}
+    density_values: dict[str, Any] = {}
+    for group, values in section.items():
+        if group not in groups:
+            msg = f"dispersions.{group}: unknown group; allowed: {sorted(groups)} and 'enabled'"
+            raise DispersionError(msg)
+        if not isinstance(values, Mapping):
+            msg = f"dispersions.{group} = {values!r}: expected a mapping of 1-sigma values"
+            raise DispersionError(msg)
+        for key, value in values.items():
+            where = f"dispersions.{group}.{key}"
+            if key not in groups[group]:
+                msg = f"{where}: unknown key; allowed: {sorted(groups[group])}"
+                raise DispersionError(msg)
+            if group == "atmosphere":
+                density_values[key] = value
+            else:
+                sigmas[f"{group}_{key}"] = _number(value, where)
+    return DispersionConfig(sigmas=sigmas, density=_density_model(density_values), enabled=enabled)
+
+
+def _density_model(values: Mapping[str, Any]) -> DensityModel:
+    base = DensityModel()
+    where = "dispersions.atmosphere"
+    altitudes = tuple(values.get("sigma_altitudes_km", base.sigma_altitudes_km))
+    fractions = tuple(values.get("sigma_fractions", base.sigma_fractions))
+    for i, a in enumerate(altitudes):
+        _number(a, f"{where}.sigma_altitudes_km[{i}]")
+    for i, s in enumerate(fractions):
+        _number(s, f"{where}.sigma_fractions[{i}]")
+    if len(altitudes) != len(fractions) or not altitudes:
+        msg = (
+            f"{where}: sigma_altitudes_km ({len(altitudes)} values) and sigma_fractions "
+            f"({len(fractions)} values) must be non-empty and of equal length"
+        )
+        raise DispersionError(msg)
+    if any(b <= a for a, b in itertools.pairwise(altitudes)):
+        msg = f"{where}.sigma_altitudes_km = {list(altitudes)}: must increase strictly"
+        raise DispersionError(msg)
+    beta = _number(
+        values.get("bias_variance_fraction", base.bias_variance_fraction),
+        f"{where}.bias_variance_fraction",
+    )
+    if beta > 1.0:
+        msg = f"{where}.bias_variance_fraction = {beta}: expected a number in [0, 1]"
+        raise DispersionError(msg)
+    model = DensityModel(
+        sigma_altitudes_km=tuple(float(a) for a in altitudes),
+        sigma_fractions=tuple(float(s) for s in fractions),
+        bias_variance_fraction=beta,
+        correlation_length_km=_number(
+            values.get("correlation_length_km", base.correlation_length_km),
+            f"{where}.correlation_length_km",
+            positive=True,
+        ),
+        grid_step_km=_number(
+            values.get("grid_step_km", base.grid_step_km), f"{where}.grid_step_km", positive=True
+        ),
+        grid_top_km=_number(
+            values.get("grid_top_km", base.grid_top_km), f"{where}.grid_top_km", positive=True
+        ),
+    )
+    if model.grid_km.size < 2:
+        msg = f"{where}: grid_top_km / grid_step_km gives fewer than 2 grid points"
+        raise DispersionError(msg)
+    return model
+
+
+@dataclass(frozen=True)
+class CaseDraw:
+    """The dispersed inputs of one case: deviations (by SCALAR_NAMES) and the density profile."""
+
+    index: int
+    seed: int
+    values: dict[str, float]
+    density_bias_sigmas: float
+    density_start_m: float
+    density_step_m: float
+    density_factors: tuple[float, ...]
+
+    def table_row(self) -> dict[str, float]:
+        """The case's dispersed inputs as table columns (DISPERSION_NAMES)."""
+        factors = np.asarray(self.density_factors)
+        grid_m = self.density_start_m + self.density_step_m * np.arange(factors.size)
+        row = {name: float(self.values[name]) for name in SCALAR_NAMES}
+        row["atmosphere_density_bias_sigmas"] = float(self.density_bias_sigmas)
+        for h in DENSITY_REPORT_ALTITUDES_KM:
+            row[f"atmosphere_density_factor_{h:.0f}km"] = float(np.interp(h * 1e3, grid_m, factors))
+        return row
+
+    def to_json(self) -> str:
+        return json.dumps(
+            {
+                "index": self.index,
+                "seed": self.seed,
+                "values": self.values,
+                "density_bias_sigmas": self.density_bias_sigmas,
+                "density_start_m": self.density_start_m,
+                "density_step_m": self.density_step_m,
+                "density_factors": list(self.density_factors),
+            },
+            indent=1,
+        )
+
+    @classmethod
+    def from_json(cls, text: str) -> CaseDraw:
+        doc = json.loads(text)
+        missing = [name for name in SCALAR_NAMES if name not in doc.get("values", {})]
+        if missing:
+            msg = f"case draw: missing values {missing}"
+            raise DispersionError(msg)
+        return cls(
+            index=int(doc["index"]),
+            seed=int(doc["seed"]),
+            values={k: float(v) for k, v in doc["values"].items()},
+            density_bias_sigmas=float(doc["density_bias_sigmas"]),
+            density_start_m=float(doc["density_start_m"]),
+            density_step_m=float(doc["density_step_m"]),
+            density_factors=tuple(float(x) for x in doc["density_factors"]),
+        )
+
+
+def case_rng(seed: int, index: int) -> np.random.Generator:
+    """The random generator of case `index` of a campaign with `seed` (nothing else)."""
+    return np.random.default_rng(np.random.SeedSequence([int(seed), int(index)]))
+
+
+def draw_case(config: DispersionConfig, seed: int, index: int) -> CaseDraw:
+    """Draw case `index` of a campaign (reproducible from seed, index and the config alone)."""
+    if seed < 0 or index < 0:
+        msg = f"seed = {seed}, index = {index}: both must be >= 0"
+        raise DispersionError(msg)
+    rng = case_rng(seed, index)
+    normals = rng.standard_normal(len(SCALAR_NAMES))
+    bias = float(rng.standard_normal())
+    grid = config.density.grid_km
+    profile = rng.standard_normal(grid.size)
+    values = {
+        name: float(z) * config.sigma(name) for name, z in zip(SCALAR_NAMES, normals, strict=True)
+    }
+    if config.enabled:
+        factors = config.density.factors(bias, profile)
+    else:
+        factors, bias = np.ones(grid.size), 0.0
+    return CaseDraw(
+        index=int(index),
+        seed=int(seed),
+        values=values,
+        density_bias_sigmas=bias,
+        density_start_m=0.0,
+        density_step_m=config.density.grid_step_km * 1e3,
+        density_factors=tuple(float(f) for f in factors),
+    )
+
+
+def draw_cases(config: DispersionConfig, seed: int, indices: Sequence[int]) -> list[CaseDraw]:
+    return [draw_case(config, seed, i) for i in indices]
+
+
+# --- application ---------------------------------------------------------------------------
+
+
+def _trim_coefficients(alpha_rad: float) -> tuple[float, float, float]:
+    """(cx, cz, cm_vertex) of the plant's Newtonian table at total angle of attack alpha_rad."""
+    table = newtonian_table()
+    grid = np.arange(table.cx.size) * table.step_rad
+    return tuple(
+        float(np.interp(alpha_rad, grid, c)) for c in (table.cx, table.cz, table.cm_vertex)
+    )  # type: ignore[return-value]
+
+
+def _trim_z(x_cg_m: float, alpha_rad: float, diameter_m: float) -> float:
+    """z_cg [m] for Cm = 0 about the centre of mass at alpha_rad (as aerodynamics.trim_cg_z)."""
+    fx, fz, my = _trim_coefficients(alpha_rad)
+    return (my * diameter_m + x_cg_m * fz) / fx
+
+
+def case_scenario(scenario: Mapping[str, Any], draw: CaseDraw) -> dict[str, Any]:
+    """The scenario of one dispersed vehicle: entry state, aerodynamics and mass properties.
+
+    Entry position: the down-range / cross-range offsets (m, along / right of the entry heading)
+    move latitude/longitude on a sphere of radius a + h (below 0.5 % error for km offsets).
+    Trim: z_cg moves by the difference of the table trim z at (x_cg + dx, alpha0 + dalpha) and
+    at (x_cg, alpha0), alpha0 = the scenario's initial angle of attack (160 deg). The initial
+    attitude is rebuilt from the dispersed flight-path angle and heading (aerodynamic attitude).
+    """
+    out = copy.deepcopy(dict(scenario))
+    v = draw.values
+    init = out["initial"]
+    if init["state_frame"] != "geodetic":
+        msg = (
+            f"initial.state_frame = {init['state_frame']!r}: entry-state dispersions need "
+            "'geodetic' (latitude/longitude/altitude, speed, flight-path angle, heading)"
+        )
+        raise DispersionError(msg)
+    psi = math.radians(init["heading_deg"])
+    north = v["entry_downrange_m"] * math.cos(psi) - v["entry_crossrange_m"] * math.sin(psi)
+    east = v["entry_downrange_m"] * math.sin(psi) + v["entry_crossrange_m"] * math.cos(psi)
+    radius = EARTH_EQUATORIAL_RADIUS_M + init["altitude_m"]
+    lat = math.radians(init["latitude_deg"])
+    init["latitude_deg"] += math.degrees(north / radius)
+    init["longitude_deg"] += math.degrees(east / (radius * math.cos(lat)))
+    init["altitude_m"] += v["entry_altitude_m"]
+    init["speed_m_s"] += v["entry_speed_m_s"]
+    init["flight_path_angle_deg"] += v["entry_flight_path_angle_deg"]
+    init["heading_deg"] += v["entry_heading_deg"]
+
+    vehicle = out["vehicle"]
+    aero = vehicle["aero"]
+    x0, y0, z0 = aero["cg_from_vertex_m"]
+    x1 = x0 + v["mass_properties_cg_x_m"]
+    alpha0 = math.radians(init["angle_of_attack_deg"])
+    alpha1 = alpha0 + math.radians(v["aerodynamics_trim_alpha_deg"])
+    length = float(vehicle["reference_length_m"])
+    dz = _trim_z(x1, alpha1, length) - _trim_z(x0, alpha0, length)
+    aero["cg_from_vertex_m"] = [x1, y0 + v["mass_properties_cg_y_m"], z0 + dz]
+    aero["force_scale"] = aero["force_scale"] * (1.0 + v["aerodynamics_force_scale_fraction"])
+    inertia = np.asarray(vehicle["inertia_kg_m2"], dtype=float) + np.asarray(
+        vehicle["delta_inertia_kg_m2"], dtype=float
+    )
+    scale = np.array(
+        [
+            v["mass_properties_inertia_xx_fraction"],
+            v["mass_properties_inertia_yy_fraction"],
+            v["mass_properties_inertia_zz_fraction"],
+        ]
+    )
+    delta = np.asarray(vehicle["delta_inertia_kg_m2"], dtype=float) + np.diag(
+        np.diag(inertia) * scale
+    )
+    vehicle["delta_inertia_kg_m2"] = delta.tolist()
+    return out
+
+
+def navigation_bias_vector(draw: CaseDraw) -> FloatArray:
+    """(12,) navigation bias: position m, velocity m/s (ECI), attitude rad, rate rad/s (body)."""
+    v = draw.values
+    axes = ("x", "y", "z")
+    return np.concatenate(
+        [
+            [v[f"navigation_position_bias_{a}_m"] for a in axes],
+            [v[f"navigation_velocity_bias_{a}_m_s"] for a in axes],
+            np.radians([v[f"navigation_attitude_bias_{a}_deg"] for a in axes]),
+            np.radians([v[f"navigation_rate_bias_{a}_deg_s"] for a in axes]),
+        ]
+    )
+
+
+@dataclass
+class BatchDispersion:
+    """The cases of one batch (vehicle i = draws[i]) applied to the engine's plant and FSW."""
+
+    draws: Sequence[CaseDraw]
+    _bias: FloatArray = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        if not self.draws:
+            msg = "BatchDispersion: no cases"
+            raise DispersionError(msg)
+        self._bias = np.stack([navigation_bias_vector(d) for d in self.draws])
+
+    def plant_setup(self, plant: PlantCore) -> None:
+        """Edit PlantCore rows: initial state, parameter row, density profile, per case."""
+        if plant.batch_size != len(self.draws):
+            msg = f"plant batch_size {plant.batch_size} != {len(self.draws)} cases"
+            raise DispersionError(msg)
+        starts = {d.density_start_m for d in self.draws}
+        steps = {d.density_step_m for d in self.draws}
+        sizes = {len(d.density_factors) for d in self.draws}
+        if len(starts) != 1 or len(steps) != 1 or len(sizes) != 1:
+            msg = "cases of one batch must share the density grid (same dispersion config)"
+            raise DispersionError(msg)
+        for i, draw in enumerate(self.draws):
+            scenario = case_scenario(plant.scenario, draw)
+            r, v, q, w = initial_state_from_scenario(scenario)
+            plant.state[i, 0:3] = r
+            plant.state[i, 3:6] = v
+            plant.state[i, 6:10] = q
+            plant.state[i, 10:13] = w
+            plant.params[i] = vehicle_parameter_row(scenario)
+        plant.set_density_perturbation(
+            DensityPerturbation(
+                starts.pop(),
+                steps.pop(),
+                np.array([d.density_factors for d in self.draws], dtype=float),
+            )
+        )
+
+    def navigation_input(self, truth: Values) -> Values:
+        """Truth with each vehicle's constant navigation biases (what the navigation sees).
+
+        position/velocity + bias (ECI), orientation q (x) exp(bias) (body-axis rotation),
+        angular velocity + bias (body). Works on (N, k) arrays and on one vehicle's (k,).
+        """
+        r = np.asarray(truth["position_eci"], dtype=float)
+        bias = self._bias if r.ndim == 2 else self._bias[0]
+        if not np.any(bias):
+            return truth
+        out = dict(truth)
+        out["position_eci"] = r + bias[..., 0:3]
+        out["velocity_eci"] = np.asarray(truth["velocity_eci"], dtype=float) + bias[..., 3:6]
+        out["orientation"] = normalize(
+            quaternion_multiply(
+                np.asarray(truth["orientation"], dtype=float),
+                quaternion_from_rotation_vector(bias[..., 6:9]),
+            )
+        )
+        out["angular_velocity"] = (
+            np.asarray(truth["angular_velocity"], dtype=float) + bias[..., 9:12]
+        )
+        return out
+
+
+def write_case_file(path: Path, draw: CaseDraw) -> Path:
+    """Write one case draw (JSON) for the ROS nodes' ``dispersion_file`` parameter."""
+    path.write_text(draw.to_json())
+    return path
+
+
+def load_case_file(path: Path | str) -> BatchDispersion:
+    """The one-vehicle BatchDispersion of a case file (plant and navigation nodes)."""
+    try:
+        text = Path(path).read_text()
+    except OSError as error:
+        msg = f"dispersion_file {path}: cannot read ({error})"
+        raise DispersionError(msg) from error
+    return BatchDispersion([CaseDraw.from_json(text)])

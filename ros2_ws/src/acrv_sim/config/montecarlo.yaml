@@ -1,0 +1,46 @@
+# Default Monte Carlo campaign (./acrv montecarlo). A campaign YAML is a run configuration
+# (scenario keys + flight_software:, defaults config/nominal_entry.yaml) plus the two sections
+# below; this file's values are the defaults of every campaign (acrv_sim.dispersions,
+# acrv_sim.montecarlo). Every dispersion leaf is a 1-sigma of a zero-mean Gaussian.
+montecarlo:
+  runs: 200          # cases (--runs)
+  seed: 1            # campaign seed (--seed); case i draws from SeedSequence([seed, i])
+  batch_size: 100    # vehicles per Dask task (--batch-size)
+dispersions:
+  enabled: true
+  entry:                          # entry interface (120 km): our assumption (DESIGN.md section 5)
+    flight_path_angle_deg: 0.05   # 3 sigma 0.15 deg (LEO deorbit-burn execution + navigation)
+    speed_m_s: 3.0                # 3 sigma 9 m/s
+    heading_deg: 0.05             # 3 sigma 0.15 deg
+    downrange_m: 1000.0           # along the entry heading; 3 sigma 3 km (deorbit timing)
+    crossrange_m: 300.0           # right of the entry heading; 3 sigma 0.9 km
+    altitude_m: 100.0             # 3 sigma 300 m
+  aerodynamics:
+    trim_alpha_deg: 0.6667        # 3 sigma 2 deg, via z_cg (Orion aero database, NTRS 20110013644)
+    force_scale_fraction: 0.0167  # lift and drag together, 3 sigma 5 % (our assumption)
+  mass_properties:
+    cg_x_m: 0.010                 # axial, 3 sigma 30 mm (our assumption)
+    cg_y_m: 0.005                 # lateral (sideslip trim), 3 sigma 15 mm (our assumption)
+    inertia_xx_fraction: 0.02     # paper: "2 % inertia matrix uncertainties" (taken as 1 sigma)
+    inertia_yy_fraction: 0.02
+    inertia_zz_fraction: 0.02
+  atmosphere:                     # density 1 sigma: NRLMSIS 2.1 vs US76 spread (DESIGN.md section 5)
+    sigma_altitudes_km: [30.0, 50.0, 70.0, 80.0, 110.0]
+    sigma_fractions: [0.035, 0.085, 0.12, 0.10, 0.10]   # held below 30 km and above 110 km
+    bias_variance_fraction: 0.5   # share of the variance that is one bias for all altitudes (assumption)
+    correlation_length_km: 10.0   # Gauss-Markov correlation length in altitude (assumption)
+    grid_step_km: 1.0
+    grid_top_km: 150.0
+  navigation:                     # constant per-case biases (our assumption: GPS/IMU at entry)
+    position_bias_x_m: 30.0       # ECI axes
+    position_bias_y_m: 30.0
+    position_bias_z_m: 30.0
+    velocity_bias_x_m_s: 0.05
+    velocity_bias_y_m_s: 0.05
+    velocity_bias_z_m_s: 0.05
+    attitude_bias_x_deg: 0.05     # body axes
+    attitude_bias_y_deg: 0.05
+    attitude_bias_z_deg: 0.05
+    rate_bias_x_deg_s: 0.001
+    rate_bias_y_deg_s: 0.001
+    rate_bias_z_deg_s: 0.001

@@ -1,0 +1,247 @@
+"""Dispersions: reproducible per-case draws, statistics, application; streaming = full record."""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+import pytest
+import yaml
+
+from acrv_sim.dispersions import (
+    DEFAULT_CAMPAIGN_PATH,
+    SCALAR_NAMES,
+    BatchDispersion,
+    CaseDraw,
+    DispersionError,
+    _trim_coefficients,
+    case_scenario,
+    dispersion_config,
+    draw_case,
+    draw_cases,
+    load_case_file,
+    write_case_file,
+)
+from acrv_sim.engine import InProcessFlight
+from acrv_sim.run_config import load_run_config
+from acrv_sim.runner import summarise
+
+#: summary fields that depend on the wall clock or the engine label, not on the flight
+CLOCK_KEYS = ("wall_time_s", "real_time_factor", "engine")
+
+
+def default_config() -> Any:
+    return dispersion_config(yaml.safe_load(DEFAULT_CAMPAIGN_PATH.read_text())["dispersions"])
+
+
+def assert_summaries_equal(a: dict[str, Any], b: dict[str, Any], rel: float) -> None:
+    for key, value in a.items():
+        if key in CLOCK_KEYS:
+            continue
+        other = b[key]
+        if isinstance(value, float):
+            if math.isnan(value):
+                assert math.isnan(other), key
+            else:
+                assert other == pytest.approx(value, rel=rel, abs=1e-300), key
+        else:
+            assert other == value, key
+
+
+def test_draw_depends_only_on_seed_and_index() -> None:
+    config = default_config()
+    a = draw_case(config, 7, 3)
+    assert draw_case(config, 7, 3) == a
+    assert draw_cases(config, 7, [5, 4, 3])[2] == a  # same draw in any batch, any order
+    assert draw_case(config, 8, 3).values != a.values
+    assert draw_case(config, 7, 4).values != a.values
+    assert a.values["entry_flight_path_angle_deg"] != 0.0
+
+
+def test_one_sigma_does_not_change_other_draws() -> None:
+    doc = yaml.safe_load(DEFAULT_CAMPAIGN_PATH.read_text())["dispersions"]
+    base = draw_case(dispersion_config(doc), 1, 0)
+    doc["entry"]["speed_m_s"] = 0.0
+    changed = draw_case(dispersion_config(doc), 1, 0)
+    assert changed.values["entry_speed_m_s"] == 0.0
+    for name in SCALAR_NAMES:
+        if name != "entry_speed_m_s":
+            assert changed.values[name] == base.values[name]
+    assert changed.density_factors == base.density_factors
+
+
+def test_draw_statistics_match_the_sigmas() -> None:
+    config = default_config()
+    draws = draw_cases(config, 11, range(3000))
+    for name in ("entry_flight_path_angle_deg", "aerodynamics_trim_alpha_deg", "cg_y"):
+        key = name if name in SCALAR_NAMES else "mass_properties_cg_y_m"
+        values = np.array([d.values[key] for d in draws])
+        assert np.std(values) == pytest.approx(config.sigma(key), rel=0.06)
+        assert abs(np.mean(values)) < 4 * config.sigma(key) / math.sqrt(values.size)
+    factors = np.array([d.density_factors for d in draws])  # grid 0, 1, ... 150 km
+    for altitude_km, sigma in ((30, 0.035), (50, 0.085), (70, 0.12), (95, 0.10)):
+        assert np.std(factors[:, altitude_km]) == pytest.approx(sigma, rel=0.07)
+        assert np.mean(factors[:, altitude_km]) == pytest.approx(1.0, abs=4 * sigma / 50)
+    # correlation in altitude: bias share 0.5 + Gauss-Markov exp(-dh / 10 km)
+    x = (factors - 1.0) / config.density.sigma(config.density.grid_km)
+    for dh_km in (1, 10, 40):
+        rho = np.corrcoef(x[:, 60], x[:, 60 + dh_km])[0, 1]
+        expected = 0.5 + 0.5 * math.exp(-dh_km / 10.0)
+        assert rho == pytest.approx(expected, abs=0.04)
+
+
+def test_configuration_errors_name_the_key() -> None:
+    with pytest.raises(DispersionError, match=r"dispersions\.entry\.speed_m_s = -1"):
+        dispersion_config({"entry": {"speed_m_s": -1}})
+    with pytest.raises(DispersionError, match=r"dispersions\.entry\.sped: unknown key"):
+        dispersion_config({"entry": {"sped": 1.0}})
+    with pytest.raises(DispersionError, match=r"dispersions\.wind: unknown group"):
+        dispersion_config({"wind": {"x": 1.0}})
+    with pytest.raises(DispersionError, match="equal length"):
+        dispersion_config({"atmosphere": {"sigma_fractions": [0.1]}})
+    with pytest.raises(DispersionError, match=r"bias_variance_fraction = 2"):
+        dispersion_config({"atmosphere": {"bias_variance_fraction": 2.0}})
+
+
+def test_disabled_dispersions_fly_the_nominal_vehicle() -> None:
+    config = dispersion_config({"enabled": False, "entry": {"speed_m_s": 5.0}})
+    draw = draw_case(config, 1, 0)
+    assert all(v == 0.0 for v in draw.values.values())
+    scenario = load_run_config().scenario
+    dispersed = case_scenario(scenario, draw)
+    assert dispersed["initial"] == scenario["initial"]
+    assert dispersed["vehicle"]["aero"]["cg_from_vertex_m"] == pytest.approx(
+        scenario["vehicle"]["aero"]["cg_from_vertex_m"], abs=1e-15
+    )
+
+
+def test_case_scenario_applies_trim_inertia_and_entry_offsets() -> None:
+    scenario = load_run_config().scenario
+    draw = draw_case(default_config(), 2, 5)
+    v = dict.fromkeys(SCALAR_NAMES, 0.0)
+    v.update(
+        aerodynamics_trim_alpha_deg=2.0,
+        mass_properties_cg_x_m=0.02,
+        mass_properties_inertia_yy_fraction=0.02,
+        entry_downrange_m=3000.0,
+        entry_crossrange_m=-1000.0,
+        entry_speed_m_s=9.0,
+    )
+    draw = CaseDraw(**{**draw.__dict__, "values": v})
+    out = case_scenario(scenario, draw)
+    x, _, z = out["vehicle"]["aero"]["cg_from_vertex_m"]
+    # the moment about the new centre of mass vanishes at 162 deg (up to the nominal residual)
+    length = scenario["vehicle"]["reference_length_m"]
+
+    def moment(alpha_deg: float, x_cg: float, z_cg: float) -> float:
+        fx, fz, my = _trim_coefficients(math.radians(alpha_deg))
+        return my * length - (z_cg * fx - x_cg * fz)
+
+    x0, _, z0 = scenario["vehicle"]["aero"]["cg_from_vertex_m"]
+    assert x == pytest.approx(x0 + 0.02)
+    # the scenario's (tiny) offset from exact trim is kept: residual / cx is unchanged
+    residual = moment(162.0, x, z) / _trim_coefficients(math.radians(162.0))[0]
+    nominal = moment(160.0, x0, z0) / _trim_coefficients(math.radians(160.0))[0]
+    assert residual == pytest.approx(nominal, abs=1e-12)
+    assert abs(nominal) < 1e-5
+    j = np.asarray(out["vehicle"]["delta_inertia_kg_m2"])
+    assert j[1, 1] == pytest.approx(0.02 * scenario["vehicle"]["inertia_kg_m2"][1][1])
+    assert j[0, 0] == 0.0 and j[2, 2] == 0.0
+    init, init0 = out["initial"], scenario["initial"]
+    dn = math.radians(init["latitude_deg"] - init0["latitude_deg"]) * 6.498e6
+    de = (
+        math.radians(init["longitude_deg"] - init0["longitude_deg"])
+        * 6.498e6
+        * math.cos(math.radians(init0["latitude_deg"]))
+    )
+    psi = math.radians(init0["heading_deg"])
+    assert dn * math.cos(psi) + de * math.sin(psi) == pytest.approx(3000.0, rel=1e-3)
+    assert -dn * math.sin(psi) + de * math.cos(psi) == pytest.approx(-1000.0, rel=1e-3)
+    assert init["speed_m_s"] == init0["speed_m_s"] + 9.0
+
+
+def test_case_file_round_trip(tmp_path: Any) -> None:
+    draw = draw_case(default_config(), 4, 2)
+    path = write_case_file(tmp_path / "case.json", draw)
+    assert load_case_file(path).draws[0] == draw
+    with pytest.raises(DispersionError, match="cannot read"):
+        load_case_file(tmp_path / "missing.json")
+
+
+def test_plant_rows_and_navigation_biases() -> None:
+    config = load_run_config()
+    draws = draw_cases(default_config(), 3, range(3))
+    batch = BatchDispersion(draws)
+    flight = InProcessFlight(config, 3, plant_setup=batch.plant_setup)
+    state = flight.plant.state
+    assert not np.allclose(state[0, 0:6], state[1, 0:6])
+    assert flight.plant.atmosphere_outputs()["density_kg_m3"].std() > 0.0
+    single = BatchDispersion([draws[1]])
+    one = InProcessFlight(config, 1, plant_setup=single.plant_setup).plant
+    np.testing.assert_array_equal(one.state[0], state[1])
+    np.testing.assert_array_equal(one.params[0], flight.plant.params[1])
+    truth = {
+        "position_eci": state[:, 0:3],
+        "velocity_eci": state[:, 3:6],
+        "orientation": state[:, 6:10],
+        "angular_velocity": state[:, 10:13],
+    }
+    biased = batch.navigation_input(truth)
+    dr = biased["position_eci"] - truth["position_eci"]
+    assert dr[2, 0] == pytest.approx(draws[2].values["navigation_position_bias_x_m"], abs=1e-6)
+    angle = 2 * np.arccos(np.abs(np.sum(biased["orientation"] * truth["orientation"], axis=1)))
+    expected = np.radians(
+        [
+            math.sqrt(sum(d.values[f"navigation_attitude_bias_{a}_deg"] ** 2 for a in "xyz"))
+            for d in draws
+        ]
+    )
+    np.testing.assert_allclose(angle, expected, rtol=1e-6)
+    row = single.navigation_input({k: v[1] for k, v in truth.items()})
+    np.testing.assert_array_equal(row["position_eci"], biased["position_eci"][1])
+
+
+def test_streaming_summary_equals_flight_summary_of_the_full_record() -> None:
+    """Landing interpolation at 100 km, peaks, heat load, attitude error after 60 s."""
+    config = load_run_config(None, ["termination.altitude_m=100000", "termination.max_time_s=150"])
+    draws = draw_cases(default_config(), 5, range(3))
+    batch = BatchDispersion(draws)
+
+    def flight() -> InProcessFlight:
+        return InProcessFlight(
+            config, 3, plant_setup=batch.plant_setup, navigation_input=batch.navigation_input
+        )
+
+    full = flight().fly()
+    streamed = flight().fly_streaming()
+    np.testing.assert_array_equal(full.final_step, streamed.final_step)
+    for i in range(3):
+        reference = summarise(full.records[i], config, wall_time_s=1.0, engine="inprocess")
+        assert reference["end_condition"] == "altitude"
+        assert not math.isnan(reference["max_attitude_error_deg"])
+        assert_summaries_equal(reference, streamed.summaries[i], rel=1e-15)
+    # the same with a vehicle that never crosses (time limit) and no attitude-error window
+    config = load_run_config(None, ["termination.max_time_s=20"])
+    full = InProcessFlight(config, 1).fly()
+    streamed = InProcessFlight(config, 1).fly_streaming()
+    reference = summarise(full.records[0], config, wall_time_s=1.0, engine="inprocess")
+    assert reference["end_condition"] == "time_limit"
+    assert_summaries_equal(reference, streamed.summaries[0], rel=1e-15)
+
+
+def test_a_batch_flies_like_single_runs() -> None:
+    """N dispersed vehicles in one batch = N one-vehicle runs (relative 1e-9), 150 s of flight."""
+    config = load_run_config(None, ["termination.max_time_s=150"])
+    draws = draw_cases(default_config(), 9, range(3))
+    batch = BatchDispersion(draws)
+    together = InProcessFlight(
+        config, 3, plant_setup=batch.plant_setup, navigation_input=batch.navigation_input
+    ).fly_streaming()
+    for i, draw in enumerate(draws):
+        one = BatchDispersion([draw])
+        alone = InProcessFlight(
+            config, 1, plant_setup=one.plant_setup, navigation_input=one.navigation_input
+        ).fly_streaming()
+        assert_summaries_equal(alone.summaries[0], together.summaries[i], rel=1e-9)
+    assert len({s["miss_distance_km"] for s in together.summaries}) == 3

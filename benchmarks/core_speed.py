@@ -5,7 +5,8 @@
 Inputs have the shapes the in-process engine and the nodes hand over: for N = 1 vectors (3,),
 quaternions (4,), scalar time; for the batch (N, 3), (N, 4), (N,). Each core is called in a loop
 (state carried over, as in flight) and the best of --repeat loops is printed in microseconds per
-call. Numba kernels are compiled / loaded from cache before timing.
+call: wall time, and process CPU time (all threads; robust to other jobs on a shared machine).
+Numba kernels are compiled / loaded from cache before timing.
 """
 
 from __future__ import annotations
@@ -33,16 +34,17 @@ from acrv_sim.plant import PlantCore  # noqa: E402
 from acrv_sim.scenario import load_scenario  # noqa: E402
 
 
-def per_call_us(fn: Callable[[], object], calls: int, repeat: int) -> float:
-    """Best over ``repeat`` loops of the mean wall time of one call [microseconds]."""
+def per_call_us(fn: Callable[[], object], calls: int, repeat: int) -> tuple[float, float]:
+    """Best over ``repeat`` loops of the mean (wall, process CPU) time of one call [us]."""
     fn()
-    best = float("inf")
+    wall = cpu = float("inf")
     for _ in range(repeat):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         for _ in range(calls):
             fn()
-        best = min(best, (time.perf_counter() - t0) / calls)
-    return best * 1e6
+        wall = min(wall, (time.perf_counter() - t0) / calls)
+        cpu = min(cpu, (time.process_time() - c0) / calls)
+    return wall * 1e6, cpu * 1e6
 
 
 def cases(n: int) -> dict[str, tuple[Callable[[], object], int]]:
@@ -102,19 +104,18 @@ def cases(n: int) -> dict[str, tuple[Callable[[], object], int]]:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--batch", type=int, default=1000)
-    parser.add_argument("--repeat", type=int, default=5)
+    parser.add_argument("--repeat", type=int, default=7)
     args = parser.parse_args()
     single = cases(1)
     batch = cases(args.batch)
-    print(
-        f"| core | N = 1 (us/call) | N = {args.batch} (us/call) | N = {args.batch} (us/vehicle) |"
-    )
-    print("|---|---|---|---|")
+    n = args.batch
+    print(f"| core | N = 1 wall | N = 1 CPU | N = {n} wall | N = {n} CPU | CPU per vehicle |")
+    print("|---|---|---|---|---|---|")
     for name, (fn, calls) in single.items():
-        us1 = per_call_us(fn, calls, args.repeat)
+        wall1, cpu1 = per_call_us(fn, calls, args.repeat)
         fn_b, calls_b = batch[name]
-        usb = per_call_us(fn_b, calls_b, args.repeat)
-        print(f"| {name} | {us1:.1f} | {usb:.0f} | {usb / args.batch:.2f} |")
+        wallb, cpub = per_call_us(fn_b, calls_b, args.repeat)
+        print(f"| {name} | {wall1:.1f} | {cpu1:.1f} | {wallb:.0f} | {cpub:.0f} | {cpub / n:.2f} |")
 
 
 if __name__ == "__main__":

@@ -57,8 +57,11 @@ VEHICLE_STATE_FIELDS = (
 )
 
 
-_VECTOR_NAMES = tuple(name for name, _ in kernel.VECTOR_OUTPUTS)
-assert set(_VECTOR_NAMES) | set(kernel.SCALAR_OUTPUTS) == set(VEHICLE_STATE_FIELDS)
+_KERNEL_NAMES = tuple(name for name, _ in kernel.VECTOR_OUTPUTS) + kernel.SCALAR_OUTPUTS
+assert sorted(_KERNEL_NAMES) == sorted(VEHICLE_STATE_FIELDS)
+# (field, index into the kernel's vectors + scalars), in VEHICLE_STATE_FIELDS order.
+_FIELD_ORDER = tuple((name, _KERNEL_NAMES.index(name)) for name in VEHICLE_STATE_FIELDS)
+_SCALAR_RANGE = range(len(kernel.SCALAR_OUTPUTS))
 
 
 def initial_state_from_scenario(scenario: dict[str, Any]) -> tuple[FloatArray, ...]:
@@ -161,6 +164,7 @@ class PlantCore:
             np.column_stack([atm.log_density, atm.speed_of_sound_m_s])
         )
         self._wind = np.asarray(scenario["environment"]["wind_ned_m_s"], dtype=float)
+        self._vector_shapes = tuple((batch_size, width) for _, width in kernel.VECTOR_OUTPUTS)
         self.set_density_perturbation(DensityPerturbation.none(batch_size))
 
     # --- configuration ---------------------------------------------------------------------
@@ -233,8 +237,8 @@ class PlantCore:
 
         One compiled pass (``kernel.vehicle_outputs``); every array is freshly allocated."""
         n = self.batch_size
-        vectors = tuple(np.empty((n, width)) for _, width in kernel.VECTOR_OUTPUTS)
-        scalars = tuple(np.empty(n) for _ in kernel.SCALAR_OUTPUTS)
+        vectors = tuple([np.empty(shape) for shape in self._vector_shapes])
+        scalars = tuple([np.empty(n) for _ in _SCALAR_RANGE])
         kernel.vehicle_outputs(
             self.state,
             self.params,
@@ -245,9 +249,8 @@ class PlantCore:
             scalars,
             *self._tables,
         )
-        out = dict(zip(_VECTOR_NAMES, vectors, strict=True))
-        out.update(zip(kernel.SCALAR_OUTPUTS, scalars, strict=True))
-        return {name: out[name] for name in VEHICLE_STATE_FIELDS}
+        arrays = vectors + scalars
+        return {name: arrays[i] for name, i in _FIELD_ORDER}
 
     def atmosphere_outputs(self) -> dict[str, np.ndarray]:
         """Density, speed of sound and geodetic altitude used by the derivative (diagnostics)."""

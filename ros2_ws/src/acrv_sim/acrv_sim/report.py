@@ -182,7 +182,7 @@ def fig_torque_mx(log: FlightLog, path: Path) -> Path:
     t, u = torque["time_s"], torque["torque"][:, 0]
     tp, pulsed = rcs["time_s"], rcs["torque"][:, 0]
     peak = float(t[int(np.argmax(np.abs(u)))]) if len(u) else 0.0
-    window = (peak - 15.0, peak + 15.0)
+    window = (max(peak - 15.0, float(t[0])), min(peak + 15.0, float(t[-1])))
     for ax, zoom in zip(axes, (False, True), strict=True):
         ax.step(
             tp, pulsed, where="post", color="tab:orange", lw=0.8, alpha=0.8, label="pulsed (RCS)"
@@ -191,7 +191,9 @@ def fig_torque_mx(log: FlightLog, path: Path) -> Path:
         ax.set_ylabel("M_x [N m]")
         if zoom:
             ax.set_xlim(*window)
-            ax.set_title(f"zoom: +-15 s around the largest |u_x| (t = {peak:.1f} s)", fontsize=10)
+            ax.set_title(
+                f"zoom: 15 s either side of the largest |u_x| (t = {peak:.1f} s)", fontsize=10
+            )
     return _finish(fig, axes, path)
 
 
@@ -201,15 +203,21 @@ def fig_altitude(log: FlightLog, nominal: Nominal | None, path: Path) -> Path:
     fig, (ax,) = _figure("Geodetic altitude, actual and nominal (cf. paper Fig. 5)")
     ax.plot(state["time_s"], state["altitude_m"] / 1000.0, "-", lw=1.6, label="actual")
     if nominal is not None:
+        span = _within(nominal.time_s, state["time_s"])
         ax.plot(
-            nominal.time_s,
-            nominal.altitude_m / 1000.0,
+            nominal.time_s[span],
+            nominal.altitude_m[span] / 1000.0,
             "--",
             lw=1.4,
             label="nominal (reference trajectory)",
         )
     ax.set_ylabel("geodetic altitude [km]")
     return _finish(fig, [ax], path)
+
+
+def _within(times: FloatArray, flown: FloatArray) -> NDArray[np.bool_]:
+    """Samples of a nominal history inside the flown sim-time span (a short run: its phase only)."""
+    return np.asarray((times >= flown[0]) & (times <= flown[-1] + 1.0))
 
 
 def _last(times: FloatArray, window_s: float) -> NDArray[np.bool_]:
@@ -242,7 +250,16 @@ def fig_ground_track(
             label="nominal",
         )
     if target_deg is not None:
-        ax.plot(target_deg[1], target_deg[0], "x", color="k", ms=10, mew=2, label="target")
+        lat_track = np.degrees(state["latitude_rad"][keep])
+        near = (
+            abs(target_deg[0] - np.clip(target_deg[0], lat_track.min(), lat_track.max())) < 1.0
+            and abs(target_deg[1] - np.clip(target_deg[1], lon.min(), lon.max())) < 1.0
+        )
+        if near:
+            ax.plot(target_deg[1], target_deg[0], "x", color="k", ms=10, mew=2, label="target")
+        else:  # a partial flight: keep the scale of the track, name the target
+            ax.plot([], [], "x", color="k", ms=10, mew=2,
+                    label=f"target (off the plot: {target_deg[0]:.2f}, {target_deg[1]:.2f} deg)")  # fmt: skip
     ax.set_ylabel("geodetic latitude [deg]")
     ax.set_aspect("equal", adjustable="datalim")
     return _finish(fig, [ax], path, xlabel="longitude [deg]")
@@ -354,8 +371,14 @@ def fig_loads(log: FlightLog, nominal: Nominal | None, path: Path) -> Path:
     ):
         ax.plot(t, values, "-", lw=1.5, label=f"actual (peak {np.max(values):.3g})")
         if nominal is not None and nominal_values is not None:
+            span = _within(nominal.time_s, t)
             ax.plot(
-                nominal.time_s, nominal_values * scale, "--", lw=1.1, color="0.45", label="nominal"
+                nominal.time_s[span],
+                nominal_values[span] * scale,
+                "--",
+                lw=1.1,
+                color="0.45",
+                label="nominal",
             )
         ax.axhline(limit, color="tab:red", lw=1.2, ls=(0, (6, 3)), label=limit_label)
         ax.set_ylabel(label)

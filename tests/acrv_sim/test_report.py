@@ -101,3 +101,55 @@ def test_helpers() -> None:
     assert np.allclose(wrap_rad([np.pi + 0.1, -np.pi - 0.1]), [-np.pi + 0.1, np.pi - 0.1])
     held = hold_at(np.array([0.0, 0.5, 1.0, 1.7]), np.array([0.0, 1.0]), np.array([10.0, 20.0]))
     assert held.tolist() == [10.0, 10.0, 20.0, 20.0]
+
+
+# -- Foxglove layout ------------------------------------------------------------------------------
+
+LAYOUT = Path(__file__).resolve().parents[2] / "ros2_ws/src/acrv_sim/config/foxglove_layout.json"
+
+
+def _resolve_path(message: object, path: str) -> object:
+    """Follow a Foxglove message path ('torque.x', 'quaternion_error[1]') on a message."""
+    value = message
+    for part in path.split("."):
+        name, _, index = part.partition("[")
+        value = getattr(value, name)
+        if index:
+            value = list(value)[int(index.rstrip("]"))]
+    return value
+
+
+def _panels(node: object) -> list[str]:
+    if isinstance(node, str):
+        return [node]
+    assert isinstance(node, dict) and node["direction"] in ("row", "column")
+    return _panels(node["first"]) + _panels(node["second"])
+
+
+def test_foxglove_layout_names_existing_topics_and_fields() -> None:
+    from acrv_gnc.nodes.conversions import message_class_for
+    from acrv_gnc.topics import TOPIC_TYPES
+
+    layout = json.loads(LAYOUT.read_text())
+    panels = layout["configById"]
+    assert sorted(_panels(layout["layout"])) == sorted(panels)
+    plotted = []
+    for panel_id, config in panels.items():
+        if panel_id.startswith("RawMessages!"):
+            assert config["topicPath"] in TOPIC_TYPES
+            continue
+        assert panel_id.startswith("Plot!")
+        for entry in config["paths"]:
+            topic, _, field = entry["value"].partition(".")
+            message = message_class_for(TOPIC_TYPES[topic])()
+            assert isinstance(_resolve_path(message, field), float), entry["value"]
+            plotted.append(entry["value"])
+    for wanted in (
+        "/acrv/plant/state.altitude_m",
+        "/acrv/plant/state.load_factor_g",
+        "/acrv/plant/state.bank_angle_rad",
+        "/acrv/guidance/command.bank_angle_rad",
+        "/acrv/attitude/torque_command.quaternion_error[0]",
+        "/acrv/attitude/torque_command.torque.x",
+    ):
+        assert wanted in plotted

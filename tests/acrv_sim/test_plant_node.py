@@ -34,7 +34,7 @@ def start_plant(
                 "scenario_file": str(scenario_file),
                 "wait_for_nodes": ["test_responder"],
                 "input_timeout_s": timeout_s,
-                "startup_timeout_s": timeout_s,
+                "startup_timeout_s": 60.0,  # discovery and first command, generous under load
             }
         }
     }

@@ -11,11 +11,13 @@ log line naming the input and the step, and exit status 3 (the runner reports it
 
 from __future__ import annotations
 
+import contextlib
 import functools
+import os
 import sys
 import time
 from abc import ABC, abstractmethod
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -222,8 +224,32 @@ def make_executor() -> Any:
     return EventsExecutor()
 
 
+@contextlib.contextmanager
+def profiled(name: str) -> Iterator[None]:
+    """cProfile the block into $ACRV_PROFILE_DIR/<name>.prof when that variable is set."""
+    directory = os.environ.get("ACRV_PROFILE_DIR")
+    if not directory:
+        yield
+        return
+    import cProfile
+
+    profile = cProfile.Profile()
+    profile.enable()
+    try:
+        yield
+    finally:
+        profile.disable()
+        os.makedirs(directory, exist_ok=True)
+        profile.dump_stats(os.path.join(directory, f"{name}.prof"))
+
+
 def run_node(node_factory: Callable[[], Node], argv: Sequence[str] | None = None) -> int:
     """Initialise rclpy, spin the node until it is done or interrupted, shut down, exit status."""
+    with profiled(getattr(node_factory, "__name__", "node")):
+        return _run_node(node_factory, argv)
+
+
+def _run_node(node_factory: Callable[[], Node], argv: Sequence[str] | None) -> int:
     rclpy.init(args=list(argv) if argv is not None else sys.argv)
     node: Node | None = None
     code = 0

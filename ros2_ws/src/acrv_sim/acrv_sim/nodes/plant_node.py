@@ -30,6 +30,7 @@ from acrv_gnc.nodes.lockstep import (
     EXIT_TIMEOUT,
     STEP_QOS,
     make_executor,
+    profiled,
 )
 from acrv_gnc.topics import CLOCK, NODES, PLANT_STATE, RCS_COMMAND
 from acrv_sim.dispersions import DispersionError, load_case_file
@@ -176,7 +177,8 @@ def main(argv: list[str] | None = None) -> int:
             return EXIT_CONFIG
         executor = make_executor()
         executor.add_node(node)
-        return fly(node, executor, stop)
+        with profiled("PlantNode"):
+            return fly(node, executor, stop)
     finally:
         if node is not None:
             node.destroy_node()

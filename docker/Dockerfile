@@ -13,18 +13,17 @@ RUN apt-get update && apt-get install -y --no-install-recommends \
 WORKDIR /acrv
 COPY . /acrv
 
-# Python packages that Debian/ROS do not ship (same pins as requirements.txt).
-RUN pip3 install --no-cache-dir --break-system-packages \
-        "$(grep '^rosbags==' requirements.txt)" \
-        "$(grep '^mcap==' requirements.txt)" \
-        "$(grep '^mcap-ros2-support==' requirements.txt)" \
-        "$(grep '^ruff==' requirements.txt)" \
-        "$(grep '^mypy==' requirements.txt)"
+# Python packages that Debian/ROS do not ship, at the pins of requirements.txt (numpy and scipy
+# stay Debian's, which the ROS message packages are built against).
+RUN grep -E '^(rosbags|mcap|mcap-ros2-support|numba|llvmlite|matplotlib|dask|distributed|pyarrow|ruff|mypy)==' requirements.txt \
+        > /tmp/extra-requirements.txt \
+    && pip3 install --no-cache-dir --break-system-packages -r /tmp/extra-requirements.txt
 
 # System dependencies of the workspace, then the build (./acrv uses the sourced install).
 RUN . /opt/ros/jazzy/setup.sh \
     && rosdep update --rosdistro jazzy \
     && rosdep install --from-paths ros2_ws/src --ignore-src -y --rosdistro jazzy \
+        --skip-keys "python3-numba" \
     && ./acrv setup
 
 COPY docker/entrypoint.sh /entrypoint.sh

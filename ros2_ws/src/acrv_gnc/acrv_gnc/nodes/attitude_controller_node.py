@@ -9,7 +9,6 @@ from acrv_msgs.msg import AttitudeReference, NavState, TorqueCommand
 
 from acrv_gnc.attitude_control import AttitudeControlConfig
 from acrv_gnc.flight_software import AttitudeTask
-from acrv_gnc.nodes.conversions import message_arrays
 from acrv_gnc.nodes.lockstep import STEP_QOS, LockstepNode, run_node
 from acrv_gnc.topics import ATTITUDE_REFERENCE, NAV_STATE, TORQUE_COMMAND
 
@@ -26,10 +25,8 @@ class AttitudeControllerNode(LockstepNode):
         self.publisher = self.create_publisher(TorqueCommand, TORQUE_COMMAND, STEP_QOS)
 
     def compute(self, step: int, inputs: dict[str, Any]) -> None:
-        torque = self.task.tick(
-            message_arrays(inputs[NAV_STATE]), message_arrays(inputs[ATTITUDE_REFERENCE])
-        )
-        self.publish(self.publisher, TorqueCommand(), step, torque)
+        torque = self.task.tick(inputs[NAV_STATE], inputs[ATTITUDE_REFERENCE])
+        self.publish(self.publisher, step, torque)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -10,7 +10,6 @@ from acrv_msgs.msg import GuidanceCommand, NavState
 from acrv_gnc.flight_software import FlightSoftwareConfig, GuidanceTask
 from acrv_gnc.guidance import GuidanceConfig
 from acrv_gnc.itae_filter import ItaeFilterConfig
-from acrv_gnc.nodes.conversions import message_arrays
 from acrv_gnc.nodes.lockstep import STEP_QOS, LockstepNode, run_node
 from acrv_gnc.topics import GUIDANCE_COMMAND, NAV_STATE
 
@@ -28,8 +27,8 @@ class GuidanceNode(LockstepNode):
         self.publisher = self.create_publisher(GuidanceCommand, GUIDANCE_COMMAND, STEP_QOS)
 
     def compute(self, step: int, inputs: dict[str, Any]) -> None:
-        command = self.task.tick(step, message_arrays(inputs[NAV_STATE]))
-        self.publish(self.publisher, GuidanceCommand(), step, command)
+        command = self.task.tick(step, inputs[NAV_STATE])
+        self.publish(self.publisher, step, command)
 
 
 def main(argv: list[str] | None = None) -> int:

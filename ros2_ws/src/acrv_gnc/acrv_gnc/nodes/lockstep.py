@@ -22,7 +22,6 @@ from dataclasses import dataclass
 from typing import Any
 
 import rclpy
-from builtin_interfaces.msg import Time
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.clock import Clock, ClockType
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
@@ -35,8 +34,8 @@ from rclpy.qos import (
     ReliabilityPolicy,
 )
 
-from acrv_gnc.flight_software import Rates
-from acrv_gnc.nodes.conversions import fill_message, stamp_from_step
+from acrv_gnc.flight_software import Rates, stamp_ns
+from acrv_gnc.nodes.cdr import MessageCodec, codec_for
 from acrv_gnc.params import ConfigT, ParamValue, config_from_params, config_to_params
 
 #: Step-chain topics: nothing may be lost (a lost step breaks determinism); transient-local so
@@ -101,6 +100,7 @@ class LockstepNode(Node, ABC):
         self.next_step = 0
         self._inputs: list[InputSpec] = []
         self._buffers: dict[str, dict[int, Any]] = {}
+        self._decoders: dict[str, MessageCodec] = {}
         self._last_progress = time.monotonic()
         self.failure: str | None = None
         self.done = False
@@ -145,12 +145,14 @@ class LockstepNode(Node, ABC):
         spec = InputSpec(topic, msg_type, needed_step or (lambda k: k))
         self._inputs.append(spec)
         self._buffers[topic] = {}
+        self._decoders[topic] = codec_for(msg_type)
         self.create_subscription(
-            msg_type, topic, functools.partial(self._on_message, topic), STEP_QOS
+            msg_type, topic, functools.partial(self._on_message, topic), STEP_QOS, raw=True
         )
 
-    def _on_message(self, topic: str, message: Any) -> None:
-        self._buffers[topic][int(message.step)] = message
+    def _on_message(self, topic: str, raw: bytes) -> None:
+        values = self._decoders[topic].decode(raw)
+        self._buffers[topic][int(values["step"])] = values
         self._advance()
 
     def _advance(self) -> None:
@@ -197,21 +199,20 @@ class LockstepNode(Node, ABC):
     def publish(
         self,
         publisher: Any,
-        message: Any,
         step: int,
         values: dict[str, Any],
         stamp_time_s: float | None = None,
     ) -> None:
-        """Fill `message` from `values`, stamp it (sim time of `step` by default), publish."""
-        fill_message(message, values)
+        """Serialize `values` as the publisher's message type, stamped (sim time of `step` by
+        default), and publish the bytes."""
         if stamp_time_s is None:
-            message.header.stamp = stamp_from_step(step, self.plant_rate_hz, self.initial_time_s)
+            ns = stamp_ns(step, self.plant_rate_hz, self.initial_time_s)
         else:
             ns = round(float(stamp_time_s) * 1e9)
-            message.header.stamp = Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
-        message.header.frame_id = "eci"
-        message.step = step
-        publisher.publish(message)
+        raw = codec_for(publisher.msg_type).encode(
+            values, step=step, sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000
+        )
+        publisher.publish(raw)
 
 
 def make_executor() -> Any:

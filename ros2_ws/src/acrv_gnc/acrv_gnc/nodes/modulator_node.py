@@ -14,7 +14,6 @@ from acrv_msgs.msg import ThrusterCommand, TorqueCommand
 
 from acrv_gnc.flight_software import FlightSoftwareConfig, ModulatorTask
 from acrv_gnc.modulator import ModulatorConfig
-from acrv_gnc.nodes.conversions import message_arrays
 from acrv_gnc.nodes.lockstep import STEP_QOS, LockstepNode, run_node
 from acrv_gnc.topics import RCS_COMMAND, TORQUE_COMMAND
 
@@ -30,8 +29,8 @@ class ModulatorNode(LockstepNode):
         self.publisher = self.create_publisher(ThrusterCommand, RCS_COMMAND, STEP_QOS)
 
     def compute(self, step: int, inputs: dict[str, Any]) -> None:
-        for substep, command in self.task.tick(step, message_arrays(inputs[TORQUE_COMMAND])):
-            self.publish(self.publisher, ThrusterCommand(), substep, command)
+        for substep, command in self.task.tick(step, inputs[TORQUE_COMMAND]):
+            self.publish(self.publisher, substep, command)
 
 
 def main(argv: list[str] | None = None) -> int:

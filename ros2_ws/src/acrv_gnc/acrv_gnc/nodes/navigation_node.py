@@ -10,7 +10,6 @@ from acrv_msgs.msg import NavState, VehicleState
 
 from acrv_gnc.flight_software import NavigationTask
 from acrv_gnc.navigation import NavigationConfig
-from acrv_gnc.nodes.conversions import message_arrays
 from acrv_gnc.nodes.lockstep import STEP_QOS, LockstepNode, run_node
 from acrv_gnc.topics import NAV_STATE, PLANT_STATE
 
@@ -30,11 +29,11 @@ class NavigationNode(LockstepNode):
         self.publisher = self.create_publisher(NavState, NAV_STATE, STEP_QOS)
 
     def compute(self, step: int, inputs: dict[str, Any]) -> None:
-        truth = message_arrays(inputs[PLANT_STATE])
+        truth = inputs[PLANT_STATE]
         if self.navigation_input is not None:
             truth = self.navigation_input(truth)
         nav = self.task.tick(truth)
-        self.publish(self.publisher, NavState(), step, nav, stamp_time_s=nav["time_s"])
+        self.publish(self.publisher, step, nav, stamp_time_s=nav["time_s"])
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -8,7 +8,6 @@ from typing import Any
 from acrv_msgs.msg import AttitudeReference, GuidanceCommand, NavState
 
 from acrv_gnc.flight_software import ReferenceTask
-from acrv_gnc.nodes.conversions import message_arrays
 from acrv_gnc.nodes.lockstep import STEP_QOS, LockstepNode, run_node
 from acrv_gnc.reference import ReferenceConfig
 from acrv_gnc.topics import ATTITUDE_REFERENCE, GUIDANCE_COMMAND, NAV_STATE
@@ -25,10 +24,8 @@ class ReferenceNode(LockstepNode):
         self.publisher = self.create_publisher(AttitudeReference, ATTITUDE_REFERENCE, STEP_QOS)
 
     def compute(self, step: int, inputs: dict[str, Any]) -> None:
-        reference = self.task.tick(
-            message_arrays(inputs[NAV_STATE]), message_arrays(inputs[GUIDANCE_COMMAND])
-        )
-        self.publish(self.publisher, AttitudeReference(), step, reference)
+        reference = self.task.tick(inputs[NAV_STATE], inputs[GUIDANCE_COMMAND])
+        self.publish(self.publisher, step, reference)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -23,7 +23,8 @@ from rclpy.signals import SignalHandlerOptions
 from rosgraph_msgs.msg import Clock as ClockMsg
 
 from acrv_gnc.flight_software import Rates
-from acrv_gnc.nodes.conversions import fill_message, stamp_from_step
+from acrv_gnc.nodes.cdr import codec_for
+from acrv_gnc.nodes.conversions import stamp_from_step
 from acrv_gnc.nodes.lockstep import (
     CLOCK_PUBLISH_QOS,
     EXIT_CONFIG,
@@ -78,12 +79,15 @@ class PlantNode(Node):
         self.state_pub = self.create_publisher(VehicleState, PLANT_STATE, STEP_QOS)
         self.clock_pub = self.create_publisher(ClockMsg, CLOCK, CLOCK_PUBLISH_QOS)
         self.commands: dict[int, Any] = {}
-        self.create_subscription(ThrusterCommand, RCS_COMMAND, self._on_command, STEP_QOS)
+        self.state_codec = codec_for(VehicleState)
+        self.command_codec = codec_for(ThrusterCommand)
+        self.create_subscription(ThrusterCommand, RCS_COMMAND, self._on_command, STEP_QOS, raw=True)
         self.thruster_on = np.zeros(12, dtype=bool)
         self.failure: str | None = None
 
-    def _on_command(self, message: Any) -> None:
-        self.commands[int(message.step)] = message
+    def _on_command(self, raw: bytes) -> None:
+        command = self.command_codec.decode(raw)
+        self.commands[int(command["step"])] = command
 
     def graph_complete(self) -> bool:
         names = {
@@ -97,11 +101,9 @@ class PlantNode(Node):
         if k % self.clock_period_steps == 0:
             self.clock_pub.publish(ClockMsg(clock=stamp))
         outputs = {name: value[0] for name, value in self.core.outputs().items()}
-        message = fill_message(VehicleState(), outputs)
-        message.header.stamp = stamp
-        message.header.frame_id = "eci"
-        message.step = k
-        self.state_pub.publish(message)
+        self.state_pub.publish(
+            self.state_codec.encode(outputs, step=k, sec=stamp.sec, nanosec=stamp.nanosec)
+        )
         return float(outputs["altitude_m"])
 
 
@@ -141,7 +143,7 @@ def fly(node: PlantNode, executor: Any, stop: dict[str, bool]) -> int:
                     f"/acrv/plant: timed out after {timeout:.1f} s waiting for {RCS_COMMAND} (step {k})"
                 )
                 return EXIT_TIMEOUT
-            node.thruster_on = np.asarray(node.commands.pop(k).thruster_on, dtype=bool)
+            node.thruster_on = np.asarray(node.commands.pop(k)["thruster_on"], dtype=bool)
         if finished:
             log.info(
                 f"end condition at step {k} (t = {node.core.time_s:.2f} s, h = {altitude_m:.1f} m)"

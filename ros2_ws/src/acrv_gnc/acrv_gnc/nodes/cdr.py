@@ -1,0 +1,290 @@
+"""A fast CDR codec for the acrv_msgs types: message values <-> serialized bytes, no message objects.
+
+rclpy builds a message object field by field through validating Python setters (about 0.1–0.4 ms
+for a VehicleState here) and then serializes it; on the step chain's critical path that costs more
+than the flight software itself. This codec packs the same bytes in one `struct.pack` (the
+publisher takes them as a serialized message) and unpacks received bytes (a `raw=True`
+subscription) straight into the value dicts the cores use. Layout: ROS 2's CDR (XCDR1, little
+endian, 4-byte encapsulation header 00 01 00 00); each primitive aligned to its size (at most 8)
+from the start of the payload; strings and sequences as a uint32 count then the elements (strings
+NUL-terminated). Bytes are identical to `rclpy.serialization.serialize_message` (tested).
+"""
+
+from __future__ import annotations
+
+import struct
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from rosidl_parser import definition as idl
+
+from acrv_gnc.flight_software import stamp_seconds
+
+_PRIMITIVES: dict[str, tuple[str, int, Any]] = {
+    "double": ("d", 8, np.float64),
+    "float": ("f", 4, np.float32),
+    "int8": ("b", 1, np.int8),
+    "uint8": ("B", 1, np.uint8),
+    "int16": ("h", 2, np.int16),
+    "uint16": ("H", 2, np.uint16),
+    "int32": ("i", 4, np.int32),
+    "uint32": ("I", 4, np.uint32),
+    "int64": ("q", 8, np.int64),
+    "uint64": ("Q", 8, np.uint64),
+    "boolean": ("?", 1, np.bool_),
+    "octet": ("B", 1, np.uint8),
+}
+_ENCAPSULATION = b"\x00\x01\x00\x00"
+_GROUPS = {
+    "geometry_msgs/Point": ("x", "y", "z"),
+    "geometry_msgs/Vector3": ("x", "y", "z"),
+    "geometry_msgs/Quaternion": ("x", "y", "z", "w"),
+}
+
+
+@dataclass(frozen=True)
+class _Leaf:
+    """One primitive, fixed array, string or sequence at a (dotted) path of the message."""
+
+    path: tuple[str, ...]
+    kind: str  # "scalar" | "array" | "string" | "sequence"
+    code: str
+    size: int
+    count: int
+    dtype: Any
+
+
+def _leaves(message_class: Any, prefix: tuple[str, ...] = ()) -> list[_Leaf]:
+    out: list[_Leaf] = []
+    fields = message_class.get_fields_and_field_types()
+    for name, slot in zip(fields, message_class.SLOT_TYPES, strict=True):
+        path = (*prefix, name)
+        if isinstance(slot, idl.BasicType):
+            code, size, dtype = _PRIMITIVES[slot.typename]
+            out.append(_Leaf(path, "scalar", code, size, 1, dtype))
+        elif isinstance(slot, idl.AbstractString):
+            out.append(_Leaf(path, "string", "s", 1, 0, None))
+        elif isinstance(slot, idl.NamespacedType):
+            import importlib
+
+            module = importlib.import_module(".".join(slot.namespaces))
+            out.extend(_leaves(getattr(module, slot.name), path))
+        elif isinstance(slot, idl.Array) and isinstance(slot.value_type, idl.BasicType):
+            code, size, dtype = _PRIMITIVES[slot.value_type.typename]
+            out.append(_Leaf(path, "array", code, size, slot.size, dtype))
+        elif isinstance(slot, idl.AbstractSequence) and isinstance(slot.value_type, idl.BasicType):
+            code, size, dtype = _PRIMITIVES[slot.value_type.typename]
+            out.append(_Leaf(path, "sequence", code, size, 0, dtype))
+        else:
+            msg = f"{message_class.__name__}.{name}: field type {slot!r} is not supported by the codec"
+            raise TypeError(msg)
+    return out
+
+
+def _pad(offset: int, size: int) -> int:
+    return (-offset) % min(size, 8)
+
+
+class MessageCodec:
+    """Encode/decode one message type (see the module docstring)."""
+
+    def __init__(self, message_class: type) -> None:
+        self.message_class = message_class
+        self.leaves = _leaves(message_class)
+        # top-level field -> how its value appears in the value dict
+        self._groups: dict[str, tuple[str, ...]] = {}
+        fields = message_class.get_fields_and_field_types()  # type: ignore[attr-defined]
+        for name, type_name in fields.items():
+            if type_name in _GROUPS:
+                self._groups[name] = _GROUPS[type_name]
+        self._formats: dict[tuple[int, ...], struct.Struct] = {}
+
+    def _layout(self, lengths: tuple[int, ...]) -> struct.Struct:
+        """The whole message as one struct, for the given string/sequence lengths (cached)."""
+        cached = self._formats.get(lengths)
+        if cached is not None:
+            return cached
+        fmt = ["<"]
+        offset = 0
+        variable = iter(lengths)
+        for leaf in self.leaves:
+            if leaf.kind in ("string", "sequence"):
+                count = next(variable)
+                pad = _pad(offset, 4)
+                fmt.append(f"{pad}xI" if pad else "I")
+                offset += pad + 4
+                if leaf.kind == "string":
+                    fmt.append(f"{count}s")  # count includes the terminating NUL
+                    offset += count
+                else:
+                    pad = _pad(offset, leaf.size) if count else 0
+                    fmt.append(f"{pad}x" if pad else "")
+                    fmt.append(f"{count}{leaf.code}")
+                    offset += pad + count * leaf.size
+            else:
+                pad = _pad(offset, leaf.size)
+                if pad:
+                    fmt.append(f"{pad}x")
+                fmt.append(f"{leaf.count}{leaf.code}" if leaf.kind == "array" else leaf.code)
+                offset += pad + leaf.count * leaf.size
+        layout = struct.Struct("".join(fmt))
+        self._formats[lengths] = layout
+        return layout
+
+    # -- encode -------------------------------------------------------------------------------
+
+    def _plan(self) -> list[tuple[str, str, _Leaf | None]]:
+        """Top-level fields in order: (name, how to encode it, its leaf)."""
+        plan: list[tuple[str, str, _Leaf | None]] = []
+        seen: set[str] = set()
+        for leaf in self.leaves:
+            head = leaf.path[0]
+            if head in seen:
+                continue
+            seen.add(head)
+            if head == "header":
+                plan.append((head, "header", None))
+            elif head == "step":
+                plan.append((head, "step", leaf))
+            elif head in self._groups:
+                plan.append((head, "group", None))
+            else:
+                plan.append((head, leaf.kind, leaf))
+        return plan
+
+    def encode(
+        self, values: dict[str, Any], *, step: int, sec: int, nanosec: int, frame_id: str = "eci"
+    ) -> bytes:
+        """Serialized message: `values` named like the fields (vectors as arrays), header, step."""
+        plan = self.__dict__.get("_encode_plan")
+        if plan is None:
+            plan = self.__dict__["_encode_plan"] = self._plan()
+        flat: list[Any] = []
+        lengths: list[int] = []
+        for name, how, leaf in plan:
+            if how == "header":
+                data = frame_id.encode() + b"\x00"
+                lengths.append(len(data))
+                flat.extend((sec, nanosec, len(data), data))
+                continue
+            if how == "step":
+                flat.append(int(step))
+                continue
+            value = values.get(name)
+            if how == "group":
+                size = len(self._groups[name])
+                if value is None:
+                    flat.extend([0.0] * size)
+                else:
+                    items = np.asarray(value, dtype=np.float64).reshape(-1).tolist()
+                    if len(items) != size:
+                        msg = f"field {name}: expected {size} elements, got {len(items)}"
+                        raise ValueError(msg)
+                    flat.extend(items)
+            else:
+                assert leaf is not None
+                if how == "scalar":
+                    flat.append(_scalar(value, leaf))
+                elif how == "array":
+                    flat.extend(_elements(value, leaf, leaf.count))
+                else:
+                    items = _elements(value, leaf, None)
+                    lengths.append(len(items))
+                    flat.append(len(items))
+                    flat.extend(items)
+        return _ENCAPSULATION + self._layout(tuple(lengths)).pack(*flat)
+
+    # -- decode -------------------------------------------------------------------------------
+
+    def decode(self, raw: bytes) -> dict[str, Any]:
+        """Values of a serialized message, as `conversions.message_arrays` gives them."""
+        payload = memoryview(raw)[4:]
+        lengths = self._scan_lengths(payload)
+        items = self._layout(lengths).unpack_from(payload)
+        out: dict[str, Any] = {}
+        i = 0
+        sec = nanosec = 0
+        for leaf in self.leaves:
+            path = leaf.path
+            if leaf.kind == "scalar":
+                value: Any = items[i]
+                i += 1
+            elif leaf.kind == "array":
+                value = np.array(items[i : i + leaf.count], dtype=leaf.dtype)
+                i += leaf.count
+            elif leaf.kind == "string":
+                value = items[i + 1][:-1].decode()
+                i += 2
+            else:
+                count = items[i]
+                value = np.array(items[i + 1 : i + 1 + count], dtype=leaf.dtype)
+                i += 1 + count
+            if path[0] == "header":
+                if path[-1] == "sec":
+                    sec = value
+                elif path[-1] == "nanosec":
+                    nanosec = value
+                continue
+            if path[0] in self._groups:
+                out.setdefault(path[0], []).append(value)
+            else:
+                out[path[0]] = value
+        for name in self._groups:
+            out[name] = np.array(out[name], dtype=np.float64)
+        out["time_s"] = stamp_seconds(sec, nanosec)
+        return out
+
+    def _scan_lengths(self, payload: memoryview) -> tuple[int, ...]:
+        """The string/sequence lengths, read by walking the layout up to each of them."""
+        lengths: list[int] = []
+        offset = 0
+        for leaf in self.leaves:
+            if leaf.kind in ("string", "sequence"):
+                offset += _pad(offset, 4)
+                (count,) = struct.unpack_from("<I", payload, offset)
+                lengths.append(count)
+                offset += 4
+                if leaf.kind == "string":
+                    offset += count
+                elif count:
+                    offset += _pad(offset, leaf.size) + count * leaf.size
+            else:
+                offset += _pad(offset, leaf.size) + leaf.count * leaf.size
+        return tuple(lengths)
+
+
+def _scalar(value: Any, leaf: _Leaf) -> Any:
+    if value is None:
+        return False if leaf.code == "?" else 0
+    if leaf.code in "fd":
+        return float(value)
+    array = np.asarray(value)
+    if leaf.code == "?":
+        return bool(array.reshape(()))
+    return int(array.reshape(()))
+
+
+def _elements(value: Any, leaf: _Leaf, count: int | None) -> list[Any]:
+    if value is None:
+        return [0] * (count or 0) if leaf.code != "?" else [False] * (count or 0)
+    array = np.asarray(value).reshape(-1)
+    if count is not None and array.size != count:
+        msg = f"field {'.'.join(leaf.path)}: expected {count} elements, got {array.size}"
+        raise ValueError(msg)
+    if leaf.code in "fd":
+        return [float(v) for v in array.astype(np.float64)]
+    if leaf.code == "?":
+        return [bool(v) for v in array]
+    return [int(v) for v in array]
+
+
+_CODECS: dict[type, MessageCodec] = {}
+
+
+def codec_for(message_class: type) -> MessageCodec:
+    """The (cached) codec of a message type."""
+    codec = _CODECS.get(message_class)
+    if codec is None:
+        codec = _CODECS[message_class] = MessageCodec(message_class)
+    return codec

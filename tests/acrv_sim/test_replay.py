@@ -11,6 +11,7 @@ import json
 import signal
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -68,10 +69,18 @@ class Recorder:
         assert self.process.stdout is not None
         line = self.process.stdout.readline()
         assert json.loads(line).get("ready"), line
+        # keep reading its progress lines: a full pipe would block the recorder's callbacks
+        self.lines: list[str] = []
+        threading.Thread(target=self._drain, daemon=True).start()
+
+    def _drain(self) -> None:
+        assert self.process.stdout is not None
+        for line in self.process.stdout:
+            self.lines.append(line)
 
     def stop(self) -> None:
         self.process.send_signal(signal.SIGINT)
-        self.process.communicate(timeout=60)
+        self.process.wait(timeout=60)
         assert self.process.returncode == 0
 
 

@@ -7,7 +7,12 @@ in the bag metadata (`offered_qos_profiles`); messages go out in bag-timestamp (
 paced against the wall clock by `--rate` (0 = as fast as possible). /clock carries the recorded sim
 time: the bag's own /clock messages when it has them, otherwise one Clock per new message
 timestamp. At full speed (`--rate 0`) reliable KEEP_LAST publishers are throttled to what their
-subscribers acknowledge (`AckThrottle`), so a replay into a slower subscriber loses nothing.
+subscribers' DDS readers acknowledge (`AckThrottle`), so no sample is overwritten in the
+publisher before it was delivered. An acknowledgement means "in the subscriber's queue", not
+"processed": a subscriber whose callbacks fall more than its own KEEP_LAST depth behind still
+drops samples, as with `ros2 bag play`; for such subscribers use a finite `--rate`. (Measured:
+the recorder node re-records a whole nominal entry, 297 k messages, at `--rate 0` in 39 s,
+identical message for message.)
 
 The pure part (bag topics, QoS conversion, type resolution, the pacing schedule) is plain
 functions; `PlayerNode` only holds the publishers.
@@ -52,8 +57,10 @@ SYNTHESIZED_CLOCK_QOS = QoSProfile(
     reliability=ReliabilityPolicy.RELIABLE,
     durability=DurabilityPolicy.VOLATILE,
 )
-#: how long a reliable publisher may wait for its subscribers' acknowledgements before going on
-ACK_TIMEOUT_S = 10.0
+#: how long a full-speed replay waits for a subscriber's acknowledgements before going on (and
+#: warning that samples may be lost); waited in slices of ACK_POLL_S so Ctrl-C stays responsive
+ACK_TIMEOUT_S = 60.0
+ACK_POLL_S = 0.25
 
 
 class ReplayError(RuntimeError):
@@ -305,9 +312,10 @@ class AckThrottle:
     A reliable KEEP_LAST writer drops its oldest sample when `depth` newer ones are waiting, even
     unacknowledged. So, when active (`--rate 0`), once any reliable KEEP_LAST topic has published
     `fill` of its depth since the last check, wait until every subscriber acknowledged every
-    reliable publisher's samples (at most `timeout_s`). Acknowledgements ride on the writers'
-    heartbeats (Fast DDS: every 3 s), so one wait covers all topics at once. `flush(final=True)`
-    (always, at the end) lets the last samples arrive before the publishers are destroyed.
+    reliable publisher's samples (at most `timeout_s`, then warn and go on). Acknowledgements ride
+    on the writers' heartbeats (Fast DDS: every 3 s), so one wait covers all topics at once.
+    `flush(final=True)` (always, at the end) lets the last samples arrive before the publishers
+    are destroyed. It cannot see a subscriber's own queue overflowing (see the module docstring).
     """
 
     def __init__(
@@ -318,6 +326,8 @@ class AckThrottle:
         active: bool,
         fill: float = 0.8,
         timeout_s: float = ACK_TIMEOUT_S,
+        stopped: Callable[[], bool] = lambda: False,
+        warn: Callable[[str], None] | None = None,
     ) -> None:
         self.publishers = publishers
         self.active = active
@@ -328,8 +338,11 @@ class AckThrottle:
             and t.qos.history == HistoryPolicy.KEEP_LAST
         }
         self.pending = dict.fromkeys(self.limits, 0)
-        self.timeout = Duration(seconds=timeout_s)
+        self.timeout_s = timeout_s
+        self.stopped = stopped
+        self.warn = warn
         self.waits = 0
+        self.timeouts: list[str] = []
 
     def published(self, topic: str) -> None:
         """Count one sample of `topic`; wait for acknowledgements when its history is filling."""
@@ -339,13 +352,29 @@ class AckThrottle:
         if self.active and self.pending[topic] >= self.limits[topic]:
             self.flush()
 
+    def _wait(self, topic: str) -> bool:
+        deadline = time.monotonic() + self.timeout_s
+        poll = Duration(nanoseconds=round(ACK_POLL_S * 1e9))
+        while not self.publishers[topic].wait_for_all_acked(poll):
+            if self.stopped():
+                return True
+            if time.monotonic() > deadline:
+                return False
+        return True
+
     def flush(self, *, final: bool = False) -> None:
         """Wait until the reliable publishers' samples so far are acknowledged (or time out)."""
         if not (self.active or final):
             return
         waiting = [topic for topic, n in self.pending.items() if n > 0 or final]
         for topic in waiting:
-            self.publishers[topic].wait_for_all_acked(self.timeout)
+            if not self._wait(topic):
+                self.timeouts.append(topic)
+                if self.warn is not None:
+                    self.warn(
+                        f"acrv replay: warning: {topic}: a subscriber acknowledged nothing for "
+                        f"{self.timeout_s:.0f} s; going on (it may miss samples)"
+                    )
             self.pending[topic] = 0
         self.waits += 1
 
@@ -411,7 +440,13 @@ class BagPlayer:
     def play(self, node: PlayerNode, progress: Callable[[str], None] | None = None) -> ReplayStats:
         """Publish every selected message (every pass with --loop) until done or stopped."""
         stats = ReplayStats(published=dict.fromkeys(node.publishers_by_topic, 0), passes=0)
-        throttle = AckThrottle(node.publishers_by_topic, self.topics, active=self.options.rate == 0)
+        throttle = AckThrottle(
+            node.publishers_by_topic,
+            self.topics,
+            active=self.options.rate == 0,
+            stopped=lambda: self.stop_requested,
+            warn=lambda line: print(line, file=sys.stderr, flush=True),
+        )
         total = sum(t.count for t in self.topics if t.name in self.available)
         self.wait_for_subscribers(node)
         while not self.stop_requested:

@@ -7,9 +7,8 @@ import pytest
 from rclpy.serialization import deserialize_message, serialize_message
 
 from acrv_gnc.nodes.cdr import MessageCodec
-from acrv_gnc.nodes.conversions import message_arrays
 from acrv_gnc.topics import ACRV_MESSAGE_TYPES
-from support.messages import filled_message, message_class, message_fields
+from support.messages import filled_message, message_arrays, message_class, message_fields
 
 
 def _same(a: object, b: object) -> bool:

@@ -93,3 +93,27 @@ def message_fields(message: Any) -> dict[str, Any]:
         else:
             out[name] = value
     return out
+
+
+def message_arrays(message: Any) -> dict[str, Any]:
+    """Reference decoder (through rclpy's message object) of what `MessageCodec.decode` returns:
+    every field as numpy arrays / Python scalars, the header as `time_s`."""
+    from geometry_msgs.msg import Point, Quaternion, Vector3
+
+    from acrv_gnc.flight_software import stamp_seconds
+
+    out: dict[str, Any] = {}
+    for name in message.get_fields_and_field_types():
+        if name == "header":
+            out["time_s"] = stamp_seconds(message.header.stamp.sec, message.header.stamp.nanosec)
+            continue
+        value = getattr(message, name)
+        if isinstance(value, (Point, Vector3)):
+            out[name] = np.array([value.x, value.y, value.z])
+        elif isinstance(value, Quaternion):
+            out[name] = np.array([value.x, value.y, value.z, value.w])
+        elif isinstance(value, (bool, int, float)):
+            out[name] = value
+        else:
+            out[name] = np.asarray(value)
+    return out

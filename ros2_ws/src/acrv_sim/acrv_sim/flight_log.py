@@ -7,9 +7,9 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from rclpy.serialization import deserialize_message
 
-from acrv_gnc.nodes.conversions import message_arrays, message_class_for
+from acrv_gnc.nodes.cdr import codec_for
+from acrv_gnc.nodes.conversions import message_class_for
 from acrv_gnc.topics import (
     ATTITUDE_REFERENCE,
     GUIDANCE_COMMAND,
@@ -50,7 +50,8 @@ def load_flight_log(path: Path, topics: tuple[str, ...] = FLIGHT_TOPICS) -> Flig
     columns: dict[str, dict[str, np.ndarray]] = {}
     for topic in topics:
         cls = message_class_for(TOPIC_TYPES[topic])
-        rows = [message_arrays(deserialize_message(data, cls)) for _, data in raw[topic]]
+        codec = codec_for(cls)
+        rows = [codec.decode(data) for _, data in raw[topic]]
         rows.sort(key=lambda r: int(r["step"]))
         if not rows:
             columns[topic] = {}

@@ -198,7 +198,8 @@ class MessageCodec:
     # -- decode -------------------------------------------------------------------------------
 
     def decode(self, raw: bytes) -> dict[str, Any]:
-        """Values of a serialized message, as `conversions.message_arrays` gives them."""
+        """Values of a serialized message: vectors/quaternions as arrays, scalars as Python numbers,
+        fixed arrays and sequences as numpy arrays, the header stamp as `time_s` (s)."""
         payload = memoryview(raw)[4:]
         lengths = self._scan_lengths(payload)
         items = self._layout(lengths).unpack_from(payload)

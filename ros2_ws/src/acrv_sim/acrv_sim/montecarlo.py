@@ -639,7 +639,7 @@ def plot_footprint(table: Any, path: Path, statistics: Mapping[str, Any]) -> Non
     )
     ax.set_aspect("equal", adjustable="datalim")
     ax.grid(True, alpha=0.3)
-    ax.legend(loc="upper right", fontsize=8)
+    ax.legend(loc="lower right", fontsize=8)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
@@ -653,7 +653,11 @@ def plot_histograms(table: Any, path: Path) -> None:
     import matplotlib.pyplot as plt
 
     panels = (
-        ("miss_distance_km", "miss distance [km]", REQUIREMENT_KM),
+        (
+            "miss_distance_km",
+            "miss distance at 7 km [km] (requirement 7.6 km 1-sigma)",
+            REQUIREMENT_KM,
+        ),
         ("peak_load_factor_g", "peak load factor [g]", LIMITS["peak_load_factor_g"]),
         ("heat_load_mj_m2", "stagnation heat load [MJ/m^2]", None),
         ("propellant_kg", "RCS propellant [kg]", None),

@@ -14,12 +14,13 @@ from __future__ import annotations
 import contextlib
 import functools
 import os
+import signal
 import sys
 import time
 from abc import ABC, abstractmethod
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, TypeVar
 
 import rclpy
 from rcl_interfaces.msg import ParameterDescriptor
@@ -33,6 +34,7 @@ from rclpy.qos import (
     QoSProfile,
     ReliabilityPolicy,
 )
+from rclpy.signals import SignalHandlerOptions
 
 from acrv_gnc.flight_software import Rates, stamp_ns
 from acrv_gnc.nodes.cdr import MessageCodec, codec_for
@@ -275,3 +277,46 @@ def _run_node(node_factory: Callable[[], Node], argv: Sequence[str] | None) -> i
             node.destroy_node()
         rclpy.try_shutdown()
     return code
+
+
+NodeT = TypeVar("NodeT", bound=Node)
+
+
+def run_driver_node(
+    name: str,
+    node_factory: Callable[[], NodeT],
+    drive: Callable[[NodeT, Any, dict[str, bool]], int],
+    config_errors: tuple[type[BaseException], ...] = (ValueError, FileNotFoundError),
+    argv: Sequence[str] | None = None,
+) -> int:
+    """main() of a node that drives the steps itself (the plant, the replay plant).
+
+    SIGINT/SIGTERM set stop["requested"] instead of tearing rclpy down, so `drive` finishes its
+    step and returns (130 by convention); a configuration error exits 4 with a one-line message.
+    """
+    rclpy.init(
+        args=list(argv) if argv is not None else sys.argv,
+        signal_handler_options=SignalHandlerOptions.NO,
+    )
+    stop = {"requested": False}
+
+    def request_stop(signum: int, _frame: object) -> None:
+        stop["requested"] = True
+
+    signal.signal(signal.SIGINT, request_stop)
+    signal.signal(signal.SIGTERM, request_stop)
+    node: NodeT | None = None
+    try:
+        try:
+            node = node_factory()
+        except config_errors as error:
+            print(f"error: {name}: {error}", file=sys.stderr, flush=True)
+            return EXIT_CONFIG
+        executor = make_executor()
+        executor.add_node(node)
+        with profiled(type(node).__name__):
+            return drive(node, executor, stop)
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()

@@ -9,17 +9,14 @@ complete), or at the time limit. The physics is `acrv_sim.plant.PlantCore`.
 
 from __future__ import annotations
 
-import signal
 import sys
 import time
 from typing import Any
 
 import numpy as np
-import rclpy
 from acrv_msgs.msg import ThrusterCommand, VehicleState
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.signals import SignalHandlerOptions
 from rosgraph_msgs.msg import Clock as ClockMsg
 
 from acrv_gnc.flight_software import Rates
@@ -27,11 +24,9 @@ from acrv_gnc.nodes.cdr import codec_for
 from acrv_gnc.nodes.conversions import stamp_from_step
 from acrv_gnc.nodes.lockstep import (
     CLOCK_PUBLISH_QOS,
-    EXIT_CONFIG,
     EXIT_TIMEOUT,
     STEP_QOS,
-    make_executor,
-    profiled,
+    run_driver_node,
 )
 from acrv_gnc.topics import CLOCK, NODES, PLANT_STATE, RCS_COMMAND
 from acrv_sim.dispersions import DispersionError, load_case_file
@@ -160,31 +155,13 @@ def fly(node: PlantNode, executor: Any, stop: dict[str, bool]) -> int:
 
 
 def main(argv: list[str] | None = None) -> int:
-    rclpy.init(
-        args=argv if argv is not None else sys.argv, signal_handler_options=SignalHandlerOptions.NO
+    return run_driver_node(
+        "/acrv/plant",
+        PlantNode,
+        fly,
+        (ScenarioError, DispersionError, ValueError, FileNotFoundError),
+        argv,
     )
-    stop = {"requested": False}
-
-    def request_stop(signum: int, _frame: object) -> None:
-        stop["requested"] = True
-
-    signal.signal(signal.SIGINT, request_stop)
-    signal.signal(signal.SIGTERM, request_stop)
-    node: PlantNode | None = None
-    try:
-        try:
-            node = PlantNode()
-        except (ScenarioError, DispersionError, ValueError, FileNotFoundError) as error:
-            print(f"error: /acrv/plant: {error}", file=sys.stderr, flush=True)
-            return EXIT_CONFIG
-        executor = make_executor()
-        executor.add_node(node)
-        with profiled("PlantNode"):
-            return fly(node, executor, stop)
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
 
 
 if __name__ == "__main__":

@@ -11,26 +11,22 @@ step's command arrived, 3 on a timeout, 4 on a bad parameter, 130 when interrupt
 
 from __future__ import annotations
 
-import signal
 import sys
 import time
 from pathlib import Path
 from typing import Any
 
-import rclpy
 from acrv_msgs.msg import ThrusterCommand, VehicleState
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.serialization import deserialize_message
-from rclpy.signals import SignalHandlerOptions
 from rosgraph_msgs.msg import Clock as ClockMsg
 
 from acrv_gnc.nodes.lockstep import (
     CLOCK_PUBLISH_QOS,
-    EXIT_CONFIG,
     EXIT_TIMEOUT,
     STEP_QOS,
-    make_executor,
+    run_driver_node,
 )
 from acrv_gnc.topics import CLOCK, PLANT_STATE, RCS_COMMAND
 from acrv_sim.bag import find_bag_dir, read_raw
@@ -146,30 +142,7 @@ def drive(node: ReplayPlantNode, executor: Any, stop: dict[str, bool]) -> int:
 
 
 def main(argv: list[str] | None = None) -> int:
-    rclpy.init(
-        args=argv if argv is not None else sys.argv, signal_handler_options=SignalHandlerOptions.NO
-    )
-    stop = {"requested": False}
-
-    def request_stop(signum: int, _frame: object) -> None:
-        stop["requested"] = True
-
-    signal.signal(signal.SIGINT, request_stop)
-    signal.signal(signal.SIGTERM, request_stop)
-    node: ReplayPlantNode | None = None
-    try:
-        try:
-            node = ReplayPlantNode()
-        except (ValueError, FileNotFoundError) as error:
-            print(f"error: /acrv/replay_plant: {error}", file=sys.stderr, flush=True)
-            return EXIT_CONFIG
-        executor = make_executor()
-        executor.add_node(node)
-        return drive(node, executor, stop)
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
+    return run_driver_node("/acrv/replay_plant", ReplayPlantNode, drive, argv=argv)
 
 
 if __name__ == "__main__":

@@ -60,6 +60,23 @@ down (sigma ~ 180 deg) shortens it, +-90 deg moves it sideways: the final phase 
 and cross-range together and absorbs the reversal-timing and spiral (ground-track curl) errors of
 the reference's last kilometres. The energy-scheduled LQ and the corridor are not used there.
 
+Steep-path turn-rate bound (final phase). The bank is measured about the relative velocity from
+the vertical plane through it, i.e. from the heading psi, and the horizontal lift turns the
+heading at psi_dot = L sin(sigma) / v_h (v_h = V cos(gamma), the horizontal speed). Near the
+vertical (v_h -> 0) that rate has no bound, and lift-down (cos(sigma) < 0) drives v_h itself
+through zero, where the heading flips by 180 deg: the wind frame of Eq. 1 is singular there (psi and
+sigma turn about the same axis), and the reference attitude built from (sigma, gamma, psi) spins
+about the vertical at tens of deg/s that neither the 1 Hz, rate-limited bank command nor the RCS
+(roll acceleration 800 N m / 8889 kg m^2 = 5 deg/s^2) can follow (Monte Carlo: 60-80 deg attitude
+errors in the last 3 s, at gamma = -88 deg). So the final-phase bank is bounded by
+|sin(sigma)| <= psi_dot_max v_h / L, on the lift-up side (|sigma| <= asin of that) whenever the
+bound is below 1; lift-down is phased out before, over 1 < psi_dot_max v_h / L < 2 (|sigma| <= 90
+to 180 deg), so the rate-limited command is back on the lift-up side in time. The vehicle then
+settles on the lift-up terminal glide (gamma -> -atan(D/L), about -73 deg) where v_h stays finite,
+instead of diving through the vertical. L is the onboard lift estimate (aerodynamic acceleration
+normal to the relative velocity). Point mass, 11 guidance cases: worst heading rate 178 -> 9 deg/s,
+steepest gamma -90 -> -81.5 deg, misses unchanged within 0.3 km (worst 1.6 km both).
+
 Onboard estimates (no accelerometer): the aerodynamic acceleration is the change of inertial
 velocity between guidance calls minus the onboard J2 gravity at both ends (trapezoid),
 a_aero ~= (v_k - v_k-1)/dt - (g(r_k) + g(r_k-1))/2; load factor n = |a_aero|/g0, drag acceleration
@@ -132,8 +149,15 @@ class GuidanceConfig:
     pre_peak_max_lift_down = 0.2: before the reference's peak-g energy, cos(sigma) may drop at
       most this much below the reference (lift-down pre-peak raises the peak g; 0.1 kept a shallow
       entry at 4.5 g but missed by 14 km, 0.2 hits within 3.5 km at 4.9 g: see the benchmark).
-    g_guard_load_factor = 3.6 g (no lift-down beyond the reference above it),
-    g_guard_lift_up_load_factor = 4.5 g (full lift-up above it).
+    g_guard_load_factor = 3.7 g (no lift-down beyond the reference above it): set from the 4 g
+      mission limit (limit - 0.3 g), not from the reference, which is designed to a 3.5 g design
+      limit (acrv_sim.trajectory_design): the closed-loop nominal peaks at ~3.55 g, so the guard
+      stays clear of the nominal (at 3.6 g it clipped the nominal's correction: 1.1 km miss) and
+      catches the dispersed flights heading for the limit. 3.75 and 3.8 g gave the same
+      dispersion spread.
+    g_guard_lift_up_load_factor = 4.5 g (full lift-up above it): a last-resort guard. Lowered to
+      3.9-4.2 g it made the shallow entry worse (the early lift-up leaves more range to shed, the
+      lift-down that sheds it makes a higher second peak: 4.23-4.36 g and up to 5 km miss).
     g_guard_lead_time_s = 10 s, g_guard_scale_height_m = 7 km: both guards act on the load factor
       predicted 10 s ahead, n exp(T (-h_dot / H - 2 D / V)) (n ~ rho V^2, rho ~ exp(-h / H)), so
       the lift-up starts before the peak instead of at it (the ITAE filter needs ~6 s to move
@@ -146,6 +170,10 @@ class GuidanceConfig:
       150 deg (beyond it the bank sign is held, so the command never rolls through +-180 deg),
       final_phase_max_bank_rate_rad_s = 15 deg/s (raw-command rate limit: a change of side is
       rolled through lift-up at about the ITAE reversal rate instead of a 300 deg step).
+      final_phase_max_turn_rate_rad_s = 5 deg/s (steep-path bound, module docstring: the heading
+      rate the horizontal lift may cause; 0 disables). 5 deg/s is the roll rate the RCS reaches in
+      1 s; it binds below v_h = L / psi_dot_max (about 35 m/s, gamma steeper than about -70 deg
+      at 100 m/s) and leaves |sigma| <= about 50 deg on the lift-up terminal glide.
     """
 
     guidance_rate_hz: float = 1.0
@@ -169,7 +197,7 @@ class GuidanceConfig:
     reversal_min_speed_m_s: float = 300.0
     reversal_min_interval_s: float = 15.0
     lq_activation_load_factor: float = 0.1
-    g_guard_load_factor: float = 3.6
+    g_guard_load_factor: float = 3.7
     g_guard_lift_up_load_factor: float = 4.5
     pre_peak_max_lift_down: float = 0.2
     riccati_substeps: int = 4
@@ -179,6 +207,7 @@ class GuidanceConfig:
     final_phase_gain: float = 2.0
     final_phase_max_bank_rad: float = math.radians(150.0)
     final_phase_max_bank_rate_rad_s: float = math.radians(15.0)
+    final_phase_max_turn_rate_rad_s: float = math.radians(5.0)
 
     def __post_init__(self) -> None:
         positive = (
@@ -206,6 +235,7 @@ class GuidanceConfig:
             "g_guard_lead_time_s",
             "final_phase_speed_m_s",
             "final_phase_gain",
+            "final_phase_max_turn_rate_rad_s",
         ):
             value = getattr(self, key)
             if not (math.isfinite(value) and value >= 0.0):
@@ -470,6 +500,20 @@ class GuidanceCore:
             proportional, np.where(final_bank >= 0.0, 1.0, -1.0), self._final_sign
         )
         final_bank = np.where(proportional, final_bank, self._final_sign * lim)
+        # Steep-path bound (module docstring): |sin sigma| <= psi_dot_max v_h / L, lift-up side.
+        if c.final_phase_max_turn_rate_rad_s > 0.0:
+            a_normal = a_aero - (np.einsum("ni,ni->n", a_aero, v_rel) / speed**2)[:, None] * v_rel
+            lift = np.sqrt(np.einsum("ni,ni->n", a_normal, a_normal))
+            horizontal_speed = np.hypot(v_h[:, 0], v_h[:, 1])
+            ratio = c.final_phase_max_turn_rate_rad_s * horizontal_speed / np.maximum(lift, 1e-9)
+            # asin(ratio) on the lift-up side; lift-down only fades in over 1 < ratio < 2 so the
+            # rate limiter below has rolled back to lift-up by the time the bound reaches 90 deg.
+            turn_bound = np.where(
+                ratio < 1.0,
+                np.arcsin(np.minimum(ratio, 1.0)),
+                0.5 * np.pi * np.minimum(ratio, 2.0),
+            )
+            final_bank = np.clip(final_bank, -turn_bound, turn_bound)
         # Rate limit (the ITAE filter's reversal rate): a change of side through lift-up is rolled
         # like a reversal instead of being a 300 deg step.
         step_max = c.final_phase_max_bank_rate_rad_s / c.guidance_rate_hz

@@ -30,7 +30,9 @@ def test_reference_file_contents(reference: ReferenceTrajectory) -> None:
     assert reference.crossrange_m[0] == pytest.approx(100e3, rel=0.05)
     res = reference.metadata["results"]
     assert "load_factor" in res["active_constraints"]
-    assert res["peak_load_factor"] <= 4.0 + 1e-3
+    # designed to the load-factor design limit, below the 4 g mission limit
+    assert res["peak_load_factor"] <= reference.settings["max_load_factor"] + 1e-3
+    assert reference.settings["max_load_factor"] < reference.settings["mission_max_load_factor"]
 
 
 def test_riccati_scalar_matches_closed_form() -> None:

@@ -51,6 +51,19 @@ def test_settings_validation() -> None:
         DesignSettings(bank_min_deg=50.0, bank_max_deg=40.0)
     with pytest.raises(ValueError, match="reversal_count"):
         DesignSettings(reversal_count=3)
+    with pytest.raises(ValueError, match="mission limit"):
+        DesignSettings(max_load_factor=4.2)
+
+
+def test_load_factor_design_limit_below_the_mission_limit(reference: ReferenceTrajectory) -> None:
+    # the reference is designed with margin: its design limit (the active SLSQP constraint) sits
+    # below the 4 g mission limit, and the settings YAML next to the data records both
+    s = reference.settings
+    assert s["mission_max_load_factor"] == 4.0
+    assert s["max_load_factor"] <= s["mission_max_load_factor"] - 0.3
+    res = reference.metadata["results"]
+    assert res["peak_load_factor"] == pytest.approx(s["max_load_factor"], abs=5e-3)
+    assert res["load_factor_margin_to_mission_limit_g"] >= 0.3
 
 
 def test_target_offset_is_100_km_right_of_track() -> None:
@@ -71,7 +84,9 @@ def test_objective_and_constraints_on_a_tiny_case() -> None:
     g = p.gradient(x, "heat_load_mj_m2")
     assert g.shape == (4,) and g[0] + g[1] < 0.0
     cons = {c["name"]: c for c in p.constraint_functions()}
-    assert cons["load_factor"]["fun"](x) == pytest.approx(1.0 - m["peak_load_factor"][0] / 4.0)
+    assert cons["load_factor"]["fun"](x) == pytest.approx(
+        1.0 - m["peak_load_factor"][0] / s.max_load_factor
+    )
     assert math.isfinite(cons["along_track_miss"]["fun"](x))
 
 

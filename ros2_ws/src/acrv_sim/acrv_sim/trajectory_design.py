@@ -4,9 +4,19 @@ Problem (the reference trajectory of the paper's Ref. 3, DESIGN.md section 5):
 
     minimise   Q_total = int q_s dt,   q_s = 1.7415e-4 sqrt(rho / Rn) V^3  (Sutton-Graves, Rn 5.4 m)
     over       the bank-angle profile sigma(t) = |sigma|(e) * s(t)
-    subject to peak load factor <= 4.0 g, peak heat flux <= 500 kW/m^2, peak dynamic pressure
+    subject to peak load factor <= n_design, peak heat flux <= 500 kW/m^2, peak dynamic pressure
                <= 15 kPa (path), and at 7 km altitude: along-track and cross-track miss to the
                target = 0 (terminal), with the target 100 km off the entry ground track.
+
+Load-factor design limit n_design = ``max_load_factor`` = 3.5 g, below the mission limit
+``mission_max_load_factor`` = 4.0 g. A reference that rides the mission limit leaves the dispersed
+flights nothing (200-case 6-DOF Monte Carlo on the 4 g reference: 72 % above 4 g, peak g 4.16 +-
+0.27 g). Of that spread, the part linear in the dispersions the closed loop reacts to (entry
+flight-path angle +0.16 g/sigma, 70 km density -0.14 g/sigma: mostly the lift-down that sheds a
+shallow entry's range surplus, a guidance trade) explains R^2 = 0.68; the rest, about 0.15 g
+1-sigma, is what the guidance cannot remove, so n_design = 4.0 - 3 x 0.15 = 3.55 -> 3.5 g. The
+margin is cheap (heat load 59.51 -> 60.06 MJ/m^2 from 4.0 to 3.5 g; 3.6 g: 59.91).
+``./acrv design-trajectory --max-load-factor`` overrides it.
 
 Parameterisation:
 
@@ -86,7 +96,11 @@ class DesignSettings:
     target_latitude_deg: float = 5.9777
     target_longitude_deg: float = -140.8048
     terminal_altitude_m: float = 7000.0
-    max_load_factor: float = 4.0
+    # Load factor [g]: max_load_factor is the DESIGN limit (the SLSQP path constraint), below the
+    # mission limit by the dispersion margin (module docstring); the mission limit is recorded
+    # for the plot and the checks.
+    max_load_factor: float = 3.5
+    mission_max_load_factor: float = 4.0
     max_heat_flux_w_m2: float = 500.0e3
     max_dynamic_pressure_pa: float = 15.0e3
     # Bank-magnitude profile: nodes in normalised energy, bounds and the initial guess [deg].
@@ -130,9 +144,21 @@ class DesignSettings:
                 f"DesignSettings: need 0 < bank_min_deg < bank_max_deg < 90 (got "
                 f"{self.bank_min_deg}, {self.bank_max_deg}): lift-down references leave no margin"
             )
-        for key in ("max_load_factor", "max_heat_flux_w_m2", "max_dynamic_pressure_pa", "dt_s"):
+        for key in (
+            "max_load_factor",
+            "mission_max_load_factor",
+            "max_heat_flux_w_m2",
+            "max_dynamic_pressure_pa",
+            "dt_s",
+        ):
             if not getattr(self, key) > 0.0:
                 raise ValueError(f"DesignSettings.{key} must be > 0, got {getattr(self, key)}")
+        if self.max_load_factor > self.mission_max_load_factor:
+            raise ValueError(
+                f"DesignSettings: the load-factor design limit max_load_factor = "
+                f"{self.max_load_factor} g exceeds the mission limit mission_max_load_factor = "
+                f"{self.mission_max_load_factor} g"
+            )
 
     @classmethod
     def from_scenario(cls, path: Path = SCENARIO_PATH, **overrides: Any) -> DesignSettings:
@@ -508,7 +534,8 @@ def _plot(history: dict[str, FloatArray], settings: DesignSettings, path: Path) 
     ax[1].plot(t, history["speed_relative_m_s"] / 1e3)
     ax[1].set(xlabel="time [s]", ylabel="relative speed [km/s]", title="Speed")
     ax[2].plot(t, history["load_factor"])
-    ax[2].axhline(settings.max_load_factor, color="r", ls="--", label="limit")
+    ax[2].axhline(settings.mission_max_load_factor, color="r", ls="--", label="mission limit")
+    ax[2].axhline(settings.max_load_factor, color="tab:orange", ls=":", label="design limit")
     ax[2].set(xlabel="time [s]", ylabel="load factor [g]", title="Load factor")
     ax[2].legend()
     ax[3].plot(t, history["heat_flux_w_m2"] / 1e3)
@@ -626,6 +653,8 @@ def design_reference_trajectory(
         "initial_bank_sign": problem.initial_sign,
         "heat_load_mj_m2": m0["heat_load_mj_m2"],
         "peak_load_factor": m0["peak_load_factor"],
+        "load_factor_margin_to_mission_limit_g": settings.mission_max_load_factor
+        - m0["peak_load_factor"],
         "peak_heat_flux_kw_m2": m0["peak_heat_flux_w_m2"] / 1e3,
         "peak_dynamic_pressure_kpa": m0["peak_dynamic_pressure_pa"] / 1e3,
         "miss_m": m0["miss_m"],
@@ -715,11 +744,19 @@ def register(
         help="take the entry state and target from this scenario YAML (default: the design settings)",
     )
     p.add_argument("--max-iterations", type=int, default=None, help="SLSQP iteration limit")
+    p.add_argument(
+        "--max-load-factor",
+        type=float,
+        default=None,
+        help="load-factor design limit [g] (default 3.5, below the 4 g mission limit)",
+    )
 
     def handler(args: argparse.Namespace) -> int:
         overrides: dict[str, Any] = {}
         if args.max_iterations is not None:
             overrides["max_iterations"] = args.max_iterations
+        if args.max_load_factor is not None:
+            overrides["max_load_factor"] = args.max_load_factor
         if args.scenario is not None:
             settings = DesignSettings.from_scenario(args.scenario, **overrides)
         else:

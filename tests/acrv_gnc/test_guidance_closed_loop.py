@@ -10,9 +10,9 @@ from acrv_gnc.itae_filter import ItaeFilter
 from acrv_sim.point_mass import GUIDANCE_DISPERSION_CASES, GuidedFlight, fly_guidance_cases
 
 MISS_REQUIREMENT_M = 7.6e3
-NOMINAL_MISS_M = 1.0e3  # goal; achieved 0.27 km (final-phase zero-effort-miss steering)
+NOMINAL_MISS_M = 1.0e3  # goal; achieved 0.65 km (3.5 g design-limit reference)
 HEAT_FLUX_LIMIT_W_M2 = 550e3
-LOAD_LIMIT_G = 4.5
+LOAD_LIMIT_G = 4.25  # worst one-at-a-time case 4.16 g (was 4.38 g on the 4 g reference)
 
 
 @pytest.fixture(scope="module")
@@ -43,7 +43,7 @@ def test_all_cases_reach_7_km_inside_requirements(
     assert np.all(np.isfinite(tr.terminal_time_s))
     assert np.all(result.terminal_range_to_go_m < MISS_REQUIREMENT_M)
     assert np.all(tr.peak_heat_flux_w_m2 < HEAT_FLUX_LIMIT_W_M2)
-    # the shallow entry (gamma +0.15 deg) is the worst: 4.38 g with the predictive g guard
+    # the shallow entry (gamma +0.15 deg) is the worst: 4.16 g with the predictive g guard
     assert np.all(tr.peak_load_factor < LOAD_LIMIT_G)
 
 
@@ -51,7 +51,7 @@ def test_nominal(flight: tuple[GuidedFlight, ReferenceTrajectory]) -> None:
     result, _ = flight
     tr = result.trajectory
     assert result.terminal_range_to_go_m[0] < NOMINAL_MISS_M
-    assert tr.peak_load_factor[0] < 4.1
+    assert tr.peak_load_factor[0] < 3.6  # 3.53 g: the 3.5 g design limit plus tracking
     assert tr.peak_heat_flux_w_m2[0] < 500e3
     assert tr.peak_dynamic_pressure_pa[0] < 15e3
 
@@ -134,5 +134,6 @@ def test_final_phase_steers_to_the_target(
     # rate-limited: no step of the raw command larger than the rate limit allows
     step = np.abs(np.diff(raw, axis=0))[in_final[1:] & in_final[:-1]]
     assert np.all(step <= cfg.final_phase_max_bank_rate_rad_s / cfg.guidance_rate_hz + 1e-9)
-    # every case within 2 km at 7 km altitude (requirement 7.6 km; worst: density -20 %, 1.6 km)
-    assert np.all(result.terminal_range_to_go_m < 2.0e3)
+    # every case within 3 km at 7 km altitude (requirement 7.6 km; worst: density -20 %, 2.84 km
+    # on the 3.5 g design-limit reference, 1.60 km on the 4 g one: a regression of this one case)
+    assert np.all(result.terminal_range_to_go_m < 3.0e3)

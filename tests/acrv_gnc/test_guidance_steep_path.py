@@ -19,10 +19,10 @@ from acrv_gnc.guidance import GuidanceConfig, GuidanceCore, ReferenceTrajectory
 from acrv_gnc.itae_filter import ItaeFilter
 from acrv_sim.point_mass import fly_guidance_cases
 
-#: the heading rate the attitude loop can follow (design value 5 deg/s, plus the ITAE lag)
-MAX_HEADING_RATE_DEG_S = 10.0
+#: the heading rate the attitude loop can follow (raw-command bound 3 deg/s, plus the ITAE lag)
+MAX_HEADING_RATE_DEG_S = 8.0
 #: the lift-up terminal glide is at gamma = -atan(D/L) = -73 deg; nowhere near the vertical
-MIN_FLIGHT_PATH_DEG = -83.0
+MIN_FLIGHT_PATH_DEG = -82.0
 
 
 def _fly(config: GuidanceConfig) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -55,7 +55,7 @@ def test_final_phase_keeps_the_heading_defined(bounded: bool) -> None:
     if bounded:
         assert worst_rate < MAX_HEADING_RATE_DEG_S
         assert steepest > MIN_FLIGHT_PATH_DEG
-        assert np.all(miss < 2.0e3)  # the final-phase accuracy is kept (worst: density -20 %)
+        assert np.all(miss < 3.0e3)  # the final-phase bound of test_guidance_closed_loop
     else:
         # without the bound (the previous behaviour) some case dives through the vertical
         assert worst_rate > 90.0
@@ -63,8 +63,8 @@ def test_final_phase_keeps_the_heading_defined(bounded: bool) -> None:
 
 
 def test_turn_rate_bound_config() -> None:
-    """Default 5 deg/s; 0 disables; negative refused."""
+    """Default 3 deg/s; 0 disables; negative refused."""
     config = GuidanceConfig()
-    assert config.final_phase_max_turn_rate_rad_s == pytest.approx(math.radians(5.0))
+    assert config.final_phase_max_turn_rate_rad_s == pytest.approx(math.radians(3.0))
     with pytest.raises(ValueError, match="final_phase_max_turn_rate_rad_s"):
         GuidanceConfig(final_phase_max_turn_rate_rad_s=-1.0)

@@ -71,11 +71,12 @@ about the vertical at tens of deg/s that neither the 1 Hz, rate-limited bank com
 errors in the last 3 s, at gamma = -88 deg). So the final-phase bank is bounded by
 |sin(sigma)| <= psi_dot_max v_h / L, on the lift-up side (|sigma| <= asin of that) whenever the
 bound is below 1; lift-down is phased out before, over 1 < psi_dot_max v_h / L < 2 (|sigma| <= 90
-to 180 deg), so the rate-limited command is back on the lift-up side in time. The vehicle then
-settles on the lift-up terminal glide (gamma -> -atan(D/L), about -73 deg) where v_h stays finite,
-instead of diving through the vertical. L is the onboard lift estimate (aerodynamic acceleration
-normal to the relative velocity). Point mass, 11 guidance cases: worst heading rate 178 -> 9 deg/s,
-steepest gamma -90 -> -81.5 deg, misses unchanged within 0.3 km (worst 1.6 km both).
+to 180 deg), so the rate-limited command is back on the lift-up side in time, and forbidden once
+the path is steeper than the lift-up glide (tan(-gamma) > D/L: lift-down there can only steepen it
+further). The vehicle then settles on the lift-up terminal glide (gamma -> -atan(D/L), about
+-73 deg) where v_h stays finite, instead of diving through the vertical. L is the onboard lift
+estimate (aerodynamic acceleration normal to the relative velocity). Point mass, 11 guidance cases (3.5 g reference): worst heading
+rate 172 -> 6 deg/s, steepest gamma -90 -> -80 deg, worst miss 3.8 -> 2.5 km.
 
 Onboard estimates (no accelerometer): the aerodynamic acceleration is the change of inertial
 velocity between guidance calls minus the onboard J2 gravity at both ends (trapezoid),
@@ -170,10 +171,13 @@ class GuidanceConfig:
       150 deg (beyond it the bank sign is held, so the command never rolls through +-180 deg),
       final_phase_max_bank_rate_rad_s = 15 deg/s (raw-command rate limit: a change of side is
       rolled through lift-up at about the ITAE reversal rate instead of a 300 deg step).
-      final_phase_max_turn_rate_rad_s = 5 deg/s (steep-path bound, module docstring: the heading
-      rate the horizontal lift may cause; 0 disables). 5 deg/s is the roll rate the RCS reaches in
-      1 s; it binds below v_h = L / psi_dot_max (about 35 m/s, gamma steeper than about -70 deg
-      at 100 m/s) and leaves |sigma| <= about 50 deg on the lift-up terminal glide.
+      final_phase_max_turn_rate_rad_s = 3 deg/s (steep-path bound, module docstring: the heading
+      rate the horizontal lift may cause; 0 disables). It bounds the raw command; the flown
+      (ITAE-filtered) bank lags it by seconds, so the flown heading rate is about twice that:
+      3 deg/s keeps it <= 6 deg/s in every point-mass case (5 deg/s let one reach 17 deg/s),
+      within what the RCS rolls to in about a second (5 deg/s^2). It binds below
+      v_h = L / psi_dot_max (about 60 m/s) and leaves |sigma| <= about 30 deg on the lift-up
+      terminal glide.
     """
 
     guidance_rate_hz: float = 1.0
@@ -207,7 +211,7 @@ class GuidanceConfig:
     final_phase_gain: float = 2.0
     final_phase_max_bank_rad: float = math.radians(150.0)
     final_phase_max_bank_rate_rad_s: float = math.radians(15.0)
-    final_phase_max_turn_rate_rad_s: float = math.radians(5.0)
+    final_phase_max_turn_rate_rad_s: float = math.radians(3.0)
 
     def __post_init__(self) -> None:
         positive = (
@@ -507,11 +511,13 @@ class GuidanceCore:
             horizontal_speed = np.hypot(v_h[:, 0], v_h[:, 1])
             ratio = c.final_phase_max_turn_rate_rad_s * horizontal_speed / np.maximum(lift, 1e-9)
             # asin(ratio) on the lift-up side; lift-down only fades in over 1 < ratio < 2 so the
-            # rate limiter below has rolled back to lift-up by the time the bound reaches 90 deg.
+            # rate limiter below has rolled back to lift-up by the time the bound reaches 90 deg,
+            # and none at all once the path is steeper than the lift-up glide, tan(-gamma) > D / L
+            # (there lift-down can only steepen it further, toward the vertical).
+            steep = -np.sin(gamma) * lift > np.cos(gamma) * np.maximum(drag, 0.0)
+            lift_down = np.where(steep, 1.0, np.minimum(ratio, 2.0))
             turn_bound = np.where(
-                ratio < 1.0,
-                np.arcsin(np.minimum(ratio, 1.0)),
-                0.5 * np.pi * np.minimum(ratio, 2.0),
+                ratio < 1.0, np.arcsin(np.minimum(ratio, 1.0)), 0.5 * np.pi * lift_down
             )
             final_bank = np.clip(final_bank, -turn_bound, turn_bound)
         # Rate limit (the ITAE filter's reversal rate): a change of side through lift-up is rolled

@@ -94,8 +94,8 @@ def test_nominal_run_completes_and_records_every_topic(nominal_ros: Path) -> Non
     log = load_flight_log(nominal_ros)
     final_step = int(log["/acrv/plant/state"]["step"][-1])
     assert counts["/acrv/plant/state"] == final_step + 1
-    assert counts["/clock"] == final_step + 1
     control_ticks = final_step // 2 + 1
+    assert counts["/clock"] == control_ticks  # /clock at the control rate (plant clock_period_steps)
     for topic in (
         "/acrv/nav/state",
         "/acrv/guidance/command",

@@ -47,9 +47,10 @@ class PlantNode(Node):
         self.input_timeout_s = float(self.declare_parameter("input_timeout_s", 10.0).value)
         self.startup_timeout_s = float(self.declare_parameter("startup_timeout_s", 120.0).value)
         self.realtime_factor = float(self.declare_parameter("realtime_factor", 0.0).value)
-        # /clock every n plant steps: tools need sim time, not every integration step, and each
-        # /clock sample wakes every use_sim_time node of the graph.
-        self.clock_period_steps = int(self.declare_parameter("clock_period_steps", 1).value)
+        # /clock every n plant steps (default: every control tick, 50 Hz): tools need sim time,
+        # not every integration step, and each sample goes to every use_sim_time node (about
+        # 0.4 ms per publish with seven readers, measured here: a third of a plant step's cost).
+        self.clock_period_steps = int(self.declare_parameter("clock_period_steps", 2).value)
         if self.clock_period_steps < 1:
             msg = f"/acrv/plant: clock_period_steps = {self.clock_period_steps}: must be >= 1"
             raise ValueError(msg)
@@ -93,12 +94,13 @@ class PlantNode(Node):
     def publish_state(self) -> float:
         k = self.core.step_index
         stamp = stamp_from_step(k, self.plant_rate_hz, self.initial_time_s)
-        if k % self.clock_period_steps == 0:
-            self.clock_pub.publish(ClockMsg(clock=stamp))
         outputs = {name: value[0] for name, value in self.core.outputs().items()}
         self.state_pub.publish(
             self.state_codec.encode(outputs, step=k, sec=stamp.sec, nanosec=stamp.nanosec)
         )
+        # After the state: the flight software starts on it while /clock goes out to every node.
+        if k % self.clock_period_steps == 0:
+            self.clock_pub.publish(ClockMsg(clock=stamp))
         return float(outputs["altitude_m"])
 
 

@@ -95,7 +95,8 @@ def test_nominal_run_completes_and_records_every_topic(nominal_ros: Path) -> Non
     final_step = int(log["/acrv/plant/state"]["step"][-1])
     assert counts["/acrv/plant/state"] == final_step + 1
     control_ticks = final_step // 2 + 1
-    assert counts["/clock"] == control_ticks  # /clock at the control rate (plant clock_period_steps)
+    # /clock at the control rate (the plant's clock_period_steps)
+    assert counts["/clock"] == control_ticks
     for topic in (
         "/acrv/nav/state",
         "/acrv/guidance/command",

@@ -279,3 +279,28 @@ class NavigationCore:
 def navigation_output_fields() -> tuple[str, ...]:
     """Names of the NavigationOutput fields (for the node's message conversion)."""
     return tuple(f.name for f in fields(NavigationOutput))
+
+
+def biased_truth(truth: dict[str, Any], bias: ArrayLike) -> dict[str, Any]:
+    """Truth as a navigation system with constant errors sees it (a Monte Carlo case's biases).
+
+    bias (..., 12): position (m) and velocity (m/s) in ECI, attitude (rad, small body-axis
+    rotation: q (x) exp(bias)) and body rate (rad/s). Works on (N, k) arrays and on one vehicle's
+    (k,); an all-zero bias returns `truth` unchanged.
+    """
+    b = np.asarray(bias, dtype=np.float64)
+    r = np.asarray(truth["position_eci"], dtype=float)
+    b = b if r.ndim == 2 else b.reshape(-1, 12)[0]
+    if not np.any(b):
+        return truth
+    out = dict(truth)
+    out["position_eci"] = r + b[..., 0:3]
+    out["velocity_eci"] = np.asarray(truth["velocity_eci"], dtype=float) + b[..., 3:6]
+    out["orientation"] = normalize(
+        quaternion_multiply(
+            np.asarray(truth["orientation"], dtype=float),
+            quaternion_from_rotation_vector(b[..., 6:9]),
+        )
+    )
+    out["angular_velocity"] = np.asarray(truth["angular_velocity"], dtype=float) + b[..., 9:12]
+    return out

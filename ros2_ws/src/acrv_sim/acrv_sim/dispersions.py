@@ -61,7 +61,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from acrv_gnc.constants import EARTH_EQUATORIAL_RADIUS_M
-from acrv_gnc.quaternion import normalize, quaternion_from_rotation_vector, quaternion_multiply
+from acrv_gnc.navigation import biased_truth
 from acrv_sim.models.aerodynamics import newtonian_table
 from acrv_sim.models.atmosphere import DensityPerturbation
 from acrv_sim.plant import PlantCore, initial_state_from_scenario, vehicle_parameter_row
@@ -489,28 +489,9 @@ class BatchDispersion:
         )
 
     def navigation_input(self, truth: Values) -> Values:
-        """Truth with each vehicle's constant navigation biases (what the navigation sees).
-
-        position/velocity + bias (ECI), orientation q (x) exp(bias) (body-axis rotation),
-        angular velocity + bias (body). Works on (N, k) arrays and on one vehicle's (k,).
-        """
-        r = np.asarray(truth["position_eci"], dtype=float)
-        bias = self._bias if r.ndim == 2 else self._bias[0]
-        if not np.any(bias):
-            return truth
-        out = dict(truth)
-        out["position_eci"] = r + bias[..., 0:3]
-        out["velocity_eci"] = np.asarray(truth["velocity_eci"], dtype=float) + bias[..., 3:6]
-        out["orientation"] = normalize(
-            quaternion_multiply(
-                np.asarray(truth["orientation"], dtype=float),
-                quaternion_from_rotation_vector(bias[..., 6:9]),
-            )
-        )
-        out["angular_velocity"] = (
-            np.asarray(truth["angular_velocity"], dtype=float) + bias[..., 9:12]
-        )
-        return out
+        """Truth with each vehicle's constant navigation biases (what the navigation sees);
+        `acrv_gnc.navigation.biased_truth`, the function the navigation node applies too."""
+        return biased_truth(truth, self._bias)
 
 
 def write_case_file(path: Path, draw: CaseDraw) -> Path:

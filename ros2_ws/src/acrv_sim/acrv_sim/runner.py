@@ -302,8 +302,8 @@ def write_run_files(
 ) -> Path:
     """config.yaml (everything), scenario.yaml (the plant's part) and params.yaml (ROS).
 
-    dispersion_file: a Monte Carlo case draw (acrv_sim.dispersions) that the plant and
-    navigation nodes apply (their `dispersion_file` parameter).
+    dispersion_file: a Monte Carlo case draw (acrv_sim.dispersions): the plant applies it (its
+    `dispersion_file` parameter), the navigation node gets its biases (`truth_bias`).
     """
     from acrv_sim.run_config import dump_ros_parameters, ros_parameters
     from acrv_sim.scenario import to_yaml
@@ -319,10 +319,13 @@ def write_run_files(
         input_timeout_s=input_timeout_s,
     )
     if dispersion_file is not None:
-        for node in ("plant", "navigation"):
-            params[f"/acrv/{node}"]["ros__parameters"]["dispersion_file"] = str(
-                dispersion_file.resolve()
-            )
+        from acrv_sim.dispersions import load_case_file, navigation_bias_vector
+
+        plant = params["/acrv/plant"]["ros__parameters"]
+        plant["dispersion_file"] = str(dispersion_file.resolve())
+        draw = load_case_file(dispersion_file).draws[0]
+        navigation = params["/acrv/navigation"]["ros__parameters"]
+        navigation["truth_bias"] = [float(v) for v in navigation_bias_vector(draw)]
     params_file = run_dir / "params.yaml"
     params_file.write_text(dump_ros_parameters(params))
     return params_file

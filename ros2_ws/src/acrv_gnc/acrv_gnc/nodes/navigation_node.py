@@ -3,13 +3,13 @@
 from __future__ import annotations
 
 import sys
-from collections.abc import Callable
 from typing import Any
 
+import numpy as np
 from acrv_msgs.msg import NavState, VehicleState
 
 from acrv_gnc.flight_software import NavigationTask
-from acrv_gnc.navigation import NavigationConfig
+from acrv_gnc.navigation import NavigationConfig, biased_truth
 from acrv_gnc.nodes.lockstep import STEP_QOS, LockstepNode, run_node
 from acrv_gnc.topics import NAV_STATE, PLANT_STATE
 
@@ -18,21 +18,18 @@ class NavigationNode(LockstepNode):
     def __init__(self) -> None:
         super().__init__("navigation")
         self.task = NavigationTask(self.section_config("navigation", NavigationConfig))
-        # A Monte Carlo case (./acrv run --case): its navigation biases, as in the campaign.
-        dispersion_file = str(self.declare_parameter("dispersion_file", "").value)
-        self.navigation_input: Callable[[dict[str, Any]], dict[str, Any]] | None = None
-        if dispersion_file:
-            from acrv_sim.dispersions import load_case_file
-
-            self.navigation_input = load_case_file(dispersion_file).navigation_input
+        # A Monte Carlo case (./acrv run --case): its constant navigation biases, 12 values
+        # (position m, velocity m/s, attitude rad, rate rad/s), exactly as the campaign applied them.
+        bias = self.declare_parameter("truth_bias", [0.0] * 12).value
+        self.truth_bias = np.asarray(bias, dtype=np.float64)
+        if self.truth_bias.shape != (12,):
+            msg = f"/acrv/navigation: truth_bias needs 12 values, got {len(bias)}"
+            raise ValueError(msg)
         self.add_input(PLANT_STATE, VehicleState)
         self.publisher = self.create_publisher(NavState, NAV_STATE, STEP_QOS)
 
     def compute(self, step: int, inputs: dict[str, Any]) -> None:
-        truth = inputs[PLANT_STATE]
-        if self.navigation_input is not None:
-            truth = self.navigation_input(truth)
-        nav = self.task.tick(truth)
+        nav = self.task.tick(biased_truth(inputs[PLANT_STATE], self.truth_bias))
         self.publish(self.publisher, step, nav, stamp_time_s=nav["time_s"])
 
 

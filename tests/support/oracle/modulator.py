@@ -29,13 +29,8 @@ is at most 2 (c + Δ + δ)/T, and 2 (Δ + δ)/T inside the limit cycle of a one-
 
 from __future__ import annotations
 
-from collections.abc import Callable
-from dataclasses import dataclass
-
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-
-from acrv_gnc.constants import STANDARD_GRAVITY_M_S2
 
 FloatArray = NDArray[np.float64]
 
@@ -48,154 +43,14 @@ __all__ = [
 ]
 
 
-@dataclass(frozen=True)
-class ThrusterLayout:
-    """RCS layout the modulator drives.
-
-    thrusters_for_axis_states: maps axis states (..., 3) in {-1, 0, 1} to an on-mask (..., n).
-    thrust_n: (n,) thrust of each thruster when on (N).
-    isp_s: (n,) or scalar specific impulse (s).
-    torque_body_n_m: (n, 3) torque of each thruster when on, body axes (N m).
-    """
-
-    thrusters_for_axis_states: Callable[[NDArray[np.int8]], NDArray[np.bool_]]
-    thrust_n: FloatArray
-    isp_s: FloatArray | float
-    torque_body_n_m: FloatArray
-
-    @property
-    def thruster_count(self) -> int:
-        return int(np.asarray(self.thrust_n).shape[0])
-
-    @property
-    def mass_flow_kg_s(self) -> FloatArray:
-        """m_dot = F / (Isp g0) of each thruster (kg/s)."""
-        return np.asarray(self.thrust_n, float) / (
-            np.asarray(self.isp_s, float) * STANDARD_GRAVITY_M_S2
-        )
-
-
-def default_thruster_layout() -> ThrusterLayout:
-    """The plant's 12-thruster couple layout (acrv_sim.models.rcs)."""
-    from acrv_sim.models import rcs
-
-    return ThrusterLayout(
-        thrusters_for_axis_states=rcs.thrusters_for_axis_states,
-        thrust_n=np.asarray(rcs.THRUSTER_THRUST_N, dtype=np.float64),
-        isp_s=float(rcs.RCS_ISP),
-        torque_body_n_m=np.asarray(rcs.THRUSTER_TORQUE_BODY_N_M, dtype=np.float64),
-    )
-
-
-def _positive3(value: object, key: str, allow_zero: bool = False) -> FloatArray:
-    arr = np.asarray(value, dtype=np.float64)
-    ok = (
-        arr.shape == (3,)
-        and np.all(np.isfinite(arr))
-        and np.all(arr >= 0.0 if allow_zero else arr > 0.0)
-    )
-    if not ok:
-        bound = ">= 0" if allow_zero else "> 0"
-        raise ValueError(f"ModulatorConfig.{key} = {value!r}: expected 3 finite values {bound}")
-    return arr
-
-
-@dataclass(frozen=True)
-class ModulatorConfig:
-    """Modulator parameters; defaults = paper Eq. 53-55 at 100 Hz.
-
-    torque_amplitude_n_m: E per axis (N m).
-    hysteresis_shift_n_m_s: c per axis (N m s), centre of the hysteresis loop.
-    hysteresis_half_width_n_m_s: Δ per axis (N m s), the loop is 2Δ wide; requires Δ < c.
-    min_on_time_s, min_off_time_s: minimum impulse bit constraints (s).
-    integral_limit_n_m_s: optional |I| clamp per axis (anti-windup, N m s); None = paper (none).
-    rate_hz: modulator step rate (Hz).
-    """
-
-    torque_amplitude_n_m: tuple[float, float, float] = (800.0, 200.0, 400.0)
-    hysteresis_shift_n_m_s: tuple[float, float, float] = (400.0, 100.0, 200.0)
-    hysteresis_half_width_n_m_s: tuple[float, float, float] = (200.0, 50.0, 100.0)
-    min_on_time_s: float = 0.020
-    min_off_time_s: float = 0.020
-    integral_limit_n_m_s: tuple[float, float, float] | None = None
-    rate_hz: float = 100.0
-
-    def __post_init__(self) -> None:
-        E = _positive3(self.torque_amplitude_n_m, "torque_amplitude_n_m")
-        c = _positive3(self.hysteresis_shift_n_m_s, "hysteresis_shift_n_m_s")
-        delta = _positive3(self.hysteresis_half_width_n_m_s, "hysteresis_half_width_n_m_s")
-        del E
-        if np.any(delta >= c):
-            raise ValueError(
-                "ModulatorConfig.hysteresis_half_width_n_m_s must be < hysteresis_shift_n_m_s per "
-                f"axis (switch-off level c - Δ must stay > 0), got Δ = {delta}, c = {c}"
-            )
-        for key in ("min_on_time_s", "min_off_time_s"):
-            value = getattr(self, key)
-            if not np.isfinite(value) or value < 0.0:
-                raise ValueError(f"ModulatorConfig.{key} = {value!r}: must be finite and >= 0 s")
-        if not np.isfinite(self.rate_hz) or self.rate_hz <= 0.0:
-            raise ValueError(f"ModulatorConfig.rate_hz = {self.rate_hz!r}: must be > 0 Hz")
-        if self.integral_limit_n_m_s is not None:
-            limit = _positive3(self.integral_limit_n_m_s, "integral_limit_n_m_s")
-            if np.any(limit <= c + delta):
-                raise ValueError(
-                    "ModulatorConfig.integral_limit_n_m_s must exceed c + Δ per axis (else the "
-                    f"trigger can never switch on), got {limit} vs c + Δ = {c + delta}"
-                )
-
-    @property
-    def dt(self) -> float:
-        """Modulator period (s)."""
-        return 1.0 / self.rate_hz
-
-    @property
-    def min_on_ticks(self) -> int:
-        return int(np.ceil(self.min_on_time_s * self.rate_hz - 1e-9))
-
-    @property
-    def min_off_ticks(self) -> int:
-        return int(np.ceil(self.min_off_time_s * self.rate_hz - 1e-9))
-
-    def mean_torque_error_bound(
-        self, window_s: float, max_abs_command_n_m: ArrayLike, limit_cycle: bool = False
-    ) -> FloatArray:
-        """Bound on |mean(u) - mean(y)| over a window of whole ticks (N m), per axis.
-
-        2 (c + Δ + δ)/T in general, 2 (Δ + δ)/T inside the limit cycle of a one-signed command,
-        δ = (E + |u|max) max(dt, t_min_on, t_min_off). See the module docstring.
-        """
-        E = np.asarray(self.torque_amplitude_n_m, float)
-        c = np.asarray(self.hysteresis_shift_n_m_s, float)
-        delta = np.asarray(self.hysteresis_half_width_n_m_s, float)
-        hold = max(self.dt, self.min_on_time_s, self.min_off_time_s)
-        overshoot = (E + np.abs(np.asarray(max_abs_command_n_m, float))) * hold
-        span = 2.0 * (delta + overshoot) if limit_cycle else 2.0 * (c + delta + overshoot)
-        return span / window_s
-
-
-@dataclass(frozen=True)
-class ModulatorOutput:
-    """One modulator tick; leading batch shape (...) as the command.
-
-    axis_state: int8 (..., 3) in {-1, 0, +1}.
-    torque: pulsed torque applied over this tick, body axes (N m), (..., 3) (from the layout).
-    thruster_on: bool (..., n_thrusters).
-    firing_count: uint32 (..., 3), cumulative off->on transitions per axis.
-    thruster_firing_count: uint32 (..., n_thrusters), cumulative off->on transitions.
-    thruster_on_time_s: (..., n_thrusters), cumulative on-time including this tick (s).
-    propellant_used_kg: (...), cumulative including this tick.
-    integral: I_k (N m s), (..., 3), the trigger input of this tick.
-    """
-
-    axis_state: NDArray[np.int8]
-    torque: FloatArray
-    thruster_on: NDArray[np.bool_]
-    firing_count: NDArray[np.uint32]
-    thruster_firing_count: NDArray[np.uint32]
-    thruster_on_time_s: FloatArray
-    propellant_used_kg: FloatArray
-    integral: FloatArray
+# Configuration and output records were not rewritten for speed: shared with the
+# product; only the algorithm below is the old numpy code.
+from acrv_gnc.modulator import (  # noqa: E402
+    ModulatorConfig,
+    ModulatorOutput,
+    ThrusterLayout,
+    default_thruster_layout,
+)
 
 
 class ThrusterModulator:

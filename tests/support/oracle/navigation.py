@@ -23,7 +23,7 @@ solution is repeated with ``valid = False``.
 from __future__ import annotations
 
 from collections import deque
-from dataclasses import dataclass, field, fields, replace
+from dataclasses import fields, replace
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -53,104 +53,13 @@ __all__ = [
 _CHANNELS = ("position", "velocity", "attitude", "angular_velocity")
 
 
-def _vector3(value: object, where: str, non_negative: bool = False) -> FloatArray:
-    arr = np.asarray(value, dtype=np.float64)
-    if arr.shape == ():
-        arr = np.full(3, float(arr))
-    if arr.shape != (3,) or not np.all(np.isfinite(arr)) or (non_negative and np.any(arr < 0.0)):
-        allowed = "a scalar or 3 finite values" + (" >= 0" if non_negative else "")
-        raise ValueError(f"{where} = {value!r}: expected {allowed}")
-    return arr
-
-
-@dataclass(frozen=True)
-class ChannelErrorConfig:
-    """Error model of one channel, per axis, in the channel's unit (m, m/s, rad or rad/s).
-
-    bias: constant offset. white_sigma: white-noise standard deviation per sample.
-    gauss_markov_sigma: stationary standard deviation of the drift. gauss_markov_tau_s: its
-    correlation time (s, > 0).
-    """
-
-    bias: float | tuple[float, float, float] = 0.0
-    white_sigma: float | tuple[float, float, float] = 0.0
-    gauss_markov_sigma: float | tuple[float, float, float] = 0.0
-    gauss_markov_tau_s: float | tuple[float, float, float] = 100.0
-
-    def arrays(self, name: str) -> dict[str, FloatArray]:
-        where = f"NavigationConfig.{name}"
-        out = {
-            "bias": _vector3(self.bias, f"{where}.bias"),
-            "white_sigma": _vector3(self.white_sigma, f"{where}.white_sigma", True),
-            "gm_sigma": _vector3(self.gauss_markov_sigma, f"{where}.gauss_markov_sigma", True),
-            "gm_tau": _vector3(self.gauss_markov_tau_s, f"{where}.gauss_markov_tau_s", True),
-        }
-        if np.any(out["gm_tau"] <= 0.0):
-            raise ValueError(
-                f"{where}.gauss_markov_tau_s = {self.gauss_markov_tau_s!r}: must be > 0 s"
-            )
-        return out
-
-    @property
-    def enabled(self) -> bool:
-        return bool(
-            np.any(np.asarray(self.bias) != 0.0)
-            or np.any(np.asarray(self.white_sigma) != 0.0)
-            or np.any(np.asarray(self.gauss_markov_sigma) != 0.0)
-        )
-
-
-@dataclass(frozen=True)
-class NavigationConfig:
-    """Navigation error models (zero by default), output delay (steps) and seed (PCG64)."""
-
-    position: ChannelErrorConfig = field(default_factory=ChannelErrorConfig)
-    velocity: ChannelErrorConfig = field(default_factory=ChannelErrorConfig)
-    attitude: ChannelErrorConfig = field(default_factory=ChannelErrorConfig)
-    angular_velocity: ChannelErrorConfig = field(default_factory=ChannelErrorConfig)
-    delay_steps: int = 0
-    seed: int = 0
-
-    def __post_init__(self) -> None:
-        for name in _CHANNELS:
-            value = getattr(self, name)
-            if not isinstance(value, ChannelErrorConfig):
-                raise ValueError(
-                    f"NavigationConfig.{name} must be a ChannelErrorConfig, got {type(value).__name__}"
-                )
-            value.arrays(name)
-        if isinstance(self.delay_steps, bool) or not isinstance(self.delay_steps, int | np.integer):
-            raise ValueError(f"NavigationConfig.delay_steps = {self.delay_steps!r}: must be an int")
-        if self.delay_steps < 0:
-            raise ValueError(f"NavigationConfig.delay_steps = {self.delay_steps}: must be >= 0")
-        if not isinstance(self.seed, int | np.integer) or self.seed < 0:
-            raise ValueError(f"NavigationConfig.seed = {self.seed!r}: must be an int >= 0")
-
-
-@dataclass(frozen=True)
-class NavigationOutput:
-    """Everything acrv_msgs/NavState carries; leading batch shape (...).
-
-    position_eci (m), velocity_eci (m/s, inertial), orientation (body -> ECI, x y z w),
-    angular_velocity (rad/s, body axes), latitude_rad (geodetic WGS-84), longitude_rad,
-    altitude_m (above WGS-84), geocentric_latitude_rad, speed_relative_m_s,
-    flight_path_angle_rad, heading_rad (relative to the rotating atmosphere), valid (bool),
-    time_s (time of the truth sample the solution was computed from).
-    """
-
-    position_eci: FloatArray
-    velocity_eci: FloatArray
-    orientation: FloatArray
-    angular_velocity: FloatArray
-    latitude_rad: FloatArray
-    longitude_rad: FloatArray
-    altitude_m: FloatArray
-    geocentric_latitude_rad: FloatArray
-    speed_relative_m_s: FloatArray
-    flight_path_angle_rad: FloatArray
-    heading_rad: FloatArray
-    valid: NDArray[np.bool_]
-    time_s: FloatArray
+# Configuration and output records were not rewritten for speed: shared with the
+# product; only the algorithm below is the old numpy code.
+from acrv_gnc.navigation import (  # noqa: E402
+    ChannelErrorConfig,
+    NavigationConfig,
+    NavigationOutput,
+)
 
 
 class NavigationCore:

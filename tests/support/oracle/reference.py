@@ -26,8 +26,6 @@ The filter starts on the first sample with x_{-1} = x_0 and zero output (no star
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
@@ -38,65 +36,13 @@ FloatArray = NDArray[np.float64]
 
 __all__ = ["ReferenceConfig", "ReferenceGenerator", "ReferenceOutput"]
 
-_DISCRETISATIONS = ("ramp_invariant", "tustin")
 
-
-@dataclass(frozen=True)
-class ReferenceConfig:
-    """high_pass_corner_rad_s: a of H(s) = a s/(s + a) (Eq. 47), rad/s. rate_hz: node rate (Hz).
-    discretisation: "ramp_invariant" (default) or "tustin" (see module docstring)."""
-
-    high_pass_corner_rad_s: float = 100.0
-    rate_hz: float = 50.0
-    discretisation: str = "ramp_invariant"
-
-    def __post_init__(self) -> None:
-        for key in ("high_pass_corner_rad_s", "rate_hz"):
-            value = getattr(self, key)
-            if not np.isfinite(value) or value <= 0.0:
-                raise ValueError(f"ReferenceConfig.{key} = {value!r}: must be finite and > 0")
-        if self.discretisation not in _DISCRETISATIONS:
-            raise ValueError(
-                f"ReferenceConfig.discretisation = {self.discretisation!r}: "
-                f"allowed values are {_DISCRETISATIONS}"
-            )
-
-    @property
-    def dt(self) -> float:
-        return 1.0 / self.rate_hz
-
-    def filter_coefficients(self) -> tuple[float, float]:
-        """(pole p, gain g) of y_k = p y_{k-1} + g (x_k - x_{k-1})."""
-        aT = self.high_pass_corner_rad_s * self.dt
-        if self.discretisation == "ramp_invariant":
-            pole = float(np.exp(-aT))
-            return pole, (1.0 - pole) / self.dt
-        return (2.0 - aT) / (2.0 + aT), 2.0 * self.high_pass_corner_rad_s / (2.0 + aT)
-
-    @property
-    def effective_lag_s(self) -> float:
-        """Steady lag of the derivative estimate on a constant-acceleration signal (s).
-
-        Both forms have gain (1 - p)/T, so L = T/2 + p T/(1 - p) for either."""
-        pole, _ = self.filter_coefficients()
-        return self.dt / 2.0 + pole * self.dt / (1.0 - pole)
-
-
-@dataclass(frozen=True)
-class ReferenceOutput:
-    """orientation: q_hat (..., 4), body -> ECI, sign-continuous.
-    angular_velocity: w_hat (..., 3), rad/s, body axes (Eq. 44).
-    orientation_rate: filtered dq_hat/dt (..., 4), 1/s.
-    body_from_eci: E (..., 3, 3), the matrix of Eq. 40-43.
-    speed_relative_m_s, flight_path_angle_rad, heading_rad: navigation-derived (...), used in E."""
-
-    orientation: FloatArray
-    angular_velocity: FloatArray
-    orientation_rate: FloatArray
-    body_from_eci: FloatArray
-    speed_relative_m_s: FloatArray
-    flight_path_angle_rad: FloatArray
-    heading_rad: FloatArray
+# Configuration and output records were not rewritten for speed: shared with the
+# product; only the algorithm below is the old numpy code.
+from acrv_gnc.reference import (  # noqa: E402
+    ReferenceConfig,
+    ReferenceOutput,
+)
 
 
 class ReferenceGenerator:

@@ -282,6 +282,18 @@ def _run_node(node_factory: Callable[[], Node], argv: Sequence[str] | None) -> i
 NodeT = TypeVar("NodeT", bound=Node)
 
 
+def spin_until(
+    executor: Any, condition: Callable[[], bool], timeout_s: float, stop: dict[str, bool]
+) -> bool:
+    """Spin until `condition()`; False on timeout or when a stop was requested."""
+    deadline = time.monotonic() + timeout_s
+    while not condition():
+        if stop["requested"] or time.monotonic() > deadline:
+            return False
+        executor.spin_once(timeout_sec=0.05)
+    return True
+
+
 def run_driver_node(
     name: str,
     node_factory: Callable[[], NodeT],

@@ -27,6 +27,7 @@ from acrv_gnc.nodes.lockstep import (
     EXIT_TIMEOUT,
     STEP_QOS,
     run_driver_node,
+    spin_until,
 )
 from acrv_gnc.topics import CLOCK, NODES, PLANT_STATE, RCS_COMMAND
 from acrv_sim.dispersions import DispersionError, load_case_file
@@ -104,19 +105,10 @@ class PlantNode(Node):
         return float(outputs["altitude_m"])
 
 
-def _spin_until(executor: Any, condition: Any, timeout_s: float, stop: dict[str, bool]) -> bool:
-    deadline = time.monotonic() + timeout_s
-    while not condition():
-        if stop["requested"] or time.monotonic() > deadline:
-            return False
-        executor.spin_once(timeout_sec=0.05)
-    return True
-
-
 def fly(node: PlantNode, executor: Any, stop: dict[str, bool]) -> int:
     """The step loop; returns the exit status (0 = reached the end condition)."""
     log = node.get_logger()
-    if not _spin_until(executor, node.graph_complete, node.startup_timeout_s, stop):
+    if not spin_until(executor, node.graph_complete, node.startup_timeout_s, stop):
         if stop["requested"]:
             return 130
         seen = sorted(n for n, ns in node.get_node_names_and_namespaces() if ns == "/acrv")
@@ -133,7 +125,7 @@ def fly(node: PlantNode, executor: Any, stop: dict[str, bool]) -> int:
         finished = at_control_tick and (altitude_m <= node.end_altitude_m or k >= node.max_steps)
         if k % node.command_period_steps == 0:
             timeout = node.startup_timeout_s if k == 0 else node.input_timeout_s
-            if not _spin_until(executor, lambda k=k: k in node.commands, timeout, stop):
+            if not spin_until(executor, lambda k=k: k in node.commands, timeout, stop):
                 if stop["requested"]:
                     return 130
                 log.error(

@@ -12,7 +12,6 @@ step's command arrived, 3 on a timeout, 4 on a bad parameter, 130 when interrupt
 from __future__ import annotations
 
 import sys
-import time
 from pathlib import Path
 from typing import Any
 
@@ -27,6 +26,7 @@ from acrv_gnc.nodes.lockstep import (
     EXIT_TIMEOUT,
     STEP_QOS,
     run_driver_node,
+    spin_until,
 )
 from acrv_gnc.topics import CLOCK, PLANT_STATE, RCS_COMMAND
 from acrv_sim.bag import find_bag_dir, read_raw
@@ -101,19 +101,10 @@ class ReplayPlantNode(Node):
         return step
 
 
-def _spin_until(executor: Any, condition: Any, timeout_s: float, stop: dict[str, bool]) -> bool:
-    deadline = time.monotonic() + timeout_s
-    while not condition():
-        if stop["requested"] or time.monotonic() > deadline:
-            return False
-        executor.spin_once(timeout_sec=0.05)
-    return True
-
-
 def drive(node: ReplayPlantNode, executor: Any, stop: dict[str, bool]) -> int:
     """The step loop over the recorded states; returns the exit status."""
     log = node.get_logger()
-    if not _spin_until(executor, node.graph_complete, node.startup_timeout_s, stop):
+    if not spin_until(executor, node.graph_complete, node.startup_timeout_s, stop):
         if stop["requested"]:
             return EXIT_INTERRUPTED
         seen = sorted(n for n, ns in node.get_node_names_and_namespaces() if ns == "/acrv")
@@ -126,7 +117,7 @@ def drive(node: ReplayPlantNode, executor: Any, stop: dict[str, bool]) -> int:
         k = node.publish_step(index)
         if k % node.command_period_steps == 0:
             timeout = node.startup_timeout_s if index == 0 else node.input_timeout_s
-            if not _spin_until(executor, lambda k=k: k in node.commands, timeout, stop):
+            if not spin_until(executor, lambda k=k: k in node.commands, timeout, stop):
                 if stop["requested"]:
                     return EXIT_INTERRUPTED
                 log.error(

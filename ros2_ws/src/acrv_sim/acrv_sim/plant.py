@@ -21,7 +21,6 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from acrv_gnc import frames
-from acrv_gnc.constants import STANDARD_GRAVITY_M_S2
 from acrv_gnc.quaternion import quaternion_from_dcm
 from acrv_sim.models import kernel, rcs
 from acrv_sim.models.aerodynamics import newtonian_table
@@ -124,12 +123,19 @@ def vehicle_parameter_row(scenario: dict[str, Any]) -> FloatArray:
     p[kernel.P_RHO0] = env["sea_level_density_kg_m3"]
     p[kernel.P_SCALE_HEIGHT] = env["scale_height_m"]
     p[kernel.P_AERO_FORCE_SCALE] = aero["force_scale"]
+    p[kernel.P_LIFT_SCALE] = 1.0  # dispersions set it per vehicle (PlantCore.params)
     return p
 
 
 class PlantCore:
     """Batch plant core. Per-vehicle arrays (``params``, ``state``) may be edited before stepping
-    (Monte Carlo dispersions); :meth:`set_density_perturbation` installs density profiles."""
+    (Monte Carlo dispersions); :meth:`set_density_perturbation` installs density profiles,
+    :meth:`set_thruster_dispersion` per-thruster thrust scales and misalignments.
+
+    Per-vehicle thruster tables (read them; install them with set_thruster_dispersion):
+    ``thruster_force_body`` (N, 12, 3) [N], ``thruster_torque_body`` (N, 12, 3) [N m] about the
+    centre of mass, ``thruster_mass_flow_kg_s`` (N, 12); by default every row is the nominal
+    layout of ``models.rcs`` with the scenario's Isp."""
 
     def __init__(self, scenario: dict[str, Any], batch_size: int = 1) -> None:
         if batch_size < 1:
@@ -149,10 +155,8 @@ class PlantCore:
         self.initial_mass_kg = self.state[:, 13].copy()
         self.params = np.tile(vehicle_parameter_row(scenario), (batch_size, 1))
         self.rcs_enabled = scenario["vehicle"]["rcs"]["enabled"]
-        isp = scenario["vehicle"]["rcs"]["isp_s"]
-        self._thr_force = np.ascontiguousarray(rcs.THRUSTER_FORCE_BODY_N)
-        self._thr_torque = np.ascontiguousarray(rcs.THRUSTER_TORQUE_BODY_N_M)
-        self._thr_mdot = rcs.THRUSTER_THRUST_N / (isp * STANDARD_GRAVITY_M_S2)
+        self.isp_s = float(scenario["vehicle"]["rcs"]["isp_s"])
+        self._install_thrusters(rcs.thruster_tables(isp_s=self.isp_s, batch_size=batch_size))
         self._off = np.zeros((batch_size, rcs.NUMBER_OF_THRUSTERS), dtype=np.bool_)
         self.thruster_on = self._off.copy()
         table = newtonian_table()
@@ -167,6 +171,18 @@ class PlantCore:
         self._vector_shapes = tuple((batch_size, width) for _, width in kernel.VECTOR_OUTPUTS)
         self.set_density_perturbation(DensityPerturbation.none(batch_size))
 
+    @property
+    def thruster_force_body(self) -> FloatArray:
+        return self._thr_force
+
+    @property
+    def thruster_torque_body(self) -> FloatArray:
+        return self._thr_torque
+
+    @property
+    def thruster_mass_flow_kg_s(self) -> FloatArray:
+        return self._thr_mdot
+
     # --- configuration ---------------------------------------------------------------------
 
     def set_density_perturbation(self, perturbation: DensityPerturbation) -> None:
@@ -180,6 +196,38 @@ class PlantCore:
         self._pert_start = float(perturbation.altitude_start_m)
         self._pert_step = float(perturbation.altitude_step_m)
         self._bind()
+
+    def set_thruster_dispersion(
+        self,
+        thrust_scale: ArrayLike | None = None,
+        misalignment_rad: ArrayLike | None = None,
+        cg_offset_m: ArrayLike | None = None,
+    ) -> None:
+        """Install per-vehicle thruster tables (``models.rcs.thruster_tables``, scenario Isp).
+
+        thrust_scale (N, 12): thrust (and mass flow) multiplier per thruster; misalignment_rad
+        (N, 12, 2): the two rotation angles of each thruster's force direction about the body
+        axes ``rcs.MISALIGNMENT_AXES``; cg_offset_m (N, 3): centre of mass minus the nominal
+        one (torque reference). None = nominal (1, 0, 0)."""
+        tables = rcs.thruster_tables(
+            thrust_scale,
+            misalignment_rad,
+            cg_offset_m,
+            isp_s=self.isp_s,
+            batch_size=self.batch_size,
+        )
+        if tables.mass_flow_kg_s.shape[0] != self.batch_size:
+            raise ValueError(
+                f"thruster dispersion has {tables.mass_flow_kg_s.shape[0]} vehicles, "
+                f"batch_size is {self.batch_size}"
+            )
+        self._install_thrusters(tables)
+        self._bind()
+
+    def _install_thrusters(self, tables: rcs.ThrusterTables) -> None:
+        self._thr_force = tables.force_body_n
+        self._thr_torque = tables.torque_body_n_m
+        self._thr_mdot = tables.mass_flow_kg_s
 
     def _bind(self) -> None:
         self._tables = (

@@ -20,6 +20,12 @@ x-z (v_hat = (cos a cos b, sin b, sin a cos b)), so the trim-producing centre-of
 on the z axis. With z_cg > 0 the capsule trims at alpha = +160 deg with the lift along -Z_A
 (positive L/D) as the wind frame of Eq. 1/4 requires.
 
+Lift scale (Monte Carlo L/D dispersion independent of trim): the force component normal to the
+airflow (lift, and side force at sideslip) is multiplied by k, the component along it (drag) is
+not, so L/D scales by k at any attitude; the static moment is computed from the unscaled force,
+so the trim angle of attack does not move (trim is dispersed separately, via the centre of mass).
+:func:`scale_lift`, ``lift_scale`` of :func:`capsule_aero`, kernel parameter ``P_LIFT_SCALE``.
+
 Damping moments (per body axis i): M_i = q S l_i C_i (w_i l_i / 2V) = 1/4 rho V S l_i^2 C_i w_i,
 the NESC convention (roll/yaw with span b, pitch with chord c). ACRV default: l = D for all axes,
 Cmq = Cnr = -0.1 per rad (order of magnitude of hypersonic capsule pitch damping, chosen in the
@@ -262,6 +268,16 @@ def damping_moment(
     )
 
 
+def scale_lift(force_body: ArrayLike, v_hat_body: ArrayLike, lift_scale: ArrayLike) -> FloatArray:
+    """Force (..., 3) with its component normal to the unit airflow v_hat multiplied by lift_scale
+    (lift and side force; the drag component along v_hat unchanged)."""
+    f = np.asarray(force_body, dtype=float)
+    v_hat = np.asarray(v_hat_body, dtype=float)
+    k = np.asarray(lift_scale, dtype=float)[..., None]
+    along = np.einsum("...i,...i->...", f, v_hat)[..., None] * v_hat
+    return along + k * (f - along)
+
+
 def capsule_aero(
     v_air_body: ArrayLike,
     density_kg_m3: ArrayLike,
@@ -271,12 +287,14 @@ def capsule_aero(
     reference_length_m: float = VEHICLE_DIAMETER_M,
     damping_derivatives: ArrayLike = (0.0, -0.1, -0.1),
     table: NewtonianTable | None = None,
+    lift_scale: ArrayLike = 1.0,
 ) -> AeroResult:
     """Newtonian capsule force and moment about the centre of mass (paper M_a), body axes.
 
     v_air_body: vehicle velocity relative to the air in body axes [m/s], (3,) or (N, 3).
     cg_from_vertex_m: centre of mass in geometry axes (origin at the heat-shield vertex, axes
-    parallel to the body axes) [m].
+    parallel to the body axes) [m]. lift_scale: :func:`scale_lift` on the force (not on the
+    moment, which stays that of the unscaled force: trim unchanged).
     """
     tab = newtonian_table() if table is None else table
     v = np.asarray(v_air_body, dtype=float)
@@ -300,6 +318,8 @@ def capsule_aero(
         np.full(3, reference_length_m),
         damping_derivatives,
     )
+    if np.any(np.asarray(lift_scale) != 1.0):
+        force = scale_lift(force, v_hat, lift_scale)
     return AeroResult(force, moment)
 
 

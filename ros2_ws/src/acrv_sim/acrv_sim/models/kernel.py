@@ -10,11 +10,14 @@ microseconds per step and a batch runs at memory speed. The same models as ``acr
   (one Bowring iteration, < 5 nm below 200 km vs ``acrv_gnc.frames.ecef_to_geodetic``),
 * aerodynamics: Newtonian capsule table or constant CD/CL, damping moments
   (``models.aerodynamics``),
-* RCS thrust, torque and mass flow from an on-mask (``models.rcs``),
+* RCS thrust, torque and mass flow from an on-mask and the vehicle's own thruster tables
+  (``models.rcs.thruster_tables``: (N, 12, 3) force and torque, (N, 12) mass flow),
 * rigid body: paper Eq. 5 and Eq. 11-12 (``models.rigid_body``).
 
 State row (15): r_eci[0:3] m, v_eci[3:6] m/s, q[6:10] (x, y, z, w body -> ECI), w_body[10:13]
 rad/s, mass[13] kg, heat_load[14] J/m^2. Parameter row layout: the ``P_*`` indices below.
+``derivative`` takes one vehicle's rows (state, parameters, on-mask, density profile, thruster
+tables (12, 3), (12, 3), (12,)); the batch kernels pass row n of each per-vehicle array.
 """
 
 from __future__ import annotations
@@ -56,7 +59,8 @@ P_ATMOSPHERE_MODEL = 34  # 0 US76 table, 1 exponential
 P_RHO0 = 35
 P_SCALE_HEIGHT = 36
 P_AERO_FORCE_SCALE = 37  # multiplier on the aerodynamic force and static moment (dispersions)
-PARAM_SIZE = 38
+P_LIFT_SCALE = 38  # multiplier on the lift (force normal to the airflow) alone (dispersions)
+PARAM_SIZE = 39
 # Aux (diagnostics) indices.
 A_FORCE = 0  # 3, aero force body [N]
 A_TORQUE = 3  # 3, aero moment about the CG, body [N m]
@@ -102,7 +106,9 @@ def derivative(
     y, p, on, dy, aux, aero_table, aero_step, atm_table, atm_start, atm_step,
     pert_factors, pert_start, pert_step, wind_ned, thr_force, thr_torque, thr_mdot,
 ):  # fmt: skip
-    """Time derivative dy of one vehicle's state y; diagnostics into aux (see A_* indices)."""
+    """Time derivative dy of one vehicle's state y; diagnostics into aux (see A_* indices).
+
+    thr_force / thr_torque (12, 3), thr_mdot (12,): this vehicle's thruster tables."""
     rx, ry, rz = y[0], y[1], y[2]
     vx, vy, vz = y[3], y[4], y[5]
     qx, qy, qz, qw = y[6], y[7], y[8], y[9]
@@ -233,6 +239,15 @@ def derivative(
             fxb = qs * (-cd * hx + cl * lx)
             fyb = qs * (-cd * hy + cl * ly)
             fzb = qs * (-cd * hz + cl * lz)
+        # Lift scale k (dispersions): the force component normal to the airflow (lift, and side
+        # force at sideslip) times k, the component along it (drag) unchanged, so L/D scales by
+        # k. The static moment above keeps the unscaled force: the trim angle does not move.
+        k_lift = p[P_LIFT_SCALE]
+        if k_lift != 1.0:
+            along = fxb * hx + fyb * hy + fzb * hz
+            fxb = along * hx + k_lift * (fxb - along * hx)
+            fyb = along * hy + k_lift * (fyb - along * hy)
+            fzb = along * hz + k_lift * (fzb - along * hz)
     # Damping moments 1/4 rho V S l^2 C w.
     damp = 0.25 * rho * speed * area
     mxb += damp * p[P_DAMP_LENGTH] ** 2 * p[P_DAMP_COEFF] * wx
@@ -299,6 +314,9 @@ def _rk4_one(
     p = params[n]
     o = on[n]
     pf = pert[n]
+    tf = thr_force[n]  # this vehicle's thruster tables
+    tm = thr_torque[n]
+    md = thr_mdot[n]
     work = scratch[n]  # (6, AUX_SIZE) preallocated: no heap allocation per step
     k1 = work[0]
     k2 = work[1]
@@ -307,19 +325,19 @@ def _rk4_one(
     yt = work[4]
     aux = work[5]
     derivative(y, p, o, k1, aux, aero_table, aero_step, atm_table, atm_start, atm_step,
-               pf, pert_start, pert_step, wind_ned, thr_force, thr_torque, thr_mdot)  # fmt: skip
+               pf, pert_start, pert_step, wind_ned, tf, tm, md)  # fmt: skip
     for i in range(STATE_SIZE):
         yt[i] = y[i] + 0.5 * dt * k1[i]
     derivative(yt, p, o, k2, aux, aero_table, aero_step, atm_table, atm_start, atm_step,
-               pf, pert_start, pert_step, wind_ned, thr_force, thr_torque, thr_mdot)  # fmt: skip
+               pf, pert_start, pert_step, wind_ned, tf, tm, md)  # fmt: skip
     for i in range(STATE_SIZE):
         yt[i] = y[i] + 0.5 * dt * k2[i]
     derivative(yt, p, o, k3, aux, aero_table, aero_step, atm_table, atm_start, atm_step,
-               pf, pert_start, pert_step, wind_ned, thr_force, thr_torque, thr_mdot)  # fmt: skip
+               pf, pert_start, pert_step, wind_ned, tf, tm, md)  # fmt: skip
     for i in range(STATE_SIZE):
         yt[i] = y[i] + dt * k3[i]
     derivative(yt, p, o, k4, aux, aero_table, aero_step, atm_table, atm_start, atm_step,
-               pf, pert_start, pert_step, wind_ned, thr_force, thr_torque, thr_mdot)  # fmt: skip
+               pf, pert_start, pert_step, wind_ned, tf, tm, md)  # fmt: skip
     for i in range(STATE_SIZE):
         y[i] += dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
     qn = math.sqrt(y[6] * y[6] + y[7] * y[7] + y[8] * y[8] + y[9] * y[9])
@@ -366,8 +384,8 @@ def evaluate(
     aux = np.empty((n_veh, AUX_SIZE))
     for n in range(n_veh):
         derivative(state[n], params[n], on[n], dy[n], aux[n], aero_table, aero_step, atm_table,
-                   atm_start, atm_step, pert[n], pert_start, pert_step, wind_ned, thr_force,
-                   thr_torque, thr_mdot)  # fmt: skip
+                   atm_start, atm_step, pert[n], pert_start, pert_step, wind_ned, thr_force[n],
+                   thr_torque[n], thr_mdot[n])  # fmt: skip
     return dy, aux
 
 
@@ -424,8 +442,8 @@ def vehicle_outputs(
     for n in range(state.shape[0]):
         y = state[n]
         derivative(y, params[n], on[n], dy, aux, aero_table, aero_step, atm_table, atm_start,
-                   atm_step, pert[n], pert_start, pert_step, wind_ned, thr_force, thr_torque,
-                   thr_mdot)  # fmt: skip
+                   atm_step, pert[n], pert_start, pert_step, wind_ned, thr_force[n],
+                   thr_torque[n], thr_mdot[n])  # fmt: skip
         rx, ry, rz = y[0], y[1], y[2]
         vx, vy, vz = y[3], y[4], y[5]
         for i in range(3):

@@ -15,18 +15,27 @@ entry position down-range / cross-range    1000 m / 300 m              our assum
 entry altitude                             100 m (300)                 our assumption
 trim angle of attack (via z_cg)            0.667 deg (2)               Orion aero database
 aerodynamic force scale                    1.67 % (5 %)                our assumption
+L/D scale at fixed trim (lift only)        3.33 % (10 %)               Apollo/Orion aero database
+                                                                       (L/D +-0.03 on 0.3, 3 s.)
 centre of mass x / y (from the vertex)     10 mm / 5 mm (30 / 15)      our assumption
 principal inertia Ixx, Iyy, Izz            2 % each                    paper ("2 % inertia ...")
 density: 1-sigma profile                   3.5 % (30 km), 8.5 % (50),  NRLMSIS 2.1 vs US76 spread
                                            12 % (70), 10 % (80-110)
 navigation biases (per ECI/body axis)      30 m, 0.05 m/s, 0.05 deg,   our assumption
                                            0.001 deg/s
+RCS thrust scale, each of the 12 thrusters  1.67 % (5 %)               hydrazine thruster
+                                                                       acceptance tolerance
+RCS misalignment, 2 angles per thruster    0.333 deg (1 deg)           our assumption (mounting
+                                                                       + thrust-vector offset)
 =========================================  ==========================  ==========================
 
-Not dispersed: RCS thrust level and thruster misalignment (the thruster tables of the plant
-kernel are global, not per vehicle), an independent L/D scale at fixed trim (the kernel has one
-force scale for lift and drag; in the Newtonian model the trim-alpha dispersion carries the L/D
-dispersion: +-2 deg trim <-> -+0.031 L/D, the DESIGN.md pair "alpha +-2 deg / L/D +-0.035").
+L/D scale: a lift-coefficient multiplier 1 + x (the force normal to the airflow; drag unchanged,
+trim unchanged: ``models.aerodynamics.scale_lift``), on top of the force scale (lift and drag
+together) and the trim-alpha dispersion (which in the Newtonian model also moves L/D:
++-2 deg trim <-> -+0.031 L/D). Thrusters (``models.rcs.thruster_tables``): thrust and mass flow
+of thruster k times 1 + x_k (Isp unchanged); its force direction rotated by two angles about the
+body axes perpendicular to it (``rcs.MISALIGNMENT_AXES``: x, y for the roll thrusters firing
+along z, y, z for the others); torques about the vehicle's dispersed centre of mass.
 
 Density: factor(h) = 1 + sigma(h) (sqrt(beta) b + sqrt(1 - beta) z(h)), b ~ N(0, 1) a bias
 common to all altitudes, z(h) a unit-variance first-order Gauss-Markov process in altitude
@@ -38,11 +47,14 @@ Reproducibility: case i of a campaign with seed s draws from
 ``np.random.default_rng(np.random.SeedSequence([s, i]))`` alone (never one stream across the
 batch): first one standard normal per scalar parameter (fixed order, drawn even when its sigma
 is 0, so changing one sigma never changes another's draw), then the density bias, then the
-density profile. The same case is the same draw in any batch, any worker, any order.
+density profile, then the appended parameters (APPENDED_PARAMETERS: L/D scale, 12 thrust
+scales, 12 x 2 misalignment angles; added after the others so that the earlier draws keep their
+values for a given seed). The same case is the same draw in any batch, any worker, any order.
 
 Application: :func:`case_scenario` (entry state, aerodynamics, mass properties as an ordinary
-validated scenario), :class:`BatchDispersion` (``plant_setup`` for PlantCore rows and density
-profiles, ``navigation_input`` for the per-vehicle navigation biases). The ROS nodes apply a
+validated scenario), :class:`BatchDispersion` (``plant_setup`` for PlantCore rows, the lift
+scale ``params[:, P_LIFT_SCALE]``, thruster tables and density profiles, ``navigation_input``
+for the per-vehicle navigation biases). The ROS nodes apply a
 case file (:func:`write_case_file`) with the same functions.
 """
 
@@ -62,6 +74,7 @@ from numpy.typing import NDArray
 
 from acrv_gnc.constants import EARTH_EQUATORIAL_RADIUS_M
 from acrv_gnc.navigation import biased_truth
+from acrv_sim.models import kernel, rcs
 from acrv_sim.models.aerodynamics import newtonian_table
 from acrv_sim.models.atmosphere import DensityPerturbation
 from acrv_sim.plant import PlantCore, initial_state_from_scenario, vehicle_parameter_row
@@ -122,7 +135,35 @@ DENSITY_NAMES = (
     "atmosphere_density_bias_sigmas",
     *tuple(f"atmosphere_density_factor_{h:.0f}km" for h in DENSITY_REPORT_ALTITUDES_KM),
 )
-DISPERSION_NAMES = SCALAR_NAMES + DENSITY_NAMES
+_AXIS_LETTERS = "xyz"
+#: parameters drawn after the density profile: (group, key, table columns). The config leaf
+#: f"{group}.{key}" is the 1-sigma of every column; per-thruster columns name the thruster index
+#: and, for misalignment, the body axis of the rotation (rcs.MISALIGNMENT_AXES).
+APPENDED_PARAMETERS: tuple[tuple[str, str, tuple[str, ...]], ...] = (
+    ("aerodynamics", "lift_to_drag_scale_fraction", ("aerodynamics_lift_to_drag_scale_fraction",)),
+    (
+        "rcs",
+        "thrust_scale_fraction",
+        tuple(f"rcs_thruster_{k:02d}_thrust_scale_fraction" for k in range(12)),
+    ),
+    (
+        "rcs",
+        "misalignment_deg",
+        tuple(
+            f"rcs_thruster_{k:02d}_misalignment_{_AXIS_LETTERS[a]}_deg"
+            for k in range(12)
+            for a in rcs.MISALIGNMENT_AXES[k]
+        ),
+    ),
+)
+APPENDED_NAMES = tuple(name for _, _, names in APPENDED_PARAMETERS for name in names)
+#: config 1-sigma key (f"{group}_{key}") of every appended column
+APPENDED_SIGMA_KEYS = {
+    name: f"{group}_{key}" for group, key, names in APPENDED_PARAMETERS for name in names
+}
+THRUST_SCALE_NAMES = APPENDED_PARAMETERS[1][2]
+MISALIGNMENT_NAMES = APPENDED_PARAMETERS[2][2]
+DISPERSION_NAMES = SCALAR_NAMES + DENSITY_NAMES + APPENDED_NAMES
 
 
 @dataclass(frozen=True)
@@ -168,7 +209,8 @@ class DensityModel:
 
 @dataclass(frozen=True)
 class DispersionConfig:
-    """1-sigma of every scalar parameter (by SCALAR_NAMES) and the density model."""
+    """1-sigma of every scalar parameter (by SCALAR_NAMES and the f"{group}_{key}" of the
+    APPENDED_PARAMETERS) and the density model."""
 
     sigmas: Mapping[str, float] = field(default_factory=dict)
     density: DensityModel = field(default_factory=DensityModel)
@@ -198,6 +240,8 @@ def dispersion_config(section: Mapping[str, Any] | None) -> DispersionConfig:
         raise DispersionError(msg)
     groups: dict[str, set[str]] = {}
     for group, key in SCALAR_PARAMETERS:
+        groups.setdefault(group, set()).add(key)
+    for group, key, _ in APPENDED_PARAMETERS:
         groups.setdefault(group, set()).add(key)
     groups.setdefault("atmosphere", set()).update(DENSITY_KEYS)
     sigmas: dict[str, float] = {}
@@ -270,7 +314,8 @@ def _density_model(values: Mapping[str, Any]) -> DensityModel:
 
 @dataclass(frozen=True)
 class CaseDraw:
-    """The dispersed inputs of one case: deviations (by SCALAR_NAMES) and the density profile."""
+    """The dispersed inputs of one case: deviations (by SCALAR_NAMES + APPENDED_NAMES) and the
+    density profile."""
 
     index: int
     seed: int
@@ -288,6 +333,7 @@ class CaseDraw:
         row["atmosphere_density_bias_sigmas"] = float(self.density_bias_sigmas)
         for h in DENSITY_REPORT_ALTITUDES_KM:
             row[f"atmosphere_density_factor_{h:.0f}km"] = float(np.interp(h * 1e3, grid_m, factors))
+        row.update({name: float(self.values[name]) for name in APPENDED_NAMES})
         return row
 
     def to_json(self) -> str:
@@ -311,10 +357,13 @@ class CaseDraw:
         if missing:
             msg = f"case draw: missing values {missing}"
             raise DispersionError(msg)
+        # a case file written before the appended parameters existed flies them nominal
+        values = dict.fromkeys(APPENDED_NAMES, 0.0)
+        values.update({k: float(v) for k, v in doc["values"].items()})
         return cls(
             index=int(doc["index"]),
             seed=int(doc["seed"]),
-            values={k: float(v) for k, v in doc["values"].items()},
+            values=values,
             density_bias_sigmas=float(doc["density_bias_sigmas"]),
             density_start_m=float(doc["density_start_m"]),
             density_step_m=float(doc["density_step_m"]),
@@ -337,9 +386,12 @@ def draw_case(config: DispersionConfig, seed: int, index: int) -> CaseDraw:
     bias = float(rng.standard_normal())
     grid = config.density.grid_km
     profile = rng.standard_normal(grid.size)
+    appended = rng.standard_normal(len(APPENDED_NAMES))
     values = {
         name: float(z) * config.sigma(name) for name, z in zip(SCALAR_NAMES, normals, strict=True)
     }
+    for name, z in zip(APPENDED_NAMES, appended, strict=True):
+        values[name] = float(z) * config.sigma(APPENDED_SIGMA_KEYS[name])
     if config.enabled:
         factors = config.density.factors(bias, profile)
     else:
@@ -448,6 +500,22 @@ def navigation_bias_vector(draw: CaseDraw) -> FloatArray:
     )
 
 
+def lift_scale(draw: CaseDraw) -> float:
+    """Lift-coefficient multiplier of the case (L/D scale at fixed trim, drag unchanged)."""
+    return 1.0 + draw.values.get("aerodynamics_lift_to_drag_scale_fraction", 0.0)
+
+
+def thrust_scale(draw: CaseDraw) -> FloatArray:
+    """(12,) thrust multipliers of the case's thrusters."""
+    return 1.0 + np.array([draw.values.get(name, 0.0) for name in THRUST_SCALE_NAMES])
+
+
+def misalignment_rad(draw: CaseDraw) -> FloatArray:
+    """(12, 2) misalignment angles [rad] of the case's thrusters (about rcs.MISALIGNMENT_AXES)."""
+    degrees = [draw.values.get(name, 0.0) for name in MISALIGNMENT_NAMES]
+    return np.radians(np.reshape(degrees, (rcs.NUMBER_OF_THRUSTERS, 2)))
+
+
 @dataclass
 class BatchDispersion:
     """The cases of one batch (vehicle i = draws[i]) applied to the engine's plant and FSW."""
@@ -462,7 +530,9 @@ class BatchDispersion:
         self._bias = np.stack([navigation_bias_vector(d) for d in self.draws])
 
     def plant_setup(self, plant: PlantCore) -> None:
-        """Edit PlantCore rows: initial state, parameter row, density profile, per case."""
+        """Edit PlantCore rows per case: initial state, parameter row (with the lift scale),
+        thruster tables (thrust scale, misalignment, torque about the dispersed centre of mass)
+        and density profile."""
         if plant.batch_size != len(self.draws):
             msg = f"plant batch_size {plant.batch_size} != {len(self.draws)} cases"
             raise DispersionError(msg)
@@ -472,6 +542,7 @@ class BatchDispersion:
         if len(starts) != 1 or len(steps) != 1 or len(sizes) != 1:
             msg = "cases of one batch must share the density grid (same dispersion config)"
             raise DispersionError(msg)
+        cg_offsets = np.zeros((len(self.draws), 3))
         for i, draw in enumerate(self.draws):
             scenario = case_scenario(plant.scenario, draw)
             r, v, q, w = initial_state_from_scenario(scenario)
@@ -480,6 +551,14 @@ class BatchDispersion:
             plant.state[i, 6:10] = q
             plant.state[i, 10:13] = w
             plant.params[i] = vehicle_parameter_row(scenario)
+            plant.params[i, kernel.P_LIFT_SCALE] = lift_scale(draw)
+            cg = scenario["vehicle"]["aero"]["cg_from_vertex_m"]
+            cg_offsets[i] = np.subtract(cg, plant.scenario["vehicle"]["aero"]["cg_from_vertex_m"])
+        plant.set_thruster_dispersion(
+            np.stack([thrust_scale(d) for d in self.draws]),
+            np.stack([misalignment_rad(d) for d in self.draws]),
+            cg_offsets,
+        )
         plant.set_density_perturbation(
             DensityPerturbation(
                 starts.pop(),

@@ -18,12 +18,20 @@ dispersions:
   aerodynamics:
     trim_alpha_deg: 0.6667        # 3 sigma 2 deg, via z_cg (Orion aero database, NTRS 20110013644)
     force_scale_fraction: 0.0167  # lift and drag together, 3 sigma 5 % (our assumption)
+    # CL alone (drag and trim unchanged), 3 sigma 10 %: capsule aero-database L/D uncertainty of
+    # about +-0.03 on 0.3 (Apollo/Orion aerodynamic databases; assumption taken as 3 sigma)
+    lift_to_drag_scale_fraction: 0.0333
   mass_properties:
     cg_x_m: 0.010                 # axial, 3 sigma 30 mm (our assumption)
     cg_y_m: 0.005                 # lateral (sideslip trim), 3 sigma 15 mm (our assumption)
     inertia_xx_fraction: 0.02     # paper: "2 % inertia matrix uncertainties" (taken as 1 sigma)
     inertia_yy_fraction: 0.02
     inertia_zz_fraction: 0.02
+  rcs:                            # per thruster, independent draws for each of the 12
+    thrust_scale_fraction: 0.0167 # thrust and mass flow (Isp fixed), 3 sigma 5 %: steady-state
+                                  # thrust tolerance of a flight-qualified hydrazine thruster (assumption)
+    misalignment_deg: 0.333       # each of 2 tilt angles, 3 sigma 1 deg: mounting + thrust-vector
+                                  # offset of small thrusters, 0.5-1 deg 3 sigma (our assumption)
   atmosphere:                     # density 1 sigma: NRLMSIS 2.1 vs US76 spread (DESIGN.md section 5)
     sigma_altitudes_km: [30.0, 50.0, 70.0, 80.0, 110.0]
     sigma_fractions: [0.035, 0.085, 0.12, 0.10, 0.10]   # held below 30 km and above 110 km

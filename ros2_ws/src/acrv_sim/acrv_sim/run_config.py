@@ -8,7 +8,10 @@ setting (`vehicle.mass_kg=5900`, `flight_software.attitude_controller.epsilon=0.
 
 Values the two halves share have one source, the scenario: the rates (`rates.*`) set every
 core's `rate_hz`; the seed sets the navigation error seed; the target is the guidance target.
-Everything is validated before any process starts, and errors name the key and the value.
+Everything is validated before any process starts, and errors name the key and the value, on
+one line with echoed values cut short (`acrv_sim.scenario.show`). User files and `--set` values
+are read with `acrv_sim.scenario.UserYamlLoader` (no anchors/aliases; `1e30` is a number); every
+number of the flight-software sections must be finite.
 """
 
 from __future__ import annotations
@@ -17,6 +20,7 @@ import copy
 import dataclasses
 import hashlib
 import json
+import math
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -38,7 +42,17 @@ from acrv_gnc.params import (
     nest_params,
 )
 from acrv_gnc.reference import ReferenceConfig
-from acrv_sim.scenario import DEFAULT_SCENARIO_PATH, ScenarioError, parse_overrides, resolve
+from acrv_sim.scenario import (
+    DEFAULT_SCENARIO_PATH,
+    ScenarioError,
+    cut,
+    one_line,
+    parse_overrides,
+    parse_value,
+    read_yaml_file,
+    resolve,
+    show,
+)
 
 CONFIG_DIR = DEFAULT_SCENARIO_PATH.parent
 DEFAULT_FLIGHT_SOFTWARE_PATH = CONFIG_DIR / "flight_software.yaml"
@@ -63,7 +77,10 @@ NODE_SECTIONS: dict[str, tuple[str, ...]] = {
 
 
 class ConfigError(ValueError):
-    """The run configuration is invalid; the message names the key and the value."""
+    """The run configuration is invalid; the message (one bounded line) names the key and value."""
+
+    def __init__(self, message: str) -> None:
+        super().__init__(one_line(message))
 
 
 @dataclass(frozen=True)
@@ -110,19 +127,29 @@ class RunConfig:
 
 
 def _read_yaml(path: Path, what: str) -> dict[str, Any]:
+    """A YAML file holding a mapping (see `acrv_sim.scenario.read_yaml_file`), or ConfigError."""
     try:
-        with open(path, encoding="utf-8") as stream:
-            document = yaml.safe_load(stream) or {}
-    except FileNotFoundError as error:
-        msg = f"{what} {path} not found"
-        raise ConfigError(msg) from error
-    except yaml.YAMLError as error:
-        msg = f"{what} {path} is not valid YAML: {error}"
-        raise ConfigError(msg) from error
-    if not isinstance(document, dict):
-        msg = f"{what} {path}: expected a mapping at the top level, got {type(document).__name__}"
-        raise ConfigError(msg)
-    return document
+        return read_yaml_file(path, what)
+    except ScenarioError as error:
+        raise ConfigError(str(error)) from error
+
+
+def _non_finite(value: Any) -> bool:
+    if isinstance(value, float):
+        return not math.isfinite(value)
+    if isinstance(value, list | tuple):
+        return any(_non_finite(v) for v in value)
+    return False
+
+
+def _check_finite(section: str, params: dict[str, Any]) -> None:
+    for key, value in params.items():
+        if _non_finite(value):
+            msg = (
+                f"flight_software.{section}.{cut(key)}: {show(value)}: expected finite numbers "
+                "(no nan or inf)"
+            )
+            raise ConfigError(msg)
 
 
 def _guidance_target_params(scenario: dict[str, Any]) -> dict[str, Any]:
@@ -151,7 +178,9 @@ def resolve_run_config(
     user = copy.deepcopy(document or {})
     user_fsw = user.pop("flight_software", None) or {}
     if not isinstance(user_fsw, dict):
-        msg = f"flight_software: expected a mapping of sections {sorted(SECTIONS)}"
+        msg = (
+            f"flight_software: {show(user_fsw)}: expected a mapping of sections {sorted(SECTIONS)}"
+        )
         raise ConfigError(msg)
     try:
         pairs = parse_overrides(list(overrides or []))
@@ -175,18 +204,28 @@ def resolve_run_config(
     for source, label in ((fsw_doc, "defaults"), (user_fsw, "flight_software")):
         for section, values in source.items():
             if section not in SECTIONS:
-                msg = f"flight_software.{section}: unknown section; allowed: {sorted(SECTIONS)}"
+                msg = (
+                    f"flight_software.{cut(section)}: unknown section; allowed: {sorted(SECTIONS)}"
+                )
                 raise ConfigError(msg)
             if not isinstance(values, dict):
-                msg = f"flight_software.{section} ({label}): expected a mapping of parameters"
+                msg = (
+                    f"flight_software.{section} ({label}): {show(values)}: expected a mapping "
+                    "of parameters"
+                )
                 raise ConfigError(msg)
             flat[section].update(flatten_params(values))
     for dotted, text in fsw_overrides.items():
         section, _, key = dotted.partition(".")
         if section not in SECTIONS or not key:
-            msg = f"--set flight_software.{dotted}: expected flight_software.<section>.<parameter>, sections {sorted(SECTIONS)}"
+            msg = f"--set flight_software.{cut(dotted)}: expected flight_software.<section>.<parameter>, sections {sorted(SECTIONS)}"
             raise ConfigError(msg)
-        flat[section][key] = yaml.safe_load(text)
+        try:
+            flat[section][key] = parse_value(f"flight_software.{dotted}", text)
+        except ScenarioError as error:
+            raise ConfigError(str(error)) from error
+    for section, values in flat.items():
+        _check_finite(section, values)
 
     rates = scenario["rates"]
     for section, (_, rate_key) in SECTIONS.items():
@@ -203,6 +242,7 @@ def resolve_run_config(
             msg = f"flight_software.{section}: {error}"
             raise ConfigError(msg) from error
         complete[section] = config_to_params(config)
+        _check_finite(section, complete[section])
     try:
         Rates(**rates).control_period_steps  # noqa: B018 (validates the rate ratios)
     except ValueError as error:

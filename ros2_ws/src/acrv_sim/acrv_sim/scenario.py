@@ -6,7 +6,14 @@ deep-merged with a file and with dotted ``key=value`` overrides, validated again
     scenario_hash(scenario), to_yaml(scenario)
 
 A scenario is a plain nested dict of validated values (degrees only where a key ends in ``_deg``).
-Errors raise :class:`ScenarioError` naming the key, the value and what is allowed.
+Errors raise :class:`ScenarioError` naming the key, the value and what is allowed, on one line
+(``key: value: expected ...``; echoed values are cut to ``MAX_ECHO`` characters).
+
+Every number must be finite and in its range; the inertia matrix (and J0 + Delta J) must be
+symmetric positive definite with principal moments satisfying the triangle inequality. User YAML
+(files and ``--set`` values) is read by :func:`load_yaml_text` / :func:`read_yaml_file`: a safe
+loader without anchors or aliases (no "billion laughs"), which also reads the YAML 1.2 float
+spellings PyYAML's YAML 1.1 resolver leaves as strings (``1e30``, ``1E-3``, ``-2.5e+3``).
 """
 
 from __future__ import annotations
@@ -15,10 +22,13 @@ import copy
 import hashlib
 import json
 import math
+import re
+import reprlib
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import yaml
 
 from acrv_gnc.constants import (
@@ -34,8 +44,120 @@ from acrv_sim.models.aerodynamics import DEFAULT_X_CG_FROM_VERTEX_M, DEFAULT_Z_C
 DEFAULT_SCENARIO_PATH = Path(__file__).resolve().parents[1] / "config" / "nominal_entry.yaml"
 
 
+#: longest echo of a user value in an error message
+MAX_ECHO = 80
+#: longest error message (one line)
+MAX_MESSAGE = 600
+#: largest configuration file read (a configuration is a few kB)
+MAX_CONFIG_BYTES = 1 << 20
+
+_REPR = reprlib.Repr()
+_REPR.maxlevel = 3
+_REPR.maxlist = _REPR.maxtuple = _REPR.maxdict = _REPR.maxset = 6
+_REPR.maxstring = _REPR.maxother = _REPR.maxlong = MAX_ECHO
+
+
+def show(value: Any, limit: int = MAX_ECHO) -> str:
+    """A bounded one-line repr of a user value for error messages (cut with '...')."""
+    text = " ".join(_REPR.repr(value).split())
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
+def cut(text: str, limit: int = MAX_ECHO) -> str:
+    """`text` (a key, a file name) cut to `limit` characters with '...'."""
+    text = " ".join(str(text).split())
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
+def one_line(text: str, limit: int = MAX_MESSAGE) -> str:
+    """An error message on one line, at most `limit` characters."""
+    text = " ".join(str(text).split())
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
 class ScenarioError(ValueError):
-    """A scenario key, type or value is not allowed."""
+    """A scenario key, type or value is not allowed (the message is one bounded line)."""
+
+    def __init__(self, message: str) -> None:
+        super().__init__(one_line(message))
+
+
+# -- user YAML -------------------------------------------------------------------------------
+
+#: YAML 1.2 core-schema floats; PyYAML (YAML 1.1) needs a dot and a signed exponent
+_FLOAT_12 = re.compile(r"^[-+]?(?:\.[0-9]+|[0-9]+(?:\.[0-9]*)?)(?:[eE][-+]?[0-9]+)?$")
+
+
+class UserYamlLoader(yaml.SafeLoader):
+    """yaml.SafeLoader for user input: refuses anchors and aliases; reads 1e30 as a float."""
+
+    def compose_node(self, parent: Any, index: Any) -> Any:
+        event = self.peek_event()
+        if isinstance(event, yaml.AliasEvent) or getattr(event, "anchor", None) is not None:
+            raise yaml.composer.ComposerError(
+                None,
+                None,
+                "YAML anchors and aliases (&name, *name) are not allowed in configuration input",
+                event.start_mark,
+            )
+        return super().compose_node(parent, index)
+
+
+UserYamlLoader.add_implicit_resolver("tag:yaml.org,2002:float", _FLOAT_12, list("-+.0123456789"))
+
+
+def yaml_problem(error: Exception) -> str:
+    """A YAML error as one short line: the problem and where."""
+    if isinstance(error, yaml.MarkedYAMLError):
+        where = error.problem_mark or error.context_mark
+        text = " ".join(p for p in (error.context, error.problem) if p) or type(error).__name__
+        if where is not None:
+            text += f" (line {where.line + 1}, column {where.column + 1})"
+        return text
+    return str(error) or type(error).__name__
+
+
+def load_yaml_text(text: str) -> Any:
+    """Parse user YAML text (UserYamlLoader); raises yaml.YAMLError or RecursionError."""
+    return yaml.load(text, Loader=UserYamlLoader)  # a SafeLoader subclass
+
+
+def read_yaml_file(path: str | Path, what: str = "configuration file") -> dict[str, Any]:
+    """A user YAML file that must hold a mapping; ScenarioError (one line, names the file)."""
+    path = Path(path)
+    try:
+        with open(path, "rb") as stream:
+            data = stream.read(MAX_CONFIG_BYTES + 1)
+    except FileNotFoundError as error:
+        raise ScenarioError(f"{what} {path}: not found") from error
+    except IsADirectoryError as error:
+        raise ScenarioError(f"{what} {path}: is a directory, expected a YAML file") from error
+    except OSError as error:
+        raise ScenarioError(f"{what} {path}: cannot be read ({error.strerror})") from error
+    if len(data) > MAX_CONFIG_BYTES:
+        msg = f"{what} {path}: larger than {MAX_CONFIG_BYTES} bytes; expected a small YAML file"
+        raise ScenarioError(msg)
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as error:
+        msg = (
+            f"{what} {path}: not a UTF-8 text file (byte 0x{data[error.start]:02x} at offset "
+            f"{error.start}); expected a YAML mapping"
+        )
+        raise ScenarioError(msg) from error
+    try:
+        document = load_yaml_text(text)
+    except yaml.YAMLError as error:
+        raise ScenarioError(f"{what} {path}: not valid YAML: {yaml_problem(error)}") from error
+    except RecursionError as error:
+        raise ScenarioError(f"{what} {path}: nested too deeply to be a configuration") from error
+    if not isinstance(document, dict):
+        got = "an empty file" if document is None else f"{type(document).__name__} {show(document)}"
+        msg = (
+            f"{what} {path}: {got}: expected a mapping of keys (a YAML document like 'key: value')"
+        )
+        raise ScenarioError(msg)
+    return document
 
 
 @dataclass(frozen=True)
@@ -51,26 +173,52 @@ class Field:
     exclusive_minimum: bool = False
     unit_norm: bool = False
     doc: str = ""
+    maximum: float | None = None
+    min_norm: float | None = None  # vectors: smallest allowed Euclidean norm
+    inertia: bool = False  # matrix3: symmetric positive definite, triangle inequality
 
 
-def _f(default: float, minimum: float | None = None, strict: bool = False, doc: str = "") -> Field:
-    return Field("float", default, minimum=minimum, exclusive_minimum=strict, doc=doc)
+def _f(
+    default: float,
+    minimum: float | None = None,
+    strict: bool = False,
+    doc: str = "",
+    maximum: float | None = None,
+) -> Field:
+    return Field(
+        "float", default, minimum=minimum, exclusive_minimum=strict, doc=doc, maximum=maximum
+    )
+
+
+def _angle(default: float, limit: float = 360.0, doc: str = "") -> Field:
+    return _f(default, -limit, doc=doc, maximum=limit)
 
 
 def _v(default: list[float] | None, length: int = 3, **kw: Any) -> Field:
     return Field("vector", default, length=length, **kw)
 
 
+def _rate(default: float, minimum: float, strict: bool) -> Field:
+    return _f(default, minimum, strict, maximum=MAX_RATE_HZ)
+
+
+#: ranges (beyond "finite"): geodetic altitudes, ECI radius, rates, flight time
+MIN_ALTITUDE_M = -1.0e4
+MAX_ALTITUDE_M = 1.0e8
+MIN_RADIUS_M = 6.0e6
+MAX_RATE_HZ = 1.0e4
+MAX_FLIGHT_TIME_S = 86400.0
+
 _INERTIA = [[INERTIA_NOMINAL_KG_M2[i] if i == j else 0.0 for j in range(3)] for i in range(3)]
 
 SCHEMA: dict[str, Any] = {
     "name": Field("str", "nominal_entry"),
     "description": Field("str", "ACRV nominal entry (paper vehicle, DESIGN.md section 5)"),
-    "seed": Field("int", 0, minimum=0),
+    "seed": Field("int", 0, minimum=0, maximum=2**63 - 1),
     "vehicle": {
         "name": Field("str", "acrv"),
         "mass_kg": _f(VEHICLE_MASS_KG, 0.0, True, "initial mass"),
-        "inertia_kg_m2": Field("matrix3", _INERTIA, doc="J0, paper Eq. 45"),
+        "inertia_kg_m2": Field("matrix3", _INERTIA, inertia=True, doc="J0, paper Eq. 45"),
         "delta_inertia_kg_m2": Field("matrix3", [[0.0] * 3 for _ in range(3)], doc="Delta J"),
         "reference_area_m2": _f(VEHICLE_REFERENCE_AREA_M2, 0.0, True),
         "reference_length_m": _f(VEHICLE_DIAMETER_M, 0.0, True),
@@ -99,37 +247,37 @@ SCHEMA: dict[str, Any] = {
     "initial": {
         "state_frame": Field("str", "geodetic", choices=("geodetic", "eci")),
         "time_s": _f(0.0, 0.0),
-        "altitude_m": _f(120000.0),
-        "latitude_deg": _f(-5.0),
-        "longitude_deg": _f(-160.0),
+        "altitude_m": _f(120000.0, MIN_ALTITUDE_M, maximum=MAX_ALTITUDE_M),
+        "latitude_deg": _angle(-5.0, 90.0),
+        "longitude_deg": _angle(-160.0),
         "speed_m_s": _f(7870.0, 0.0),
-        "flight_path_angle_deg": _f(-2.0),
-        "heading_deg": _f(60.0),
+        "flight_path_angle_deg": _angle(-2.0, 90.0),
+        "heading_deg": _angle(60.0),
         "velocity_reference": Field("str", "inertial", choices=("inertial", "relative")),
-        "position_eci_m": _v(None, nullable=True),
+        "position_eci_m": _v(None, nullable=True, min_norm=MIN_RADIUS_M),
         "velocity_eci_m_s": _v(None, nullable=True),
         "attitude": Field("str", "aerodynamic", choices=("aerodynamic", "quaternion")),
-        "angle_of_attack_deg": _f(160.0),
-        "sideslip_deg": _f(0.0),
-        "bank_angle_deg": _f(0.0),
+        "angle_of_attack_deg": _angle(160.0),
+        "sideslip_deg": _angle(0.0, 90.0),
+        "bank_angle_deg": _angle(0.0),
         "quaternion": _v(None, length=4, nullable=True, unit_norm=True, doc="x, y, z, w"),
         "angular_velocity_body_rad_s": _v([0.0, 0.0, 0.0]),
     },
     "rates": {
-        "plant_hz": _f(100.0, 0.0, True),
-        "navigation_hz": _f(50.0, 0.0, True),
-        "reference_hz": _f(50.0, 0.0, True),
-        "attitude_hz": _f(50.0, 0.0, True),
-        "modulator_hz": _f(100.0, 0.0, True),
-        "guidance_hz": _f(1.0, 0.0, True),
+        "plant_hz": _rate(100.0, 0.0, True),
+        "navigation_hz": _rate(50.0, 0.0, True),
+        "reference_hz": _rate(50.0, 0.0, True),
+        "attitude_hz": _rate(50.0, 0.0, True),
+        "modulator_hz": _rate(100.0, 0.0, True),
+        "guidance_hz": _rate(1.0, 0.0, True),
     },
     "termination": {
-        "altitude_m": _f(7000.0, doc="drogue opening"),
-        "max_time_s": _f(2000.0, 0.0, True),
+        "altitude_m": _f(7000.0, MIN_ALTITUDE_M, doc="drogue opening", maximum=MAX_ALTITUDE_M),
+        "max_time_s": _f(2000.0, 0.0, True, maximum=MAX_FLIGHT_TIME_S),
     },
     "target": {
-        "latitude_deg": _f(0.0),
-        "longitude_deg": _f(0.0),
+        "latitude_deg": _angle(0.0, 90.0),
+        "longitude_deg": _angle(0.0),
     },
 }
 
@@ -150,17 +298,28 @@ def _allowed(field: Field) -> str:
     if field.choices:
         return "one of " + ", ".join(repr(c) for c in field.choices)
     text = {
-        "float": "a number",
+        "float": "a finite number",
         "int": "an integer",
         "str": "a string",
         "bool": "true or false",
-        "vector": f"a list of {field.length} numbers",
-        "matrix3": "a 3x3 list of lists of numbers",
+        "vector": f"a list of {field.length} finite numbers",
+        "matrix3": "a 3x3 list of lists of finite numbers",
     }[field.kind]
-    if field.minimum is not None:
-        text += f" {'>' if field.exclusive_minimum else '>='} {field.minimum:g}"
+    if field.minimum is not None and field.maximum is not None and not field.exclusive_minimum:
+        text += f" in [{field.minimum:g}, {field.maximum:g}]"
+    else:
+        if field.minimum is not None:
+            text += f" {'>' if field.exclusive_minimum else '>='} {field.minimum:g}"
+        if field.maximum is not None:
+            text += f"{' and' if field.minimum is not None else ''} <= {field.maximum:g}"
     if field.unit_norm:
         text += " with unit norm"
+    if field.min_norm is not None:
+        text += f" with norm >= {field.min_norm:g}"
+    if field.inertia:
+        text += (
+            ", symmetric positive definite, principal moments satisfying the triangle inequality"
+        )
     if field.nullable:
         text += " (or null)"
     return text
@@ -170,18 +329,46 @@ def _number(value: Any) -> bool:
     return isinstance(value, int | float) and not isinstance(value, bool)
 
 
+def _finite(value: Any) -> bool:
+    return _number(value) and math.isfinite(float(value))
+
+
+def inertia_problem(matrix: Any) -> str | None:
+    """Why a 3x3 matrix is not a rigid body's inertia (None if it is one)."""
+    j = np.asarray(matrix, dtype=np.float64)
+    if j.shape != (3, 3) or not np.all(np.isfinite(j)):
+        return "not a finite 3x3 matrix"
+    scale = float(np.max(np.abs(j)))
+    if scale == 0.0:
+        return "all zero"
+    asymmetry = float(np.max(np.abs(j - j.T)))
+    if asymmetry > 1e-9 * scale:
+        return f"not symmetric (|J - J^T| = {asymmetry:.3g})"
+    moments = np.linalg.eigvalsh(0.5 * (j + j.T))
+    if moments[0] <= 1e-12 * scale:
+        return f"not positive definite (principal moments {show(moments.tolist())})"
+    if moments[2] > moments[0] + moments[1] + 1e-9 * scale:
+        return (
+            f"principal moments {show(moments.tolist())} violate the triangle inequality "
+            "(no rigid body has them)"
+        )
+    return None
+
+
 def _check_leaf(key: str, field: Field, value: Any) -> Any:
     def fail(reason: str = "") -> ScenarioError:
         extra = f" ({reason})" if reason else ""
-        return ScenarioError(f"{key} = {value!r}{extra}: expected {_allowed(field)}")
+        return ScenarioError(f"{key}: {show(value)}{extra}: expected {_allowed(field)}")
 
     if value is None:
         if field.nullable:
             return None
         raise fail()
     if field.kind == "float":
-        if not _number(value) or not math.isfinite(float(value)):
+        if not _number(value):
             raise fail()
+        if not math.isfinite(float(value)):
+            raise fail("not finite")
         value = float(value)
     elif field.kind == "int":
         if not isinstance(value, int) or isinstance(value, bool):
@@ -197,22 +384,34 @@ def _check_leaf(key: str, field: Field, value: Any) -> Any:
     elif field.kind == "vector":
         if not isinstance(value, list | tuple) or len(value) != field.length:
             raise fail()
-        if not all(_number(x) and math.isfinite(float(x)) for x in value):
+        if not all(_number(x) for x in value):
             raise fail()
+        if not all(_finite(x) for x in value):
+            raise fail("not finite")
         value = [float(x) for x in value]
-        if field.unit_norm:
-            norm = math.sqrt(sum(x * x for x in value))
-            if abs(norm - 1.0) > 1e-6:
-                raise fail(f"norm {norm:.9g}")
+        norm = math.sqrt(sum(x * x for x in value))
+        if field.unit_norm and abs(norm - 1.0) > 1e-6:
+            raise fail(f"norm {norm:.9g}")
+        if field.min_norm is not None and norm < field.min_norm:
+            raise fail(f"norm {norm:.6g}")
     elif field.kind == "matrix3":
         ok = isinstance(value, list | tuple) and len(value) == 3
         ok = ok and all(isinstance(r, list | tuple) and len(r) == 3 for r in value)
         if not ok or not all(_number(x) for r in value for x in r):
             raise fail()
+        if not all(_finite(x) for r in value for x in r):
+            raise fail("not finite")
         value = [[float(x) for x in r] for r in value]
-    if field.minimum is not None and field.kind in ("float", "int"):
-        below = value <= field.minimum if field.exclusive_minimum else value < field.minimum
-        if below:
+        if field.inertia:
+            problem = inertia_problem(value)
+            if problem is not None:
+                raise fail(problem)
+    if field.kind in ("float", "int"):
+        if field.minimum is not None:
+            below = value <= field.minimum if field.exclusive_minimum else value < field.minimum
+            if below:
+                raise fail()
+        if field.maximum is not None and value > field.maximum:
             raise fail()
     return value
 
@@ -221,12 +420,15 @@ def _merge(
     schema: dict[str, Any], base: dict[str, Any], update: dict[str, Any], prefix: str
 ) -> None:
     if not isinstance(update, dict):
-        raise ScenarioError(f"{prefix or '<root>'} = {update!r}: expected a mapping")
+        where = prefix.rstrip(".") or "<root>"
+        raise ScenarioError(f"{cut(where)}: {show(update)}: expected a mapping of keys")
     for key, value in update.items():
         dotted = f"{prefix}{key}"
-        if key not in schema:
+        if not isinstance(key, str) or key not in schema:
             allowed = ", ".join(sorted(schema))
-            raise ScenarioError(f"unknown key {dotted!r} (value {value!r}); allowed: {allowed}")
+            raise ScenarioError(
+                f"{cut(dotted)}: unknown key (value {show(value)}); allowed: {allowed}"
+            )
         node = schema[key]
         if isinstance(node, dict):
             _merge(node, base[key], value, dotted + ".")
@@ -241,10 +443,10 @@ def _leaf(dotted: str) -> Field:
         if not isinstance(node, dict) or part not in node:
             scope = ".".join(parts[:i]) or "<root>"
             allowed = ", ".join(sorted(node)) if isinstance(node, dict) else "(a leaf)"
-            raise ScenarioError(f"unknown key {dotted!r} (in {scope}); allowed: {allowed}")
+            raise ScenarioError(f"{cut(dotted)}: unknown key (in {cut(scope)}); allowed: {allowed}")
         node = node[part]
     if isinstance(node, dict):
-        raise ScenarioError(f"{dotted!r} is a section, not a value; set one of its keys")
+        raise ScenarioError(f"{cut(dotted)}: a section, not a value; set one of its keys")
     return node
 
 
@@ -265,18 +467,39 @@ def _check_consistency(s: dict[str, Any]) -> None:
         for key in ("position_eci_m", "velocity_eci_m_s"):
             if init[key] is None:
                 raise ScenarioError(
-                    f"initial.{key} = None: required (a list of 3 numbers) when "
+                    f"initial.{key}: None: required (a list of 3 numbers) when "
                     "initial.state_frame = 'eci'"
                 )
     if init["attitude"] == "quaternion" and init["quaternion"] is None:
         raise ScenarioError(
-            "initial.quaternion = None: required (4 numbers x, y, z, w with unit norm) when "
+            "initial.quaternion: None: required (4 numbers x, y, z, w with unit norm) when "
             "initial.attitude = 'quaternion'"
         )
-    if not -90.0 <= init["latitude_deg"] <= 90.0:
+    vehicle = s["vehicle"]
+    total = (
+        np.asarray(vehicle["inertia_kg_m2"]) + np.asarray(vehicle["delta_inertia_kg_m2"])
+    ).tolist()
+    problem = inertia_problem(total)
+    if problem is not None:
         raise ScenarioError(
-            f"initial.latitude_deg = {init['latitude_deg']!r}: expected a number in [-90, 90]"
+            f"vehicle.delta_inertia_kg_m2: {show(vehicle['delta_inertia_kg_m2'])}: expected "
+            f"J0 + Delta J (vehicle.inertia_kg_m2 + vehicle.delta_inertia_kg_m2) to be an "
+            f"inertia matrix; it is {problem}"
         )
+
+
+def parse_value(dotted: str, text: Any) -> Any:
+    """A ``--set`` value (YAML text, user loader) -> Python value; ScenarioError if not YAML."""
+    if not isinstance(text, str):
+        return text
+    try:
+        return load_yaml_text(text)
+    except yaml.YAMLError as error:
+        raise ScenarioError(
+            f"{dotted}: {show(text)}: not a YAML value ({yaml_problem(error)})"
+        ) from error
+    except RecursionError as error:
+        raise ScenarioError(f"{dotted}: {show(text)}: nested too deeply") from error
 
 
 def resolve(
@@ -284,15 +507,11 @@ def resolve(
 ) -> dict[str, Any]:
     """Defaults deep-merged with ``document`` and then with dotted string overrides (YAML-parsed)."""
     scenario = default_scenario()
-    if document:
+    if document is not None:
         _merge(SCHEMA, scenario, document, "")
     for dotted, text in (overrides or {}).items():
         _leaf(dotted)
-        try:
-            value = yaml.safe_load(text) if isinstance(text, str) else text
-        except yaml.YAMLError as exc:
-            raise ScenarioError(f"{dotted} = {text!r}: not a YAML value ({exc})") from exc
-        _merge(SCHEMA, scenario, _nest(dotted, value), "")
+        _merge(SCHEMA, scenario, _nest(dotted, parse_value(dotted, text)), "")
     _check_consistency(scenario)
     return scenario
 
@@ -302,9 +521,7 @@ def load_scenario(
 ) -> dict[str, Any]:
     """Load a YAML scenario file (default config/nominal_entry.yaml) and resolve it."""
     file_path = Path(path) if path is not None else DEFAULT_SCENARIO_PATH
-    with open(file_path, encoding="utf-8") as stream:
-        document = yaml.safe_load(stream) or {}
-    return resolve(document, overrides)
+    return resolve(read_yaml_file(file_path, "scenario file"), overrides)
 
 
 def parse_overrides(items: list[str]) -> dict[str, str]:
@@ -312,9 +529,12 @@ def parse_overrides(items: list[str]) -> dict[str, str]:
     out: dict[str, str] = {}
     for item in items:
         if "=" not in item:
-            raise ScenarioError(f"override {item!r}: expected dotted.key=value")
+            raise ScenarioError(f"--set {show(item)}: expected dotted.key=value")
         key, value = item.split("=", 1)
-        out[key.strip()] = value.strip()
+        key = key.strip()
+        if not key:
+            raise ScenarioError(f"--set {show(item)}: empty key; expected dotted.key=value")
+        out[key] = value.strip()
     return out
 
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import math
 from typing import Any
 
@@ -10,8 +11,12 @@ import pytest
 import yaml
 
 from acrv_sim.dispersions import (
+    APPENDED_NAMES,
     DEFAULT_CAMPAIGN_PATH,
+    DISPERSION_NAMES,
+    MISALIGNMENT_NAMES,
     SCALAR_NAMES,
+    THRUST_SCALE_NAMES,
     BatchDispersion,
     CaseDraw,
     DispersionError,
@@ -24,6 +29,7 @@ from acrv_sim.dispersions import (
     write_case_file,
 )
 from acrv_sim.engine import InProcessFlight
+from acrv_sim.models import kernel, rcs
 from acrv_sim.run_config import load_run_config
 from acrv_sim.runner import summarise
 
@@ -245,3 +251,125 @@ def test_a_batch_flies_like_single_runs() -> None:
         ).fly_streaming()
         assert_summaries_equal(alone.summaries[0], together.summaries[i], rel=1e-9)
     assert len({s["miss_distance_km"] for s in together.summaries}) == 3
+
+
+# --- L/D scale and thruster dispersions --------------------------------------------------------
+
+
+def test_existing_draws_keep_their_values_for_a_seed() -> None:
+    """Golden values of the draws made before the L/D and thruster dispersions were appended
+    (computed with the previous dispersions.py, seed 1): they must not move."""
+    config = default_config()
+    golden = {
+        0: (0.017279209603239302, -0.0027111624789659685, -1.8890132459676727,
+            0.801221020638956, 0.8443483799342053),
+        151: (0.09149749726488349, 0.0013817209336016538, 2.6335057769159333,
+              1.19391051294756, 1.15715038423955),
+    }  # fmt: skip
+    for index, expected in golden.items():
+        draw = draw_case(config, 1, index)
+        got = (
+            draw.values["entry_flight_path_angle_deg"],
+            draw.values["navigation_rate_bias_z_deg_s"],
+            draw.density_bias_sigmas,
+            draw.density_factors[70],
+            draw.density_factors[-1],
+        )
+        assert got == expected
+    # turning the new dispersions off changes no other draw (they come last)
+    doc = yaml.safe_load(DEFAULT_CAMPAIGN_PATH.read_text())["dispersions"]
+    doc["rcs"] = {"thrust_scale_fraction": 0.0, "misalignment_deg": 0.0}
+    doc["aerodynamics"]["lift_to_drag_scale_fraction"] = 0.0
+    off, on = draw_case(dispersion_config(doc), 1, 151), draw_case(config, 1, 151)
+    assert all(off.values[name] == 0.0 for name in APPENDED_NAMES)
+    assert all(off.values[name] == on.values[name] for name in SCALAR_NAMES)
+    assert off.density_factors == on.density_factors
+
+
+def test_new_draws_have_the_configured_sigmas() -> None:
+    """3000 cases. Tolerances: the std of n Gaussian samples has relative standard error
+    1/sqrt(2n) (1.3 % for n = 3000, 0.4 % for the 36000 pooled thrust scales, 0.3 % for the
+    72000 misalignment angles); the bounds are about 4.5 of those. Independence: correlation
+    between thrusters below 0.08 (standard error 1/sqrt(3000) = 0.018)."""
+    config = default_config()
+    assert config.sigma("aerodynamics_lift_to_drag_scale_fraction") == 0.0333
+    assert config.sigma("rcs_thrust_scale_fraction") == 0.0167
+    assert config.sigma("rcs_misalignment_deg") == 0.333
+    draws = draw_cases(config, 11, range(3000))
+    lift = np.array([d.values["aerodynamics_lift_to_drag_scale_fraction"] for d in draws])
+    thrust = np.array([[d.values[n] for n in THRUST_SCALE_NAMES] for d in draws])
+    tilt = np.array([[d.values[n] for n in MISALIGNMENT_NAMES] for d in draws])
+    assert thrust.shape == (3000, 12) and tilt.shape == (3000, 24)
+    for values, sigma, rel in ((lift, 0.0333, 0.06), (thrust, 0.0167, 0.02), (tilt, 0.333, 0.015)):
+        assert np.std(values) == pytest.approx(sigma, rel=rel)
+        assert abs(np.mean(values)) < 4.5 * sigma / math.sqrt(values.size)
+    for block in (thrust, tilt):
+        corr = np.corrcoef(block.T)
+        assert np.max(np.abs(corr - np.eye(corr.shape[0]))) < 0.08
+    # no correlation with the earlier draws either (e.g. the trim alpha)
+    trim = np.array([d.values["aerodynamics_trim_alpha_deg"] for d in draws])
+    assert abs(np.corrcoef(trim, lift)[0, 1]) < 0.08
+
+
+def test_new_draws_reach_the_table_the_case_file_and_the_plant(tmp_path: Any) -> None:
+    config = load_run_config()
+    draws = draw_cases(default_config(), 3, range(2))
+    for draw in draws:
+        row = draw.table_row()
+        assert list(row) == list(DISPERSION_NAMES)
+        assert row["rcs_thruster_00_misalignment_x_deg"] == draw.values[MISALIGNMENT_NAMES[0]]
+        path = write_case_file(tmp_path / f"case{draw.index}.json", draw)
+        assert load_case_file(path).draws[0] == draw
+    # a case file of the previous format (no appended values) flies them nominal
+    doc = json.loads(draws[0].to_json())
+    doc["values"] = {k: v for k, v in doc["values"].items() if k in SCALAR_NAMES}
+    old = CaseDraw.from_json(json.dumps(doc))
+    assert all(old.values[name] == 0.0 for name in APPENDED_NAMES)
+    plant = InProcessFlight(config, 2, plant_setup=BatchDispersion(draws).plant_setup).plant
+    for i, draw in enumerate(draws):
+        v = draw.values
+        assert (
+            plant.params[i, kernel.P_LIFT_SCALE]
+            == 1.0 + v["aerodynamics_lift_to_drag_scale_fraction"]
+        )
+        scale = 1.0 + np.array([v[n] for n in THRUST_SCALE_NAMES])
+        np.testing.assert_allclose(
+            plant.thruster_mass_flow_kg_s[i], rcs.THRUSTER_MASS_FLOW_KG_S * scale, rtol=1e-15
+        )
+        # thruster 0 (roll, +z): tilted by the drawn angles about x and y
+        ax, ay = np.radians(
+            [v["rcs_thruster_00_misalignment_x_deg"], v["rcs_thruster_00_misalignment_y_deg"]]
+        )
+        theta = math.hypot(ax, ay)
+        direction = np.array(
+            [math.sin(theta) * ay / theta, -math.sin(theta) * ax / theta, math.cos(theta)]
+        )
+        force = plant.thruster_force_body[i, 0]
+        np.testing.assert_allclose(force, 200.0 * scale[0] * direction, rtol=1e-12, atol=1e-12)
+        # torque about the dispersed centre of mass (nozzle positions are about the nominal one)
+        dispersed = case_scenario(plant.scenario, draw)["vehicle"]["aero"]["cg_from_vertex_m"]
+        offset = np.subtract(dispersed, plant.scenario["vehicle"]["aero"]["cg_from_vertex_m"])
+        assert np.abs(offset).max() > 0.0
+        np.testing.assert_allclose(
+            plant.thruster_torque_body[i, 0],
+            np.cross(rcs.THRUSTER_POSITION_BODY_M[0] - offset, force),
+            rtol=1e-12,
+        )
+
+
+def test_disabled_dispersions_fly_bit_identical_to_the_undispersed_vehicle() -> None:
+    config = load_run_config(None, ["termination.max_time_s=20"])
+    draw = draw_case(dispersion_config({"enabled": False}), 1, 0)
+    dispersed = InProcessFlight(config, 1, plant_setup=BatchDispersion([draw]).plant_setup)
+    plain = InProcessFlight(config, 1)
+    np.testing.assert_array_equal(dispersed.plant.params, plain.plant.params)
+    a, b = dispersed.fly_streaming(), plain.fly_streaming()
+    np.testing.assert_array_equal(dispersed.plant.state, plain.plant.state)
+    assert_summaries_equal(a.summaries[0], b.summaries[0], rel=0.0)
+
+
+def test_rcs_group_is_validated() -> None:
+    with pytest.raises(DispersionError, match=r"dispersions\.rcs\.misalignment_deg = -1"):
+        dispersion_config({"rcs": {"misalignment_deg": -1}})
+    with pytest.raises(DispersionError, match=r"dispersions\.rcs\.thrust: unknown key"):
+        dispersion_config({"rcs": {"thrust": 0.01}})

@@ -206,3 +206,156 @@ def test_nominal_outputs_are_consistent() -> None:
     mdot = 2 * 200.0 / (225.0 * 9.80665)
     assert out["propellant_used_kg"][0] == pytest.approx(mdot * 0.1, rel=1e-9)
     assert out["load_factor_g"][0] > 0.0 and out["heat_load_j_m2"][0] > 0.0
+
+
+# --- per-vehicle thruster dispersions and the lift scale -------------------------------------
+
+G0_ISP = 225.0 * 9.80665  # Isp g0 of the default scenario [m/s]
+
+
+def _thrust_plant(batch_size: int = 1) -> PlantCore:
+    """Vacuum-like plant (no gravity, tiny area) so the derivative isolates the thrusters."""
+    return PlantCore(
+        _scenario(vehicle={"reference_area_m2": 1e-12}, environment={"gravity": "none"}),
+        batch_size=batch_size,
+    )
+
+
+def _thrust_of(core: PlantCore, on: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(thrust torque body, net thrust force body, mass flow) of each vehicle from the kernel."""
+    core.thruster_on = np.ascontiguousarray(on, dtype=np.bool_)
+    dy_on, aux = core.derivatives()
+    core.thruster_on = np.zeros_like(core.thruster_on)
+    dy_off, _ = core.derivatives()
+    dcm = dcm_from_quaternion(core.state[:, 6:10])
+    accel_body = np.einsum("nji,nj->ni", dcm, dy_on[:, 3:6] - dy_off[:, 3:6])
+    force = accel_body * core.state[:, 13:14]
+    return aux[:, kernel.A_THRUST_TORQUE : kernel.A_THRUST_TORQUE + 3], force, -dy_on[:, 13]
+
+
+def test_thrust_scale_scales_torque_force_and_mass_flow() -> None:
+    """Roll+ pair: thruster 0 at (0.8, 2, 0) firing +z, thruster 1 at (0.8, -2, 0) firing -z,
+    200 N each. Scales s0, s1 and a centre-of-mass offset c: by hand, torque about the centre
+    of mass (400 (s0 + s1), 160 (s1 - s0) + c_x F_z, 0), net force (0, 0, F_z = 200 (s0 - s1)),
+    mass flow 200 (s0 + s1) / (Isp g0)."""
+    core = _thrust_plant(batch_size=3)
+    scale = np.ones((3, 12))
+    scale[1, 0:2] = 1.05  # vehicle 1: the pair 5 % strong -> torque and flow times 1.05
+    scale[2, 0], scale[2, 1] = 1.04, 0.97  # vehicle 2: unequal -> net force, cross torque
+    offset = np.zeros((3, 3))
+    offset[2, 0] = 0.05
+    core.set_thruster_dispersion(thrust_scale=scale, cg_offset_m=offset)
+    on = np.zeros((3, 12), dtype=bool)
+    on[:, 0:2] = True
+    torque, force, mdot = _thrust_of(core, on)
+    np.testing.assert_allclose(torque[0], [800.0, 0.0, 0.0], atol=1e-12)
+    np.testing.assert_allclose(torque[1], [1.05 * 800.0, 0.0, 0.0], rtol=1e-14, atol=1e-12)
+    assert mdot[1] == pytest.approx(1.05 * mdot[0], rel=1e-14)
+    assert mdot[0] == pytest.approx(400.0 / G0_ISP, rel=1e-14)
+    fz = 200.0 * (1.04 - 0.97)
+    np.testing.assert_allclose(
+        torque[2], [400.0 * (1.04 + 0.97), 160.0 * (0.97 - 1.04) + 0.05 * fz, 0.0], atol=1e-9
+    )
+    np.testing.assert_allclose(force[2], [0.0, 0.0, fz], atol=1e-7)
+    np.testing.assert_allclose(force[:2], 0.0, atol=1e-7)
+    assert mdot[2] == pytest.approx(200.0 * (1.04 + 0.97) / G0_ISP, rel=1e-14)
+    # a pitch thruster alone (the scale acts per thruster): thruster 4 at (0.8, 0, 1) firing +x
+    scale[0, 4] = 0.9
+    core.set_thruster_dispersion(thrust_scale=scale)
+    on = np.zeros((3, 12), dtype=bool)
+    on[0, 4] = True
+    torque, force, mdot = _thrust_of(core, on)
+    np.testing.assert_allclose(torque[0], [0.0, 0.9 * 100.0, 0.0], atol=1e-12)
+    np.testing.assert_allclose(force[0], [0.9 * 100.0, 0.0, 0.0], rtol=1e-9, atol=1e-7)
+    assert mdot[0] == pytest.approx(0.9 * 100.0 / G0_ISP, rel=1e-14)
+
+
+def test_misaligned_thrusters_give_the_hand_computed_cross_torque_and_force() -> None:
+    """Thruster 0 (roll+, at (0.8, 2, 0), +z, 200 N) tilted by a about body y: force
+    200 (sin a, 0, cos a); with its partner 1 (aligned, (0.8, -2, 0), -z): torque
+    (400 cos a + 400, 160 - 160 cos a, -400 sin a), net force (200 sin a, 0, 200 (cos a - 1)).
+    Thruster 4 (pitch+, at (0.8, 0, 1), +x, 100 N) tilted by b about z: force
+    100 (cos b, sin b, 0), torque 100 (-sin b, cos b, 0.8 sin b)."""
+    a, b = np.radians(1.0), np.radians(-0.7)
+    np.testing.assert_array_equal(rcs.MISALIGNMENT_AXES[0], [0, 1])  # roll: about x, y
+    np.testing.assert_array_equal(rcs.MISALIGNMENT_AXES[4], [1, 2])  # pitch: about y, z
+    angles = np.zeros((2, 12, 2))
+    angles[0, 0, 1] = a
+    angles[1, 4, 1] = b
+    core = _thrust_plant(batch_size=2)
+    core.set_thruster_dispersion(misalignment_rad=angles)
+    on = np.zeros((2, 12), dtype=bool)
+    on[0, 0:2] = True
+    on[1, 4] = True
+    torque, force, _ = _thrust_of(core, on)
+    ca, sa, cb, sb = np.cos(a), np.sin(a), np.cos(b), np.sin(b)
+    np.testing.assert_allclose(
+        torque[0], [400.0 * ca + 400.0, 160.0 - 160.0 * ca, -400.0 * sa], rtol=1e-12, atol=1e-10
+    )
+    np.testing.assert_allclose(force[0], [200.0 * sa, 0.0, 200.0 * (ca - 1.0)], atol=1e-7)
+    np.testing.assert_allclose(torque[1], [-100.0 * sb, 100.0 * cb, 80.0 * sb], rtol=1e-12)
+    np.testing.assert_allclose(force[1], [100.0 * cb, 100.0 * sb, 0.0], rtol=1e-9, atol=1e-7)
+    # directions stay unit vectors for any angles; mass flow does not depend on the direction
+    directions = rcs.misaligned_directions(RNG.normal(scale=0.02, size=(5, 12, 2)))
+    np.testing.assert_allclose(np.linalg.norm(directions, axis=-1), 1.0, rtol=1e-15)
+    np.testing.assert_array_equal(core.thruster_mass_flow_kg_s[0], rcs.THRUSTER_MASS_FLOW_KG_S)
+
+
+def test_default_thruster_dispersion_and_lift_scale_are_bit_identical() -> None:
+    s = resolve()
+    plain = PlantCore(s, batch_size=2)
+    dispersed = PlantCore(s, batch_size=2)
+    dispersed.set_thruster_dispersion(np.ones((2, 12)), np.zeros((2, 12, 2)), np.zeros((2, 3)))
+    dispersed.params[:, kernel.P_LIFT_SCALE] = 1.0
+    for name, nominal in (
+        ("thruster_force_body", rcs.THRUSTER_FORCE_BODY_N),
+        ("thruster_torque_body", rcs.THRUSTER_TORQUE_BODY_N_M),
+        ("thruster_mass_flow_kg_s", rcs.THRUSTER_MASS_FLOW_KG_S),
+    ):
+        table = getattr(dispersed, name)
+        np.testing.assert_array_equal(table, np.broadcast_to(nominal, table.shape))
+    pattern = rcs.thrusters_for_axis_states(np.array([[1, -1, 0], [0, 1, -1]]))
+    for k in range(300):
+        on = pattern if k % 4 else None
+        plain.step(on)
+        dispersed.step(on)
+    np.testing.assert_array_equal(dispersed.state, plain.state)
+    with pytest.raises(ValueError, match="batch_size is 2"):
+        dispersed.set_thruster_dispersion(np.ones((3, 12)))
+    with pytest.raises(ValueError, match="thrust_scale entries"):
+        dispersed.set_thruster_dispersion(-np.ones((2, 12)))
+
+
+def test_lift_scale_changes_lift_not_drag_nor_trim() -> None:
+    """At trim (160 deg) the numpy model with lift_scale k: CL times k, CD and Cm unchanged;
+    the kernel (P_LIFT_SCALE) agrees with the model at an arbitrary attitude."""
+    k = 1.1
+    a = np.radians(160.0)
+    v = 1000.0 * np.array([np.cos(a), 0.0, np.sin(a)])
+    nominal = aerodynamics.capsule_aero(v, 1.0, np.zeros(3))
+    scaled = aerodynamics.capsule_aero(v, 1.0, np.zeros(3), lift_scale=k)
+    lift0, drag0 = aerodynamics.lift_drag(nominal.force_body, v)
+    lift1, drag1 = aerodynamics.lift_drag(scaled.force_body, v)
+    assert lift1 == pytest.approx(k * lift0, rel=1e-12)
+    assert drag1 == pytest.approx(drag0, rel=1e-12)
+    assert (lift1 / drag1) / (lift0 / drag0) == pytest.approx(k, rel=1e-12)
+    np.testing.assert_array_equal(scaled.moment_body, nominal.moment_body)
+    # kernel: same state, lift scale 0.9 on vehicle 1
+    s = _scenario(initial={"altitude_m": 60000.0, "bank_angle_deg": 30.0, "sideslip_deg": 2.0})
+    core = PlantCore(s, batch_size=2)
+    core.params[1, kernel.P_LIFT_SCALE] = 0.9
+    _, aux = core.derivatives()
+    force = aux[:, kernel.A_FORCE : kernel.A_FORCE + 3]
+    torque = aux[:, kernel.A_TORQUE : kernel.A_TORQUE + 3]
+    np.testing.assert_array_equal(torque[1], torque[0])  # static moment (trim) unchanged
+    r, vel, q = core.state[0, 0:3], core.state[0, 3:6], core.state[0, 6:10]
+    v_air_body = dcm_from_quaternion(q).T @ frames.relative_velocity_eci(r, vel)
+    v_hat = v_air_body / np.linalg.norm(v_air_body)
+    np.testing.assert_allclose(force[1] @ v_hat, force[0] @ v_hat, rtol=1e-12)  # drag
+    normal0 = force[0] - (force[0] @ v_hat) * v_hat
+    normal1 = force[1] - (force[1] @ v_hat) * v_hat
+    np.testing.assert_allclose(normal1, 0.9 * normal0, rtol=1e-9, atol=1e-9)
+    rho = core.atmosphere_outputs()["density_kg_m3"][0]
+    model = aerodynamics.capsule_aero(v_air_body, rho, core.state[0, 10:13],
+                                      s["vehicle"]["aero"]["cg_from_vertex_m"], lift_scale=0.9)  # fmt: skip
+    np.testing.assert_allclose(force[1], model.force_body, rtol=1e-9)

@@ -7,6 +7,7 @@ sources.
 
 from __future__ import annotations
 
+import time
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -87,10 +88,19 @@ class BagWriter:
 
     Timestamps are sim time in nanoseconds. `close()` writes the MCAP summary and
     `metadata.yaml`; call it from a `finally` so an interrupted run still leaves a readable bag.
+
+    Crash tolerance: the schemas and channels go to disk at once, and the pending MCAP chunk is
+    closed and flushed to the file every `flush_period_s` of wall time, so a writer killed with
+    SIGKILL loses at most that much; `acrv_sim.bag_repair` rebuilds the summary section and
+    `metadata.yaml` of such a file.
     """
 
     def __init__(
-        self, path: Path, topics: Sequence[TopicSpec], typestore: Any | None = None
+        self,
+        path: Path,
+        topics: Sequence[TopicSpec],
+        typestore: Any | None = None,
+        flush_period_s: float = 0.5,
     ) -> None:
         if path.exists():
             msg = f"bag directory {path} already exists; choose a new --out directory"
@@ -107,11 +117,29 @@ class BagWriter:
         }
         self.counts = dict.fromkeys(self._connections, 0)
         self._closed = False
+        self.flush_period_s = flush_period_s
+        self.flush()
+        self._last_flush = time.monotonic()
 
     def write(self, topic: str, timestamp_ns: int, data: bytes | memoryview) -> None:
         """Append one serialized message of `topic` at sim time `timestamp_ns`."""
         self._writer.write(self._connections[topic], timestamp_ns, data)
         self.counts[topic] += 1
+        if time.monotonic() - self._last_flush >= self.flush_period_s:
+            self.flush()
+
+    def flush(self) -> None:
+        """Close the pending MCAP chunk and push the file to the OS (survives a SIGKILL)."""
+        self._last_flush = time.monotonic()
+        storage = getattr(self._writer, "storage", None)
+        chunk = getattr(storage, "chunk", None)
+        if storage is None or chunk is None or not hasattr(storage, "close_chunk"):
+            return
+        if chunk.bio.tell():
+            if not chunk.msgs:  # schemas and channels only: a valid (empty) time range
+                chunk.message_start_time = chunk.message_end_time = 0
+            storage.close_chunk()
+        storage.bio.flush()
 
     def close(self) -> None:
         if not self._closed:

@@ -20,7 +20,7 @@ def build_parser() -> tuple[argparse.ArgumentParser, dict[str, Command]]:
 
 
 def _registrars() -> list[Callable[[Any, dict[str, Command]], None]]:
-    from acrv_sim import montecarlo, replay, report, runner, trajectory_design
+    from acrv_sim import bag_repair, montecarlo, replay, report, runner, trajectory_design
 
     return [
         runner.register,
@@ -29,6 +29,7 @@ def _registrars() -> list[Callable[[Any, dict[str, Command]], None]]:
         replay.register,
         report.register,
         montecarlo.register,
+        bag_repair.register,
     ]
 
 

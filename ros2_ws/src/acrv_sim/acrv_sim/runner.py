@@ -9,8 +9,10 @@ started with; `ros2 launch`/`ros2 run --params-file` take it too), `logs/<node>.
 from __future__ import annotations
 
 import json
+import math
 import os
 import queue
+import re
 import signal
 import subprocess
 import sys
@@ -20,9 +22,21 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import IO, Any
 
-from acrv_gnc.topics import NODES
+from acrv_gnc.topics import (
+    ATTITUDE_REFERENCE,
+    CLOCK,
+    GUIDANCE_COMMAND,
+    NAV_STATE,
+    NODES,
+    PLANT_STATE,
+    RCS_COMMAND,
+    TORQUE_COMMAND,
+)
 
 EXIT_INTERRUPTED = 130
+#: exit status of a run stopped by a signal: 128 + the signal number, as a shell reports it
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
+EXIT_TIMEOUT = 3  # acrv_gnc.nodes.lockstep.EXIT_TIMEOUT (no rclpy import here)
 RECORDER = ("acrv_sim", "recorder_node")
 #: start order: the recorder first (it must see step 0), the plant last (it drives the steps)
 START_ORDER = (
@@ -34,10 +48,110 @@ START_ORDER = (
     "modulator",
     "plant",
 )
+#: topic -> the node publishing it (to name the culprit when a node times out waiting for it)
+PUBLISHER_OF = {
+    PLANT_STATE: "plant",
+    CLOCK: "plant",
+    NAV_STATE: "navigation",
+    GUIDANCE_COMMAND: "guidance",
+    ATTITUDE_REFERENCE: "reference",
+    TORQUE_COMMAND: "attitude_controller",
+    RCS_COMMAND: "modulator",
+}
+_WAITING_FOR = re.compile(r"waiting for (/[\w/]+)")
 
 
 class RunError(RuntimeError):
     """A run could not be started or did not complete."""
+
+
+class RunInterrupted(BaseException):
+    """SIGINT, SIGTERM or SIGHUP reached the runner (raised in the main thread)."""
+
+    def __init__(self, signum: int) -> None:
+        super().__init__(signal.Signals(signum).name)
+        self.signum = signum
+
+
+def exit_status_for(signum: int) -> int:
+    return 128 + int(signum)
+
+
+class SignalGuard:
+    """SIGINT, SIGTERM and SIGHUP alike: the first raises RunInterrupted (once), later ones are
+    only noted, so the orderly stop that follows is not itself interrupted."""
+
+    def __init__(self) -> None:
+        self.signum: int | None = None
+        self.armed = True
+        self._previous: dict[int, Any] = {}
+
+    def _handler(self, signum: int, _frame: object) -> None:
+        if self.signum is None:
+            self.signum = signum
+        if self.armed:
+            self.armed = False
+            raise RunInterrupted(signum)
+
+    def install(self) -> SignalGuard:
+        if threading.current_thread() is threading.main_thread():
+            for signum in STOP_SIGNALS:
+                self._previous[signum] = signal.signal(signum, self._handler)
+        return self
+
+    def disarm(self) -> None:
+        self.armed = False
+
+    def restore(self) -> None:
+        for signum, handler in self._previous.items():
+            signal.signal(signum, handler)
+        self._previous.clear()
+
+
+def _load_prctl() -> Any:
+    try:
+        import ctypes
+
+        libc = ctypes.CDLL(None, use_errno=True)
+        return libc.prctl
+    except (OSError, AttributeError):
+        return None
+
+
+_PRCTL = _load_prctl()
+_PR_SET_PDEATHSIG = 1
+
+
+def _child_setup(parent_pid: int) -> Any:
+    """preexec_fn of a node: SIGTERM when the runner dies (PR_SET_PDEATHSIG), even if it is
+    SIGKILLed; the node then stops as it would on Ctrl-C (the recorder closes the bag)."""
+
+    def setup() -> None:
+        if _PRCTL is not None:
+            _PRCTL(_PR_SET_PDEATHSIG, int(signal.SIGTERM), 0, 0, 0)
+        if os.getppid() != parent_pid:  # the runner died before the prctl took effect
+            os.kill(os.getpid(), signal.SIGTERM)
+
+    return setup
+
+
+def describe_exit(code: int) -> str:
+    """'killed by SIGKILL' / 'exited with status 3'."""
+    if code < 0:
+        try:
+            return f"killed by {signal.Signals(-code).name}"
+        except ValueError:
+            return f"killed by signal {-code}"
+    return f"exited with status {code}"
+
+
+def process_state(pid: int) -> str:
+    """The one-letter state of a process in /proc (R, S, T = stopped, Z, ...; '' if gone)."""
+    try:
+        stat = Path(f"/proc/{pid}/stat").read_text()
+    except OSError:
+        return ""
+    return stat[stat.rindex(")") + 2 :].split(" ", 1)[0]
 
 
 @dataclass
@@ -56,6 +170,12 @@ class RosRunResult:
     failure: str | None
     wall_time_s: float
     recorded_counts: dict[str, int] = field(default_factory=dict)
+    #: the signal that stopped the run (SIGINT, SIGTERM, SIGHUP), if any
+    signal: int | None = None
+    #: what the bag repair did, when the recorder died without closing the bag
+    bag_repair: str | None = None
+    #: Fast DDS shared-memory files of dead processes removed at the end
+    shm_removed: list[str] = field(default_factory=list)
 
 
 def executable_path(package: str, executable: str) -> Path:
@@ -75,8 +195,15 @@ def executable_path(package: str, executable: str) -> Path:
 
 
 def pick_domain_id() -> int:
-    """An isolated ROS_DOMAIN_ID for this run (10..99; distinct for concurrent runs)."""
-    return 10 + (os.getpid() * 31 + int(time.time())) % 90
+    """A ROS_DOMAIN_ID no other run holds right now (10..99); see acrv_sim.domain_lock."""
+    from acrv_sim.domain_lock import AUTO_DOMAINS, acquire_domain
+
+    try:
+        lock = acquire_domain(None)
+    except RuntimeError:
+        return AUTO_DOMAINS.start + (os.getpid() * 31 + int(time.time())) % len(AUTO_DOMAINS)
+    lock.release()
+    return lock.domain_id
 
 
 def ros_environment(domain_id: int, network: bool, log_dir: Path) -> dict[str, str]:
@@ -85,13 +212,17 @@ def ros_environment(domain_id: int, network: bool, log_dir: Path) -> dict[str, s
     env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "SUBNET" if network else "LOCALHOST"
     env["ROS_LOG_DIR"] = str(log_dir / "ros")
     env["PYTHONUNBUFFERED"] = "1"
+    env["ACRV_RUN_DIR"] = str(log_dir.parent.resolve())
     env.setdefault("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp")
     return env
 
 
 def _reader_thread(stream: IO[str], lines: queue.Queue[str]) -> None:
-    for line in stream:
-        lines.put(line)
+    try:
+        for line in stream:
+            lines.put(line)
+    except (OSError, ValueError):
+        return
 
 
 def _format_progress(progress: dict[str, Any]) -> str:
@@ -104,7 +235,15 @@ def _format_progress(progress: dict[str, Any]) -> str:
 
 
 class RosRun:
-    """One `--engine ros` run: processes, progress, orderly stop."""
+    """One `--engine ros` run: processes, progress, orderly stop.
+
+    Whatever ends the run (the end condition, a node that dies or times out, SIGINT/SIGTERM/
+    SIGHUP to the runner), `fly` stops every node (SIGINT + SIGCONT, SIGKILL after a grace
+    period), lets the recorder close the bag (or repairs the bag if the recorder died), and
+    removes the Fast DDS shared-memory files its dead processes left. Each node runs in its own
+    session (a Ctrl-C of the terminal reaches the runner only) with PR_SET_PDEATHSIG, so no node
+    outlives a runner that is SIGKILLed.
+    """
 
     def __init__(
         self,
@@ -115,6 +254,8 @@ class RosRun:
         network: bool,
         show_progress: bool = True,
         completion_timeout_s: float = 3600.0,
+        inherit_fds: tuple[int, ...] = (),
+        guard: SignalGuard | None = None,
     ) -> None:
         self.run_dir = run_dir
         self.params_file = params_file
@@ -123,12 +264,34 @@ class RosRun:
         self.env = ros_environment(domain_id, network, self.log_dir)
         self.show_progress = show_progress
         self.completion_timeout_s = completion_timeout_s
+        self.inherit_fds = inherit_fds
+        self.guard = guard
         self.processes: dict[str, NodeProcess] = {}
         self._recorder_lines: queue.Queue[str] = queue.Queue()
         self.recorded_counts: dict[str, int] = {}
         self.last_progress: dict[str, Any] | None = None
+        #: Fast DDS shared-memory files the run's processes mapped (see acrv_sim.shm)
+        self.shm_used: set[str] = set()
+
+    def _note_shm_use(self) -> None:
+        from acrv_sim import shm
+
+        live = [n.process.pid for n in self.processes.values() if n.process.poll() is None]
+        self.shm_used |= shm.mapped_by(live)
 
     # -- processes ------------------------------------------------------------------------
+
+    def _popen(self, cmd: list[str], stdout: Any, stderr: Any) -> subprocess.Popen[str]:
+        return subprocess.Popen(
+            cmd,
+            env=self.env,
+            stdout=stdout,
+            stderr=stderr,
+            text=True,
+            start_new_session=True,  # Ctrl-C reaches the runner only; it stops the nodes in order
+            pass_fds=self.inherit_fds,  # the domain lock: held until the last node has exited
+            preexec_fn=_child_setup(os.getpid()),
+        )
 
     def _start(self, name: str) -> None:
         package, executable = RECORDER if name == "recorder" else NODES[name]
@@ -136,14 +299,7 @@ class RosRun:
         log_path = self.log_dir / f"{name}.log"
         log_file = log_path.open("w")
         cmd = [sys.executable, str(path), "--ros-args", "--params-file", str(self.params_file)]
-        process = subprocess.Popen(
-            cmd,
-            env=self.env,
-            stdout=subprocess.PIPE if name == "recorder" else log_file,
-            stderr=log_file,
-            text=True,
-            start_new_session=True,  # Ctrl-C reaches the runner only; it stops the nodes in order
-        )
+        process = self._popen(cmd, subprocess.PIPE if name == "recorder" else log_file, log_file)
         self.processes[name] = NodeProcess(name, process, log_path, log_file)
         if name == "recorder":
             assert process.stdout is not None
@@ -159,8 +315,11 @@ class RosRun:
                 line = self._recorder_lines.get(timeout=0.1)
             except queue.Empty:
                 continue
-            if json.loads(line).get("ready"):
-                return
+            try:
+                if json.loads(line).get("ready"):
+                    return
+            except (json.JSONDecodeError, AttributeError):
+                continue
         msg = f"the recorder did not start within {timeout_s:.0f} s (see {self.log_dir / 'recorder.log'})"
         raise RunError(msg)
 
@@ -174,6 +333,8 @@ class RosRun:
                 record = json.loads(line)
             except json.JSONDecodeError:
                 continue
+            if not isinstance(record, dict):
+                continue
             if "progress" in record:
                 self.last_progress = record["progress"]
                 if self.show_progress:
@@ -181,33 +342,81 @@ class RosRun:
             if "recorded" in record:
                 self.recorded_counts = record["recorded"]
 
-    def _last_log_line(self, name: str) -> str:
+    def _log_lines(self, name: str) -> list[str]:
         try:
-            lines = [
-                ln for ln in self.processes[name].log_path.read_text().splitlines() if ln.strip()
-            ]
+            text = self.processes[name].log_path.read_text(errors="replace")
         except OSError:
-            return ""
-        errors = [ln for ln in lines if "error" in ln.lower()]
-        return (errors or lines or [""])[-1].strip()
+            return []
+        return [ln.strip() for ln in text.splitlines() if ln.strip()]
 
-    def _check_unexpected_exit(self, exclude: tuple[str, ...]) -> None:
+    def _last_log_line(self, name: str) -> str:
+        lines = self._log_lines(name)
+        errors = [ln for ln in lines if "error" in ln.lower()]
+        return (errors or lines or [""])[-1]
+
+    def _stopped_nodes(self) -> list[str]:
+        return [
+            name
+            for name, node in self.processes.items()
+            if node.process.poll() is None and process_state(node.process.pid) in ("T", "t")
+        ]
+
+    def _timeout_line(self, name: str) -> str:
+        """'timed out after 3.0 s waiting for /acrv/x (step k) at step k' from a node's log."""
+        for line in reversed(self._log_lines(name)):
+            if "timed out" in line:
+                return line[line.index("timed out") :]
+        return self._last_log_line(name)
+
+    def explain_exit(self, name: str, code: int) -> str:
+        """The one-line reason of a node's unexpected exit, naming the culprit node."""
+        if code < 0:
+            return f"node {name} {describe_exit(code)}"
+        if code != EXIT_TIMEOUT:
+            return f"node {name} {describe_exit(code)}: {self._last_log_line(name)}"
+        detail = self._timeout_line(name)
+        stopped = self._stopped_nodes()
+        if stopped:
+            return (
+                f"node {stopped[0]} is not responding (process stopped, SIGSTOP): {name} {detail}"
+            )
+        waited = _WAITING_FOR.search(detail)
+        culprit = PUBLISHER_OF.get(waited.group(1)) if waited else None
+        if culprit is not None and culprit != name and culprit in self.processes:
+            code_of_culprit = self.processes[culprit].process.poll()
+            if code_of_culprit is not None and code_of_culprit != EXIT_TIMEOUT:
+                return f"node {culprit} {describe_exit(code_of_culprit)}: {name} {detail}"
+            return f"node {culprit} stopped publishing {waited.group(1)}: {name} {detail}"  # type: ignore[union-attr]
+        return f"node {name} {detail}"
+
+    def _first_exit(self, exclude: tuple[str, ...]) -> tuple[str, int] | None:
+        """The most telling exited node: killed by a signal, then any error, then a timeout."""
+        exited = []
         for name, node in self.processes.items():
             if name in exclude:
                 continue
             code = node.process.poll()
             if code is not None:
                 node.exit_code = code
-                reason = self._last_log_line(name)
-                how = f"signal {-code}" if code < 0 else f"status {code}"
-                msg = f"node {name} exited unexpectedly ({how}): {reason}"
-                raise RunError(msg)
+                exited.append((name, code))
+        if not exited:
+            return None
+        return min(exited, key=lambda nc: 0 if nc[1] < 0 else (2 if nc[1] == EXIT_TIMEOUT else 1))
+
+    def _check_unexpected_exit(self, exclude: tuple[str, ...]) -> None:
+        first = self._first_exit(exclude)
+        if first is not None:
+            raise RunError(self.explain_exit(*first))
 
     def _stop(self, names: tuple[str, ...], timeout_s: float = 15.0) -> None:
         for name in names:
             node = self.processes.get(name)
             if node is not None and node.process.poll() is None:
-                node.process.send_signal(signal.SIGINT)
+                try:
+                    node.process.send_signal(signal.SIGINT)
+                    node.process.send_signal(signal.SIGCONT)  # a stopped node handles it too
+                except ProcessLookupError:
+                    pass
         deadline = time.monotonic() + timeout_s
         for name in names:
             node = self.processes.get(name)
@@ -223,58 +432,89 @@ class RosRun:
     def stop_all(self) -> None:
         """Stop the flight software and plant, then let the recorder drain and close the bag."""
         others = tuple(n for n in START_ORDER if n != "recorder")
+        self._note_shm_use()
         self._stop(others)
         self._stop(("recorder",), timeout_s=60.0)
         self._drain_recorder_lines()
         for node in self.processes.values():
+            if node.process.stdout is not None:
+                node.process.stdout.close()
             node.log_file.close()
+
+    def _repair_bag_if_needed(self) -> str | None:
+        from acrv_sim.bag_repair import BagRepairError, describe, is_complete, repair_bag
+
+        bag_dir = self.run_dir / "bag"
+        recorder = self.processes.get("recorder")
+        clean = recorder is not None and recorder.exit_code == 0
+        if not bag_dir.is_dir() or (clean and is_complete(bag_dir)):
+            return None
+        try:
+            return describe(repair_bag(bag_dir))
+        except (BagRepairError, OSError) as error:
+            return f"bag repair failed: {error}"
 
     # -- the run ----------------------------------------------------------------------------
 
+    def _supervise(self) -> tuple[bool, str | None]:
+        """Start the graph and watch it: (completed, failure)."""
+        self._start("recorder")
+        self._wait_recorder_ready()
+        for name in START_ORDER[1:]:
+            self._start(name)
+        plant = self.processes["plant"].process
+        deadline = time.monotonic() + self.completion_timeout_s
+        while True:
+            flying = self.last_progress is not None
+            self._drain_recorder_lines()
+            if not flying and self.last_progress is not None:
+                self._note_shm_use()  # every participant and port exists once the plant flies
+            if plant.poll() == 0:
+                return True, None
+            self._check_unexpected_exit(exclude=())
+            if time.monotonic() > deadline:
+                return False, f"the run did not complete within {self.completion_timeout_s:.0f} s"
+            time.sleep(0.05)
+
     def fly(self) -> RosRunResult:
+        from acrv_sim import shm
+
         self.log_dir.mkdir(parents=True, exist_ok=True)
         started = time.monotonic()
         failure: str | None = None
         completed = interrupted = False
+        own_guard = self.guard is None
+        guard = self.guard if self.guard is not None else SignalGuard().install()
+        shm_before = shm.snapshot()
+        result = RosRunResult(False, False, None, 0.0)
         try:
-            self._start("recorder")
-            self._wait_recorder_ready()
-            for name in START_ORDER[1:]:
-                self._start(name)
-            plant = self.processes["plant"].process
-            deadline = time.monotonic() + self.completion_timeout_s
-            while True:
-                self._drain_recorder_lines()
-                code = plant.poll()
-                if code is not None:
-                    if code == 0:
-                        completed = True
-                    else:
-                        reason = self._last_log_line("plant")
-                        failure = f"node plant exited with status {code}: {reason}"
-                    break
-                self._check_unexpected_exit(exclude=("plant",))
-                if time.monotonic() > deadline:
-                    failure = f"the run did not complete within {self.completion_timeout_s:.0f} s"
-                    break
-                time.sleep(0.05)
-        except RunError as error:
-            failure = str(error)
-        except KeyboardInterrupt:
-            interrupted = True
-            failure = "interrupted (SIGINT)"
-        finally:
             try:
+                try:
+                    completed, failure = self._supervise()
+                except RunError as error:
+                    failure = str(error)
+            except (RunInterrupted, KeyboardInterrupt) as error:
+                interrupted = True
+                signum = getattr(error, "signum", signal.SIGINT)
+                guard.signum = guard.signum or signum
+                failure = f"interrupted ({signal.Signals(signum).name})"
+            finally:
+                guard.disarm()
                 self.stop_all()
-            except KeyboardInterrupt:
-                self.stop_all()
-        return RosRunResult(
-            completed=completed and failure is None,
-            interrupted=interrupted,
-            failure=failure,
-            wall_time_s=time.monotonic() - started,
-            recorded_counts=self.recorded_counts,
-        )
+        finally:
+            result.bag_repair = self._repair_bag_if_needed()
+            result.shm_removed = shm.remove_orphaned(shm_before, self.shm_used)
+            if own_guard:
+                guard.restore()
+        if result.bag_repair and failure and not interrupted:
+            failure = f"{failure} ({result.bag_repair})"
+        result.completed = completed and failure is None
+        result.interrupted = interrupted
+        result.failure = failure
+        result.wall_time_s = time.monotonic() - started
+        result.recorded_counts = self.recorded_counts
+        result.signal = guard.signum
+        return result
 
 
 # -- ./acrv run ------------------------------------------------------------------------------
@@ -371,12 +611,82 @@ def _print_inprocess_progress(
     )
 
 
+class UsageError(ValueError):
+    """A command-line value that is not allowed: `acrv: error: --opt: value: what is allowed`."""
+
+
+def _number(option: str, value: Any, allowed: str) -> float:
+    try:
+        number = float(value)
+    except (TypeError, ValueError):
+        number = math.nan
+    if not math.isfinite(number):
+        raise UsageError(f"{option}: {value}: {allowed}")
+    return number
+
+
+def validate_run_args(args: Any) -> None:
+    """--domain, --realtime, --input-timeout and --out, before anything is written."""
+    from acrv_sim.domain_lock import MAX_DOMAIN_ID
+
+    domain = getattr(args, "domain", None)
+    if domain is not None:
+        allowed = f"must be an integer 0..{MAX_DOMAIN_ID} (ROS 2 limit with the default ports)"
+        try:
+            number = int(str(domain), 10)
+        except ValueError:
+            raise UsageError(f"--domain: {domain}: {allowed}") from None
+        if not 0 <= number <= MAX_DOMAIN_ID:
+            raise UsageError(f"--domain: {domain}: {allowed}")
+        args.domain = number
+    realtime = _number("--realtime", args.realtime, "must be a finite number >= 0 (0 = unpaced)")
+    if realtime < 0:
+        raise UsageError(f"--realtime: {args.realtime}: must be a finite number >= 0 (0 = unpaced)")
+    args.realtime = realtime
+    allowed_timeout = "must be a finite number of seconds > 0"
+    timeout = _number("--input-timeout", args.input_timeout, allowed_timeout)
+    if timeout <= 0:
+        raise UsageError(f"--input-timeout: {args.input_timeout}: {allowed_timeout}")
+    args.input_timeout = timeout
+    out = getattr(args, "out", None)
+    if out is not None:
+        out = Path(out)
+        allowed_out = "must be a new or empty directory in a writable place"
+        if out.exists() and not out.is_dir():
+            raise UsageError(f"--out: {out}: is an existing file; {allowed_out}")
+        if out.is_dir() and any(out.iterdir()):
+            raise UsageError(f"--out: {out}: exists and is not empty; {allowed_out}")
+        existing = out
+        while not existing.exists() and existing != existing.parent:
+            existing = existing.parent
+        if not existing.is_dir() or not os.access(existing, os.W_OK | os.X_OK):
+            raise UsageError(f"--out: {out}: {existing} is not writable; {allowed_out}")
+        args.out = out
+
+
 def run_command(args: Any) -> int:
-    """`./acrv run`: returns the exit status (0 complete, 1 failed, 2 bad config, 130 Ctrl-C)."""
+    """`./acrv run`: the exit status (0 complete, 1 failed, 2 bad config or arguments,
+    130 SIGINT / 143 SIGTERM / 129 SIGHUP)."""
+    guard = SignalGuard().install()
+    try:
+        return _run_command(args, guard)
+    except RunInterrupted as stopped:  # before or after the flight: nothing to stop
+        print(f"acrv run: interrupted ({stopped})", file=sys.stderr)
+        return exit_status_for(stopped.signum)
+    finally:
+        guard.restore()
+
+
+def _run_command(args: Any, guard: SignalGuard) -> int:
     from acrv_sim.run_config import ConfigError, load_run_config
     from acrv_sim.summary import format_summary
 
     case = None
+    try:
+        validate_run_args(args)
+    except UsageError as error:
+        print(f"acrv: error: {error}", file=sys.stderr)
+        return 2
     try:
         if getattr(args, "case", None):
             from acrv_sim.montecarlo import CampaignError, case_inputs
@@ -390,8 +700,31 @@ def run_command(args: Any) -> int:
                 raise RunError(str(error)) from error
         else:
             config = load_run_config(args.config, args.set, args.seed)
-        run_dir = prepare_run_dir(args.out)
     except (ConfigError, RunError) as error:
+        print(f"acrv run: error: {error}", file=sys.stderr)
+        return 2
+    domain_lock = None
+    if args.engine != "inprocess":
+        from acrv_sim.domain_lock import DomainBusyError, acquire_domain
+
+        try:
+            domain_lock = acquire_domain(args.domain)
+        except DomainBusyError as error:
+            print(f"acrv: error: {error}", file=sys.stderr)
+            return 2
+    try:
+        return _fly(args, guard, config, case, domain_lock, format_summary)
+    finally:
+        if domain_lock is not None:
+            domain_lock.release()
+
+
+def _fly(
+    args: Any, guard: SignalGuard, config: Any, case: Any, domain_lock: Any, format_summary: Any
+) -> int:
+    try:
+        run_dir = prepare_run_dir(args.out)
+    except (RunError, OSError) as error:
         print(f"acrv run: error: {error}", file=sys.stderr)
         return 2
     dispersion_file = None
@@ -405,6 +738,7 @@ def run_command(args: Any) -> int:
     print(f"acrv run: {args.engine} engine, output in {run_dir}", file=sys.stderr, flush=True)
     failure: str | None = None
     interrupted = False
+    signum: int | None = None
     record = None
     if args.engine == "inprocess":
         from acrv_sim.engine import InProcessFlight
@@ -429,13 +763,15 @@ def run_command(args: Any) -> int:
                 else lambda k, o: _print_inprocess_progress(k, o, started, plant_hz)
             )
             record = result.records[0]
-        except KeyboardInterrupt:
-            interrupted, failure = True, "interrupted (SIGINT)"
+        except (RunInterrupted, KeyboardInterrupt) as error:
+            signum = getattr(error, "signum", signal.SIGINT)
+            interrupted, failure = True, f"interrupted ({signal.Signals(signum).name})"
+        guard.disarm()
         wall_time_s = time.monotonic() - started
     else:
         from acrv_sim.flight_log import flight_record, load_flight_log
 
-        domain = args.domain if args.domain is not None else pick_domain_id()
+        domain = domain_lock.domain_id
         print(
             f"acrv run: ROS_DOMAIN_ID={domain} ({'network' if args.network else 'localhost only'})",
             file=sys.stderr,
@@ -447,6 +783,8 @@ def run_command(args: Any) -> int:
             domain_id=domain,
             network=args.network,
             show_progress=not args.quiet,
+            inherit_fds=(domain_lock.fd,),
+            guard=guard,
         )
         outcome = ros_run.fly()
         failure, interrupted, wall_time_s = (
@@ -454,30 +792,43 @@ def run_command(args: Any) -> int:
             outcome.interrupted,
             outcome.wall_time_s,
         )
+        signum = outcome.signal if interrupted else None
+        if outcome.bag_repair:
+            print(f"acrv run: {outcome.bag_repair}", file=sys.stderr)
         try:
             log = load_flight_log(run_dir)
             if log[next(iter(log.topics))]:
                 record = flight_record(log)
-        except (FileNotFoundError, KeyError, IndexError) as error:
-            failure = failure or f"bag unreadable: {error}"
+        except Exception as error:  # an unreadable bag must not cost the summary line
+            failure = failure or f"bag unreadable: {type(error).__name__}: {error}"
     summary: dict[str, Any] = {}
     if record is not None and len(record.time_s):
         summary = summarise(record, config, wall_time_s=wall_time_s, engine=args.engine)
-        if failure:
-            summary["completed"] = False
-            summary["end_condition"] = "interrupted" if interrupted else "failed"
-            summary["failure"] = failure
+    elif failure:
+        summary = {"engine": args.engine, "seed": config.seed, "config_hash": config.hash()}
+    if failure:
+        summary["completed"] = False
+        summary["end_condition"] = "interrupted" if interrupted else "failed"
+        summary["failure"] = failure
+    if summary:
         (run_dir / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
-        print(format_summary(summary))
+        if "sim_time_s" in summary:
+            print(format_summary(summary))
     if interrupted:
-        print(f"acrv run: interrupted; partial summary and bag kept in {run_dir}", file=sys.stderr)
-        return EXIT_INTERRUPTED
+        name = signal.Signals(signum or signal.SIGINT).name
+        print(
+            f"acrv run: interrupted ({name}); partial summary and bag kept in {run_dir}",
+            file=sys.stderr,
+        )
+        return exit_status_for(signum or signal.SIGINT)
     if failure:
         print(f"acrv run: failed: {failure}", file=sys.stderr)
         return 1
     if not summary:
         print("acrv run: failed: no plant state was recorded", file=sys.stderr)
         return 1
+    if guard.signum is not None:  # a signal after the flight: the run is complete, say so
+        return exit_status_for(guard.signum)
     return 0
 
 
@@ -501,22 +852,31 @@ def register(subparsers: Any, handlers: dict[str, Any]) -> None:
     parser.add_argument("--seed", type=int, help="random seed (navigation errors; dispersions)")
     parser.add_argument(
         "--realtime",
-        type=float,
         default=0.0,
         metavar="FACTOR",
-        help="pace sim time against the wall clock (1.0 = real time; 0 = as fast as possible)",
+        help=(
+            "pace sim time against the wall clock, a finite number >= 0 (1.0 = real time; "
+            "0 = as fast as possible)"
+        ),
     )
     parser.add_argument("--engine", choices=("ros", "inprocess"), default="ros")
-    parser.add_argument("--domain", type=int, help="ROS_DOMAIN_ID (default: a fresh one per run)")
+    parser.add_argument(
+        "--domain",
+        metavar="ID",
+        help=(
+            "ROS_DOMAIN_ID, an integer 0..101 (the ROS 2 limit with the default port mapping); "
+            "locked for the whole run, refused if another run holds it (default: a free one "
+            "of 10..99)"
+        ),
+    )
     parser.add_argument(
         "--network", action="store_true", help="allow DDS discovery beyond localhost"
     )
     parser.add_argument(
         "--input-timeout",
-        type=float,
         default=10.0,
         metavar="S",
-        help="seconds a node waits for an input before the run fails",
+        help="seconds (finite, > 0) a node waits for an input before the run fails",
     )
     parser.add_argument("--quiet", action="store_true", help="no progress lines")
     parser.add_argument(

@@ -303,7 +303,7 @@ def run_driver_node(
 ) -> int:
     """main() of a node that drives the steps itself (the plant, the replay plant).
 
-    SIGINT/SIGTERM set stop["requested"] instead of tearing rclpy down, so `drive` finishes its
+    SIGINT/SIGTERM/SIGHUP set stop["requested"] instead of tearing rclpy down, so `drive` finishes its
     step and returns (130 by convention); a configuration error exits 4 with a one-line message.
     """
     rclpy.init(
@@ -315,8 +315,8 @@ def run_driver_node(
     def request_stop(signum: int, _frame: object) -> None:
         stop["requested"] = True
 
-    signal.signal(signal.SIGINT, request_stop)
-    signal.signal(signal.SIGTERM, request_stop)
+    for signum in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
+        signal.signal(signum, request_stop)
     node: NodeT | None = None
     try:
         try:

@@ -1,9 +1,11 @@
 """/acrv/recorder: records every ACRV topic and /clock to a rosbag2 (v9 + MCAP) bag.
 
 Messages are taken serialized (CDR) from DDS and written unchanged, stamped with their sim time
-(the header stamp, or the clock value for /clock). On SIGINT/SIGTERM it keeps receiving until the
-graph has been quiet for `drain_s`, then closes the bag, so a stopped, interrupted or crashed run
-still leaves a complete, readable bag of everything that was published. Progress (sim time,
+(the header stamp, or the clock value for /clock). On SIGINT/SIGTERM/SIGHUP (the runner's stop, or
+its death: PR_SET_PDEATHSIG) it keeps receiving until the graph has been quiet for `drain_s`, then
+closes the bag, so a stopped, interrupted or crashed run still leaves a complete, readable bag of
+everything that was published. The bag file is flushed chunk by chunk (`BagWriter`): if the
+recorder itself is SIGKILLed, `./acrv bag repair` (run by the runner) recovers what was written. Progress (sim time,
 altitude, speed) goes to stdout as JSON lines once per simulated second for the runner to show.
 """
 
@@ -119,8 +121,8 @@ def main(argv: list[str] | None = None) -> int:
         if stop_requested["at"] is None:
             stop_requested["at"] = time.monotonic()  # type: ignore[assignment]
 
-    signal.signal(signal.SIGINT, request_stop)
-    signal.signal(signal.SIGTERM, request_stop)
+    for signum in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
+        signal.signal(signum, request_stop)
     recorder: Recorder | None = None
     try:
         try:

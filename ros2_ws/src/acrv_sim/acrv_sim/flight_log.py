@@ -1,12 +1,20 @@
-"""A recorded flight (bag) as numpy time series, and the run summary computed from it."""
+"""A recorded flight (bag) as numpy time series, and the run summary computed from it.
+
+A bag is untrusted input (it may be truncated by a crashed recorder, foreign, or plain garbage):
+every way reading one can fail becomes a :class:`BagReadError` with one line naming the bag and
+what is wrong. Only the step-chain topics with exactly their acrv_msgs types (`TOPIC_TYPES`) are
+decoded, by our own codec; nothing is looked up or imported by a name the bag holds.
+"""
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from collections.abc import Sequence
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+from rosbags.rosbag2 import Reader
 
 from acrv_gnc.nodes.cdr import codec_for
 from acrv_gnc.nodes.conversions import message_class_for
@@ -19,7 +27,8 @@ from acrv_gnc.topics import (
     TOPIC_TYPES,
     TORQUE_COMMAND,
 )
-from acrv_sim.bag import find_bag_dir, read_raw
+from acrv_sim.bag import find_bag_dir
+from acrv_sim.scenario import cut, one_line
 from acrv_sim.summary import FlightRecord
 
 FLIGHT_TOPICS = (
@@ -32,37 +41,152 @@ FLIGHT_TOPICS = (
 )
 
 
+#: what a truncated MCAP file looks like to rosbags (a recorder that did not close its bag)
+_TRUNCATION_HINTS = ("end magic", "truncated", "unexpected end", "not enough data", "eof")
+
+
+class BagReadError(ValueError):
+    """A bag cannot be read as an ACRV flight; the message (one line) names the bag and why."""
+
+    def __init__(self, message: str) -> None:
+        super().__init__(one_line(message))
+
+
+def bag_read_failure(bag_dir: Path, error: BaseException) -> BagReadError:
+    """A BagReadError for an exception raised while rosbags read `bag_dir`."""
+    if isinstance(error, BagReadError):
+        return error
+    detail = cut(str(error) or type(error).__name__, 160)
+    text = f"{type(error).__name__} {detail}".lower()
+    if any(hint in text for hint in _TRUNCATION_HINTS):
+        return BagReadError(
+            f"bag {bag_dir}: truncated or not closed ({detail}); a recorder that crashed leaves "
+            f"such a file: try ./acrv bag repair {bag_dir}"
+        )
+    return BagReadError(f"bag {bag_dir}: not a readable rosbag2 MCAP bag ({detail})")
+
+
+def recorded_types(reader: Any) -> dict[str, str]:
+    """{topic: message type} of an open rosbags Reader ('a | b' if a topic has several)."""
+    types: dict[str, set[str]] = {}
+    for connection in reader.connections:
+        types.setdefault(connection.topic, set()).add(connection.msgtype)
+    return {topic: " | ".join(sorted(names)) for topic, names in types.items()}
+
+
+def describe_topics(types: dict[str, str], limit: int = 6) -> str:
+    """'/a (type), /b (type), ...' for error messages (at most `limit` topics)."""
+    if not types:
+        return "no topics"
+    items = [f"{cut(t, 60)} ({cut(m, 60)})" for t, m in sorted(types.items())[:limit]]
+    more = f" and {len(types) - limit} more" if len(types) > limit else ""
+    return ", ".join(items) + more
+
+
+def read_flight_raw(
+    bag_dir: Path, topics: Sequence[str] = FLIGHT_TOPICS
+) -> tuple[dict[str, list[tuple[int, bytes]]], dict[str, str]]:
+    """({topic: [(timestamp_ns, CDR bytes), ...]}, {recorded topic: type}) of ACRV topics.
+
+    A topic recorded with another type than `TOPIC_TYPES` says is refused (BagReadError); so is
+    any failure of the reader (truncated, empty or garbage files, bad metadata).
+    """
+    out: dict[str, list[tuple[int, bytes]]] = {topic: [] for topic in topics}
+    try:
+        with Reader(bag_dir) as reader:
+            recorded = recorded_types(reader)
+            connections = []
+            for connection in reader.connections:
+                if connection.topic not in out:
+                    continue
+                expected = TOPIC_TYPES[connection.topic]
+                if connection.msgtype != expected:
+                    msg = (
+                        f"bag {bag_dir}: topic {connection.topic} is recorded as "
+                        f"{cut(connection.msgtype)}; an ACRV flight has {expected} there"
+                    )
+                    raise BagReadError(msg)
+                connections.append(connection)
+            if connections:  # (rosbags reads every topic when given none)
+                for connection, timestamp, raw in reader.messages(connections=connections):
+                    out[connection.topic].append((int(timestamp), bytes(raw)))
+    except BagReadError:
+        raise
+    except Exception as error:  # untrusted file: every reader failure is one line
+        raise bag_read_failure(bag_dir, error) from error
+    return out, recorded
+
+
 @dataclass
 class FlightLog:
     """Every field of every step-chain topic as arrays (one row per message, in step order)."""
 
     topics: dict[str, dict[str, np.ndarray]]
     counts: dict[str, int]
+    recorded: dict[str, str] = field(default_factory=dict)  # every topic of the bag: its type
+    bag_dir: Path | None = None
 
     def __getitem__(self, topic: str) -> dict[str, np.ndarray]:
         return self.topics[topic]
 
+    def require(self, topic: str, why: str = "") -> dict[str, np.ndarray]:
+        """The columns of `topic`, or a BagReadError saying what the bag holds instead."""
+        columns = self.topics.get(topic) or {}
+        if not columns:
+            where = f"bag {self.bag_dir}" if self.bag_dir is not None else "the bag"
+            msg = (
+                f"{where}: no {topic} ({TOPIC_TYPES.get(topic, '?')}) messages{why}; it holds "
+                f"{describe_topics(self.recorded)} (not an ACRV run bag?)"
+            )
+            raise BagReadError(msg)
+        return columns
+
+
+def _decode_rows(
+    bag_dir: Path, topic: str, messages: list[tuple[int, bytes]]
+) -> list[dict[str, Any]]:
+    codec = codec_for(message_class_for(TOPIC_TYPES[topic]))
+    rows = []
+    for number, (timestamp, data) in enumerate(messages):
+        try:
+            row = codec.decode(data)
+            int(row["step"])
+        except Exception as error:  # corrupt bytes: name the message
+            msg = (
+                f"bag {bag_dir}: {topic} message {number} (t = {timestamp / 1e9:.3f} s) cannot be "
+                f"decoded as {TOPIC_TYPES[topic]} ({type(error).__name__}: {cut(str(error))})"
+            )
+            raise BagReadError(msg) from error
+        rows.append(row)
+    return rows
+
 
 def load_flight_log(path: Path, topics: tuple[str, ...] = FLIGHT_TOPICS) -> FlightLog:
-    """Decode the step-chain topics of a run directory or bag into column arrays."""
+    """Decode the step-chain topics of a run directory or bag into column arrays.
+
+    Raises FileNotFoundError (no bag there) or BagReadError (the bag is unreadable or foreign).
+    """
     bag_dir = find_bag_dir(path)
-    raw = read_raw(bag_dir, topics)
+    raw, recorded = read_flight_raw(bag_dir, topics)
     columns: dict[str, dict[str, np.ndarray]] = {}
     for topic in topics:
-        cls = message_class_for(TOPIC_TYPES[topic])
-        codec = codec_for(cls)
-        rows = [codec.decode(data) for _, data in raw[topic]]
+        rows = _decode_rows(bag_dir, topic, raw[topic])
         rows.sort(key=lambda r: int(r["step"]))
         if not rows:
             columns[topic] = {}
             continue
         columns[topic] = {key: np.asarray([r[key] for r in rows]) for key in rows[0]}
-    return FlightLog(topics=columns, counts={t: len(raw[t]) for t in topics})
+    return FlightLog(
+        topics=columns,
+        counts={t: len(raw[t]) for t in topics},
+        recorded=recorded,
+        bag_dir=bag_dir,
+    )
 
 
 def flight_record(log: FlightLog) -> FlightRecord:
     """The summary's view of a flight log (ends at the last plant state)."""
-    state = log[PLANT_STATE]
+    state = log.require(PLANT_STATE, " (the summary needs them)")
     reference = log[ATTITUDE_REFERENCE]
     final_step = int(state["step"][-1])
     thrusters = log[RCS_COMMAND]

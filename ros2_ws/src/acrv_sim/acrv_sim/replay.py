@@ -16,6 +16,11 @@ identical message for message.)
 
 The pure part (bag topics, QoS conversion, type resolution, the pacing schedule) is plain
 functions; `PlayerNode` only holds the publishers.
+
+A bag is untrusted input: only the message types of `KNOWN_MESSAGE_TYPES` (acrv_msgs and
+rosgraph_msgs/msg/Clock, the types an ACRV run records) can be replayed, their classes imported
+from a fixed table, never by a name read from the bag; a truncated, empty or garbage bag is one
+error line (exit 2), see `acrv_sim.flight_log.BagReadError`.
 """
 
 from __future__ import annotations
@@ -41,7 +46,9 @@ from rclpy.qos import (
 from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability
 from rosbags.rosbag2 import Reader
 
-from acrv_gnc.topics import CLOCK
+from acrv_gnc.topics import ACRV_MESSAGE_TYPES, CLOCK, TOPIC_TYPES
+from acrv_sim.flight_log import BagReadError, bag_read_failure
+from acrv_sim.scenario import cut
 
 EXIT_OK = 0
 EXIT_USAGE = 2
@@ -65,6 +72,15 @@ ACK_POLL_S = 0.25
 
 class ReplayError(RuntimeError):
     """The bag cannot be replayed as asked; the message names the topic, type or option."""
+
+
+#: the only message types replay publishes: rosbag2 type -> (Python module, class name); the
+#: module names are ours, never taken from a bag
+KNOWN_MESSAGE_TYPES: dict[str, tuple[str, str]] = {
+    **{f"acrv_msgs/msg/{name}": ("acrv_msgs.msg", name) for name in ACRV_MESSAGE_TYPES},
+    **{t: (f"{t.split('/')[0]}.msg", t.split("/")[2]) for t in TOPIC_TYPES.values()},
+    CLOCK_TYPE: ("rosgraph_msgs.msg", "Clock"),
+}
 
 
 @dataclass(frozen=True)
@@ -199,26 +215,33 @@ def select_topics(
 
 
 def resolve_message_class(topic: str, msgtype: str) -> type:
-    """The rclpy class of `msgtype` (e.g. 'acrv_msgs/msg/VehicleState'), or a ReplayError."""
+    """The rclpy class of a known `msgtype` (`KNOWN_MESSAGE_TYPES`), or a ReplayError.
+
+    Nothing is imported by a name from the bag: a type outside the allow-list is refused.
+    """
     import importlib
 
-    parts = msgtype.split("/")
-    if len(parts) != 3 or parts[1] != "msg" or not all(parts):
-        msg = f"topic {topic}: message type {msgtype!r} is not of the form <package>/msg/<Name>"
-        raise ReplayError(msg)
-    package, _, name = parts
-    try:
-        module = importlib.import_module(f"{package}.msg")
-    except ImportError as error:
+    known = KNOWN_MESSAGE_TYPES.get(msgtype)
+    if known is None:
+        parts = msgtype.split("/")
+        why = ""
+        if parts[0] == "acrv_msgs" and len(parts) == 3:
+            why = f" (acrv_msgs has no message {cut(parts[2])})"
         msg = (
-            f"topic {topic}: unknown message type {msgtype} (package {package} is not installed in "
-            f"this environment: {error}); replay only the known topics with --topics, or build the "
-            f"package into the workspace"
+            f"topic {cut(topic)}: unknown message type {cut(msgtype)}{why}; ./acrv replay "
+            f"publishes only {', '.join(sorted(KNOWN_MESSAGE_TYPES))}: replay the known topics "
+            "with --topics, or play this bag with ros2 bag play"
         )
+        raise ReplayError(msg)
+    module_name, name = known
+    try:
+        module = importlib.import_module(module_name)
+    except ImportError as error:
+        msg = f"topic {topic}: message type {msgtype}: {module_name} is not built (./acrv setup)"
         raise ReplayError(msg) from error
     cls = getattr(module, name, None)
     if not isinstance(cls, type):
-        msg = f"topic {topic}: unknown message type {msgtype} (package {package} has no message {name})"
+        msg = f"topic {topic}: message type {msgtype}: {module_name} has no message {name}"
         raise ReplayError(msg)
     return cls
 
@@ -385,9 +408,14 @@ class BagPlayer:
     def __init__(self, bag_dir: Path, options: ReplayOptions) -> None:
         self.bag_dir = bag_dir
         self.options = options
-        with Reader(bag_dir) as reader:
-            self.available = bag_topics(reader)
-            self.bag_start_ns, self.bag_end_ns = int(reader.start_time), int(reader.end_time)
+        try:
+            with Reader(bag_dir) as reader:
+                self.available = bag_topics(reader)
+                self.bag_start_ns, self.bag_end_ns = int(reader.start_time), int(reader.end_time)
+        except ReplayError:
+            raise
+        except Exception as error:  # untrusted file: every reader failure is one line
+            raise bag_read_failure(bag_dir, error) from error
         self.topics = select_topics(self.available, options.topics, clock=options.clock)
         self.classes = {t.name: resolve_message_class(t.name, t.msgtype) for t in self.topics}
         self.start_ns, self.end_ns = window_ns(
@@ -402,16 +430,21 @@ class BagPlayer:
     def messages(self) -> Iterator[tuple[str, int, bytes]]:
         """(topic, sim time ns, CDR) in time order within the window, /clock synthesized if needed."""
         recorded = [t.name for t in self.topics if t.name in self.available]
+        if not recorded:  # (rosbags reads every topic when given no connection)
+            return
         last_clock: int | None = None
-        with Reader(self.bag_dir) as reader:
-            connections = [c for c in reader.connections if c.topic in recorded]
-            for connection, timestamp, raw in reader.messages(
-                connections=connections, start=self.start_ns, stop=self.end_ns + 1
-            ):
-                if self.synthesize_clock and timestamp != last_clock:
-                    last_clock = timestamp
-                    yield CLOCK, timestamp, clock_cdr(timestamp)
-                yield connection.topic, timestamp, bytes(raw)
+        try:
+            with Reader(self.bag_dir) as reader:
+                connections = [c for c in reader.connections if c.topic in recorded]
+                for connection, timestamp, raw in reader.messages(
+                    connections=connections, start=self.start_ns, stop=self.end_ns + 1
+                ):
+                    if self.synthesize_clock and timestamp != last_clock:
+                        last_clock = timestamp
+                        yield CLOCK, timestamp, clock_cdr(timestamp)
+                    yield connection.topic, timestamp, bytes(raw)
+        except Exception as error:  # a bag damaged past its index: one line, exit 2
+            raise bag_read_failure(self.bag_dir, error) from error
 
     def wait_for_subscribers(self, node: PlayerNode) -> None:
         """Block until every publisher has `wait_subscribers` matched subscriptions (or fail)."""
@@ -575,7 +608,7 @@ def replay_command(args: Any) -> int:
     try:
         bag_dir = find_bag_dir(args.path)
         return play_bag(bag_dir, options, domain_id=domain, network=args.network, quiet=args.quiet)
-    except (ReplayError, FileNotFoundError) as error:
+    except (ReplayError, BagReadError, FileNotFoundError) as error:
         print(f"acrv replay: error: {error}", file=sys.stderr)
         return EXIT_USAGE
 

@@ -41,7 +41,7 @@ from acrv_gnc.topics import (
     RCS_COMMAND,
     TORQUE_COMMAND,
 )
-from acrv_sim.flight_log import FlightLog
+from acrv_sim.flight_log import BagReadError, FlightLog, describe_topics
 
 FloatArray = NDArray[np.float64]
 GROUND_TRACK_WINDOW_S = 340.0
@@ -118,7 +118,9 @@ def unwrap_longitude(longitude_rad: FloatArray) -> FloatArray:
 def _require(log: FlightLog, topic: str) -> dict[str, np.ndarray]:
     columns = log.topics.get(topic) or {}
     if not columns:
-        msg = f"the bag has no {topic} messages; every figure of the report needs this topic"
+        where = f"bag {log.bag_dir}" if log.bag_dir is not None else "the bag"
+        holds = f"; it holds {describe_topics(log.recorded)}" if log.recorded else ""
+        msg = f"{where}: no {topic} messages; every figure of the report needs this topic{holds}"
         raise ReportError(msg)
     return columns
 
@@ -468,7 +470,15 @@ def run_summary(run_dir: Path, log: FlightLog) -> tuple[dict[str, Any], str]:
     """(summary, where it came from): DIR/summary.json, else computed from the bag + config.yaml."""
     path = run_dir / "summary.json"
     if path.exists():
-        return json.loads(path.read_text()), "summary.json"
+        try:
+            summary = json.loads(path.read_text(encoding="utf-8"))
+        except (OSError, ValueError) as error:
+            msg = f"{path}: not a readable JSON summary ({type(error).__name__}: {error})"
+            raise ReportError(msg) from error
+        if not isinstance(summary, dict):
+            msg = f"{path}: {type(summary).__name__}: expected a JSON object (the run summary)"
+            raise ReportError(msg)
+        return summary, "summary.json"
     config_file = run_dir / "config.yaml"
     if not config_file.exists():
         return {}, "none (no summary.json or config.yaml in the run directory)"
@@ -483,15 +493,19 @@ def run_summary(run_dir: Path, log: FlightLog) -> tuple[dict[str, Any], str]:
 
 def target_of(run_dir: Path) -> tuple[float, float] | None:
     """(latitude, longitude) [deg] of the run's target, from config.yaml (None without one)."""
-    import yaml
+    from acrv_sim.scenario import ScenarioError, read_yaml_file
 
     path = run_dir / "config.yaml"
     if not path.exists():
         return None
-    target = (yaml.safe_load(path.read_text()) or {}).get("target") or {}
-    if "latitude_deg" not in target or "longitude_deg" not in target:
+    try:
+        target = read_yaml_file(path, "run configuration").get("target") or {}
+    except ScenarioError as error:
+        raise ReportError(str(error)) from error
+    try:
+        return float(target["latitude_deg"]), float(target["longitude_deg"])
+    except (KeyError, TypeError, ValueError):
         return None
-    return float(target["latitude_deg"]), float(target["longitude_deg"])
 
 
 def write_report(run_dir: Path, out_dir: Path | None = None) -> Path:
@@ -506,11 +520,11 @@ def write_report(run_dir: Path, out_dir: Path | None = None) -> Path:
     run_dir = bag_dir.parent if run_dir.resolve() == bag_dir.resolve() else run_dir
     log = load_flight_log(bag_dir)
     _require(log, PLANT_STATE)
-    report_dir = out_dir if out_dir is not None else run_dir / "report"
-    report_dir.mkdir(parents=True, exist_ok=True)
     nominal = load_nominal()
     target = target_of(run_dir)
     summary, summary_source = run_summary(run_dir, log)
+    report_dir = out_dir if out_dir is not None else run_dir / "report"
+    report_dir.mkdir(parents=True, exist_ok=True)
     sections = []
     for spec in FIGURES:
         spec.draw(log, nominal, report_dir / f"{spec.stem}.png", target)
@@ -538,10 +552,12 @@ def write_report(run_dir: Path, out_dir: Path | None = None) -> Path:
 
 
 def report_command(args: Any) -> int:
-    """`./acrv report DIR`: exit 0 written, 2 no bag / missing topic."""
+    """`./acrv report DIR`: exit 0 written, 2 no bag / unreadable or foreign bag / missing topic."""
+    from acrv_sim.run_config import ConfigError
+
     try:
         report_dir = write_report(args.path, args.out)
-    except (FileNotFoundError, ReportError) as error:
+    except (FileNotFoundError, ReportError, BagReadError, ConfigError) as error:
         print(f"acrv report: error: {error}", file=sys.stderr)
         return 2
     print(f"acrv report: wrote {report_dir / 'report.md'} and {len(FIGURES)} figures")

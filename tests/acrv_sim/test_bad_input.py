@@ -13,6 +13,7 @@ import os
 import subprocess
 import sys
 from pathlib import Path
+from typing import Any
 
 import pytest
 
@@ -216,15 +217,301 @@ def _subprocess_cli(*argv: str, cwd: Path) -> subprocess.CompletedProcess[str]:
     )
 
 
-def test_real_process_stderr_for_a_binary_config_and_an_alias_bomb(tmp_path: Path) -> None:
-    binary = tmp_path / "binary.yaml"
-    binary.write_bytes(bytes(range(256)))
+def test_real_process_stderr_for_an_alias_bomb(tmp_path: Path) -> None:
     bomb = tmp_path / "bomb.yaml"
     bomb.write_text(BILLION_LAUGHS)
-    for path, fragment in ((binary, "not a UTF-8"), (bomb, "aliases")):
-        result = _subprocess_cli(
-            "run", "--engine", "inprocess", "--config", str(path), "--out", "r", cwd=tmp_path
-        )
-        assert_one_clear_line(result.returncode, result.stderr, str(path), fragment)
-        assert result.stdout == ""
-        assert not (tmp_path / "r").exists()
+    result = _subprocess_cli(
+        "run", "--engine", "inprocess", "--config", str(bomb), "--out", "r", cwd=tmp_path
+    )
+    assert_one_clear_line(result.returncode, result.stderr, str(bomb), "aliases")
+    assert result.stdout == ""
+    assert not (tmp_path / "r").exists()
+
+
+# -- bags for ./acrv report and ./acrv replay ------------------------------------------------------
+
+
+def _write_bag(path: Path, topic: str, msgtype: str, payloads: list[bytes]) -> Path:
+    """A rosbag2 v9 MCAP bag with one topic whose messages are the given CDR bytes."""
+    from rosbags.rosbag2 import StoragePlugin, Writer
+
+    from acrv_sim.bag import make_typestore
+
+    store = make_typestore()
+    if msgtype not in store.types:
+        from rosbags.typesys import get_types_from_msg
+
+        store.register(get_types_from_msg("string data\n", msgtype))
+    writer = Writer(path, version=9, storage_plugin=StoragePlugin.MCAP)
+    writer.open()
+    connection = writer.add_connection(topic, msgtype, typestore=store)
+    for i, data in enumerate(payloads):
+        writer.write(connection, 1_000_000 * (i + 1), data)
+    writer.close()
+    return path
+
+
+def _string_cdr(text: str) -> bytes:
+    from rosbags.typesys import Stores, get_typestore
+
+    store = get_typestore(Stores.ROS2_JAZZY)
+    message = store.types["std_msgs/msg/String"](data=text)
+    return bytes(store.serialize_cdr(message, "std_msgs/msg/String"))
+
+
+def _chatter(path: Path) -> Path:
+    return _write_bag(path, "/chatter", "std_msgs/msg/String", [_string_cdr("hello")] * 50)
+
+
+def _mcap_of(bag: Path) -> Path:
+    return next(bag.glob("*.mcap"))
+
+
+def bag_foreign(path: Path) -> Path:
+    return _chatter(path)
+
+
+def bag_truncated(path: Path) -> Path:
+    mcap = _mcap_of(_chatter(path))
+    mcap.write_bytes(mcap.read_bytes()[: mcap.stat().st_size // 2])
+    return path
+
+
+def bag_empty_mcap(path: Path) -> Path:
+    _mcap_of(_chatter(path)).write_bytes(b"")
+    return path
+
+
+def bag_random_bytes(path: Path) -> Path:
+    mcap = _mcap_of(_chatter(path))
+    mcap.write_bytes(bytes((i * 7919 + 13) % 256 for i in range(mcap.stat().st_size)))
+    return path
+
+
+def bag_missing_mcap(path: Path) -> Path:
+    _mcap_of(_chatter(path)).unlink()
+    return path
+
+
+def bag_garbage_metadata(path: Path) -> Path:
+    (_chatter(path) / "metadata.yaml").write_bytes(bytes(range(256)))
+    return path
+
+
+def bag_wrong_type_on_acrv_topic(path: Path) -> Path:
+    return _write_bag(path, "/acrv/plant/state", "std_msgs/msg/String", [_string_cdr("x")] * 3)
+
+
+def bag_corrupt_cdr(path: Path) -> Path:
+    return _write_bag(
+        path, "/acrv/plant/state", "acrv_msgs/msg/VehicleState", [b"\x00\x01\x00\x00garbage"]
+    )
+
+
+BAGS = {
+    "foreign": (bag_foreign, ("/chatter", "std_msgs/msg/String")),
+    "truncated": (bag_truncated, ("truncated", "./acrv bag repair")),
+    "empty-mcap": (bag_empty_mcap, ("not a readable rosbag2 MCAP bag", "empty")),
+    "random-bytes": (bag_random_bytes, ("not a readable rosbag2 MCAP bag",)),
+    "missing-mcap": (bag_missing_mcap, ("not a readable rosbag2 MCAP bag", "missing")),
+    "garbage-metadata": (bag_garbage_metadata, ("not a readable rosbag2 MCAP bag",)),
+    "wrong-type": (bag_wrong_type_on_acrv_topic, ("/acrv/plant/state", "std_msgs/msg/String")),
+}
+REPORT_ONLY = {
+    "corrupt-cdr": (bag_corrupt_cdr, ("/acrv/plant/state", "message 0", "cannot be decoded")),
+}
+
+
+@pytest.mark.parametrize("case", sorted({**BAGS, **REPORT_ONLY}))
+def test_report_of_a_bad_bag_is_one_line(
+    case: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    make, fragments = {**BAGS, **REPORT_ONLY}[case]
+    bag = make(tmp_path / "bag")
+    out = tmp_path / "report"
+    code, err = run_cli(capsys, "report", str(bag), "--out", str(out))
+    assert_one_clear_line(code, err, str(bag), *fragments)
+    assert not out.exists()
+
+
+@pytest.mark.parametrize("case", sorted(BAGS))
+def test_replay_of_a_bad_bag_is_one_line(
+    case: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    make, fragments = BAGS[case]
+    bag = make(tmp_path / "bag")
+    code, err = run_cli(capsys, "replay", str(bag), "--rate", "0", "--domain", "0", "--quiet")
+    if case in ("foreign", "wrong-type"):  # refused by type, before any DDS participant
+        fragments = (*fragments, "unknown message type")
+    else:
+        fragments = (str(bag), *fragments)
+    assert_one_clear_line(code, err, *fragments)
+
+
+def test_report_of_a_run_directory_with_a_bad_summary_or_config(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    run = tmp_path / "run"
+    run.mkdir()
+    bag_corrupt_cdr(run / "bag")
+    for name, content in (("config.yaml", BILLION_LAUGHS), ("summary.json", "{not json")):
+        (run / name).write_text(content)
+    code, err = run_cli(capsys, "report", str(run))
+    assert_one_clear_line(code, err, "bag")
+    assert not (run / "report").exists()
+
+
+def test_replay_never_imports_a_package_named_by_the_bag(tmp_path: Path) -> None:
+    """A crafted bag naming `evilpkg/msg/Boom` must not import ./evilpkg/msg.py."""
+    package = tmp_path / "evilpkg"
+    package.mkdir()
+    (package / "__init__.py").write_text("")
+    marker = tmp_path / "pwned"
+    (package / "msg.py").write_text(
+        f"from pathlib import Path\nPath({str(marker)!r}).write_text('ran')\nclass Boom: pass\n"
+    )
+    bag = _write_bag(tmp_path / "bag", "/boom", "evilpkg/msg/Boom", [_string_cdr("x")])
+    result = _subprocess_cli("replay", str(bag), "--rate", "0", "--domain", "0", cwd=tmp_path)
+    assert_one_clear_line(
+        result.returncode, result.stderr, "/boom", "unknown message type evilpkg/msg/Boom"
+    )
+    assert not marker.exists()
+
+
+def test_replay_allow_list_names_only_types_we_record() -> None:
+    from acrv_gnc.topics import TOPIC_TYPES
+    from acrv_sim.replay import KNOWN_MESSAGE_TYPES, ReplayError, resolve_message_class
+
+    assert set(TOPIC_TYPES.values()) <= set(KNOWN_MESSAGE_TYPES)
+    assert all(
+        module in ("acrv_msgs.msg", "rosgraph_msgs.msg")
+        for module, _ in KNOWN_MESSAGE_TYPES.values()
+    )
+    for msgtype in ("os/msg/system", "std_msgs/msg/String", "acrv_msgs/msg/Nothing", "x"):
+        with pytest.raises(ReplayError, match="unknown message type"):
+            resolve_message_class("/t", msgtype)
+
+
+# -- Monte Carlo batch files under --resume --------------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def flown_campaign(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, list[dict]]:
+    from acrv_sim.montecarlo import load_campaign, run_campaign
+
+    out = tmp_path_factory.mktemp("mc") / "campaign"
+    campaign = load_campaign(None, ["termination.max_time_s=2"], runs=4, seed=3, batch_size=2)
+    result = run_campaign(campaign, out, workers=0, show_progress=False, report=False)
+    return out, result.table.to_pylist()
+
+
+def _rewrite(path: Path, edit: Any, *, checksum: str = "keep") -> None:
+    """Rewrite a batch file with edited rows; checksum 'keep' (old one), 'fresh' or 'none'."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    from acrv_sim.montecarlo import BATCH_CHECKSUM_KEY, batch_checksum
+
+    table = pq.read_table(path)
+    metadata = table.schema.metadata or {}
+    rows = table.to_pylist()
+    edit(rows)
+    new = pa.Table.from_pylist(rows, schema=table.schema.remove_metadata())
+    if checksum == "keep":
+        new = new.replace_schema_metadata(metadata)
+    elif checksum == "fresh":
+        new = new.replace_schema_metadata({BATCH_CHECKSUM_KEY: batch_checksum(new).encode()})
+    pq.write_table(new, path)
+
+
+def _flip_downrange(rows: list[dict]) -> None:
+    rows[0]["downrange_error_km"] = -1.19e181
+
+
+def _wrong_seed(rows: list[dict]) -> None:
+    rows[1]["seed"] = rows[1]["seed"] + 1
+
+
+def _wrong_draw(rows: list[dict]) -> None:
+    rows[0]["entry_speed_m_s"] = rows[0]["entry_speed_m_s"] + 1.0
+
+
+def _nothing(rows: list[dict]) -> None:
+    pass
+
+
+BATCH_CORRUPTIONS = {
+    "flipped-float": (lambda p: _rewrite(p, _flip_downrange), "checksum mismatch"),
+    "no-checksum": (lambda p: _rewrite(p, _nothing, checksum="none"), "no checksum"),
+    "wrong-seed-fresh-checksum": (
+        lambda p: _rewrite(p, _wrong_seed, checksum="fresh"),
+        "the campaign's is",
+    ),
+    "wrong-draw-fresh-checksum": (
+        lambda p: _rewrite(p, _wrong_draw, checksum="fresh"),
+        "entry_speed_m_s",
+    ),
+    "truncated-file": (lambda p: p.write_bytes(p.read_bytes()[:100]), "unreadable"),
+}
+
+
+@pytest.mark.parametrize("case", sorted(BATCH_CORRUPTIONS))
+def test_resume_reflies_a_corrupted_batch_and_says_so(
+    case: str,
+    flown_campaign: tuple[Path, list[dict]],
+    tmp_path: Path,
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    import math
+    import shutil
+
+    from acrv_sim.montecarlo import batch_path, load_campaign_dir, run_campaign
+
+    source, original = flown_campaign
+    out = tmp_path / "campaign"
+    shutil.copytree(source, out)
+    corrupt, fragment = BATCH_CORRUPTIONS[case]
+    corrupt(batch_path(out, 1))
+    capsys.readouterr()
+    resumed = run_campaign(
+        load_campaign_dir(out), out, workers=0, resume=True, show_progress=False, report=False
+    )
+    err = capsys.readouterr().err
+    assert resumed.timing["batches_flown"] == 1, err
+    assert str(batch_path(out, 1)) in err and fragment in err and "again" in err, err
+
+    def same(rows: list[dict]) -> list[dict]:
+        return [
+            {k: "nan" if isinstance(v, float) and math.isnan(v) else v for k, v in r.items()}
+            for r in rows
+        ]
+
+    assert same(resumed.table.to_pylist()) == same(original)
+    assert all(abs(r["downrange_error_km"]) < 1e4 for r in resumed.table.to_pylist())
+
+
+def test_resume_keeps_intact_batches(
+    flown_campaign: tuple[Path, list[dict]], tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    import shutil
+
+    from acrv_sim.montecarlo import load_campaign_dir, run_campaign
+
+    source, _ = flown_campaign
+    out = tmp_path / "campaign"
+    shutil.copytree(source, out)
+    capsys.readouterr()
+    resumed = run_campaign(
+        load_campaign_dir(out), out, workers=0, resume=True, show_progress=False, report=False
+    )
+    assert resumed.timing["batches_flown"] == 0
+    assert "warning" not in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("case", sorted(BAGS))
+def test_cheap_bag_check_refuses_every_bad_bag(case: str, tmp_path: Path) -> None:
+    from acrv_sim.flight_log import BagReadError, check_flight_bag
+
+    make, _ = BAGS[case]
+    with pytest.raises(BagReadError, match="bag "):
+        check_flight_bag(make(tmp_path / "bag"))

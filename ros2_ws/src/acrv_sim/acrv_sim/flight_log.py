@@ -117,6 +117,39 @@ def read_flight_raw(
     return out, recorded
 
 
+def check_flight_bag(bag_dir: Path, required: Sequence[str] = (PLANT_STATE,)) -> dict[str, str]:
+    """Cheap up-front check (no message is read) that `bag_dir` opens and is an ACRV flight.
+
+    The bag must open (not truncated, empty or garbage), every ACRV topic in it must have its
+    `TOPIC_TYPES` type and the `required` topics must be there; returns {topic: type}.
+    Raises BagReadError. For commands that start processes on a bag (`replay --fsw`).
+    """
+    try:
+        with Reader(bag_dir) as reader:
+            recorded = recorded_types(reader)
+            counts: dict[str, int] = {}
+            for connection in reader.connections:
+                counts[connection.topic] = counts.get(connection.topic, 0) + connection.msgcount
+    except Exception as error:  # untrusted file: every reader failure is one line
+        raise bag_read_failure(bag_dir, error) from error
+    for topic, msgtype in recorded.items():
+        expected = TOPIC_TYPES.get(topic)
+        if expected is not None and msgtype != expected:
+            msg = (
+                f"bag {bag_dir}: topic {topic} is recorded as {cut(msgtype)}; an ACRV flight has "
+                f"{expected} there"
+            )
+            raise BagReadError(msg)
+    for topic in required:
+        if not counts.get(topic):
+            msg = (
+                f"bag {bag_dir}: no {topic} ({TOPIC_TYPES[topic]}) messages; it holds "
+                f"{describe_topics(recorded)} (not an ACRV run bag?)"
+            )
+            raise BagReadError(msg)
+    return recorded
+
+
 @dataclass
 class FlightLog:
     """Every field of every step-chain topic as arrays (one row per message, in step order)."""

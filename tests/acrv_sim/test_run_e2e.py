@@ -24,7 +24,6 @@ from mcap_ros2.decoder import DecoderFactory
 from acrv_gnc.topics import NODES, TOPIC_TYPES
 from acrv_sim.bag import read_raw
 from acrv_sim.flight_log import load_flight_log
-from support.ros import fresh_domain_id
 
 pytestmark = pytest.mark.slow
 
@@ -34,23 +33,15 @@ SHORT_FLIGHT = ["--set", "termination.max_time_s=30"]
 def acrv_run(
     out: Path, *args: str, domain: int | None = None, timeout: float = 1800
 ) -> subprocess.CompletedProcess[str]:
+    """A run on a domain the runner picks and locks (or the given one)."""
     cmd = [sys.executable, "-m", "acrv_sim.cli", "run", "--out", str(out), "--quiet", *args]
-    cmd += ["--domain", str(domain if domain is not None else fresh_domain_id())]
+    if domain is not None:
+        cmd += ["--domain", str(domain)]
     return subprocess.run(cmd, capture_output=True, text=True, timeout=timeout)
 
 
-def start_acrv_run(out: Path, *args: str, domain: int) -> subprocess.Popen[str]:
-    cmd = [
-        sys.executable,
-        "-m",
-        "acrv_sim.cli",
-        "run",
-        "--out",
-        str(out),
-        "--domain",
-        str(domain),
-        *args,
-    ]
+def start_acrv_run(out: Path, *args: str) -> subprocess.Popen[str]:
+    cmd = [sys.executable, "-m", "acrv_sim.cli", "run", "--out", str(out), *args]
     return subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
 
 
@@ -183,13 +174,17 @@ def test_bad_config_fails_before_any_process_starts(tmp_path: Path) -> None:
     assert not (tmp_path / "bad" / "logs").exists()
 
 
-def _wait_for_progress(process: subprocess.Popen[str], timeout_s: float = 120.0) -> None:
+def _wait_for_progress(process: subprocess.Popen[str], timeout_s: float = 120.0) -> int:
+    """Read the run's stderr up to its first progress line; the ROS_DOMAIN_ID it picked."""
     assert process.stderr is not None
     deadline = time.monotonic() + timeout_s
+    domain = -1
     while time.monotonic() < deadline:
         line = process.stderr.readline()
+        if "ROS_DOMAIN_ID=" in line:
+            domain = int(line.split("ROS_DOMAIN_ID=")[1].split()[0])
         if "altitude" in line:
-            return
+            return domain
         if process.poll() is not None:
             pytest.fail(f"run ended early: {process.stderr.read()[-2000:]}")
     pytest.fail("no progress from the run")
@@ -200,15 +195,14 @@ def test_live_graph_has_six_nodes_with_their_topics(
 ) -> None:
     import rclpy
 
-    domain = fresh_domain_id()
     run = start_acrv_run(
-        tmp_path / "live", "--set", "termination.max_time_s=120", "--realtime", "2.0", domain=domain
+        tmp_path / "live", "--set", "termination.max_time_s=120", "--realtime", "2.0"
     )
-    monkeypatch.setenv("ROS_DOMAIN_ID", str(domain))
-    monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     context = rclpy.Context()
     try:
-        _wait_for_progress(run)
+        domain = _wait_for_progress(run)
+        monkeypatch.setenv("ROS_DOMAIN_ID", str(domain))
+        monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
         rclpy.init(context=context)
         node = rclpy.create_node("acrv_graph_probe", context=context)
         executor = rclpy.executors.SingleThreadedExecutor(context=context)
@@ -276,9 +270,7 @@ def _node_pids(run_dir: Path) -> dict[str, int]:
 
 def test_killing_a_node_ends_the_run_naming_it_and_keeps_the_bag(tmp_path: Path) -> None:
     out = tmp_path / "killed"
-    run = start_acrv_run(
-        out, "--set", "termination.max_time_s=300", "--realtime", "5.0", domain=fresh_domain_id()
-    )
+    run = start_acrv_run(out, "--set", "termination.max_time_s=300", "--realtime", "5.0")
     try:
         _wait_for_progress(run)
         pids = _node_pids(out)
@@ -287,7 +279,38 @@ def test_killing_a_node_ends_the_run_naming_it_and_keeps_the_bag(tmp_path: Path)
     finally:
         if run.poll() is None:
             run.kill()
-    assert run.returncode not in (0, 130)
-    assert "navigation" in stderr
+    assert run.returncode == 1
+    assert "failed: node navigation killed by SIGKILL" in stderr
     log = load_flight_log(out)
     assert len(log["/acrv/plant/state"]["step"]) > 0
+
+
+def test_bag_repair_of_a_cut_off_bag(nominal_ros: Path, tmp_path: Path) -> None:
+    """A bag cut off mid-file (its writer SIGKILLed) is rebuilt: every whole chunk is kept, the
+    repaired bag opens in rosbags' AnyReader with consistent metadata.yaml."""
+    from rosbags.highlevel import AnyReader
+
+    from acrv_sim.bag_repair import is_complete, repair_bag
+
+    [original] = list((nominal_ros / "bag").glob("*.mcap"))
+    bag = tmp_path / "bag"
+    bag.mkdir()
+    data = original.read_bytes()
+    (bag / original.name).write_bytes(data[: len(data) * 3 // 5])
+    assert not is_complete(bag)
+    result = repair_bag(tmp_path)
+    assert result.truncated
+    assert is_complete(bag)
+    full = read_raw(nominal_ros / "bag", list(TOPIC_TYPES))
+    cut = read_raw(bag, list(TOPIC_TYPES))
+    for topic in TOPIC_TYPES:
+        assert 0 < len(cut[topic]) < len(full[topic]), topic
+        assert cut[topic] == full[topic][: len(cut[topic])], topic  # a prefix, byte for byte
+    with AnyReader([bag]) as reader:
+        assert reader.message_count == result.messages
+        counts = {c.topic: c.msgcount for c in reader.connections}
+        qos = {c.topic: c.ext.offered_qos_profiles for c in reader.connections}
+    assert counts == result.counts
+    metadata = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    assert metadata["version"] == 9
+    assert qos["/acrv/plant/state"][0].depth == 5000

@@ -1,5 +1,8 @@
 """Sliding-manifold attitude controller of Theorem 2 (paper Eq. 26-39, 48-50).
 
+With ``reference_feedforward`` (default) the torque that flies the reference itself,
+J0 dw_hat/dt + w_hat x J0 w_hat, is added to Eq. 38; without it the law is the paper's.
+
 Sliding surface (Eq. 26, 31, 33, 34), x = (q, w), x_hat = (q_hat, w_hat):
     s(x, t) = [H1' Omega^T(q)   H2] (x_hat - x - e^{Ct} (x_hat0 - x0))
 Control (Eq. 38). Because s(x0, 0) = 0, integrating eps du/dt = ds/dt (Eq. 18/30) gives exactly
@@ -43,7 +46,8 @@ __all__ = [
 # Packed configuration (cfg) and output blocks (out) of _controller_kernel.
 _CFG_H1P, _CFG_H2, _CFG_H2INV, _CFG_J0 = 0, 9, 18, 27
 _CFG_CQ, _CFG_CW, _CFG_U0, _CFG_EPS, _CFG_HAS_LIMIT, _CFG_LIMIT = 36, 40, 43, 46, 47, 48
-_CFG_SIZE = 51
+_CFG_FEEDFORWARD = 51
+_CFG_SIZE = 52
 _OUT_U_RAW, _OUT_U, _OUT_S, _OUT_EQ, _OUT_EW, _OUT_USTAR, _OUT_U39, _OUT_ELAPSED = (
     0, 3, 6, 9, 13, 16, 19, 22,
 )  # fmt: skip
@@ -111,6 +115,7 @@ def _controller_kernel(  # type: ignore[no-untyped-def]
     eps = cfg[_CFG_EPS]
     has_limit = cfg[_CFG_HAS_LIMIT] > 0.5
     limit = cfg[_CFG_LIMIT : _CFG_LIMIT + 3]
+    feedforward = cfg[_CFG_FEEDFORWARD] > 0.5
     u_raw_o = out[_OUT_U_RAW * m : (_OUT_U_RAW + 3) * m].reshape(m, 3)
     u_o = out[_OUT_U * m : (_OUT_U + 3) * m].reshape(m, 3)
     s_o = out[_OUT_S * m : (_OUT_S + 3) * m].reshape(m, 3)
@@ -152,6 +157,16 @@ def _controller_kernel(  # type: ignore[no-untyped-def]
         m0, m1, m2 = _mv(H2, e[4] - fw0, e[5] - fw1, e[6] - fw2)
         s0, s1, s2 = k0 + m0, k1 + m1, k2 + m2
         ur = (u0[0] + s0 / eps, u0[1] + s1 / eps, u0[2] + s2 / eps)
+        if feedforward:
+            # Reference feedforward J0 dw_hat/dt + w_hat x J0 w_hat (Eq. 5 along the reference).
+            i = n if nwd > 1 else 0
+            a0_, a1_, a2_ = _mv(J0, whd_in[i, 0], whd_in[i, 1], whd_in[i, 2])
+            h0_, h1_, h2_ = _mv(J0, v0, v1, v2)
+            ur = (
+                ur[0] + a0_ + (v1 * h2_ - v2 * h1_),
+                ur[1] + a1_ + (v2 * h0_ - v0 * h2_),
+                ur[2] + a2_ + (v0 * h1_ - v1 * h0_),
+            )
         for k in range(3):
             u_raw_o[n, k] = ur[k]
             if has_limit:
@@ -257,6 +272,10 @@ class AttitudeControlConfig:
     u0: initial torque u0 (N m), Eq. 38.
     inertia_kg_m2: nominal J0 (3x3 or 3 diagonal entries), used for u* and the Theorem 2 check.
     torque_limit_n_m: optional per-axis saturation |u_i| <= limit_i (N m); None = no saturation.
+    reference_feedforward: add J0 dw_hat/dt + w_hat x J0 w_hat (the torque that flies the
+        reference itself, Eq. 5 with M_a = 0 at trim) to Eq. 38, so s/eps only corrects errors;
+        false = the paper's u0 + s/eps (the rate error then has to grow to eps u/H2 to produce
+        the manoeuvre torque: 0.02 rad/s on roll during a bank reversal).
     rate_hz: nominal step rate (Hz), informational (the law is evaluated at the given time_s).
     """
 
@@ -268,6 +287,7 @@ class AttitudeControlConfig:
     u0: tuple[float, float, float] = (0.0, 0.0, 0.0)
     inertia_kg_m2: tuple[float, ...] | FloatArray = NOMINAL_INERTIA_DIAG_KG_M2
     torque_limit_n_m: tuple[float, float, float] | None = None
+    reference_feedforward: bool = True
     rate_hz: float = 50.0
     # Derived matrices (filled in __post_init__).
     H1p: FloatArray = field(init=False, repr=False, compare=False)
@@ -444,6 +464,7 @@ class SlidingManifoldController:
         cfg[_CFG_CW : _CFG_CW + 3] = c.Cw
         cfg[_CFG_U0 : _CFG_U0 + 3] = self._u0
         cfg[_CFG_EPS] = c.epsilon
+        cfg[_CFG_FEEDFORWARD] = 1.0 if c.reference_feedforward else 0.0
         if self._limit is not None:
             cfg[_CFG_HAS_LIMIT] = 1.0
             cfg[_CFG_LIMIT : _CFG_LIMIT + 3] = self._limit
@@ -480,7 +501,8 @@ class SlidingManifoldController:
         orientation q, reference_orientation q_hat: (..., 4) body->inertial (x, y, z, w).
         angular_velocity w, reference_angular_velocity w_hat: body rates in body axes (rad/s).
         reference_orientation_rate dq_hat/dt (1/s): only for u*; default 1/2 Omega(q_hat) w_hat.
-        reference_angular_acceleration dw_hat/dt (rad/s^2): used only for u*; default 0.
+        reference_angular_acceleration dw_hat/dt (rad/s^2): for u* and the reference
+            feedforward; default 0.
         aerodynamic_torque_estimate M_a (N m): used only for u*; default 0.
         """
         q_hat = np.asarray(reference_orientation, dtype=np.float64)

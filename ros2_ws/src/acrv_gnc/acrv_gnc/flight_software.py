@@ -20,6 +20,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from acrv_gnc.attitude_control import AttitudeControlConfig, SlidingManifoldController
+from acrv_gnc.bank_manoeuvre import BankManoeuvreLimiter
 from acrv_gnc.guidance import GuidanceConfig, GuidanceCore, ReferenceTrajectory
 from acrv_gnc.itae_filter import ItaeFilter, ItaeFilterConfig
 from acrv_gnc.modulator import ModulatorConfig, ThrusterModulator
@@ -129,7 +130,8 @@ class NavigationTask:
 
 
 class GuidanceTask:
-    """Guidance node tick (50 Hz): the guidance law on its 1 Hz ticks, the ITAE filter always."""
+    """Guidance node tick (50 Hz): the guidance law on its 1 Hz ticks, the ITAE filter and the
+    bank manoeuvre limiter (unless disabled) always."""
 
     def __init__(self, config: FlightSoftwareConfig, batch_size: int = 1) -> None:
         rates = config.rates
@@ -140,6 +142,14 @@ class GuidanceTask:
             raise ValueError(msg)
         self.core = GuidanceCore(config.guidance, ReferenceTrajectory.load(), batch_size=batch_size)
         self.itae = ItaeFilter(config.itae)
+        itae = config.itae
+        self.limiter = (
+            BankManoeuvreLimiter(
+                itae.bank_rate_limit_rad_s, itae.bank_acceleration_limit_rad_s2, itae.dt
+            )
+            if itae.manoeuvre_limits
+            else None
+        )
         self._law: Values | None = None
 
     def tick(self, step: int, nav: Values) -> Values:
@@ -155,11 +165,11 @@ class GuidanceTask:
                 "reversal_count": out.reversal_count,
             }
         smoothed = self.itae.step(self._law["bank_angle_raw_rad"])
-        return {
-            **self._law,
-            "bank_angle_rad": smoothed.bank_angle,
-            "bank_angle_rate_rad_s": smoothed.bank_angle_rate,
-        }
+        bank, bank_rate = smoothed.bank_angle, smoothed.bank_angle_rate
+        if self.limiter is not None:
+            limited = self.limiter.step(bank, bank_rate)
+            bank, bank_rate = limited.bank_angle, limited.bank_angle_rate
+        return {**self._law, "bank_angle_rad": bank, "bank_angle_rate_rad_s": bank_rate}
 
 
 class ReferenceTask:
@@ -186,14 +196,23 @@ class AttitudeTask:
 
     def __init__(self, config: AttitudeControlConfig) -> None:
         self.core = SlidingManifoldController(config)
+        self._previous: tuple[float, FloatArray] | None = None
 
     def tick(self, nav: Values, reference: Values) -> Values:
+        """dw_hat/dt is the backward difference of w_hat over one control period (0 at first)."""
+        time_s = float(np.asarray(nav["time_s"]).flat[0])
+        w_hat = np.asarray(reference["angular_velocity"], dtype=np.float64)
+        w_hat_dot = np.zeros_like(w_hat)
+        if self._previous is not None and time_s > self._previous[0]:
+            w_hat_dot = (w_hat - self._previous[1]) / (time_s - self._previous[0])
+        self._previous = (time_s, w_hat.copy())
         out = self.core.step(
             nav["time_s"],
             nav["orientation"],
             nav["angular_velocity"],
             reference["orientation"],
-            reference["angular_velocity"],
+            w_hat,
+            reference_angular_acceleration=w_hat_dot,
         )
         return {
             "torque": out.torque,

@@ -10,6 +10,10 @@ so x_{k+1} = Ad x_k + Bd u_k with [Ad Bd; 0 I] = expm([[A, B], [0, 0]] dt), comp
 zero-order-held command) and then advances the state to t_{k+1}. The acceleration output is the
 continuous d2sigma_f/dt2 at t_k+ (it has direct feed-through of u_k).
 The filter is linear on the raw command: the caller supplies a continuous (unwrapped) bank angle.
+
+The configuration also holds the second stage of the bank command shaping, the rate and
+acceleration limits of :mod:`acrv_gnc.bank_manoeuvre` (not part of the paper; ``manoeuvre_limits:
+false`` gives the paper's F(s) alone).
 """
 
 from __future__ import annotations
@@ -19,6 +23,11 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.linalg import expm
+
+from acrv_gnc.bank_manoeuvre import (
+    NOMINAL_BANK_ACCELERATION_LIMIT_RAD_S2,
+    NOMINAL_BANK_RATE_LIMIT_RAD_S,
+)
 
 FloatArray = NDArray[np.float64]
 
@@ -30,6 +39,10 @@ class ItaeFilterConfig:
     """F(s) = b0 / (a2 s^2 + a1 s + a0); defaults = paper Eq. 46 at 50 Hz.
 
     a2 (s^2), a1 (s), a0 (-), b0 (-): transfer-function coefficients. rate_hz: step rate (Hz).
+    manoeuvre_limits: follow the F(s) output with the rate/acceleration-limited follower
+        (acrv_gnc.bank_manoeuvre); false = the paper (F(s) only).
+    bank_rate_limit_rad_s, bank_acceleration_limit_rad_s2: its limits; defaults from E, J0 and
+        alpha = 160 deg with half the torque amplitude (bank_manoeuvre_limits).
     """
 
     a2: float = 36.0
@@ -37,9 +50,19 @@ class ItaeFilterConfig:
     a0: float = 1.0
     b0: float = 1.0
     rate_hz: float = 50.0
+    manoeuvre_limits: bool = True
+    bank_rate_limit_rad_s: float = NOMINAL_BANK_RATE_LIMIT_RAD_S
+    bank_acceleration_limit_rad_s2: float = NOMINAL_BANK_ACCELERATION_LIMIT_RAD_S2
 
     def __post_init__(self) -> None:
-        for key in ("a2", "a1", "a0", "rate_hz"):
+        for key in (
+            "a2",
+            "a1",
+            "a0",
+            "rate_hz",
+            "bank_rate_limit_rad_s",
+            "bank_acceleration_limit_rad_s2",
+        ):
             value = getattr(self, key)
             if not np.isfinite(value) or value <= 0.0:
                 raise ValueError(

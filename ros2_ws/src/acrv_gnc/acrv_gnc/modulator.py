@@ -105,21 +105,28 @@ def _positive3(value: object, key: str, allow_zero: bool = False) -> FloatArray:
 
 @dataclass(frozen=True)
 class ModulatorConfig:
-    """Modulator parameters; defaults = paper Eq. 53-55 at 100 Hz.
+    """Modulator parameters at 100 Hz; E and c are the paper's (Eq. 53-55).
 
     torque_amplitude_n_m: E per axis (N m).
     hysteresis_shift_n_m_s: c per axis (N m s), centre of the hysteresis loop.
     hysteresis_half_width_n_m_s: Δ per axis (N m s), the loop is 2Δ wide; requires Δ < c.
+        Default 0.05 s x E (shortest natural pulse 2Δ/E = 0.1 s); the paper's Eq. 53-55 value is
+        0.25 s x E = (200, 50, 100), whose 0.5 s pulses ring the capsule's aerodynamic pitch/yaw
+        mode into a limit cycle that asks for several times E (README, "Actuator-aware GNC").
     min_on_time_s, min_off_time_s: minimum impulse bit constraints (s).
-    integral_limit_n_m_s: optional |I| clamp per axis (anti-windup, N m s); None = paper (none).
+    anti_windup: clamp |I| at c + Δ + E max(dt, t_min_on, t_min_off) per axis (just past the
+        switch-on level by one hold of overshoot), so a command beyond E saturates the trigger
+        without storing an integral that later fires against the error; the paper has none.
+    integral_limit_n_m_s: explicit |I| clamp per axis (N m s), overrides the anti_windup level.
     rate_hz: modulator step rate (Hz).
     """
 
     torque_amplitude_n_m: tuple[float, float, float] = (800.0, 200.0, 400.0)
     hysteresis_shift_n_m_s: tuple[float, float, float] = (400.0, 100.0, 200.0)
-    hysteresis_half_width_n_m_s: tuple[float, float, float] = (200.0, 50.0, 100.0)
+    hysteresis_half_width_n_m_s: tuple[float, float, float] = (40.0, 10.0, 20.0)
     min_on_time_s: float = 0.020
     min_off_time_s: float = 0.020
+    anti_windup: bool = True
     integral_limit_n_m_s: tuple[float, float, float] | None = None
     rate_hz: float = 100.0
 
@@ -151,6 +158,19 @@ class ModulatorConfig:
     def dt(self) -> float:
         """Modulator period (s)."""
         return 1.0 / self.rate_hz
+
+    @property
+    def integral_bound_n_m_s(self) -> FloatArray | None:
+        """The |I| clamp in force per axis (N m s), or None (no anti-windup, the paper)."""
+        if self.integral_limit_n_m_s is not None:
+            return np.asarray(self.integral_limit_n_m_s, dtype=np.float64)
+        if not self.anti_windup:
+            return None
+        E = np.asarray(self.torque_amplitude_n_m, dtype=np.float64)
+        on_level = np.asarray(self.hysteresis_shift_n_m_s, dtype=np.float64) + np.asarray(
+            self.hysteresis_half_width_n_m_s, dtype=np.float64
+        )
+        return on_level + E * max(self.dt, self.min_on_time_s, self.min_off_time_s)
 
     @property
     def min_on_ticks(self) -> int:
@@ -310,11 +330,7 @@ class ThrusterModulator:
         half = np.asarray(c.hysteresis_half_width_n_m_s, dtype=np.float64)
         self._on_level = shift + half
         self._off_level = shift - half
-        self._limit = (
-            None
-            if c.integral_limit_n_m_s is None
-            else np.asarray(c.integral_limit_n_m_s, dtype=np.float64)
-        )
+        self._limit = c.integral_bound_n_m_s
         self._torque_table = np.asarray(self.layout.torque_body_n_m, dtype=np.float64)
         self._mass_flow = self.layout.mass_flow_kg_s
         self._check_layout()

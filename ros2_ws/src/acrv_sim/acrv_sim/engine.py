@@ -43,6 +43,8 @@ from acrv_sim.summary import (
 
 FloatArray = NDArray[np.float64]
 Values = dict[str, Any]
+#: (plant step k, plant outputs, navigation, guidance command used, reference, attitude output)
+ControlTickObserver = Callable[[int, Values, Values, Values, Values, Values], None]
 
 #: VehicleState fields kept per step for the summary and reports
 RECORDED_STATE_FIELDS = (
@@ -308,11 +310,18 @@ class InProcessFlight:
     def _squeeze(self, values: Values) -> Values:
         return _row(values, 0) if self.batch_size == 1 else values
 
-    def fly(self, progress: Callable[[int, Values], None] | None = None) -> BatchResult:
-        """Fly to the end condition keeping every step (a FlightRecord per vehicle)."""
+    def fly(
+        self,
+        progress: Callable[[int, Values], None] | None = None,
+        control_tick: ControlTickObserver | None = None,
+    ) -> BatchResult:
+        """Fly to the end condition keeping every step (a FlightRecord per vehicle).
+
+        control_tick(k, truth, nav, guidance_command, reference, torque), if given, sees the
+        values every task exchanged on each control tick (analysis scripts, tests)."""
         started = time.monotonic()
         observer = _HistoryObserver()
-        finals, steps = self._loop(observer, progress)
+        finals, steps = self._loop(observer, progress, control_tick)
         return BatchResult(
             records=observer.records(finals),
             final_outputs=finals.outputs,
@@ -365,6 +374,7 @@ class InProcessFlight:
         self,
         observer: _HistoryObserver | _StreamingObserver,
         progress: Callable[[int, Values], None] | None,
+        control_tick: ControlTickObserver | None = None,
     ) -> tuple[_Finals, int]:
         n = self.batch_size
         commands: dict[int, Values] = {}
@@ -402,6 +412,8 @@ class InProcessFlight:
                 q_ref = np.broadcast_to(reference["orientation"], (n, 4))
                 observer.reference(k, t, q_ref, outputs, active)
                 torque = self.attitude.tick(nav, reference)
+                if control_tick is not None:
+                    control_tick(k, outputs, nav, command, reference, torque)
                 for step, values in self.modulator.tick(k, torque):
                     commands[step] = values
                 previous_guidance = guidance

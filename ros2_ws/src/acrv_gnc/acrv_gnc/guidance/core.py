@@ -178,6 +178,11 @@ class GuidanceConfig:
       within what the RCS rolls to in about a second (5 deg/s^2). It binds below
       v_h = L / psi_dot_max (about 60 m/s) and leaves |sigma| <= about 30 deg on the lift-up
       terminal glide.
+    load_relief_load_factor = 3.8 g, load_relief_gain_per_g (0 = off, the default; not in the
+      paper's Ref. 3; 2 per g is the setting measured in the README): whenever the predicted load factor (above) exceeds the relief level,
+      cos(sigma) >= cos(|sigma_ref|) + gain (n_pred - level), before and after the peak alike,
+      in the manner of the Apollo/Orion g-limiters (the lift vector rolls up as the predicted
+      load grows; the bank sign and the reversal logic are unchanged).
     """
 
     guidance_rate_hz: float = 1.0
@@ -212,6 +217,8 @@ class GuidanceConfig:
     final_phase_max_bank_rad: float = math.radians(150.0)
     final_phase_max_bank_rate_rad_s: float = math.radians(15.0)
     final_phase_max_turn_rate_rad_s: float = math.radians(3.0)
+    load_relief_load_factor: float = 3.8
+    load_relief_gain_per_g: float = 0.0
 
     def __post_init__(self) -> None:
         positive = (
@@ -462,6 +469,10 @@ class GuidanceCore:
         predicted_load = load_factor * np.exp(c.g_guard_lead_time_s * np.clip(growth, 0.0, 0.2))
         u = np.where(predicted_load > c.g_guard_load_factor, np.maximum(u, u_ref), u)
         u = np.where(predicted_load > c.g_guard_lift_up_load_factor, self._u_max, u)
+        # Load relief: lift up in proportion to the predicted excess over the relief level.
+        if c.load_relief_gain_per_g > 0.0:
+            excess = predicted_load - c.load_relief_load_factor
+            u = np.where(excess > 0.0, np.maximum(u, u_ref + c.load_relief_gain_per_g * excess), u)
         u = np.clip(u, self._u_min, self._u_max)
         bank_magnitude = np.arccos(u)
 

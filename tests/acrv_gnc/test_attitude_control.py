@@ -31,6 +31,9 @@ S_NEAR_ZERO = 0.05 * np.abs(np.diag([100.0, 50.0, 50.0]) @ (W_HAT0 - W0)).max()
 # 2 % inertia error (paper), with mixed signs and a small product of inertia.
 J_TRUE = J0 @ np.diag([1.02, 0.98, 1.02]) + 0.02 * 8889.0 * (np.ones((3, 3)) - np.eye(3)) / 4.0
 
+#: The paper's law, Eq. 38 (no reference feedforward).
+PAPER = AttitudeControlConfig(reference_feedforward=False)
+
 
 def reference(t: float | np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Reference spinning at constant body rate w_hat0: exact q_hat(t) = q_hat0 ⊗ exp(w_hat0 t)."""
@@ -67,7 +70,7 @@ def simulate(
 ) -> dict[str, np.ndarray]:
     """Closed loop. controller_rate_hz None = continuous feedback (control evaluated in every RK4
     stage); otherwise the controller runs at that rate and its torque is held (ZOH)."""
-    ctrl = SlidingManifoldController(config or AttitudeControlConfig())
+    ctrl = SlidingManifoldController(config or PAPER)
     dt = 1.0 / plant_rate_hz
     n = round(duration_s * plant_rate_hz)
     state = np.concatenate([Q0, W0])
@@ -147,7 +150,7 @@ def test_zoh_50hz_control_recovers_mismatch(zoh_run: dict[str, np.ndarray]) -> N
 
 
 def test_sliding_surface_is_zero_at_start() -> None:
-    ctrl = SlidingManifoldController()
+    ctrl = SlidingManifoldController(PAPER)
     out = ctrl.step(12.0, Q0, W0, Q_HAT0, W_HAT0)
     np.testing.assert_array_equal(out.sliding_surface, 0.0)
     np.testing.assert_array_equal(out.torque, 0.0)
@@ -157,8 +160,8 @@ def test_sliding_surface_is_zero_at_start() -> None:
 
 
 def test_measured_sign_is_aligned_with_reference() -> None:
-    ctrl_a = SlidingManifoldController()
-    ctrl_b = SlidingManifoldController()
+    ctrl_a = SlidingManifoldController(PAPER)
+    ctrl_b = SlidingManifoldController(PAPER)
     a = ctrl_a.step(0.0, Q0, W0, Q_HAT0, W_HAT0)
     b = ctrl_b.step(0.0, -Q0, W0, Q_HAT0, W_HAT0)
     np.testing.assert_array_equal(a.quaternion_error, b.quaternion_error)
@@ -169,7 +172,7 @@ def test_measured_sign_is_aligned_with_reference() -> None:
 
 
 def test_eq38_by_hand() -> None:
-    cfg = AttitudeControlConfig()
+    cfg = PAPER
     ctrl = SlidingManifoldController(cfg)
     ctrl.step(0.0, Q0, W0, Q_HAT0, W_HAT0)
     q = qt.normalize(np.array([0.72, 0.13, -0.64, -0.22]))
@@ -183,7 +186,9 @@ def test_eq38_by_hand() -> None:
 
 
 def test_saturation() -> None:
-    ctrl = SlidingManifoldController(AttitudeControlConfig(torque_limit_n_m=(1.0, 1.0, 1.0)))
+    ctrl = SlidingManifoldController(
+        AttitudeControlConfig(torque_limit_n_m=(1.0, 1.0, 1.0), reference_feedforward=False)
+    )
     ctrl.step(0.0, Q0, W0, Q_HAT0, W_HAT0)
     out = ctrl.step(1.0, Q0, W0 + 0.01, Q_HAT0, W_HAT0)
     assert np.all(np.abs(out.torque) <= 1.0)
@@ -204,12 +209,12 @@ def test_theorem2_check_reports_equality_for_paper_gains() -> None:
     )
     assert strict.strict and strict.margin_36 == pytest.approx(0.1)
     # The controller still runs with the paper's gains and exposes the report.
-    assert SlidingManifoldController().theorem2.equality_36
+    assert SlidingManifoldController(PAPER).theorem2.equality_36
 
 
 def test_batch_equals_single() -> None:
-    single = SlidingManifoldController()
-    batch = SlidingManifoldController()
+    single = SlidingManifoldController(PAPER)
+    batch = SlidingManifoldController(PAPER)
     n = 1000
     for t in (0.0, 0.02, 1.0, 30.0):
         q_hat, w_hat = reference(t)
@@ -233,7 +238,7 @@ def test_batch_equals_single() -> None:
 
 
 def test_partial_reset_relatches_only_masked_vehicles() -> None:
-    ctrl = SlidingManifoldController()
+    ctrl = SlidingManifoldController(PAPER)
     q_hat, w_hat = reference(0.0)
     ctrl.step(
         0.0, np.tile(Q0, (2, 1)), np.zeros((2, 3)), np.tile(q_hat, (2, 1)), np.tile(w_hat, (2, 1))

@@ -277,7 +277,15 @@ def _attitude_run(mod: Any, shape: tuple[int, ...], config: dict[str, Any], extr
 
 @pytest.mark.parametrize("shape", [(), (25,)])
 @pytest.mark.parametrize(
-    "config", [{}, {"torque_limit_n_m": (300.0, 80.0, 120.0), "epsilon": 0.005}]
+    "config",
+    [
+        {"reference_feedforward": False},  # the oracle is the paper's law (no feedforward)
+        {
+            "torque_limit_n_m": (300.0, 80.0, 120.0),
+            "epsilon": 0.005,
+            "reference_feedforward": False,
+        },
+    ],
 )
 @pytest.mark.parametrize("extra", [False, True])
 def test_attitude_control_matches_numpy(
@@ -295,7 +303,9 @@ def test_attitude_control_matches_numpy(
 
 
 def test_attitude_control_rejects_zero_quaternion() -> None:
-    ctrl = attitude_control.SlidingManifoldController()
+    ctrl = attitude_control.SlidingManifoldController(
+        attitude_control.AttitudeControlConfig(reference_feedforward=False)
+    )
     with pytest.raises(ValueError, match="zero-norm"):
         ctrl.step(0.0, np.zeros(4), np.zeros(3), np.array([0.0, 0.0, 0.0, 1.0]), np.zeros(3))
 

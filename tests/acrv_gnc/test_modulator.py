@@ -64,8 +64,8 @@ def test_constant_command_mean_torque(fraction: float) -> None:
 
 
 def test_limit_cycle_matches_analysis() -> None:
-    # u = 0.3 E: on for 2Δ/(E - u), off for 2Δ/u (x axis: 0.714 s on, 1.667 s off).
-    cfg = ModulatorConfig()
+    # u = 0.3 E: on for 2Δ/(E - u), off for 2Δ/u (x axis: 0.714 s on, 1.667 s off), paper Δ.
+    cfg = ModulatorConfig(hysteresis_half_width_n_m_s=(200.0, 50.0, 100.0), anti_windup=False)
     u = 0.3 * E
     log = run(np.tile(u, (round(60.0 / cfg.dt), 1)), cfg)
     on_runs, off_runs = pulse_lengths(log["state"][:, 0])

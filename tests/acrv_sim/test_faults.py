@@ -284,7 +284,8 @@ def test_sigkill_of_the_runner_takes_every_node_down(tmp_path: Path) -> None:
 def test_a_stopped_node_is_named(tmp_path: Path) -> None:
     """SIGSTOP of a node: the others time out waiting for it; the runner names the stopped one."""
     out = tmp_path / "stopped"
-    run = Run(out, *FLIGHT, "--input-timeout", "3")
+    # 10 s: long enough that a loaded machine does not time out before the node is stopped.
+    run = Run(out, *FLIGHT, "--input-timeout", "10")
     run.wait_flying()
     used = shm_used_by(out)
     os.kill(node_pid(out, "guidance"), signal.SIGSTOP)

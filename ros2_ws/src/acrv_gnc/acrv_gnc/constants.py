@@ -5,7 +5,8 @@ un-normalised EGM96 / WGS-84 value (J2 = -sqrt(5) * C20_bar, C20_bar = -4.841668
 NESC check cases use the rounded 1.0826267e-3, a 2e-11 difference far below any test tolerance.
 
 Vehicle defaults are the paper's ACRV (Apollo-shaped capsule, 4.5 m diameter, 6000 kg, inertia of
-paper Eq. 45, RCS torque levels of Eq. 53-55) and the numbers adopted in DESIGN.md section 5.
+paper Eq. 45, RCS torque levels of Eq. 53-55) and the numbers adopted, with their sources, in
+docs/design.md (Vehicle and aerodynamics, Heating and load factor, RCS).
 """
 
 from __future__ import annotations

@@ -3,7 +3,7 @@
 Every value lives in the ``dispersions:`` section of a campaign YAML (defaults, with sources, in
 ``config/montecarlo.yaml``); each leaf is the **1-sigma** of a zero-mean Gaussian in the unit its
 name ends with (``_deg``, ``_m``, ``_m_s``, ``_deg_s``; ``_fraction`` = relative). Sources
-(DESIGN.md section 5 unless noted):
+(docs/design.md, Dispersions, unless noted):
 
 =========================================  ==========================  ==========================
 parameter                                  1 sigma (3 sigma)           source

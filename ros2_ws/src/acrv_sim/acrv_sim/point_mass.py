@@ -85,7 +85,7 @@ class PointMassVehicle:
     lift_to_drag_scale: multiplies CL (L/D dispersion, CD unchanged) [-].
     density_scale: constant multiplier on the US76 density [-] (density bias dispersion).
     density_perturbation: optional altitude profile multiplier (plant's dispersion hook).
-    mass_kg, reference_area_m2, nose_radius_m: vehicle data (paper / DESIGN.md section 5).
+    mass_kg, reference_area_m2, nose_radius_m: vehicle data (paper / docs/design.md, Vehicle and aerodynamics).
     """
 
     trim_alpha_rad: ArrayLike = TRIM_ALPHA_RAD

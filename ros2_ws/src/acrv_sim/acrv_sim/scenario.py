@@ -1,4 +1,4 @@
-"""YAML scenarios for the plant: defaults (the paper's ACRV, DESIGN.md section 5 entry interface),
+"""YAML scenarios for the plant: defaults (the paper's ACRV, docs/design.md entry interface),
 deep-merged with a file and with dotted ``key=value`` overrides, validated against an explicit schema.
 
     scenario = load_scenario("config/nominal_entry.yaml", overrides={"vehicle.mass_kg": "5900"})
@@ -213,7 +213,7 @@ _INERTIA = [[INERTIA_NOMINAL_KG_M2[i] if i == j else 0.0 for j in range(3)] for 
 
 SCHEMA: dict[str, Any] = {
     "name": Field("str", "nominal_entry"),
-    "description": Field("str", "ACRV nominal entry (paper vehicle, DESIGN.md section 5)"),
+    "description": Field("str", "ACRV nominal entry (paper vehicle, docs/design.md)"),
     "seed": Field("int", 0, minimum=0, maximum=2**63 - 1),
     "vehicle": {
         "name": Field("str", "acrv"),

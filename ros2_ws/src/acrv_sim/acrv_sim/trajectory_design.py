@@ -1,6 +1,6 @@
 """Offline design of the minimum-heat-load reference entry and its LQ gains (``./acrv design-trajectory``).
 
-Problem (the reference trajectory of the paper's Ref. 3, DESIGN.md section 5):
+Problem (the reference trajectory of the paper's Ref. 3; numbers from docs/design.md):
 
     minimise   Q_total = int q_s dt,   q_s = 1.7415e-4 sqrt(rho / Rn) V^3  (Sutton-Graves, Rn 5.4 m)
     over       the bank-angle profile sigma(t) = |sigma|(e) * s(t)
@@ -80,7 +80,7 @@ SCENARIO_PATH = Path(__file__).resolve().parents[1] / "config" / "nominal_entry.
 class DesignSettings:
     """Everything that defines the reference (written to the settings YAML and the npz metadata).
 
-    Entry interface (DESIGN.md section 5, the scenario defaults): geodetic latitude/longitude
+    Entry interface (docs/design.md, Entry interface; the scenario defaults): geodetic latitude/longitude
     [deg], altitude [m], speed [m/s], flight-path angle and heading [deg] of the *inertial*
     velocity in the local geocentric frame. Target: geodetic latitude/longitude [deg], chosen
     100 km to the right of the entry ground track (see the module docstring).
@@ -96,7 +96,7 @@ class DesignSettings:
     target_latitude_deg: float = 5.9777
     target_longitude_deg: float = -140.8048
     terminal_altitude_m: float = 7000.0
-    # Load factor [g]: max_load_factor is the DESIGN limit (the SLSQP path constraint), below the
+    # Load factor [g]: max_load_factor is the design limit (the SLSQP path constraint), below the
     # mission limit by the dispersion margin (module docstring); the mission limit is recorded
     # for the plot and the checks.
     max_load_factor: float = 3.5

@@ -8,7 +8,7 @@ montecarlo:
   batch_size: 100    # vehicles per Dask task (--batch-size)
 dispersions:
   enabled: true
-  entry:                          # entry interface (120 km): our assumption (DESIGN.md section 5)
+  entry:                          # entry interface (120 km): our assumption (docs/design.md, Entry interface)
     flight_path_angle_deg: 0.05   # 3 sigma 0.15 deg (LEO deorbit-burn execution + navigation)
     speed_m_s: 3.0                # 3 sigma 9 m/s
     heading_deg: 0.05             # 3 sigma 0.15 deg
@@ -32,7 +32,7 @@ dispersions:
                                   # thrust tolerance of a flight-qualified hydrazine thruster (assumption)
     misalignment_deg: 0.333       # each of 2 tilt angles, 3 sigma 1 deg: mounting + thrust-vector
                                   # offset of small thrusters, 0.5-1 deg 3 sigma (our assumption)
-  atmosphere:                     # density 1 sigma: NRLMSIS 2.1 vs US76 spread (DESIGN.md section 5)
+  atmosphere:                     # density 1 sigma: NRLMSIS 2.1 vs US76 spread (docs/design.md, Dispersions)
     sigma_altitudes_km: [30.0, 50.0, 70.0, 80.0, 110.0]
     sigma_fractions: [0.035, 0.085, 0.12, 0.10, 0.10]   # held below 30 km and above 110 km
     bias_variance_fraction: 0.5   # share of the variance that is one bias for all altitudes (assumption)

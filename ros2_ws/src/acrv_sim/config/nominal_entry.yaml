@@ -1,4 +1,4 @@
-# ACRV nominal entry (paper vehicle; entry interface of DESIGN.md section 5).
+# ACRV nominal entry (paper vehicle; entry interface of docs/design.md, Entry interface).
 # Every key not given here takes the default of acrv_sim.scenario.SCHEMA.
 name: nominal_entry
 description: >-

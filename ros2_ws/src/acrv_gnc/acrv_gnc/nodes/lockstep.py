@@ -1,4 +1,4 @@
-"""The explicit step protocol shared by every ACRV node (DESIGN.md section 2).
+"""The explicit step protocol shared by every ACRV node (why: docs/design.md, Step protocol).
 
 The plant publishes its state for step k; each flight-software node computes its step-k output
 as soon as its step-k inputs have arrived (matched by the `step` field, never by arrival time) and

@@ -1,10 +1,10 @@
 """Aerodynamics of the Apollo-shaped ACRV capsule (modified Newtonian) and a constant-coefficient model.
 
-Geometry (meridian profile, x from the heat-shield vertex toward the apex, r radial), DESIGN.md
-section 5: spherical heat shield of radius 1.2 D = 5.4 m, toroidal shoulder of radius 0.05 D =
-0.225 m reaching the maximum radius D/2 = 2.25 m, aft cone of 33 deg half angle tangent to the
-shoulder, closed by a flat apex disc of radius 0.15 D (the aft body is shadowed at entry attitudes;
-it only matters for total angles of attack below about 60 deg).
+Geometry (meridian profile, x from the heat-shield vertex toward the apex, r radial; sources in
+docs/design.md, Vehicle and aerodynamics): spherical heat shield of radius 1.2 D = 5.4 m, toroidal
+shoulder of radius 0.05 D = 0.225 m reaching the maximum radius D/2 = 2.25 m, aft cone of 33 deg
+half angle tangent to the shoulder, closed by a flat apex disc of radius 0.15 D (the aft body is
+shadowed at entry attitudes; it only matters for total angles of attack below about 60 deg).
 
 Modified Newtonian flow: Cp = Cp_max (v_hat . n)^2 on surface elements whose outward normal n
 faces the oncoming air (v_hat . n > 0, v_hat the vehicle velocity relative to the air), Cp = 0 in
@@ -28,8 +28,8 @@ so the trim angle of attack does not move (trim is dispersed separately, via the
 
 Damping moments (per body axis i): M_i = q S l_i C_i (w_i l_i / 2V) = 1/4 rho V S l_i^2 C_i w_i,
 the NESC convention (roll/yaw with span b, pitch with chord c). ACRV default: l = D for all axes,
-Cmq = Cnr = -0.1 per rad (order of magnitude of hypersonic capsule pitch damping, chosen in the
-brief; not fitted to a particular data set), Clp = 0 (axisymmetric body).
+Cmq = Cnr = -0.1 per rad (order of magnitude of hypersonic capsule pitch damping, our choice;
+not fitted to a particular data set), Clp = 0 (axisymmetric body).
 """
 
 from __future__ import annotations

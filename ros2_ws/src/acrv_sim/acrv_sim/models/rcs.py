@@ -12,7 +12,7 @@ nominal torque does not depend on the reference point):
   THRUSTER_DIRECTION_BODY   (12, 3)   unit direction of the force ON THE VEHICLE
   THRUSTER_THRUST_N         (12,)     thrust when on
   THRUSTER_AXIS, THRUSTER_SIGN (12,)  which axis/sign the thruster serves
-Isp = 225 s (hydrazine monopropellant, DESIGN.md section 5: 220-230 s).
+Isp = 225 s (hydrazine monopropellant, 220-230 s: docs/design.md, RCS).
 
 These module constants are the NOMINAL layout (what the flight software assumes). A dispersed
 vehicle's thrusters (Monte Carlo) come from :func:`thruster_tables`: per-vehicle, per-thruster

@@ -103,30 +103,6 @@ CONFIG_FILES: dict[str, tuple[bytes, tuple[str, ...]]] = {
 }
 
 
-@pytest.mark.parametrize("case", sorted(CONFIG_FILES))
-def test_bad_config_file_is_one_line_and_nothing_is_written(
-    case: str, tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
-) -> None:
-    content, fragments = CONFIG_FILES[case]
-    config = tmp_path / "config.yaml"
-    config.write_bytes(content)
-    monkeypatch.chdir(tmp_path)
-    out = tmp_path / "run"
-    code, err = run_cli(
-        capsys,
-        "run",
-        "--engine",
-        "inprocess",
-        "--quiet",
-        "--config",
-        str(config),
-        "--out",
-        str(out),
-    )
-    assert_one_clear_line(code, err, *fragments)
-    assert not out.exists() and not (tmp_path / "runs").exists()
-
-
 def test_a_directory_or_missing_file_as_config(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
@@ -165,15 +141,32 @@ SET_VALUES: dict[str, tuple[str, tuple[str, ...]]] = {
 }
 
 
-@pytest.mark.parametrize("case", sorted(SET_VALUES))
-def test_bad_set_value_is_one_line_and_nothing_is_written(
-    case: str, tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+RUN_INPUTS = [("config", case) for case in sorted(CONFIG_FILES)] + [
+    ("set", case) for case in sorted(SET_VALUES)
+]
+
+
+@pytest.mark.parametrize(("source", "case"), RUN_INPUTS, ids=[f"{s}-{c}" for s, c in RUN_INPUTS])
+def test_bad_run_input_is_one_line_and_nothing_is_written(
+    source: str,
+    case: str,
+    tmp_path: Path,
+    capsys: pytest.CaptureFixture[str],
+    monkeypatch: pytest.MonkeyPatch,
 ) -> None:
-    setting, fragments = SET_VALUES[case]
+    """A bad configuration file (`--config`) or `--set` value of `./acrv run`."""
+    if source == "config":
+        content, fragments = CONFIG_FILES[case]
+        config = tmp_path / "config.yaml"
+        config.write_bytes(content)
+        bad_input = ["--config", str(config)]
+    else:
+        setting, fragments = SET_VALUES[case]
+        bad_input = ["--set", setting]
     monkeypatch.chdir(tmp_path)
     out = tmp_path / "run"
     code, err = run_cli(
-        capsys, "run", "--engine", "inprocess", "--quiet", "--set", setting, "--out", str(out)
+        capsys, "run", "--engine", "inprocess", "--quiet", *bad_input, "--out", str(out)
     )
     assert_one_clear_line(code, err, *fragments)
     assert not out.exists() and not (tmp_path / "runs").exists()

@@ -318,13 +318,18 @@ def _cli_run_here(capsys: pytest.CaptureFixture[str], *args: str) -> tuple[int, 
     return code, capsys.readouterr().err
 
 
-def test_a_domain_held_by_another_run_is_refused(tmp_path: Path) -> None:
-    for domain in range(100, 102):
-        lock = try_lock(domain)
-        if lock is not None:
-            break
-    else:
-        pytest.skip("domains 100 and 101 are both held by other runs")
+def test_a_domain_held_by_another_run_is_refused(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    # The domain locks live in $XDG_RUNTIME_DIR/acrv-domains (acrv_sim.domain_lock.lock_dir). A
+    # private one for this test and the run it starts: domain 100 is free there whatever else runs
+    # on this machine, so the test holds it itself and never has to skip.
+    runtime_dir = tmp_path / "xdg-runtime"
+    runtime_dir.mkdir(mode=0o700)
+    monkeypatch.setenv("XDG_RUNTIME_DIR", str(runtime_dir))
+    domain = 100
+    lock = try_lock(domain)
+    assert lock is not None, "the private lock directory is not private"
     try:
         result = _cli_run("--out", str(tmp_path / "busy"), "--domain", str(domain))
     finally:

@@ -37,8 +37,7 @@
       g_guard_lift_up_load_factor: 4.5, pre_peak_max_lift_down: 0.2, riccati_substeps: 4,
       final_phase_speed_m_s: 700.0, g_guard_lead_time_s: 10.0, g_guard_scale_height_m: 7000.0,
       final_phase_gain: 2.0, final_phase_max_bank_rad: 2.6179938779914944, final_phase_max_bank_rate_rad_s: 0.2617993877991494,
-      final_phase_max_turn_rate_rad_s: 0.05235987755982989, load_relief_load_factor: 3.8,
-      load_relief_gain_per_g: 0.0}
+      final_phase_max_turn_rate_rad_s: 0.05235987755982989, load_limit_g: 0.0, load_limit_response_time_s: 6.0}
     itae: {a2: 36.0, a1: 8.484, a0: 1.0, b0: 1.0, rate_hz: 50.0, manoeuvre_limits: true,
       bank_rate_limit_rad_s: 0.3154908459645421, bank_acceleration_limit_rad_s2: 0.04788740116890144}
 /acrv/reference:

@@ -94,7 +94,7 @@ from dataclasses import asdict, dataclass, fields
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from acrv_gnc.constants import STANDARD_GRAVITY_M_S2
+from acrv_gnc.constants import EARTH_ROTATION_RATE_RAD_S, STANDARD_GRAVITY_M_S2
 from acrv_gnc.frames import flight_path_state, relative_velocity_eci
 from acrv_gnc.guidance.geometry import (
     altitude_geodetic,
@@ -104,6 +104,7 @@ from acrv_gnc.guidance.geometry import (
     target_ecef,
     target_relations,
 )
+from acrv_gnc.guidance.load_limiter import minimum_lift_up
 from acrv_gnc.guidance.lq import solve_riccati
 from acrv_gnc.guidance.reference import ReferenceTrajectory
 
@@ -178,11 +179,12 @@ class GuidanceConfig:
       within what the RCS rolls to in about a second (5 deg/s^2). It binds below
       v_h = L / psi_dot_max (about 60 m/s) and leaves |sigma| <= about 30 deg on the lift-up
       terminal glide.
-    load_relief_load_factor = 3.8 g, load_relief_gain_per_g (0 = off, the default; not in the
-      paper's Ref. 3; 2 per g is the setting measured in the README): whenever the predicted load factor (above) exceeds the relief level,
-      cos(sigma) >= cos(|sigma_ref|) + gain (n_pred - level), before and after the peak alike,
-      in the manner of the Apollo/Orion g-limiters (the lift vector rolls up as the predicted
-      load grows; the bank sign and the reversal logic are unchanged).
+    load_limit_g = 3.8 g (0 = off; not in the paper's Ref. 3): the predictive load limiter
+      (guidance/load_limiter.py) flies the vertical plane ahead from the sensed drag and L/D and
+      keeps cos(sigma) >= the least lift-up whose predicted peak load stays under it, 0.2 g
+      below the 4 g mission limit for the prediction's error; the bank sign and the reversal
+      logic are unchanged. load_limit_response_time_s = 6 s: the lag it assumes between the
+      guidance's cos(sigma) and the flown one (F(s) of Eq. 46: 63 % of a step in about 6 s).
     """
 
     guidance_rate_hz: float = 1.0
@@ -217,8 +219,8 @@ class GuidanceConfig:
     final_phase_max_bank_rad: float = math.radians(150.0)
     final_phase_max_bank_rate_rad_s: float = math.radians(15.0)
     final_phase_max_turn_rate_rad_s: float = math.radians(3.0)
-    load_relief_load_factor: float = 3.8
-    load_relief_gain_per_g: float = 0.0
+    load_limit_g: float = 0.0
+    load_limit_response_time_s: float = 6.0
 
     def __post_init__(self) -> None:
         positive = (
@@ -231,6 +233,7 @@ class GuidanceConfig:
             "g_guard_scale_height_m",
             "final_phase_max_bank_rad",
             "final_phase_max_bank_rate_rad_s",
+            "load_limit_response_time_s",
         )
         for key in positive:
             value = getattr(self, key)
@@ -384,6 +387,7 @@ class GuidanceCore:
         self._terminal_altitude = float(self.reference.arrays["altitude_m"][-1])
         self._u_min = math.cos(c.max_bank_rad)
         self._u_max = math.cos(c.min_bank_rad)
+        self._bank_schedule = self.reference.bank_cosine_schedule()
         self.reset()
 
     def reset(self) -> None:
@@ -396,6 +400,7 @@ class GuidanceCore:
         self._final = np.zeros(n, dtype=bool)
         self._final_sign = np.ones(n)
         self._prev_bank = np.zeros(n)
+        self._prev_u = np.full(n, np.nan)
         self._prev_time: float | None = None
         self._prev_r: FloatArray | None = None
         self._prev_v: FloatArray | None = None
@@ -433,7 +438,7 @@ class GuidanceCore:
         t = float(time_s)
 
         # Navigation-derived state.
-        speed, gamma, _ = flight_path_state(r, v)
+        speed, gamma, psi = flight_path_state(r, v)
         altitude = altitude_geodetic(r)
         range_to_go, crossrange, heading_error, heading = target_relations(
             t, r, v, self.target_position_ecef
@@ -469,11 +474,22 @@ class GuidanceCore:
         predicted_load = load_factor * np.exp(c.g_guard_lead_time_s * np.clip(growth, 0.0, 0.2))
         u = np.where(predicted_load > c.g_guard_load_factor, np.maximum(u, u_ref), u)
         u = np.where(predicted_load > c.g_guard_lift_up_load_factor, self._u_max, u)
-        # Load relief: lift up in proportion to the predicted excess over the relief level.
-        if c.load_relief_gain_per_g > 0.0:
-            excess = predicted_load - c.load_relief_load_factor
-            u = np.where(excess > 0.0, np.maximum(u, u_ref + c.load_relief_gain_per_g * excess), u)
         u = np.clip(u, self._u_min, self._u_max)
+        # Predictive load limiter: the least lift-up whose predicted pull-out stays under the limit.
+        if c.load_limit_g > 0.0:
+            lift = np.sqrt(np.maximum(0.0, (load_factor * STANDARD_GRAVITY_M_S2) ** 2 - drag**2))
+            sensed = drag > 0.05 * STANDARD_GRAVITY_M_S2
+            lift_to_drag = np.where(sensed, lift / np.where(sensed, drag, 1.0), 0.0)
+            u_now = np.where(np.isnan(self._prev_u), u, self._prev_u)
+            radius = np.sqrt(np.einsum("ni,ni->n", r, r))
+            cos_latitude = np.hypot(r[:, 0], r[:, 1]) / radius
+            coriolis = 2.0 * EARTH_ROTATION_RATE_RAD_S * cos_latitude * np.sin(psi)
+            u = minimum_lift_up(
+                radius, altitude, speed, gamma, drag, lift_to_drag, coriolis, u_now, u, u_ref, self._lq_active & ~self._final & sensed,
+                self._bank_schedule, cos_bank_limits=(self._u_min, self._u_max),
+                load_limit_g=c.load_limit_g, response_time_s=c.load_limit_response_time_s,
+            )  # fmt: skip
+        self._prev_u = u
         bank_magnitude = np.arccos(u)
 
         # Lateral plane: heading-error corridor with bank reversals.

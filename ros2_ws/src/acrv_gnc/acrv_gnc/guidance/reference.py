@@ -174,6 +174,11 @@ class ReferenceTrajectory:
         """(entry, terminal) energy of the lookup table [J/kg]."""
         return float(-self._abscissa[0]), float(-self._abscissa[-1])
 
+    def bank_cosine_schedule(self) -> tuple[FloatArray, FloatArray]:
+        """(-E ascending (J/kg), cos of the reference bank magnitude there): the table at_energy
+        interpolates, for onboard predictors."""
+        return self._abscissa.copy(), np.cos(self._lookup[:, 4])
+
     def at_energy(self, energy_j_kg: ArrayLike) -> ReferenceAtEnergy:
         """Interpolate the table at energies (N,) [J/kg] (clamped to the table ends)."""
         x = -np.asarray(energy_j_kg, dtype=float)

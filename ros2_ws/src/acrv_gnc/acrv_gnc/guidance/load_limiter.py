@@ -1,0 +1,189 @@
+"""Predictive load-factor limiter: the least lift-up that keeps the coming load peak under a limit.
+
+At each guidance call the onboard model flies the vertical plane ahead (point mass over a
+spherical Earth; of its rotation only the Coriolis turn of a level path, held at its current
+value, which is as large as the gravity-minus-centrifugal term at entry speed; relative speed V, flight-path angle gamma, altitude h):
+
+    dh/dt = V sin(gamma),   dV/dt = -D - g sin(gamma),
+    dgamma/dt = L u / V + (V / r - g / V) cos(gamma) + 2 Omega cos(lat) sin(psi),   u = cos(sigma),
+
+with the aerodynamics taken from what the vehicle senses now rather than from a database: the
+drag acceleration D0 at h0 gives D = D0 (V / V0)^2 rho_s(h) / rho_s(h0), with the density shape
+rho_s of the U.S. Standard Atmosphere 1976 (its scale height runs from 6 km at 75 km to 8 km near
+50 km, where the peaks lie; a constant 7 km over-predicted the nominal peak by 0.5 g),
+and the sensed lift-to-drag ratio L/D gives L. The load factor is n = D sqrt(1 + (L/D)^2) / g0.
+Ahead, the guidance is assumed to fly the reference's bank at the predicted energy plus the
+correction it applies now (the LQ correction held), and the bank reaches the vehicle with the
+lag of the command shaping (F(s) of Eq. 46 and the manoeuvre limits), modelled as a first-order
+response of time constant tau from the cos(sigma) of the previous call. The prediction runs until the load factor has
+passed its peak on a climbing or levelling path, or for the horizon.
+
+``minimum_lift_up`` returns, per vehicle, the smallest extra lift-up of that correction whose
+predicted peak stays under the limit (bisection; u_max when even full lift-up cannot): the guidance then flies
+max(u_guidance, u_safe), so range keeping is only overridden when, and as much as, the load
+limit needs. In the manner of the Apollo/Orion entry g-limiters, which lift up on a predicted
+exceedance; this one predicts the whole pull-out instead of extrapolating the load factor.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+from numpy.typing import NDArray
+
+from acrv_gnc.constants import EARTH_GM_M3_S2, STANDARD_GRAVITY_M_S2
+
+FloatArray = NDArray[np.float64]
+
+__all__ = ["minimum_lift_up", "standard_log_density"]
+
+_BISECTIONS = 8
+
+# Onboard density shape: the U.S. Standard Atmosphere 1976 temperature profile (its defining
+# layers: geopotential base altitude m, base temperature K, lapse rate K/m) up to 84.852 km,
+# isothermal above. Density follows hydrostatics with the ideal-gas law:
+#   d ln(rho) / dH = -(g0 M / R + dT/dH) / T,
+# so within a layer rho ~ (T / Tb)^-(1 + g0 M / (R L)) (L != 0) or exp(-g0 M (H - Hb) / (R Tb)).
+_LAYER_BASE_M = np.array([0.0, 11000.0, 20000.0, 32000.0, 47000.0, 51000.0, 71000.0, 84852.0])
+_LAYER_T_K = np.array([288.15, 216.65, 216.65, 228.65, 270.65, 270.65, 214.65, 186.946])
+_LAYER_LAPSE_K_M = np.array([-0.0065, 0.0, 0.001, 0.0028, 0.0, -0.0028, -0.002, 0.0])
+_G0_M_OVER_R = 9.80665 * 0.0289644 / 8.31432  # K/m
+_GEOPOTENTIAL_RADIUS_M = 6356766.0  # US76 effective Earth radius for geopotential altitude
+
+
+@njit(cache=True, error_model="numpy")
+def standard_log_density(altitude_m: float) -> float:
+    """ln(rho / rho_sea-level) of the U.S. Standard Atmosphere 1976 at a geometric altitude (m).
+
+    Exact for the defining layers below 84.852 km geopotential; above, an isothermal
+    continuation at 186.946 K (scale height 5.5 km; the predictor's peaks lie below 70 km)."""
+    h = _GEOPOTENTIAL_RADIUS_M * altitude_m / (_GEOPOTENTIAL_RADIUS_M + altitude_m)
+    log_density = 0.0
+    for j in range(_LAYER_BASE_M.shape[0]):
+        base, t_base, lapse = _LAYER_BASE_M[j], _LAYER_T_K[j], _LAYER_LAPSE_K_M[j]
+        top = _LAYER_BASE_M[j + 1] if j + 1 < _LAYER_BASE_M.shape[0] else math.inf
+        end = min(h, top)
+        if lapse != 0.0:
+            t_end = t_base + lapse * (end - base)
+            log_density -= (1.0 + _G0_M_OVER_R / lapse) * math.log(t_end / t_base)
+        else:
+            log_density -= _G0_M_OVER_R * (end - base) / t_base
+        if h <= top:
+            break
+    return log_density
+
+
+@njit(cache=True, error_model="numpy")
+def _peak(
+    r0: float, h0: float, v0: float, gamma0: float, drag0: float, lift_to_drag: float,
+    coriolis: float, u_now: float, correction: float, schedule_x: NDArray[np.float64],
+    schedule_u: NDArray[np.float64], u_min: float, u_max: float, tau: float,
+    dt: float, horizon: float,
+) -> float:  # fmt: skip
+    """Predicted peak load factor (g) of one vehicle (module docstring), semi-implicit Euler.
+
+    The commanded cos(sigma) is the reference's at the predicted energy plus ``correction``,
+    clipped to [u_min, u_max]; the flown one follows it with time constant tau from u_now."""
+    h, v, gamma, u = h0, v0, gamma0, u_now
+    k = drag0 / (v0 * v0)  # D / V^2 at h0 (1/m)
+    log_density0 = standard_log_density(h0)
+    total = math.sqrt(1.0 + lift_to_drag * lift_to_drag) / STANDARD_GRAVITY_M_S2
+    peak = drag0 * total
+    previous = peak
+    t = 0.0
+    decreasing = 0
+    while t < horizon:
+        r = r0 + (h - h0)
+        g = EARTH_GM_M3_S2 / (r * r)
+        energy = 0.5 * v * v - EARTH_GM_M3_S2 / r
+        target = np.interp(-energy, schedule_x, schedule_u) + correction
+        u += (min(max(target, u_min), u_max) - u) * (dt / tau)
+        drag = k * math.exp(standard_log_density(h) - log_density0) * v * v
+        n = drag * total
+        if n > peak:
+            peak = n
+        if n < previous and gamma >= 0.0:
+            decreasing += 1
+            if decreasing >= 3:
+                break
+        previous = n
+        v = max(v + (-drag - g * math.sin(gamma)) * dt, 1.0)
+        gamma += (lift_to_drag * drag * u / v + (v / r - g / v) * math.cos(gamma) + coriolis) * dt
+        h += v * math.sin(gamma) * dt
+        t += dt
+    return peak
+
+
+@njit(cache=True, error_model="numpy")
+def _minimum_lift_up(
+    radius, altitude, speed, gamma, drag, lift_to_drag, coriolis, u_now, u_guidance, u_reference,
+    active, schedule_x, schedule_u, u_min, u_max, limit_g, tau, dt, horizon, out,
+):  # fmt: skip
+    for i in range(altitude.shape[0]):
+        out[i] = u_guidance[i]
+        if not active[i] or drag[i] <= 0.0 or speed[i] <= 0.0:
+            continue
+        lo = u_guidance[i] - u_reference[i]
+        hi = u_max - u_min  # lifts every future command to u_max
+        state = (
+            radius[i], altitude[i], speed[i], gamma[i], drag[i], lift_to_drag[i], coriolis[i],
+            u_now[i],
+        )  # fmt: skip
+        rest = (schedule_x, schedule_u, u_min, u_max, tau, dt, horizon)
+        if _peak(*state, lo, *rest) <= limit_g:
+            continue
+        if _peak(*state, hi, *rest) > limit_g:
+            out[i] = u_max
+            continue
+        for _ in range(_BISECTIONS):
+            mid = 0.5 * (lo + hi)
+            if _peak(*state, mid, *rest) > limit_g:
+                lo = mid
+            else:
+                hi = mid
+        out[i] = min(max(u_reference[i] + hi, u_guidance[i]), u_max)
+
+
+def minimum_lift_up(
+    radius_m: FloatArray,
+    altitude_m: FloatArray,
+    speed_m_s: FloatArray,
+    flight_path_angle_rad: FloatArray,
+    drag_m_s2: FloatArray,
+    lift_to_drag: FloatArray,
+    coriolis_rad_s: FloatArray,
+    cos_bank_now: FloatArray,
+    cos_bank_guidance: FloatArray,
+    cos_bank_reference: FloatArray,
+    active: NDArray[np.bool_],
+    schedule: tuple[FloatArray, FloatArray],
+    *,
+    cos_bank_limits: tuple[float, float],
+    load_limit_g: float,
+    response_time_s: float,
+    step_s: float = 0.5,
+    horizon_s: float = 120.0,
+) -> FloatArray:
+    """Per vehicle (N,): the cos(sigma) to fly, max(guidance, least lift-up under the limit).
+
+    radius_m |r|, altitude_m h, speed_m_s relative V, flight_path_angle_rad gamma, drag_m_s2
+    the sensed drag acceleration, lift_to_drag the sensed L/D, coriolis_rad_s the Coriolis turn
+    of the flight path 2 Omega cos(latitude) sin(heading) (held), cos_bank_now the cos(sigma) of
+    the previous call, cos_bank_guidance this call's, cos_bank_reference the reference's at the
+    current energy; schedule = (-E ascending (J/kg), cos of the reference bank there)."""
+    out = np.empty(np.asarray(altitude_m).shape[0])
+    arrays = (
+        radius_m, altitude_m, speed_m_s, flight_path_angle_rad, drag_m_s2, lift_to_drag,
+        coriolis_rad_s, cos_bank_now, cos_bank_guidance, cos_bank_reference,
+    )  # fmt: skip
+    _minimum_lift_up(  # type: ignore[call-arg]  (numba's Dispatcher stub takes no *args)
+        *(np.ascontiguousarray(a, dtype=np.float64) for a in arrays),
+        np.ascontiguousarray(active, dtype=np.bool_),
+        np.ascontiguousarray(schedule[0], dtype=np.float64),
+        np.ascontiguousarray(schedule[1], dtype=np.float64),
+        float(cos_bank_limits[0]), float(cos_bank_limits[1]), float(load_limit_g),
+        float(response_time_s), float(step_s), float(horizon_s), out,
+    )  # fmt: skip
+    return out

@@ -178,7 +178,8 @@ def minimum_lift_up(
         radius_m, altitude_m, speed_m_s, flight_path_angle_rad, drag_m_s2, lift_to_drag,
         coriolis_rad_s, cos_bank_now, cos_bank_guidance, cos_bank_reference,
     )  # fmt: skip
-    _minimum_lift_up(  # type: ignore[call-arg]  (numba's Dispatcher stub takes no *args)
+    # numba's Dispatcher stub does not accept *args, hence the ignore.
+    _minimum_lift_up(  # type: ignore[call-arg]
         *(np.ascontiguousarray(a, dtype=np.float64) for a in arrays),
         np.ascontiguousarray(active, dtype=np.bool_),
         np.ascontiguousarray(schedule[0], dtype=np.float64),

@@ -87,6 +87,7 @@ def _peak(
     The commanded cos(sigma) is the reference's at the predicted energy plus ``correction``,
     clipped to [u_min, u_max]; the flown one follows it with time constant tau from u_now."""
     h, v, gamma, u = h0, v0, gamma0, u_now
+    follow = 1.0 - math.exp(-dt / tau)  # exact first-order step (stable for any dt / tau)
     k = drag0 / (v0 * v0)  # D / V^2 at h0 (1/m)
     log_density0 = standard_log_density(h0)
     total = math.sqrt(1.0 + lift_to_drag * lift_to_drag) / STANDARD_GRAVITY_M_S2
@@ -99,7 +100,7 @@ def _peak(
         g = EARTH_GM_M3_S2 / (r * r)
         energy = 0.5 * v * v - EARTH_GM_M3_S2 / r
         target = np.interp(-energy, schedule_x, schedule_u) + correction
-        u += (min(max(target, u_min), u_max) - u) * (dt / tau)
+        u += (min(max(target, u_min), u_max) - u) * follow
         drag = k * math.exp(standard_log_density(h) - log_density0) * v * v
         n = drag * total
         if n > peak:
@@ -164,7 +165,7 @@ def minimum_lift_up(
     load_limit_g: float,
     response_time_s: float,
     step_s: float = 0.5,
-    horizon_s: float = 120.0,
+    horizon_s: float = 200.0,
 ) -> FloatArray:
     """Per vehicle (N,): the cos(sigma) to fly, max(guidance, least lift-up under the limit).
 

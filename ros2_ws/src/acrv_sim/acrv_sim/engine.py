@@ -38,6 +38,7 @@ from acrv_sim.summary import (
     ATTITUDE_ERROR_START_S,
     FlightRecord,
     FlightStatistics,
+    firing_axes,
     summary_from_statistics,
 )
 
@@ -102,6 +103,7 @@ class _HistoryObserver:
         self.times: list[float] = []
         self.ref_steps: list[int] = []
         self.ref_q: list[FloatArray] = []
+        self.commands: list[FloatArray] = []
 
     def state(self, k: int, t: float, outputs: Values, active: NDArray[np.bool_]) -> None:
         self.times.append(t)
@@ -114,10 +116,14 @@ class _HistoryObserver:
         self.ref_steps.append(k)
         self.ref_q.append(np.array(q_ref, copy=True))
 
+    def command(self, torque: FloatArray, active: NDArray[np.bool_]) -> None:
+        self.commands.append(np.array(torque, copy=True))
+
     def records(self, finals: _Finals) -> list[FlightRecord]:
         time_array = np.asarray(self.times)
         stacked = {name: np.stack(v) for name, v in self.history.items()}  # (steps, n, ...)
         ref_stack = np.stack(self.ref_q)  # (ticks, n, 4)
+        command_stack = np.stack(self.commands)  # (ticks, n, 3)
         records = []
         for i in range(finals.step.size):
             last = int(finals.step[i]) + 1
@@ -142,6 +148,7 @@ class _HistoryObserver:
                     propellant_used_kg=float(finals.propellant[i]),
                     thruster_firings=int(finals.firings[i]),
                     bank_reversals=int(finals.reversals[i]),
+                    torque_command=command_stack[:ref_last, i],
                 )
             )
         return records
@@ -157,8 +164,12 @@ class _StreamingObserver:
     the end altitude at step 0 never "crosses" (as there).
     """
 
-    def __init__(self, n: int, end_altitude_m: float) -> None:
+    def __init__(self, n: int, end_altitude_m: float, torque_amplitude_n_m: FloatArray) -> None:
         self.end = end_altitude_m
+        self.amplitude = np.asarray(torque_amplitude_n_m, dtype=np.float64)
+        self.command_ticks = np.zeros(n, dtype=np.int64)
+        self.command_over = np.zeros((n, 3), dtype=np.int64)
+        self.command_peak = np.zeros((n, 3))
         self.peak_load = np.full(n, -np.inf)
         self.peak_flux = np.full(n, -np.inf)
         self.peak_qbar = np.full(n, -np.inf)
@@ -230,8 +241,18 @@ class _StreamingObserver:
         )
         self.att_seen |= active
 
+    def command(self, torque: FloatArray, active: NDArray[np.bool_]) -> None:
+        """As summary.torque_command_statistics over the ticks of each vehicle's flight."""
+        u = np.abs(torque)
+        self.command_ticks += active
+        self.command_over += active[:, None] & (u > self.amplitude)
+        self.command_peak = np.where(
+            active[:, None], np.maximum(self.command_peak, u), self.command_peak
+        )
+
     def statistics(self, finals: _Finals) -> list[FlightStatistics]:
         out = []
+        share = self.command_over / np.maximum(self.command_ticks, 1)[:, None]
         for i in range(finals.step.size):
             crossed = bool(self.crossed[i])
             if crossed:
@@ -255,6 +276,16 @@ class _StreamingObserver:
                     thruster_firings=int(finals.firings[i]),
                     bank_reversals=int(finals.reversals[i]),
                     max_attitude_error_rad=float(self.att_err[i]),
+                    torque_command_saturation_fraction=(
+                        float(share[i, 0]),
+                        float(share[i, 1]),
+                        float(share[i, 2]),
+                    ),
+                    max_torque_command_n_m=(
+                        float(self.command_peak[i, 0]),
+                        float(self.command_peak[i, 1]),
+                        float(self.command_peak[i, 2]),
+                    ),
                 )
             )
         return out
@@ -343,7 +374,11 @@ class InProcessFlight:
         operations); wall_time_s of each summary is the batch wall time divided by N.
         """
         started = time.monotonic()
-        observer = _StreamingObserver(self.batch_size, self.end_altitude_m)
+        observer = _StreamingObserver(
+            self.batch_size,
+            self.end_altitude_m,
+            np.asarray(self.config.fsw_config().modulator.torque_amplitude_n_m),
+        )
         finals, steps = self._loop(observer, progress)
         wall = time.monotonic() - started
         stats = observer.statistics(finals)
@@ -390,12 +425,17 @@ class InProcessFlight:
             reversals=np.zeros(n, dtype=np.int64),
         )
         thruster_on = np.zeros((n, 12), dtype=bool)
+        axes_on = np.zeros((n, 3), dtype=bool)  # as summary.count_firings, step by step
+        firings = np.zeros(n, dtype=np.int64)
         k = 0
         while True:
             outputs = self.plant.outputs()
             t = step_time_s(k, self.rates.plant_hz, self.initial_time_s)
             active = ~finished
             observer.state(k, t, outputs, active)
+            now_on = firing_axes(outputs["thrust_torque_body"])
+            firings += np.where(active, np.sum(now_on & ~axes_on, axis=1), 0)
+            axes_on = now_on
             at_control = k % self.control_period == 0
             if at_control:
                 truth = self._squeeze({**outputs, "time_s": t})
@@ -412,6 +452,7 @@ class InProcessFlight:
                 q_ref = np.broadcast_to(reference["orientation"], (n, 4))
                 observer.reference(k, t, q_ref, outputs, active)
                 torque = self.attitude.tick(nav, reference)
+                observer.command(np.broadcast_to(torque["torque"], (n, 3)), active)
                 if control_tick is not None:
                     control_tick(k, outputs, nav, command, reference, torque)
                 for step, values in self.modulator.tick(k, torque):
@@ -428,15 +469,15 @@ class InProcessFlight:
                     (np.asarray(outputs["altitude_m"]) <= self.end_altitude_m)
                     | (k >= self.max_steps)
                 )
-                firing = np.broadcast_to(np.asarray(last_thrusters["firing_count"]), (n, 3))
-                propellant = np.broadcast_to(np.asarray(last_thrusters["propellant_used_kg"]), (n,))
+                # The propellant the plant lost (truth), not the modulator's own count.
+                propellant = np.broadcast_to(np.asarray(outputs["propellant_used_kg"]), (n,))
                 for j in np.nonzero(done_now)[0]:
                     i = int(j)
                     finals.step[i] = k
                     finals.outputs[i] = {
                         key: np.array(v[i], copy=True) for key, v in outputs.items()
                     }
-                    finals.firings[i] = int(np.sum(firing[i]))
+                    finals.firings[i] = int(firings[i])
                     finals.propellant[i] = float(propellant[i])
                     finals.reversals[i] = int(reversals[i])
                 finished |= done_now

@@ -29,7 +29,7 @@ from acrv_gnc.topics import (
 )
 from acrv_sim.bag import find_bag_dir
 from acrv_sim.scenario import cut, one_line
-from acrv_sim.summary import FlightRecord
+from acrv_sim.summary import FlightRecord, count_firings
 
 FLIGHT_TOPICS = (
     PLANT_STATE,
@@ -222,8 +222,8 @@ def flight_record(log: FlightLog) -> FlightRecord:
     state = log.require(PLANT_STATE, " (the summary needs them)")
     reference = log[ATTITUDE_REFERENCE]
     final_step = int(state["step"][-1])
-    thrusters = log[RCS_COMMAND]
     guidance = log[GUIDANCE_COMMAND]
+    torque = log[TORQUE_COMMAND]
 
     def at_or_before(columns: dict[str, np.ndarray], key: str, default: Any) -> Any:
         if not columns:
@@ -248,7 +248,11 @@ def flight_record(log: FlightLog) -> FlightRecord:
         if reference
         else np.zeros(0, np.int64),
         reference_orientation=reference["orientation"][keep] if reference else np.zeros((0, 4)),
-        propellant_used_kg=float(at_or_before(thrusters, "propellant_used_kg", 0.0)),
-        thruster_firings=int(np.sum(at_or_before(thrusters, "firing_count", np.zeros(3)))),
+        # The propellant the plant lost (truth), not the modulator's own count.
+        propellant_used_kg=float(state["propellant_used_kg"][-1]),
+        thruster_firings=count_firings(state["thrust_torque_body"]),
         bank_reversals=int(at_or_before(guidance, "reversal_count", 0)),
+        torque_command=torque["torque"][torque["step"] <= final_step]
+        if torque
+        else np.zeros((0, 3)),
     )

@@ -586,6 +586,7 @@ def summarise(record: Any, config: Any, *, wall_time_s: float, engine: str) -> d
         engine=engine,
         seed=config.seed,
         config_hash=config.hash(),
+        torque_amplitude_n_m=config.fsw_config().modulator.torque_amplitude_n_m,
     )
 
 

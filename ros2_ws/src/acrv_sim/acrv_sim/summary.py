@@ -9,7 +9,8 @@ heading at the crossing) and cross-range (positive to the right of the ground tr
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+import math
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -17,6 +18,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from acrv_gnc.frames import geodetic_to_ecef, ned_from_ecef_matrix
+from acrv_sim.models.rcs import THRUSTER_TORQUE_BODY_N_M
 
 FloatArray = NDArray[np.float64]
 ATTITUDE_ERROR_START_S = 60.0
@@ -36,6 +38,8 @@ SUMMARY_KEYS = (
     "thruster_firings",
     "bank_reversals",
     "max_attitude_error_deg",
+    *(f"torque_command_saturation_fraction_{a}" for a in "xyz"),
+    *(f"max_torque_command_{a}_n_m" for a in "xyz"),
     "sim_time_s",
     "wall_time_s",
     "real_time_factor",
@@ -65,6 +69,7 @@ class FlightRecord:
     propellant_used_kg: float
     thruster_firings: int
     bank_reversals: int
+    torque_command: FloatArray = field(default_factory=lambda: np.zeros((0, 3)))  # (m, 3) N m
     extra: dict[str, Any] = field(default_factory=dict)
 
 
@@ -111,6 +116,44 @@ def miss_components(
     return float(np.hypot(north, east)), float(along), float(right)
 
 
+def firing_axes(thrust_torque_body_n_m: FloatArray) -> NDArray[np.bool_]:
+    """Which body axes the RCS is firing on (..., 3), from the thrust torque the plant applied:
+    above half the torque one thruster of the nominal couple gives on that axis (a misaligned
+    thruster's cross-axis torque is a few per cent of it)."""
+    per_thruster = np.max(np.abs(THRUSTER_TORQUE_BODY_N_M), axis=0)
+    return np.abs(np.asarray(thrust_torque_body_n_m)) > 0.5 * per_thruster
+
+
+def count_firings(thrust_torque_body_n_m: FloatArray) -> int:
+    """Off -> on transitions summed over the three axes, of a (steps, 3) thrust-torque series
+    (a pulse on at the first step counts): the pulses the vehicle really fired."""
+    on = firing_axes(np.asarray(thrust_torque_body_n_m).reshape(-1, 3))
+    if on.shape[0] == 0:
+        return 0
+    return int(np.sum(on[0]) + np.sum(on[1:] & ~on[:-1]))
+
+
+def torque_command_statistics(
+    commands: FloatArray, amplitude_n_m: Sequence[float] | None
+) -> tuple[tuple[float, float, float], tuple[float, float, float]]:
+    """(share of control ticks with abs(u_i) > E_i, largest abs(u_i) in N m) per body axis of the
+    attitude law's continuous command u (before the modulator); nan where undefined."""
+    u = np.abs(np.asarray(commands, dtype=np.float64).reshape(-1, 3))
+    if u.shape[0] == 0:
+        nan3 = (math.nan, math.nan, math.nan)
+        return nan3, nan3
+    peak = u.max(axis=0)
+    if amplitude_n_m is None:
+        share = np.full(3, math.nan)
+    else:
+        share = (u > np.asarray(amplitude_n_m, dtype=np.float64)).mean(axis=0)
+    return (float(share[0]), float(share[1]), float(share[2])), (
+        float(peak[0]),
+        float(peak[1]),
+        float(peak[2]),
+    )
+
+
 def max_attitude_error_rad(record: FlightRecord, start_s: float = ATTITUDE_ERROR_START_S) -> float:
     """Largest rotation angle between the attitude and the reference after `start_s`."""
     index = {int(s): i for i, s in enumerate(record.state_step)}
@@ -151,11 +194,18 @@ class FlightStatistics:
     thruster_firings: int
     bank_reversals: int
     max_attitude_error_rad: float
+    torque_command_saturation_fraction: tuple[float, float, float] = (math.nan,) * 3
+    max_torque_command_n_m: tuple[float, float, float] = (math.nan,) * 3
 
 
-def flight_statistics(record: FlightRecord, end_altitude_m: float) -> FlightStatistics:
-    """The FlightStatistics of a full flight record."""
+def flight_statistics(
+    record: FlightRecord,
+    end_altitude_m: float,
+    torque_amplitude_n_m: Sequence[float] | None = None,
+) -> FlightStatistics:
+    """The FlightStatistics of a full flight record (E per axis for the saturation shares)."""
     crossed, t_land, lat, lon, heading = landing_point(record, end_altitude_m)
+    share, peak = torque_command_statistics(record.torque_command, torque_amplitude_n_m)
     return FlightStatistics(
         crossed=crossed,
         landing_time_s=t_land,
@@ -171,6 +221,8 @@ def flight_statistics(record: FlightRecord, end_altitude_m: float) -> FlightStat
         thruster_firings=int(record.thruster_firings),
         bank_reversals=int(record.bank_reversals),
         max_attitude_error_rad=max_attitude_error_rad(record),
+        torque_command_saturation_fraction=share,
+        max_torque_command_n_m=peak,
     )
 
 
@@ -210,6 +262,14 @@ def summary_from_statistics(
         "thruster_firings": stats.thruster_firings,
         "bank_reversals": stats.bank_reversals,
         "max_attitude_error_deg": float(np.degrees(stats.max_attitude_error_rad)),
+        **{
+            f"torque_command_saturation_fraction_{a}": v
+            for a, v in zip("xyz", stats.torque_command_saturation_fraction, strict=True)
+        },
+        **{
+            f"max_torque_command_{a}_n_m": v
+            for a, v in zip("xyz", stats.max_torque_command_n_m, strict=True)
+        },
         "sim_time_s": sim_time_s,
         "wall_time_s": float(wall_time_s),
         "real_time_factor": sim_time_s / wall_time_s if wall_time_s > 0 else float("inf"),
@@ -229,15 +289,18 @@ def flight_summary(
     engine: str,
     seed: int,
     config_hash: str,
+    torque_amplitude_n_m: Sequence[float] | None = None,
 ) -> dict[str, Any]:
     """The summary table of a run (see SUMMARY_KEYS for the fields; SI-derived units in names).
+
+    torque_amplitude_n_m: the modulator amplitudes E (N m) the saturation shares refer to.
 
     `end_condition` is "altitude" when the flight crossed the end altitude (the miss is then the
     landing miss) or "time_limit" (miss and flight time refer to the last state). The caller sets
     `completed` False for a run that failed or was interrupted.
     """
     return summary_from_statistics(
-        flight_statistics(record, end_altitude_m),
+        flight_statistics(record, end_altitude_m, torque_amplitude_n_m),
         target_latitude_rad=target_latitude_rad,
         target_longitude_rad=target_longitude_rad,
         end_altitude_m=end_altitude_m,

@@ -126,10 +126,30 @@ def test_summary_is_consistent_with_the_bag(nominal_ros: Path) -> None:
     assert summary["heat_load_mj_m2"] == pytest.approx(
         float(state["heat_load_j_m2"][-1]) / 1e6, rel=1e-12
     )
-    assert summary["peak_load_factor_g"] < 4.5
+    # Propellant is what the plant lost (VehicleState mass), not the modulator's count.
+    assert summary["propellant_kg"] == pytest.approx(
+        float(state["mass_kg"][0] - state["mass_kg"][-1]), rel=1e-9
+    )
+    # Saturation shares from the recorded TorqueCommand against E of the paper (Eq. 53-55).
+    torque = np.abs(load_flight_log(nominal_ros)["/acrv/attitude/torque_command"]["torque"])
+    amplitude = np.array([800.0, 200.0, 400.0])
+    for i, axis in enumerate("xyz"):
+        share = float(np.mean(torque[:, i] > amplitude[i]))
+        assert summary[f"torque_command_saturation_fraction_{axis}"] == pytest.approx(share)
+        assert summary[f"max_torque_command_{axis}_n_m"] == pytest.approx(torque[:, i].max())
+
+
+def test_nominal_ros_flight_meets_the_gnc_requirements(nominal_ros: Path) -> None:
+    """The goals of the nominal entry (as tests/acrv_sim/test_gnc_requirements.py in-process)."""
+    summary = summary_of(nominal_ros)
+    assert summary["end_condition"] == "altitude"
+    assert summary["miss_distance_km"] <= 0.5
+    assert summary["peak_load_factor_g"] <= 3.7
+    assert summary["max_attitude_error_deg"] <= 3.0
+    assert 0.0 < summary["propellant_kg"] <= 45.0
     assert summary["bank_reversals"] >= 1
-    assert summary["propellant_kg"] > 0.0
-    assert summary["max_attitude_error_deg"] < 10.0
+    for axis in "xyz":
+        assert summary[f"torque_command_saturation_fraction_{axis}"] <= 0.01
 
 
 def test_inprocess_engine_flies_the_same_trajectory(

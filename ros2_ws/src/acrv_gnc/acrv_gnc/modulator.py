@@ -118,6 +118,9 @@ class ModulatorConfig:
         switch-on level by one hold of overshoot), so a command beyond E saturates the trigger
         without storing an integral that later fires against the error; the paper has none.
     integral_limit_n_m_s: explicit |I| clamp per axis (N m s), overrides the anti_windup level.
+    continuous: pass the continuous command through as the torque (no pulses, no thrusters):
+        the paper's continuous-torque case (Figs. 2-4), for a plant with the ideal continuous
+        actuator (scenario vehicle.rcs.actuator: continuous).
     rate_hz: modulator step rate (Hz).
     """
 
@@ -128,6 +131,7 @@ class ModulatorConfig:
     min_off_time_s: float = 0.020
     anti_windup: bool = True
     integral_limit_n_m_s: tuple[float, float, float] | None = None
+    continuous: bool = False
     rate_hz: float = 100.0
 
     def __post_init__(self) -> None:
@@ -390,6 +394,20 @@ class ThrusterModulator:
         st.on[:] = False
         return st
 
+    def _pass_through(self, u: FloatArray, state: _ModulatorState) -> ModulatorOutput:
+        """The continuous mode: torque = command, every thruster off, counters at zero."""
+        batch, n = state.batch, self.layout.thruster_count
+        return ModulatorOutput(
+            axis_state=np.zeros((*batch, 3), dtype=np.int8),
+            torque=u.copy(),
+            thruster_on=np.zeros((*batch, n), dtype=np.bool_),
+            firing_count=np.zeros((*batch, 3), dtype=np.uint32),
+            thruster_firing_count=np.zeros((*batch, n), dtype=np.uint32),
+            thruster_on_time_s=np.zeros((*batch, n)),
+            propellant_used_kg=np.zeros(batch),
+            integral=np.zeros((*batch, 3)),
+        )
+
     def step(self, torque_command: ArrayLike) -> ModulatorOutput:
         """One tick with the commanded torque u (N m, body axes, (..., 3)) held over the tick."""
         u = np.asarray(torque_command, dtype=np.float64)
@@ -401,6 +419,8 @@ class ThrusterModulator:
         prev = self._state
         if prev.batch != batch:
             raise ValueError(f"batch shape changed from {prev.batch} to {batch}; call reset()")
+        if self.config.continuous:
+            return self._pass_through(u, prev)
         n, m = self.layout.thruster_count, prev.m
         st = _ModulatorState(batch, n)
         _modulator_kernel(

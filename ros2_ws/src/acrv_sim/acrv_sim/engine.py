@@ -425,6 +425,7 @@ class InProcessFlight:
             reversals=np.zeros(n, dtype=np.int64),
         )
         thruster_on = np.zeros((n, 12), dtype=bool)
+        commanded_torque = np.zeros((n, 3))
         axes_on = np.zeros((n, 3), dtype=bool)  # as summary.count_firings, step by step
         firings = np.zeros(n, dtype=np.int64)
         k = 0
@@ -433,9 +434,10 @@ class InProcessFlight:
             t = step_time_s(k, self.rates.plant_hz, self.initial_time_s)
             active = ~finished
             observer.state(k, t, outputs, active)
-            now_on = firing_axes(outputs["thrust_torque_body"])
-            firings += np.where(active, np.sum(now_on & ~axes_on, axis=1), 0)
-            axes_on = now_on
+            if not self.plant.continuous_actuator:  # no thrusters, no firings
+                now_on = firing_axes(outputs["thrust_torque_body"])
+                firings += np.where(active, np.sum(now_on & ~axes_on, axis=1), 0)
+                axes_on = now_on
             at_control = k % self.control_period == 0
             if at_control:
                 truth = self._squeeze({**outputs, "time_s": t})
@@ -463,6 +465,7 @@ class InProcessFlight:
                 thruster_on = np.broadcast_to(
                     np.asarray(last_thrusters["thruster_on"], dtype=bool), (n, 12)
                 )
+                commanded_torque = np.broadcast_to(np.asarray(last_thrusters["torque"]), (n, 3))
             if at_control:
                 assert last_thrusters is not None
                 done_now = ~finished & (
@@ -485,6 +488,6 @@ class InProcessFlight:
                 progress(k, outputs)
             if at_control and finished.all():
                 break
-            self.plant.step(thruster_on)
+            self.plant.step(thruster_on, commanded_torque)
             k += 1
         return finals, k + 1

@@ -21,7 +21,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from acrv_gnc import frames
-from acrv_gnc.quaternion import quaternion_from_dcm
+from acrv_gnc.quaternion import quaternion_from_dcm, quaternion_multiply
 from acrv_sim.models import kernel, rcs
 from acrv_sim.models.aerodynamics import newtonian_table
 from acrv_sim.models.atmosphere import DensityPerturbation, us76_table
@@ -97,6 +97,8 @@ def initial_state_from_scenario(scenario: dict[str, Any]) -> tuple[FloatArray, .
             t0,
         )
         q = quaternion_from_dcm(body_from_eci.T)
+    if init["attitude_offset_quaternion"] is not None:
+        q = quaternion_multiply(q, np.asarray(init["attitude_offset_quaternion"], dtype=float))
     w = np.asarray(init["angular_velocity_body_rad_s"], dtype=float)
     return r_eci, v_eci, q / np.linalg.norm(q), w
 
@@ -124,6 +126,7 @@ def vehicle_parameter_row(scenario: dict[str, Any]) -> FloatArray:
     p[kernel.P_SCALE_HEIGHT] = env["scale_height_m"]
     p[kernel.P_AERO_FORCE_SCALE] = aero["force_scale"]
     p[kernel.P_LIFT_SCALE] = 1.0  # dispersions set it per vehicle (PlantCore.params)
+    p[kernel.P_IDEAL_TORQUE : kernel.P_IDEAL_TORQUE + 3] = 0.0  # set per step (continuous)
     return p
 
 
@@ -155,6 +158,9 @@ class PlantCore:
         self.initial_mass_kg = self.state[:, 13].copy()
         self.params = np.tile(vehicle_parameter_row(scenario), (batch_size, 1))
         self.rcs_enabled = scenario["vehicle"]["rcs"]["enabled"]
+        # "thrusters": the 12 RCS thrusters (on-masks); "continuous": an ideal torque actuator
+        # that applies the commanded torque as it is (the paper's continuous case, Figs. 2-4).
+        self.continuous_actuator = scenario["vehicle"]["rcs"]["actuator"] == "continuous"
         self.isp_s = float(scenario["vehicle"]["rcs"]["isp_s"])
         self._install_thrusters(rcs.thruster_tables(isp_s=self.isp_s, batch_size=batch_size))
         self._off = np.zeros((batch_size, rcs.NUMBER_OF_THRUSTERS), dtype=np.bool_)
@@ -264,12 +270,28 @@ class PlantCore:
             on = np.broadcast_to(on, self._off.shape)
         return np.ascontiguousarray(on)
 
-    def step(self, thruster_on: ArrayLike | None = None) -> None:
-        """Advance one RK4 step of dt with the thruster on-mask (N, 12) held over the step."""
-        self.advance(1, thruster_on)
+    def step(
+        self, thruster_on: ArrayLike | None = None, torque_n_m: ArrayLike | None = None
+    ) -> None:
+        """Advance one RK4 step of dt with the thruster on-mask (N, 12) held over the step; with
+        the continuous actuator, the commanded torque (N, 3) in N m instead (mask ignored)."""
+        self.advance(1, thruster_on, torque_n_m)
 
-    def advance(self, n_steps: int, thruster_on: ArrayLike | None = None) -> None:
-        """Advance n_steps RK4 steps holding one thruster mask (one kernel call)."""
+    def advance(
+        self,
+        n_steps: int,
+        thruster_on: ArrayLike | None = None,
+        torque_n_m: ArrayLike | None = None,
+    ) -> None:
+        """Advance n_steps RK4 steps holding one command (one kernel call)."""
+        if self.continuous_actuator:
+            applied = (
+                np.zeros(3)
+                if torque_n_m is None or not self.rcs_enabled
+                else np.asarray(torque_n_m, dtype=np.float64)
+            )
+            self.params[:, kernel.P_IDEAL_TORQUE : kernel.P_IDEAL_TORQUE + 3] = applied
+            thruster_on = None
         self.thruster_on = self._mask(thruster_on)
         self._kernel(self.state, self.params, self.thruster_on, self.dt, n_steps, *self._tables)
         self.step_index += n_steps

@@ -243,6 +243,14 @@ def resolve_run_config(
             raise ConfigError(msg) from error
         complete[section] = config_to_params(config)
         _check_finite(section, complete[section])
+    continuous_plant = scenario["vehicle"]["rcs"]["actuator"] == "continuous"
+    if continuous_plant != bool(complete["modulator"]["continuous"]):
+        msg = (
+            f"vehicle.rcs.actuator: {scenario['vehicle']['rcs']['actuator']}: needs "
+            f"flight_software.modulator.continuous: {str(continuous_plant).lower()} (the "
+            "continuous actuator applies the commanded torque, the thrusters need pulses)"
+        )
+        raise ConfigError(msg)
     try:
         Rates(**rates).control_period_steps  # noqa: B018 (validates the rate ratios)
     except ValueError as error:

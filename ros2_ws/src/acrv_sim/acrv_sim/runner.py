@@ -572,10 +572,14 @@ def write_run_files(
 
 
 def summarise(record: Any, config: Any, *, wall_time_s: float, engine: str) -> dict[str, Any]:
+    from dataclasses import replace
+
     import numpy as np
 
     from acrv_sim.summary import flight_summary
 
+    if config.scenario["vehicle"]["rcs"]["actuator"] == "continuous":
+        record = replace(record, thruster_firings=0)  # an ideal actuator: no thrusters fired
     target = config.scenario["target"]
     return flight_summary(
         record,

@@ -235,6 +235,13 @@ SCHEMA: dict[str, Any] = {
         "rcs": {
             "enabled": Field("bool", True),
             "isp_s": _f(RCS_ISP_S, 0.0, True),
+            "actuator": Field(
+                "str",
+                "thrusters",
+                choices=("thrusters", "continuous"),
+                doc="continuous: an ideal torque actuator (paper Figs. 2-4); needs "
+                "flight_software.modulator.continuous",
+            ),
         },
     },
     "environment": {
@@ -262,6 +269,14 @@ SCHEMA: dict[str, Any] = {
         "bank_angle_deg": _angle(0.0),
         "quaternion": _v(None, length=4, nullable=True, unit_norm=True, doc="x, y, z, w"),
         "angular_velocity_body_rad_s": _v([0.0, 0.0, 0.0]),
+        "attitude_offset_quaternion": _v(
+            None,
+            length=4,
+            nullable=True,
+            unit_norm=True,
+            doc="x, y, z, w: body-axis rotation applied to the initial attitude, q0 = q (x) "
+            "offset (an initial attitude mismatch, e.g. paper Eq. 51)",
+        ),
     },
     "rates": {
         "plant_hz": _rate(100.0, 0.0, True),

@@ -79,4 +79,5 @@
       min_on_time_s: 0.02
       min_off_time_s: 0.02
       anti_windup: true
+      continuous: false
       rate_hz: 100.0

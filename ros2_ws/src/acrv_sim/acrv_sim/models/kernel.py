@@ -60,7 +60,8 @@ P_RHO0 = 35
 P_SCALE_HEIGHT = 36
 P_AERO_FORCE_SCALE = 37  # multiplier on the aerodynamic force and static moment (dispersions)
 P_LIFT_SCALE = 38  # multiplier on the lift (force normal to the airflow) alone (dispersions)
-PARAM_SIZE = 39
+P_IDEAL_TORQUE = 39  # 3 values: torque of an ideal continuous actuator, body axes (N m)
+PARAM_SIZE = 42
 # Aux (diagnostics) indices.
 A_FORCE = 0  # 3, aero force body [N]
 A_TORQUE = 3  # 3, aero moment about the CG, body [N m]
@@ -267,6 +268,10 @@ def derivative(
             tmy += thr_torque[t, 1]
             tmz += thr_torque[t, 2]
             mdot += thr_mdot[t]
+    # Ideal continuous actuator (the paper's continuous-torque case): no force, no mass flow.
+    tmx += p[P_IDEAL_TORQUE]
+    tmy += p[P_IDEAL_TORQUE + 1]
+    tmz += p[P_IDEAL_TORQUE + 2]
 
     # Translation in ECI.
     fx, fy, fz = fxb + tfx, fyb + tfy, fzb + tfz

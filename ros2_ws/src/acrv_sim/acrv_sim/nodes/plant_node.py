@@ -80,6 +80,7 @@ class PlantNode(Node):
         self.command_codec = codec_for(ThrusterCommand)
         self.create_subscription(ThrusterCommand, RCS_COMMAND, self._on_command, STEP_QOS, raw=True)
         self.thruster_on = np.zeros(12, dtype=bool)
+        self.torque_n_m = np.zeros(3)
         self.failure: str | None = None
 
     def _on_command(self, raw: bytes) -> None:
@@ -132,7 +133,9 @@ def fly(node: PlantNode, executor: Any, stop: dict[str, bool]) -> int:
                     f"/acrv/plant: timed out after {timeout:.1f} s waiting for {RCS_COMMAND} (step {k})"
                 )
                 return EXIT_TIMEOUT
-            node.thruster_on = np.asarray(node.commands.pop(k)["thruster_on"], dtype=bool)
+            command = node.commands.pop(k)
+            node.thruster_on = np.asarray(command["thruster_on"], dtype=bool)
+            node.torque_n_m = np.asarray(command["torque"], dtype=np.float64)
         if finished:
             log.info(
                 f"end condition at step {k} (t = {node.core.time_s:.2f} s, h = {altitude_m:.1f} m)"
@@ -140,7 +143,7 @@ def fly(node: PlantNode, executor: Any, stop: dict[str, bool]) -> int:
             return 0
         if stop["requested"]:
             return 130
-        node.core.step(node.thruster_on[np.newaxis, :])
+        node.core.step(node.thruster_on[np.newaxis, :], node.torque_n_m[np.newaxis, :])
         if node.realtime_factor > 0.0:
             ahead = node.core.time_s / node.realtime_factor - (time.monotonic() - wall_start)
             if ahead > 0:

@@ -1,0 +1,28 @@
+# The paper's 6-DOF case of Figs. 2-4: continuous control torque, eps = 0.001 (Theorem 2 as
+# printed: no reference feedforward, F(s) of Eq. 46 without manoeuvre limits), an initial
+# attitude and rate mismatch (Eq. 51-52) and a 2 % inertia uncertainty.
+#   ./acrv run --config ros2_ws/src/acrv_sim/config/paper_continuous.yaml --out runs/paper_continuous
+#   ./acrv report runs/paper_continuous
+name: paper_continuous
+description: Paper Figs. 2-4 (continuous torque, eps 0.001, Eq. 51-52 mismatch, 2 % inertia)
+vehicle:
+  # J = J0 + Delta J with Delta J = +2 % of J0 on the diagonal (the controller keeps J0).
+  delta_inertia_kg_m2: [[177.78, 0.0, 0.0], [0.0, 240.3, 0.0], [0.0, 0.0, 240.3]]
+  rcs:
+    actuator: continuous   # the commanded torque is applied as it is (no thrusters)
+initial:
+  # Eq. 51: q0 = q_hat0 (x) offset, offset = conj(q_hat0) (x) q0 with the printed
+  # q_hat0 = (0.7272, 0.1207, -0.6426, -0.2091), q0 = (0.7268, 0.14, -0.6274, -0.2419)
+  # (normalised; a 4.70 deg rotation), applied to the capsule's entry attitude.
+  attitude_offset_quaternion: [0.00969883, 0.01071957, -0.03833826, 0.99916025]
+  # Eq. 52: w_hat0 - w0 = (0.0008, 0.001, -0.002) rad/s (w_hat starts at 0: the first sample of
+  # the H(s) rate filter, Eq. 47).
+  angular_velocity_body_rad_s: [-0.0008, -0.001, 0.002]
+flight_software:
+  attitude_controller:
+    epsilon: 0.001
+    reference_feedforward: false
+  itae:
+    manoeuvre_limits: false
+  modulator:
+    continuous: true

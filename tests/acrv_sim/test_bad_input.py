@@ -508,3 +508,24 @@ def test_cheap_bag_check_refuses_every_bad_bag(case: str, tmp_path: Path) -> Non
     make, _ = BAGS[case]
     with pytest.raises(BagReadError, match="bag "):
         check_flight_bag(make(tmp_path / "bag"))
+
+
+def test_fsw_replay_of_a_truncated_bag_starts_nothing(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    bag = bag_truncated(tmp_path / "bag")
+    out = tmp_path / "fsw"
+    code, err = run_cli(capsys, "replay", str(bag), "--fsw", "--out", str(out))
+    assert_one_clear_line(code, err, str(bag), "truncated")
+    assert not out.exists()
+
+
+def test_campaign_file_with_yaml_aliases_is_refused(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    campaign = tmp_path / "campaign.yaml"
+    campaign.write_bytes(BILLION_LAUGHS.encode())
+    out = tmp_path / "mc"
+    code, err = run_cli(capsys, "montecarlo", "--config", str(campaign), "--out", str(out))
+    assert_one_clear_line(code, err, str(campaign), "aliases")
+    assert not out.exists()

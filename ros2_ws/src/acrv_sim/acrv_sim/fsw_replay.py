@@ -287,6 +287,7 @@ def prepare_fsw_replay(
     path: Path, overrides: Sequence[str], out: Path | None, input_timeout_s: float
 ) -> FswReplaySetup:
     """Re-resolve the run's configuration with the overrides and write OUT's run files."""
+    from acrv_sim.flight_log import BagReadError, check_flight_bag
     from acrv_sim.nodes.replay_plant_node import FSW_NODES
     from acrv_sim.run_config import (
         ConfigError,
@@ -297,6 +298,10 @@ def prepare_fsw_replay(
     from acrv_sim.scenario import to_yaml
 
     source_bag = find_bag_dir(path)
+    try:  # before any process starts: a truncated or foreign bag is one line, exit 2
+        check_flight_bag(source_bag)
+    except BagReadError as error:
+        raise FswReplayError(str(error)) from error
     config_file = config_path_of(path)
     wrong = [o for o in overrides if not o.startswith("flight_software.")]
     if wrong:

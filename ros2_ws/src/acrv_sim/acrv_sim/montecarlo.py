@@ -121,18 +121,13 @@ def _deep_merge(base: dict[str, Any], update: Mapping[str, Any]) -> dict[str, An
 
 
 def _read_yaml(path: Path) -> dict[str, Any]:
+    """A campaign YAML file, read as every user configuration file is (no aliases, a mapping)."""
+    from acrv_sim.scenario import ScenarioError, read_yaml_file
+
     try:
-        document = yaml.safe_load(path.read_text()) or {}
-    except OSError as error:
-        msg = f"campaign file {path}: cannot read ({error})"
-        raise CampaignError(msg) from error
-    except yaml.YAMLError as error:
-        msg = f"campaign file {path} is not valid YAML: {error}"
-        raise CampaignError(msg) from error
-    if not isinstance(document, dict):
-        msg = f"campaign file {path}: expected a mapping at the top level"
-        raise CampaignError(msg)
-    return document
+        return read_yaml_file(path, "campaign file")
+    except ScenarioError as error:
+        raise CampaignError(str(error)) from error
 
 
 def _positive_int(value: Any, where: str, minimum: int) -> int:

@@ -529,3 +529,19 @@ def test_campaign_file_with_yaml_aliases_is_refused(
     code, err = run_cli(capsys, "montecarlo", "--config", str(campaign), "--out", str(out))
     assert_one_clear_line(code, err, str(campaign), "aliases")
     assert not out.exists()
+
+
+def test_an_unexpected_error_is_one_line_unless_debug(
+    monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    def broken(args: object) -> int:
+        raise RuntimeError("boom")
+
+    parser, handlers = cli.build_parser()
+    monkeypatch.setattr(cli, "build_parser", lambda: (parser, {**handlers, "report": broken}))
+    code = cli.main(["report", "x"])
+    err = capsys.readouterr().err
+    assert code == 1 and "Traceback" not in err
+    assert err.strip() == "acrv: error: internal error: RuntimeError: boom (--debug shows where)"
+    with pytest.raises(RuntimeError, match="boom"):
+        cli.main(["--debug", "report", "x"])

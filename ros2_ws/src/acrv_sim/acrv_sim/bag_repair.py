@@ -20,6 +20,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from acrv_sim.errors import print_error
+
 MCAP_MAGIC = b"\x89MCAP0\r\n"
 
 
@@ -198,7 +200,7 @@ def repair_command(args: Any) -> int:
     try:
         result = repair_bag(Path(args.dir))
     except (BagRepairError, OSError) as error:
-        print(f"acrv: error: bag repair: {error}", file=sys.stderr)
+        print_error(f"bag repair: {error}")
         return 1
     print(describe(result), file=sys.stderr)
     for topic, count in sorted(result.counts.items()):

@@ -12,6 +12,9 @@ Command = Callable[[argparse.Namespace], int]
 
 def build_parser() -> tuple[argparse.ArgumentParser, dict[str, Command]]:
     parser = argparse.ArgumentParser(prog="./acrv", description="ACRV re-entry GNC on ROS 2")
+    parser.add_argument(
+        "--debug", action="store_true", help="show the traceback of an unexpected error"
+    )
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     handlers: dict[str, Command] = {}
     for register in _REGISTRARS:
@@ -42,7 +45,17 @@ def main(argv: list[str] | None = None) -> int:
     if args.command is None:
         parser.print_help()
         return 2
-    return handlers[args.command](args)
+    try:
+        return handlers[args.command](args)
+    except KeyboardInterrupt:
+        return 130
+    except Exception as error:  # a bug, not a user error (those are one line and exit 2)
+        if args.debug:
+            raise
+        from acrv_sim.errors import print_error
+
+        print_error(f"internal error: {type(error).__name__}: {error} (--debug shows where)")
+        return 1
 
 
 if __name__ == "__main__":

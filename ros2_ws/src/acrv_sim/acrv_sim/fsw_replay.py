@@ -35,6 +35,7 @@ from acrv_gnc.topics import (
     TORQUE_COMMAND,
 )
 from acrv_sim.bag import find_bag_dir, read_raw
+from acrv_sim.errors import print_error
 from acrv_sim.runner import (
     EXIT_INTERRUPTED,
     NodeProcess,
@@ -354,7 +355,7 @@ def fsw_replay_command(args: Any) -> int:
     try:
         setup = prepare_fsw_replay(args.path, args.set, args.out, args.input_timeout)
     except (FswReplayError, FileNotFoundError) as error:
-        print(f"acrv replay --fsw: error: {error}", file=sys.stderr)
+        print_error(f"replay --fsw: {error}")
         return EXIT_USAGE
     domain = args.domain if args.domain is not None else pick_domain_id()
     changes = ", ".join(f"{k}: {a!r} -> {b!r}" for k, (a, b) in setup.changed.items()) or "none"

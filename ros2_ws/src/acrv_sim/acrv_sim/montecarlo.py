@@ -49,6 +49,7 @@ from acrv_sim.dispersions import (
     draw_case,
     draw_cases,
 )
+from acrv_sim.errors import print_error
 from acrv_sim.run_config import ConfigError, RunConfig, resolve_run_config
 from acrv_sim.summary import SUMMARY_KEYS
 
@@ -863,7 +864,7 @@ def montecarlo_command(args: argparse.Namespace) -> int:
             msg = f"--workers = {workers}: expected >= 0 (0 = in this process, no Dask)"
             raise CampaignError(msg)
     except CampaignError as error:
-        print(f"acrv montecarlo: error: {error}", file=sys.stderr)
+        print_error(str(error))
         return 2
     where = args.scheduler or (
         f"local Dask cluster, {workers} workers" if workers else "this process"

@@ -47,6 +47,7 @@ from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, Qo
 from rosbags.rosbag2 import Reader
 
 from acrv_gnc.topics import ACRV_MESSAGE_TYPES, CLOCK, TOPIC_TYPES
+from acrv_sim.errors import print_error
 from acrv_sim.flight_log import BagReadError, bag_read_failure
 from acrv_sim.scenario import cut
 
@@ -593,7 +594,7 @@ def replay_command(args: Any) -> int:
 
         return fsw_replay_command(args)
     if args.set or args.out is not None:
-        print("acrv replay: error: --set and --out belong to --fsw", file=sys.stderr)
+        print_error("--set/--out: belong to --fsw (a regression replay)")
         return EXIT_USAGE
     domain = args.domain if args.domain is not None else int(os.environ.get("ROS_DOMAIN_ID", "0"))
     options = ReplayOptions(
@@ -609,7 +610,7 @@ def replay_command(args: Any) -> int:
         bag_dir = find_bag_dir(args.path)
         return play_bag(bag_dir, options, domain_id=domain, network=args.network, quiet=args.quiet)
     except (ReplayError, BagReadError, FileNotFoundError) as error:
-        print(f"acrv replay: error: {error}", file=sys.stderr)
+        print_error(str(error))
         return EXIT_USAGE
 
 

@@ -25,7 +25,6 @@ from writing their PNG.
 from __future__ import annotations
 
 import json
-import sys
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -41,6 +40,7 @@ from acrv_gnc.topics import (
     RCS_COMMAND,
     TORQUE_COMMAND,
 )
+from acrv_sim.errors import print_error
 from acrv_sim.flight_log import BagReadError, FlightLog, describe_topics
 
 FloatArray = NDArray[np.float64]
@@ -558,7 +558,7 @@ def report_command(args: Any) -> int:
     try:
         report_dir = write_report(args.path, args.out)
     except (FileNotFoundError, ReportError, BagReadError, ConfigError) as error:
-        print(f"acrv report: error: {error}", file=sys.stderr)
+        print_error(str(error))
         return 2
     print(f"acrv report: wrote {report_dir / 'report.md'} and {len(FIGURES)} figures")
     return 0

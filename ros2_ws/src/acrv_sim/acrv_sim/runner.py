@@ -32,6 +32,7 @@ from acrv_gnc.topics import (
     RCS_COMMAND,
     TORQUE_COMMAND,
 )
+from acrv_sim.errors import print_error
 
 EXIT_INTERRUPTED = 130
 #: exit status of a run stopped by a signal: 128 + the signal number, as a shell reports it
@@ -690,7 +691,7 @@ def _run_command(args: Any, guard: SignalGuard) -> int:
     try:
         validate_run_args(args)
     except UsageError as error:
-        print(f"acrv: error: {error}", file=sys.stderr)
+        print_error(str(error))
         return 2
     try:
         if getattr(args, "case", None):
@@ -706,7 +707,7 @@ def _run_command(args: Any, guard: SignalGuard) -> int:
         else:
             config = load_run_config(args.config, args.set, args.seed)
     except (ConfigError, RunError) as error:
-        print(f"acrv run: error: {error}", file=sys.stderr)
+        print_error(str(error))
         return 2
     domain_lock = None
     if args.engine != "inprocess":
@@ -715,7 +716,7 @@ def _run_command(args: Any, guard: SignalGuard) -> int:
         try:
             domain_lock = acquire_domain(args.domain)
         except DomainBusyError as error:
-            print(f"acrv: error: {error}", file=sys.stderr)
+            print_error(str(error))
             return 2
     try:
         return _fly(args, guard, config, case, domain_lock, format_summary)
@@ -730,7 +731,7 @@ def _fly(
     try:
         run_dir = prepare_run_dir(args.out)
     except (RunError, OSError) as error:
-        print(f"acrv run: error: {error}", file=sys.stderr)
+        print_error(str(error))
         return 2
     dispersion_file = None
     if case is not None:
@@ -904,7 +905,7 @@ def params_command(args: Any) -> int:
     try:
         config = load_run_config(args.config, args.set, args.seed)
     except ConfigError as error:
-        print(f"acrv params: error: {error}", file=sys.stderr)
+        print_error(str(error))
         return 2
     params = ros_parameters(config, scenario_file=Path(""), bag_path=Path("acrv_bag"))
     params["/acrv/plant"]["ros__parameters"]["scenario_file"] = ""

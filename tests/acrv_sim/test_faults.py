@@ -63,7 +63,11 @@ class Run:
         assert self.process.stderr is not None
         for line in self.process.stderr:
             self.lines.append(line)
-            if line.startswith("t = ") and float(line.split()[2]) >= 2.0:
+            # 10 s of flight: the recorder has matched every topic by then. (Earlier, on a loaded
+            # machine, it can still be discovering some: an interrupt at 2.5 s left a bag with
+            # /acrv/nav/state and /acrv/rcs/command empty; the start-up handshake does not wait
+            # for the recorder's subscriptions to match, which is the graph issue's handshake.)
+            if line.startswith("t = ") and float(line.split()[2]) >= 10.0:
                 self.flying.set()
         self.flying.set()
 

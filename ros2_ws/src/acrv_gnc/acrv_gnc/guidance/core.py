@@ -106,9 +106,15 @@ from acrv_gnc.guidance.geometry import (
 )
 from acrv_gnc.guidance.load_limiter import minimum_lift_up
 from acrv_gnc.guidance.lq import solve_riccati
+from acrv_gnc.guidance.predictor_corrector import load_barrier_cos_bank, solve_bank_offset
 from acrv_gnc.guidance.reference import ReferenceTrajectory
 
 FloatArray = NDArray[np.float64]
+
+VERTICAL_GUIDANCE_MODES = ("lq", "predictor_corrector")
+# First guess of d(range flown)/d(cos sigma offset) [m]: 0.1 of cos(sigma) held from the 0.1 g
+# point moves the landing by about 200 km on the reference (point-mass model).
+_INITIAL_RANGE_SLOPE_M = 2.0e6
 
 _WEIGHT_FIELDS = (
     "lq_altitude_scale_m",
@@ -221,6 +227,12 @@ class GuidanceConfig:
     final_phase_max_turn_rate_rad_s: float = math.radians(3.0)
     load_limit_g: float = 0.0
     load_limit_response_time_s: float = 6.0
+    vertical_guidance: str = "lq"
+    predictor_load_limit_g: float = 3.8
+    predictor_barrier_lead_s: float = 6.0
+    predictor_barrier_omega_rad_s: float = 0.1
+    predictor_tolerance_m: float = 100.0
+    predictor_step_s: float = 1.0
 
     def __post_init__(self) -> None:
         positive = (
@@ -231,6 +243,10 @@ class GuidanceConfig:
             "g_guard_load_factor",
             "g_guard_lift_up_load_factor",
             "g_guard_scale_height_m",
+            "predictor_barrier_omega_rad_s",
+            "predictor_load_limit_g",
+            "predictor_tolerance_m",
+            "predictor_step_s",
             "final_phase_max_bank_rad",
             "final_phase_max_bank_rate_rad_s",
             "load_limit_response_time_s",
@@ -264,6 +280,11 @@ class GuidanceConfig:
         if (self.target_latitude_rad is None) != (self.target_longitude_rad is None):
             raise ValueError(
                 "GuidanceConfig: give both target_latitude_rad and target_longitude_rad or neither"
+            )
+        if self.vertical_guidance not in VERTICAL_GUIDANCE_MODES:
+            raise ValueError(
+                f"GuidanceConfig.vertical_guidance = {self.vertical_guidance!r}: must be one of "
+                f"{', '.join(VERTICAL_GUIDANCE_MODES)}"
             )
         if self.riccati_substeps < 1:
             raise ValueError(
@@ -388,6 +409,7 @@ class GuidanceCore:
         self._u_min = math.cos(c.max_bank_rad)
         self._u_max = math.cos(c.min_bank_rad)
         self._bank_schedule = self.reference.bank_cosine_schedule()
+        self._target_radius = float(np.linalg.norm(self.target_position_ecef))
         self.reset()
 
     def reset(self) -> None:
@@ -401,6 +423,8 @@ class GuidanceCore:
         self._final_sign = np.ones(n)
         self._prev_bank = np.zeros(n)
         self._prev_u = np.full(n, np.nan)
+        self._offset = np.zeros(n)
+        self._slope = np.full(n, _INITIAL_RANGE_SLOPE_M)
         self._prev_time: float | None = None
         self._prev_r: FloatArray | None = None
         self._prev_v: FloatArray | None = None
@@ -420,6 +444,32 @@ class GuidanceCore:
         dt = time_s - self._prev_time
         gravity = 0.5 * (gravity_j2_eci(r) + gravity_j2_eci(self._prev_r))
         return (v - self._prev_v) / dt - gravity
+
+    def _guarded_lq(
+        self,
+        u: FloatArray,
+        u_ref: FloatArray,
+        energy: FloatArray,
+        load_factor: FloatArray,
+        speed: FloatArray,
+        gamma: FloatArray,
+        drag: FloatArray,
+    ) -> FloatArray:
+        """The LQ command through the pre-peak lift-down cap and the g guards (GuidanceConfig)."""
+        c = self.config
+        # Before the reference's peak-g energy a lift-down correction steepens the plunge and drives
+        # the load factor up: limit it to pre_peak_max_lift_down (the rest waits for the pull-out).
+        pre_peak = energy > self.reference.peak_load_energy_j_kg
+        u = np.where(pre_peak, np.maximum(u, u_ref - c.pre_peak_max_lift_down), u)
+        # Load-factor guard on the predicted load factor: near the limit no lift-down beyond the
+        # reference, at it full lift-up (pulls the flight path up, the only way to cap the peak).
+        # Predicted load factor g_guard_lead_time_s ahead: n ~ rho V^2, rho ~ exp(-h / H), so
+        # d ln n / dt = -h_dot / H - 2 D / V (sink into denser air against the deceleration).
+        growth = -speed * np.sin(gamma) / c.g_guard_scale_height_m - 2.0 * drag / speed
+        predicted_load = load_factor * np.exp(c.g_guard_lead_time_s * np.clip(growth, 0.0, 0.2))
+        u = np.where(predicted_load > c.g_guard_load_factor, np.maximum(u, u_ref), u)
+        u = np.where(predicted_load > c.g_guard_lift_up_load_factor, self._u_max, u)
+        return np.clip(u, self._u_min, self._u_max)
 
     def step(
         self, time_s: float, position_eci: ArrayLike, velocity_eci: ArrayLike
@@ -451,7 +501,14 @@ class GuidanceCore:
         v_rel = relative_velocity_eci(r, v)
         drag = -np.einsum("ni,ni->n", a_aero, v_rel) / speed
 
-        # Vertical plane: energy-scheduled LQ on cos(sigma).
+        # Sensed aerodynamics for the onboard predictors: L/D and the Coriolis turn of the path.
+        lift = np.sqrt(np.maximum(0.0, (load_factor * STANDARD_GRAVITY_M_S2) ** 2 - drag**2))
+        sensed = drag > 0.05 * STANDARD_GRAVITY_M_S2
+        lift_to_drag = np.where(sensed, lift / np.where(sensed, drag, 1.0), 0.0)
+        radius = np.sqrt(np.einsum("ni,ni->n", r, r))
+        cos_latitude = np.hypot(r[:, 0], r[:, 1]) / radius
+
+        # Vertical plane: cos(sigma) = reference schedule at the current energy + a correction.
         ref = self.reference.at_energy(energy)
         x = np.stack([altitude, speed, gamma, range_to_go], axis=-1)
         dx = x - ref.state
@@ -460,30 +517,37 @@ class GuidanceCore:
         # energy hardly changes, so x_ref(E) is ill-defined (Apollo's 0.05 g start, same idea).
         self._lq_active = self._lq_active | (load_factor >= c.lq_activation_load_factor)
         self._final = self._final | (self._lq_active & (speed < c.final_phase_speed_m_s))
-        correction = np.where(self._lq_active, -np.einsum("ni,ni->n", ref.gains, dx), 0.0)
-        u = u_ref + correction
-        # Before the reference's peak-g energy a lift-down correction steepens the plunge and drives
-        # the load factor up: limit it to pre_peak_max_lift_down (the rest waits for the pull-out).
-        pre_peak = energy > self.reference.peak_load_energy_j_kg
-        u = np.where(pre_peak, np.maximum(u, u_ref - c.pre_peak_max_lift_down), u)
-        # Load-factor guard on the predicted load factor: near the limit no lift-down beyond the
-        # reference, at it full lift-up (pulls the flight path up, the only way to cap the peak).
-        # Predicted load factor g_guard_lead_time_s ahead: n ~ rho V^2, rho ~ exp(-h / H), so
-        # d ln n / dt = -h_dot / H - 2 D / V (sink into denser air against the deceleration).
-        growth = -speed * np.sin(gamma) / c.g_guard_scale_height_m - 2.0 * drag / speed
-        predicted_load = load_factor * np.exp(c.g_guard_lead_time_s * np.clip(growth, 0.0, 0.2))
-        u = np.where(predicted_load > c.g_guard_load_factor, np.maximum(u, u_ref), u)
-        u = np.where(predicted_load > c.g_guard_lift_up_load_factor, self._u_max, u)
-        u = np.clip(u, self._u_min, self._u_max)
+        u_now = np.where(np.isnan(self._prev_u), u_ref, self._prev_u)
+        coriolis = 2.0 * EARTH_ROTATION_RATE_RAD_S * cos_latitude * np.sin(psi)
+        if c.vertical_guidance == "predictor_corrector":
+            # The offset whose predicted, load-limited flight lands on the range to go.
+            active = self._lq_active & ~self._final & sensed
+            solve_bank_offset(
+                radius, altitude, speed, gamma, drag, lift_to_drag, coriolis, u_now, range_to_go,
+                active, self._offset, self._slope, self._bank_schedule,
+                cos_bank_limits=(self._u_min, self._u_max),
+                response_time_s=c.load_limit_response_time_s,
+                target_radius_m=self._target_radius, final_altitude_m=self._terminal_altitude,
+                load_limit_g=c.predictor_load_limit_g,
+                barrier_omega_rad_s=c.predictor_barrier_omega_rad_s,
+                tolerance_m=c.predictor_tolerance_m, step_s=c.predictor_step_s,
+            )  # fmt: skip
+            correction = np.where(self._lq_active, self._offset, 0.0)
+            u = np.clip(u_ref + correction, self._u_min, self._u_max)
+            if c.predictor_load_limit_g > 0.0:
+                # The same load barrier the prediction flies: approach the limit, never cross it.
+                floor = load_barrier_cos_bank(
+                    radius, altitude, speed, gamma, drag, lift_to_drag, coriolis, u_now,
+                    load_limit_g=c.predictor_load_limit_g,
+                    omega_rad_s=c.predictor_barrier_omega_rad_s,
+                    lead_time_s=c.predictor_barrier_lead_s,
+                )  # fmt: skip
+                u = np.where(active, np.clip(np.maximum(u, floor), self._u_min, self._u_max), u)
+        else:
+            correction = np.where(self._lq_active, -np.einsum("ni,ni->n", ref.gains, dx), 0.0)
+            u = self._guarded_lq(u_ref + correction, u_ref, energy, load_factor, speed, gamma, drag)
         # Predictive load limiter: the least lift-up whose predicted pull-out stays under the limit.
         if c.load_limit_g > 0.0:
-            lift = np.sqrt(np.maximum(0.0, (load_factor * STANDARD_GRAVITY_M_S2) ** 2 - drag**2))
-            sensed = drag > 0.05 * STANDARD_GRAVITY_M_S2
-            lift_to_drag = np.where(sensed, lift / np.where(sensed, drag, 1.0), 0.0)
-            u_now = np.where(np.isnan(self._prev_u), u, self._prev_u)
-            radius = np.sqrt(np.einsum("ni,ni->n", r, r))
-            cos_latitude = np.hypot(r[:, 0], r[:, 1]) / radius
-            coriolis = 2.0 * EARTH_ROTATION_RATE_RAD_S * cos_latitude * np.sin(psi)
             u = minimum_lift_up(
                 radius, altitude, speed, gamma, drag, lift_to_drag, coriolis, u_now, u, u_ref, self._lq_active & ~self._final & sensed,
                 self._bank_schedule, cos_bank_limits=(self._u_min, self._u_max),

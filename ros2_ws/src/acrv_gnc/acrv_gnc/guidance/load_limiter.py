@@ -37,7 +37,7 @@ from acrv_gnc.constants import EARTH_GM_M3_S2, STANDARD_GRAVITY_M_S2
 
 FloatArray = NDArray[np.float64]
 
-__all__ = ["minimum_lift_up", "standard_log_density"]
+__all__ = ["minimum_lift_up", "standard_log_density", "standard_log_density_and_slope"]
 
 _BISECTIONS = 8
 
@@ -54,25 +54,37 @@ _GEOPOTENTIAL_RADIUS_M = 6356766.0  # US76 effective Earth radius for geopotenti
 
 
 @njit(cache=True, error_model="numpy")
-def standard_log_density(altitude_m: float) -> float:
-    """ln(rho / rho_sea-level) of the U.S. Standard Atmosphere 1976 at a geometric altitude (m).
+def standard_log_density_and_slope(altitude_m: float) -> tuple[float, float]:
+    """(ln(rho / rho_sea-level), d ln(rho)/dh [1/m]) of the U.S. Standard Atmosphere 1976 at a
+    geometric altitude (m).
 
     Exact for the defining layers below 84.852 km geopotential; above, an isothermal
     continuation at 186.946 K (scale height 5.5 km; the predictor's peaks lie below 70 km)."""
     h = _GEOPOTENTIAL_RADIUS_M * altitude_m / (_GEOPOTENTIAL_RADIUS_M + altitude_m)
     log_density = 0.0
+    slope = 0.0
     for j in range(_LAYER_BASE_M.shape[0]):
         base, t_base, lapse = _LAYER_BASE_M[j], _LAYER_T_K[j], _LAYER_LAPSE_K_M[j]
         top = _LAYER_BASE_M[j + 1] if j + 1 < _LAYER_BASE_M.shape[0] else math.inf
         end = min(h, top)
+        t_end = t_base + lapse * (end - base)
         if lapse != 0.0:
-            t_end = t_base + lapse * (end - base)
             log_density -= (1.0 + _G0_M_OVER_R / lapse) * math.log(t_end / t_base)
         else:
             log_density -= _G0_M_OVER_R * (end - base) / t_base
         if h <= top:
+            # d ln(rho)/dH = -(g0 M / R + dT/dH) / T, and dH/dh = (R0 / (R0 + h))^2.
+            scale = _GEOPOTENTIAL_RADIUS_M / (_GEOPOTENTIAL_RADIUS_M + altitude_m)
+            slope = -(_G0_M_OVER_R + lapse) / t_end * scale * scale
             break
-    return log_density
+    return log_density, slope
+
+
+@njit(cache=True, error_model="numpy")
+def standard_log_density(altitude_m: float) -> float:
+    """ln(rho / rho_sea-level) of the U.S. Standard Atmosphere 1976 at a geometric altitude (m)
+    (:func:`standard_log_density_and_slope`)."""
+    return standard_log_density_and_slope(altitude_m)[0]
 
 
 @njit(cache=True, error_model="numpy")

@@ -101,6 +101,7 @@ from acrv_gnc.guidance.geometry import (
     gravity_j2_eci,
     horizontal_relations,
     specific_energy,
+    wrap_angle,
     target_ecef,
     target_relations,
 )
@@ -115,6 +116,10 @@ VERTICAL_GUIDANCE_MODES = ("lq", "predictor_corrector")
 # First guess of d(range flown)/d(cos sigma offset) [m]: 0.1 of cos(sigma) held from the 0.1 g
 # point moves the landing by about 200 km on the reference (point-mass model).
 _INITIAL_RANGE_SLOPE_M = 2.0e6
+# The first pull-out is over once the sensed load factor, having exceeded 2 g, is 10 % below its
+# highest value so far.
+_FIRST_PEAK_MIN_LOAD_G = 2.0
+_FIRST_PEAK_DROP = 0.9
 
 _WEIGHT_FIELDS = (
     "lq_altitude_scale_m",
@@ -228,6 +233,8 @@ class GuidanceConfig:
     load_limit_g: float = 0.0
     load_limit_response_time_s: float = 6.0
     vertical_guidance: str = "lq"
+    reversal_shortest_roll: bool = False
+    reversal_lift_down_max_load_factor: float = 3.0
     predictor_load_limit_g: float = 3.8
     predictor_barrier_lead_s: float = 6.0
     predictor_barrier_omega_rad_s: float = 0.1
@@ -424,6 +431,8 @@ class GuidanceCore:
         self._prev_bank = np.zeros(n)
         self._prev_u = np.full(n, np.nan)
         self._offset = np.zeros(n)
+        self._peak_load = np.zeros(n)
+        self._past_first_peak = np.zeros(n, dtype=bool)
         self._slope = np.full(n, _INITIAL_RANGE_SLOPE_M)
         self._prev_time: float | None = None
         self._prev_r: FloatArray | None = None
@@ -528,6 +537,7 @@ class GuidanceCore:
                 cos_bank_limits=(self._u_min, self._u_max),
                 response_time_s=c.load_limit_response_time_s,
                 target_radius_m=self._target_radius, final_altitude_m=self._terminal_altitude,
+                final_phase_speed_m_s=c.final_phase_speed_m_s,
                 load_limit_g=c.predictor_load_limit_g,
                 barrier_omega_rad_s=c.predictor_barrier_omega_rad_s,
                 tolerance_m=c.predictor_tolerance_m, step_s=c.predictor_step_s,
@@ -547,9 +557,19 @@ class GuidanceCore:
             correction = np.where(self._lq_active, -np.einsum("ni,ni->n", ref.gains, dx), 0.0)
             u = self._guarded_lq(u_ref + correction, u_ref, energy, load_factor, speed, gamma, drag)
         # Predictive load limiter: the least lift-up whose predicted pull-out stays under the limit.
+        # With the predictor-corrector it guards the first pull-out only: its open-loop prediction
+        # (the correction held) is right for the plunge, but after the peak the plan's lift-down
+        # is met by the barrier's later lift-up, which it does not foresee.
+        self._peak_load = np.maximum(self._peak_load, load_factor)
+        self._past_first_peak |= (self._peak_load > _FIRST_PEAK_MIN_LOAD_G) & (
+            load_factor < _FIRST_PEAK_DROP * self._peak_load
+        )
         if c.load_limit_g > 0.0:
+            limited = self._lq_active & ~self._final & sensed
+            if c.vertical_guidance == "predictor_corrector":
+                limited &= ~self._past_first_peak
             u = minimum_lift_up(
-                radius, altitude, speed, gamma, drag, lift_to_drag, coriolis, u_now, u, u_ref, self._lq_active & ~self._final & sensed,
+                radius, altitude, speed, gamma, drag, lift_to_drag, coriolis, u_now, u, u_ref, limited,
                 self._bank_schedule, cos_bank_limits=(self._u_min, self._u_max),
                 load_limit_g=c.load_limit_g, response_time_s=c.load_limit_response_time_s,
             )  # fmt: skip
@@ -578,6 +598,23 @@ class GuidanceCore:
         self._last_reversal_time = np.where(reverse, t, self._last_reversal_time)
         self._sign = sign
         bank_raw = sign * bank_magnitude
+        if c.reversal_shortest_roll:
+            # The raw command is an unwrapped angle (the ITAE filter is linear on it): take the
+            # representation nearest the previous one, so a reversal rolls the short way, through
+            # lift-down when |sigma| > 90 deg (through lift-up it would add the range being shed),
+            # unless the load factor is high (the roll through lift-down steepens the path).
+            step = wrap_angle(bank_raw - self._prev_bank)
+            short = self._prev_bank + step
+            turns = np.floor(np.maximum(short, self._prev_bank) / (2.0 * np.pi)) - np.floor(
+                np.minimum(short, self._prev_bank) / (2.0 * np.pi)
+            )
+            keep = (
+                (load_factor < c.reversal_lift_down_max_load_factor)
+                | (turns != 0.0)
+                | ~reverse  # only a reversal chooses its way round
+            )
+            long = short - 2.0 * np.pi * np.sign(step)
+            bank_raw = np.where(keep, short, long)
 
         # Final phase: point the horizontal lift at the zero-effort miss (module docstring).
         lim = c.final_phase_max_bank_rad
@@ -614,7 +651,9 @@ class GuidanceCore:
         # Rate limit (the ITAE filter's reversal rate): a change of side through lift-up is rolled
         # like a reversal instead of being a 300 deg step.
         step_max = c.final_phase_max_bank_rate_rad_s / c.guidance_rate_hz
-        final_bank = self._prev_bank + np.clip(final_bank - self._prev_bank, -step_max, step_max)
+        final_bank = self._prev_bank + np.clip(
+            wrap_angle(final_bank - self._prev_bank), -step_max, step_max
+        )
         bank_raw = np.where(self._final, final_bank, bank_raw)
         self._prev_bank = bank_raw
         self._prev_time, self._prev_r, self._prev_v = t, r.copy(), v.copy()

@@ -163,18 +163,19 @@ def _predicted_range(
     r0: float, h0: float, v0: float, gamma0: float, drag0: float, lift_to_drag: float,
     coriolis: float, u_now: float, offset: float, schedule_x: NDArray[np.float64],
     schedule_u: NDArray[np.float64], u_min: float, u_max: float, tau: float,
-    target_radius: float, final_altitude: float, load_limit_g: float, omega: float,
-    dt: float, horizon: float,
+    target_radius: float, final_altitude: float, final_speed: float, load_limit_g: float,
+    omega: float, dt: float, horizon: float,
 ) -> float:  # fmt: skip
-    """Ground range [m] flown to the final altitude under the plan with ``offset`` (semi-implicit
-    Euler; the barrier is applied when load_limit_g > 0)."""
+    """Ground range [m] to the final altitude: flown under the plan with ``offset`` down to the
+    final-phase speed (semi-implicit Euler; the barrier is applied when load_limit_g > 0), then
+    the final phase's own coast estimate (module docstring)."""
     h, v, gamma, u = h0, v0, gamma0, u_now
     follow = 1.0 - math.exp(-dt / tau)
     k = drag0 / (v0 * v0 * math.exp(standard_log_density(h0)))  # D / (rho_s V^2)
     s = 0.0
     t = 0.0
     j = 0
-    while t < horizon and h > final_altitude:
+    while t < horizon and h > final_altitude and v > final_speed:
         r = r0 + (h - h0)
         g = EARTH_GM_M3_S2 / (r * r)
         energy = 0.5 * v * v - EARTH_GM_M3_S2 / r
@@ -194,6 +195,13 @@ def _predicted_range(
         h += v * math.sin(gamma) * dt
         s += v * math.cos(gamma) * target_radius / r * dt
         t += dt
+    if h > final_altitude and v <= final_speed:
+        r = r0 + (h - h0)
+        drag = k * math.exp(standard_log_density(h)) * v * v
+        sink = max(-v * math.sin(gamma), 1.0)
+        time_to_go = (h - final_altitude) / sink
+        tau_drag = v / max(drag, 0.5)
+        s += v * math.cos(gamma) * tau_drag * (1.0 - math.exp(-time_to_go / tau_drag))
     return s
 
 
@@ -201,7 +209,7 @@ def _predicted_range(
 def _solve(
     radius, altitude, speed, gamma, drag, lift_to_drag, coriolis, u_now, range_to_go, active,
     offset, slope, schedule_x, schedule_u, u_min, u_max, tau, target_radius, final_altitude,
-    load_limit_g, omega, tolerance, dt, horizon, out_range,
+    final_speed, load_limit_g, omega, tolerance, dt, horizon, out_range,
 ):  # fmt: skip
     lo = u_min - schedule_u.max()
     hi = u_max - schedule_u.min()
@@ -215,7 +223,7 @@ def _solve(
         )  # fmt: skip
         rest = (
             schedule_x, schedule_u, u_min, u_max, tau, target_radius, final_altitude,
-            load_limit_g, omega, dt, horizon,
+            final_speed, load_limit_g, omega, dt, horizon,
         )  # fmt: skip
         x0 = min(max(offset[i], lo), hi)
         f0 = _predicted_range(*state, x0, *rest) - range_to_go[i]
@@ -258,6 +266,7 @@ def solve_bank_offset(
     response_time_s: float,
     target_radius_m: float,
     final_altitude_m: float,
+    final_phase_speed_m_s: float,
     load_limit_g: float,
     barrier_omega_rad_s: float,
     tolerance_m: float = 100.0,
@@ -289,7 +298,8 @@ def solve_bank_offset(
         np.ascontiguousarray(schedule[0], dtype=np.float64),
         np.ascontiguousarray(schedule[1], dtype=np.float64),
         float(cos_bank_limits[0]), float(cos_bank_limits[1]), float(response_time_s),
-        float(target_radius_m), float(final_altitude_m), float(load_limit_g),
+        float(target_radius_m), float(final_altitude_m), float(final_phase_speed_m_s),
+        float(load_limit_g),
         float(barrier_omega_rad_s), float(tolerance_m), float(step_s), float(horizon_s), out,
     )  # fmt: skip
     return out

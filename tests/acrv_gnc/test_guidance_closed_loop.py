@@ -1,6 +1,12 @@
-"""Closed loop: guidance core + ITAE filter (50 Hz) + 3-DOF point mass, all dispersions in ONE batch."""
+"""Closed loop: guidance core + ITAE filter (50 Hz) + 3-DOF point mass, all dispersions in ONE batch.
+
+Both vertical-plane laws fly the same cases: the predictor-corrector (default) against the 4 g
+mission limit, the paper's Ref. 3 LQ against the regression band it has always had (4.25 g).
+"""
 
 from __future__ import annotations
+
+import math
 
 import numpy as np
 import pytest
@@ -12,11 +18,26 @@ from acrv_sim.point_mass import GUIDANCE_DISPERSION_CASES, GuidedFlight, fly_gui
 MISS_REQUIREMENT_M = 7.6e3
 NOMINAL_MISS_M = 1.0e3  # goal; achieved 0.65 km (3.5 g design-limit reference)
 HEAT_FLUX_LIMIT_W_M2 = 550e3
-LOAD_LIMIT_G = 4.25  # worst one-at-a-time case 4.16 g (was 4.38 g on the 4 g reference)
+MISSION_LOAD_LIMIT_G = 4.0
+LQ_LOAD_LIMIT_G = 4.25  # LQ: worst one-at-a-time case 4.16 g (was 4.38 g on the 4 g reference)
+# The paper's Ref. 3 trajectory control, as config/paper_gnc.yaml selects it.
+LQ_CONFIG = GuidanceConfig(
+    vertical_guidance="lq",
+    reversal_max_load_factor=3.5,
+    reversal_shortest_roll=False,
+    max_bank_rad=math.radians(120.0),
+)
+CONFIGS = {"predictor_corrector": GuidanceConfig(), "lq": LQ_CONFIG}
 
 
-@pytest.fixture(scope="module")
-def flight() -> tuple[GuidedFlight, ReferenceTrajectory]:
+def _wrap(angle: np.ndarray) -> np.ndarray:
+    return np.pi - np.mod(np.pi - angle, 2.0 * np.pi)
+
+
+@pytest.fixture(scope="module", params=list(CONFIGS))
+def flight(
+    request: pytest.FixtureRequest,
+) -> tuple[GuidedFlight, ReferenceTrajectory, GuidanceConfig]:
     ref = ReferenceTrajectory.load()
     s = ref.settings
     entry = {
@@ -30,25 +51,26 @@ def flight() -> tuple[GuidedFlight, ReferenceTrajectory]:
             "heading_deg",
         )
     }
-    config = GuidanceConfig()
+    config = CONFIGS[request.param]
     result = fly_guidance_cases(entry, lambda n: GuidanceCore(config, ref, n), ItaeFilter)
-    return result, ref
+    return result, ref, config
 
 
 def test_all_cases_reach_7_km_inside_requirements(
-    flight: tuple[GuidedFlight, ReferenceTrajectory],
+    flight: tuple[GuidedFlight, ReferenceTrajectory, GuidanceConfig],
 ) -> None:
-    result, _ = flight
+    result, _, cfg = flight
     tr = result.trajectory
     assert np.all(np.isfinite(tr.terminal_time_s))
     assert np.all(result.terminal_range_to_go_m < MISS_REQUIREMENT_M)
     assert np.all(tr.peak_heat_flux_w_m2 < HEAT_FLUX_LIMIT_W_M2)
-    # the shallow entry (gamma +0.15 deg) is the worst: 4.16 g with the predictive g guard
-    assert np.all(tr.peak_load_factor < LOAD_LIMIT_G)
+    # LQ: the shallow entry (gamma +0.15 deg) is the worst, 4.16 g with the predictive g guard
+    limit = LQ_LOAD_LIMIT_G if cfg.vertical_guidance == "lq" else MISSION_LOAD_LIMIT_G
+    assert np.all(tr.peak_load_factor < limit)
 
 
-def test_nominal(flight: tuple[GuidedFlight, ReferenceTrajectory]) -> None:
-    result, _ = flight
+def test_nominal(flight: tuple[GuidedFlight, ReferenceTrajectory, GuidanceConfig]) -> None:
+    result, _, cfg = flight
     tr = result.trajectory
     assert result.terminal_range_to_go_m[0] < NOMINAL_MISS_M
     assert tr.peak_load_factor[0] < 3.6  # 3.53 g: the 3.5 g design limit plus tracking
@@ -57,10 +79,9 @@ def test_nominal(flight: tuple[GuidedFlight, ReferenceTrajectory]) -> None:
 
 
 def test_reversals_happen_and_stop_before_final_phase(
-    flight: tuple[GuidedFlight, ReferenceTrajectory],
+    flight: tuple[GuidedFlight, ReferenceTrajectory, GuidanceConfig],
 ) -> None:
-    result, _ = flight
-    cfg = GuidanceConfig()
+    result, _, cfg = flight
     tr = result.trajectory
     assert np.all(result.reversal_count >= 1)
     for i in range(len(GUIDANCE_DISPERSION_CASES)):
@@ -75,9 +96,9 @@ def test_reversals_happen_and_stop_before_final_phase(
 
 
 def test_reversal_takes_about_12_s_through_the_filter(
-    flight: tuple[GuidanceConfig, ReferenceTrajectory],
+    flight: tuple[GuidedFlight, ReferenceTrajectory, GuidanceConfig],
 ) -> None:
-    result, _ = flight
+    result, _, cfg = flight
     tr = result.trajectory
     t_rev = result.reversal_times_s[0][0]
     k0 = np.searchsorted(tr.time_s, t_rev)
@@ -92,8 +113,10 @@ def test_reversal_takes_about_12_s_through_the_filter(
     assert 8.0 < t90 - t10 < 16.0
 
 
-def test_batch_equals_single_closed_loop(flight: tuple[GuidedFlight, ReferenceTrajectory]) -> None:
-    result, ref = flight
+def test_batch_equals_single_closed_loop(
+    flight: tuple[GuidedFlight, ReferenceTrajectory, GuidanceConfig],
+) -> None:
+    result, ref, cfg = flight
     s = ref.settings
     entry = {
         k: float(s[f"entry_{k}"])
@@ -108,7 +131,7 @@ def test_batch_equals_single_closed_loop(flight: tuple[GuidedFlight, ReferenceTr
     }
     single = fly_guidance_cases(
         entry,
-        lambda n: GuidanceCore(GuidanceConfig(), ref, n),
+        lambda n: GuidanceCore(cfg, ref, n),
         ItaeFilter,
         cases=GUIDANCE_DISPERSION_CASES[:1],
     )
@@ -119,10 +142,9 @@ def test_batch_equals_single_closed_loop(flight: tuple[GuidedFlight, ReferenceTr
 
 
 def test_final_phase_steers_to_the_target(
-    flight: tuple[GuidedFlight, ReferenceTrajectory],
+    flight: tuple[GuidedFlight, ReferenceTrajectory, GuidanceConfig],
 ) -> None:
-    result, _ = flight
-    cfg = GuidanceConfig()
+    result, _, cfg = flight
     final = [
         np.asarray(g.speed_relative_m_s) < cfg.final_phase_speed_m_s
         for g in result.guidance_outputs
@@ -130,7 +152,8 @@ def test_final_phase_steers_to_the_target(
     raw = result.bank_angle_raw_rad
     in_final = np.stack(final)
     # the final-phase command never wraps through +-180 deg and stays within its limit
-    assert np.all(np.abs(raw[in_final]) <= cfg.final_phase_max_bank_rad + 1e-12)
+    # (the raw command is an unwrapped angle: compared modulo a turn)
+    assert np.all(np.abs(_wrap(raw[in_final])) <= cfg.final_phase_max_bank_rad + 1e-9)
     # rate-limited: no step of the raw command larger than the rate limit allows
     step = np.abs(np.diff(raw, axis=0))[in_final[1:] & in_final[:-1]]
     assert np.all(step <= cfg.final_phase_max_bank_rate_rad_s / cfg.guidance_rate_hz + 1e-9)

@@ -3,8 +3,9 @@
 Requirements (paper / issue): landing within 7.6 km of the target, peak heat flux <= 500 kW/m^2,
 peak dynamic pressure <= 15 kPa, the attitude law's continuous command within the thruster
 amplitude E on every axis in >= 99 % of the control ticks of every case, and peak load factor
-<= 4 g. The 4 g requirement is not met yet (README, Monte Carlo: about one case in five on the
-default guidance); its test is a strict xfail so that it fails loudly once it is met.
+<= 4 g (the predictor-corrector guidance with its load barrier; README, Monte Carlo). The
+issue's accuracy goals are a campaign statistic: 1-sigma (RMS) miss <= 0.5 km and worst <= 3 km
+over 1000 cases; 40 cases hold the worst to the 3 km goal.
 """
 
 from __future__ import annotations
@@ -32,6 +33,7 @@ def cases(tmp_path_factory: pytest.TempPathFactory) -> dict[str, np.ndarray]:
 def test_every_dispersed_case_lands_within_the_requirement(cases: dict[str, np.ndarray]) -> None:
     assert cases["end_condition"].tolist() == ["altitude"] * RUNS
     assert np.all(cases["miss_distance_km"] <= 7.6), cases["miss_distance_km"].max()
+    assert np.all(cases["miss_distance_km"] <= 3.0), cases["miss_distance_km"].max()
 
 
 def test_heating_and_dynamic_pressure_limits(cases: dict[str, np.ndarray]) -> None:
@@ -45,6 +47,5 @@ def test_command_within_thruster_authority_in_every_case(cases: dict[str, np.nda
         assert np.all(share <= 0.01), (axis, share.max())
 
 
-@pytest.mark.xfail(strict=True, reason="open: 4 g is exceeded in ~20 % of dispersed entries")
 def test_no_dispersed_case_exceeds_4_g(cases: dict[str, np.ndarray]) -> None:
     assert np.all(cases["peak_load_factor_g"] <= 4.0), cases["peak_load_factor_g"].max()

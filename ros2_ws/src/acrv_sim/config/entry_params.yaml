@@ -30,14 +30,17 @@
       target_latitude_rad: 0.10433054669646503, target_longitude_rad: -2.4575073626121116,
       lq_altitude_scale_m: 2000.0, lq_speed_scale_m_s: 200.0, lq_flight_path_scale_rad: 0.008726646259971648,
       lq_range_scale_m: 20000.0, lq_control_scale: 0.25, lq_terminal_altitude_scale_m: 1000.0,
-      lq_terminal_range_scale_m: 100.0, min_bank_rad: 0.2617993877991494, max_bank_rad: 2.0943951023931953,
+      lq_terminal_range_scale_m: 100.0, min_bank_rad: 0.2617993877991494, max_bank_rad: 2.6179938779914944,
       corridor_bias_rad: 0.017453292519943295, corridor_gain_rad: 0.08726646259971647,
-      corridor_reference_speed_m_s: 7500.0, reversal_max_load_factor: 3.5, reversal_min_speed_m_s: 300.0,
+      corridor_reference_speed_m_s: 7500.0, reversal_max_load_factor: 4.0, reversal_min_speed_m_s: 300.0,
       reversal_min_interval_s: 15.0, lq_activation_load_factor: 0.1, g_guard_load_factor: 3.7,
       g_guard_lift_up_load_factor: 4.5, pre_peak_max_lift_down: 0.2, riccati_substeps: 4,
       final_phase_speed_m_s: 700.0, g_guard_lead_time_s: 10.0, g_guard_scale_height_m: 7000.0,
       final_phase_gain: 2.0, final_phase_max_bank_rad: 2.6179938779914944, final_phase_max_bank_rate_rad_s: 0.2617993877991494,
-      final_phase_max_turn_rate_rad_s: 0.05235987755982989, load_limit_g: 0.0, load_limit_response_time_s: 6.0}
+      final_phase_max_turn_rate_rad_s: 0.05235987755982989, load_limit_g: 0.0, load_limit_response_time_s: 6.0,
+      vertical_guidance: predictor_corrector, reversal_shortest_roll: true, reversal_lift_down_max_load_factor: 3.0,
+      predictor_load_limit_g: 3.6, predictor_barrier_lead_s: 6.0, predictor_barrier_omega_rad_s: 0.07,
+      predictor_tolerance_m: 100.0, predictor_step_s: 1.0}
     itae: {a2: 36.0, a1: 8.484, a0: 1.0, b0: 1.0, rate_hz: 50.0, manoeuvre_limits: true,
       bank_rate_limit_rad_s: 0.3154908459645421, bank_acceleration_limit_rad_s2: 0.04788740116890144}
 /acrv/reference:

@@ -2,7 +2,7 @@
 #   ./acrv run --config ros2_ws/src/acrv_sim/config/paper_gnc.yaml
 # Paper Eq. 38 without reference feedforward, Eq. 46 F(s) without the manoeuvre limits,
 # Eq. 53-55 modulator with its 2 Delta = 0.5 s x E hysteresis and no anti-windup, eps = 0.005
-# (the paper's value with the modulator in the loop). Guidance load relief off (as by default).
+# (the paper's value with the modulator in the loop), and the LQ trajectory control of Ref. 3.
 flight_software:
   attitude_controller:
     epsilon: 0.005
@@ -12,3 +12,10 @@ flight_software:
   modulator:
     hysteresis_half_width_n_m_s: [200.0, 50.0, 100.0]
     anti_windup: false
+  guidance:
+    # The trajectory control of the paper's Ref. 3: the energy-scheduled LQ about the reference,
+    # reversals held off above 3.5 g and rolled through lift-up, lift-down limited to 120 deg.
+    vertical_guidance: lq
+    reversal_max_load_factor: 3.5
+    reversal_shortest_roll: false
+    max_bank_rad: 2.0943951023931953

@@ -1,4 +1,13 @@
-"""Trajectory controller of the paper's Ref. 3: time-varying LQ (vertical plane) + VSS bank reversals.
+"""Trajectory controller: bank magnitude from the vertical plane, bank sign by VSS reversals.
+
+Vertical plane, two laws (``vertical_guidance``):
+
+* ``predictor_corrector`` (default): the numerical predictor-corrector of
+  :mod:`acrv_gnc.guidance.predictor_corrector` solves, every call, the offset c of cos(sigma) from
+  the reference schedule whose predicted flight, held under the load barrier, lands on the range
+  to go; the barrier itself bounds the command in flight. Not in the paper: its Ref. 3 tracking
+  law below loses the range/load trade on dispersed shallow entries (README, "Guidance").
+* ``lq``: the paper's Ref. 3, a time-varying LQ about the reference, described next.
 
 Inputs per call (1 Hz): time [s], ECI position [m] and inertial velocity [m/s] of the navigation
 solution, shape (3,) or (N, 3). Nothing else: no accelerometer. Outputs: commanded angle of
@@ -151,12 +160,19 @@ class GuidanceConfig:
       lq_terminal_range_scale_m = 100 m, lq_terminal_altitude_scale_m = 1000 m: P(tf) = Qf; the
         terminal range weight is what makes the loop steer the range to go at 7 km to zero.
     Limits: min_bank_rad = 15 deg (|cos sigma| <= cos 15 deg keeps a lateral component),
-    max_bank_rad = 120 deg (cos sigma >= -0.5: some lift-down after the peak, which the shallow
-    entry needs to shed its ~100 km range surplus; 90 deg left it 10 km long; the predictive g
-    guard below keeps the secondary g peak that lift-down causes under 4.5 g).
+    max_bank_rad = 150 deg (cos sigma >= -0.87: lift-down after the peak sheds the range surplus
+    of a shallow entry; with the LQ, 120 deg: the predictive g guard below keeps the secondary
+    g peak that lift-down causes under 4.5 g, 90 deg left the shallow entry 10 km long).
     Corridor (see the module docstring): corridor_bias_rad, corridor_gain_rad,
-    corridor_reference_speed_m_s (VS), reversal_max_load_factor [g], reversal_min_speed_m_s,
-    reversal_min_interval_s. Target: geodetic latitude/longitude [rad]; None = the reference's.
+    corridor_reference_speed_m_s (VS), reversal_max_load_factor [g] (4 g, the mission limit:
+    the load barrier holds the predictor-corrector's range-shedding plateau at 3.6-3.9 g for up
+    to a minute, and a reversal held off that long lets the cross-range grow to 10 km; the LQ
+    used 3.5 g), reversal_min_speed_m_s, reversal_min_interval_s. reversal_shortest_roll: a
+    reversal rolls the short way round (through lift-down when |sigma| > 90 deg, as the raw
+    command is an unwrapped angle), unless the load factor exceeds
+    reversal_lift_down_max_load_factor = 3 g; through lift-up, the roll of a range-shedding
+    vehicle adds seconds of full lift-up, i.e. range. Target: geodetic latitude/longitude [rad];
+    None = the reference's.
     lq_activation_load_factor = 0.1 g: the LQ feedback is latched on once the sensed load factor
       exceeds it (above, the energy barely changes and x_ref(E) is ill-conditioned).
     pre_peak_max_lift_down = 0.2: before the reference's peak-g energy, cos(sigma) may drop at
@@ -196,6 +212,18 @@ class GuidanceConfig:
       below the 4 g mission limit for the prediction's error; the bank sign and the reversal
       logic are unchanged. load_limit_response_time_s = 6 s: the lag it assumes between the
       guidance's cos(sigma) and the flown one (F(s) of Eq. 46: 63 % of a step in about 6 s).
+      With the predictor-corrector it guards the first pull-out only (off by default: it lifts
+      up early and leaves shallow entries tens of km long).
+    vertical_guidance: "predictor_corrector" or "lq" (module docstring). Predictor-corrector:
+      predictor_load_limit_g = 3.6 g, the load barrier's limit, in the prediction and in flight
+      (the barrier settles 0.1-0.35 g above it, through the shaping lag and the model's neglect of
+      the density shape's curvature: 3.7 g let 1.2 % of 1000 dispersed entries reach 4.0-4.06 g);
+      predictor_barrier_omega_rad_s = 0.07 rad/s (critically damped approach, ~30 s: faster
+      overshoots the first peak through the 6 s shaping lag, 0.1 rad/s reached 4.5 g on a thin
+      atmosphere); predictor_barrier_lead_s = 6 s (the bound is the one of the state that long
+      ahead, the command's time to reach the vehicle); predictor_tolerance_m = 100 m (range
+      error at which the secant iteration stops; at most 6 predictions per call);
+      predictor_step_s = 1 s (Euler step of the prediction: the phugoid periods are > 60 s).
     """
 
     guidance_rate_hz: float = 1.0
@@ -211,11 +239,11 @@ class GuidanceConfig:
     lq_terminal_altitude_scale_m: float = 1000.0
     lq_terminal_range_scale_m: float = 100.0
     min_bank_rad: float = math.radians(15.0)
-    max_bank_rad: float = math.radians(120.0)
+    max_bank_rad: float = math.radians(150.0)
     corridor_bias_rad: float = math.radians(1.0)
     corridor_gain_rad: float = math.radians(5.0)
     corridor_reference_speed_m_s: float = 7500.0
-    reversal_max_load_factor: float = 3.5
+    reversal_max_load_factor: float = 4.0
     reversal_min_speed_m_s: float = 300.0
     reversal_min_interval_s: float = 15.0
     lq_activation_load_factor: float = 0.1
@@ -232,12 +260,12 @@ class GuidanceConfig:
     final_phase_max_turn_rate_rad_s: float = math.radians(3.0)
     load_limit_g: float = 0.0
     load_limit_response_time_s: float = 6.0
-    vertical_guidance: str = "lq"
-    reversal_shortest_roll: bool = False
+    vertical_guidance: str = "predictor_corrector"
+    reversal_shortest_roll: bool = True
     reversal_lift_down_max_load_factor: float = 3.0
-    predictor_load_limit_g: float = 3.8
+    predictor_load_limit_g: float = 3.6
     predictor_barrier_lead_s: float = 6.0
-    predictor_barrier_omega_rad_s: float = 0.1
+    predictor_barrier_omega_rad_s: float = 0.07
     predictor_tolerance_m: float = 100.0
     predictor_step_s: float = 1.0
 
@@ -273,6 +301,8 @@ class GuidanceConfig:
             "final_phase_speed_m_s",
             "final_phase_gain",
             "final_phase_max_turn_rate_rad_s",
+            "predictor_barrier_lead_s",
+            "reversal_lift_down_max_load_factor",
         ):
             value = getattr(self, key)
             if not (math.isfinite(value) and value >= 0.0):
@@ -651,8 +681,11 @@ class GuidanceCore:
         # Rate limit (the ITAE filter's reversal rate): a change of side through lift-up is rolled
         # like a reversal instead of being a 300 deg step.
         step_max = c.final_phase_max_bank_rate_rad_s / c.guidance_rate_hz
+        # (steps measured from the previous command's angle in (-pi, pi], so the final phase rolls
+        # through lift-up, never through +-180 deg; added to the unwrapped previous command so
+        # the filter sees no jump of a turn)
         final_bank = self._prev_bank + np.clip(
-            wrap_angle(final_bank - self._prev_bank), -step_max, step_max
+            final_bank - wrap_angle(self._prev_bank), -step_max, step_max
         )
         bank_raw = np.where(self._final, final_bank, bank_raw)
         self._prev_bank = bank_raw

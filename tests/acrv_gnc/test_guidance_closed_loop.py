@@ -70,7 +70,7 @@ def test_all_cases_reach_7_km_inside_requirements(
 
 
 def test_nominal(flight: tuple[GuidedFlight, ReferenceTrajectory, GuidanceConfig]) -> None:
-    result, _, cfg = flight
+    result, _, _cfg = flight
     tr = result.trajectory
     assert result.terminal_range_to_go_m[0] < NOMINAL_MISS_M
     assert tr.peak_load_factor[0] < 3.6  # 3.53 g: the 3.5 g design limit plus tracking
@@ -98,7 +98,7 @@ def test_reversals_happen_and_stop_before_final_phase(
 def test_reversal_takes_about_12_s_through_the_filter(
     flight: tuple[GuidedFlight, ReferenceTrajectory, GuidanceConfig],
 ) -> None:
-    result, _, cfg = flight
+    result, _, _cfg = flight
     tr = result.trajectory
     t_rev = result.reversal_times_s[0][0]
     k0 = np.searchsorted(tr.time_s, t_rev)

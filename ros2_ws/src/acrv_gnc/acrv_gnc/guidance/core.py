@@ -110,9 +110,9 @@ from acrv_gnc.guidance.geometry import (
     gravity_j2_eci,
     horizontal_relations,
     specific_energy,
-    wrap_angle,
     target_ecef,
     target_relations,
+    wrap_angle,
 )
 from acrv_gnc.guidance.load_limiter import minimum_lift_up
 from acrv_gnc.guidance.lq import solve_riccati

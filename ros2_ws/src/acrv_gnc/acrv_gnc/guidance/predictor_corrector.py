@@ -113,7 +113,7 @@ def _barrier_ahead(
     log_density0, slope = standard_log_density_and_slope(h0)
     k = drag0 / (v0 * v0 * math.exp(log_density0))
     h, v, gamma, drag = h0, v0, gamma0, drag0
-    steps = int(math.ceil(lead))
+    steps = math.ceil(lead)
     dt = lead / steps if steps > 0 else 0.0
     for _ in range(steps):
         r = r0 + (h - h0)

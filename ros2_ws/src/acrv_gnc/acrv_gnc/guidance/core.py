@@ -128,6 +128,7 @@ _INITIAL_RANGE_SLOPE_M = 2.0e6
 # The first pull-out is over once the sensed load factor, having exceeded 2 g, is 10 % below its
 # highest value so far.
 _FIRST_PEAK_MIN_LOAD_G = 2.0
+_AERO_WINDOW = 3  # guidance calls the predictors' aerodynamic estimate spans
 _FIRST_PEAK_DROP = 0.9
 
 _WEIGHT_FIELDS = (
@@ -224,6 +225,9 @@ class GuidanceConfig:
       ahead, the command's time to reach the vehicle); predictor_tolerance_m = 100 m (range
       error at which the secant iteration stops; at most 6 predictions per call);
       predictor_step_s = 1 s (Euler step of the prediction: the phugoid periods are > 60 s).
+    aero_filter_time_constant_s = 10 s: first-order low-pass of the sensed L/D the predictors use
+      (the sensed L/D carries the weathercock oscillation; fed back through the bank it drove the
+      pitch command beyond E in 2.7 % of one dispersed case's ticks).
     """
 
     guidance_rate_hz: float = 1.0
@@ -268,6 +272,7 @@ class GuidanceConfig:
     predictor_barrier_omega_rad_s: float = 0.07
     predictor_tolerance_m: float = 100.0
     predictor_step_s: float = 1.0
+    aero_filter_time_constant_s: float = 10.0
 
     def __post_init__(self) -> None:
         positive = (
@@ -282,6 +287,7 @@ class GuidanceConfig:
             "predictor_load_limit_g",
             "predictor_tolerance_m",
             "predictor_step_s",
+            "aero_filter_time_constant_s",
             "final_phase_max_bank_rad",
             "final_phase_max_bank_rate_rad_s",
             "load_limit_response_time_s",
@@ -461,12 +467,14 @@ class GuidanceCore:
         self._prev_bank = np.zeros(n)
         self._prev_u = np.full(n, np.nan)
         self._offset = np.zeros(n)
+        self._lift_to_drag = np.zeros(n)
         self._peak_load = np.zeros(n)
         self._past_first_peak = np.zeros(n, dtype=bool)
         self._slope = np.full(n, _INITIAL_RANGE_SLOPE_M)
         self._prev_time: float | None = None
         self._prev_r: FloatArray | None = None
         self._prev_v: FloatArray | None = None
+        self._history: list[tuple[float, FloatArray, FloatArray]] = []
 
     @property
     def reversal_count(self) -> NDArray[np.int64]:
@@ -510,6 +518,16 @@ class GuidanceCore:
         u = np.where(predicted_load > c.g_guard_lift_up_load_factor, self._u_max, u)
         return np.clip(u, self._u_min, self._u_max)
 
+    def _aero_window(self, time_s: float, r: FloatArray, v: FloatArray) -> FloatArray | None:
+        """Aerodynamic acceleration averaged over the last _AERO_WINDOW calls (None before)."""
+        if len(self._history) < _AERO_WINDOW:
+            return None
+        t0, r0, v0 = self._history[0]
+        if time_s <= t0:
+            return None
+        gravity = 0.5 * (gravity_j2_eci(r) + gravity_j2_eci(r0))
+        return (v - v0) / (time_s - t0) - gravity
+
     def step(
         self, time_s: float, position_eci: ArrayLike, velocity_eci: ArrayLike
     ) -> GuidanceOutput:
@@ -540,10 +558,32 @@ class GuidanceCore:
         v_rel = relative_velocity_eci(r, v)
         drag = -np.einsum("ni,ni->n", a_aero, v_rel) / speed
 
-        # Sensed aerodynamics for the onboard predictors: L/D and the Coriolis turn of the path.
-        lift = np.sqrt(np.maximum(0.0, (load_factor * STANDARD_GRAVITY_M_S2) ** 2 - drag**2))
+        # Sensed aerodynamics for the onboard predictors, from the velocity change over the last
+        # _AERO_WINDOW calls (3 s: longer than the 2.2-2.6 s weathercock oscillation, whose
+        # modulation of lift and drag, sampled at 1 Hz, would alias into the bank command and feed
+        # the oscillation back), L/D low-passed besides; and the Coriolis turn of the path.
+        window = self._aero_window(t, r, v)
+        if window is not None:
+            a_window = window
+            window_load = np.sqrt(np.einsum("ni,ni->n", a_window, a_window)) / STANDARD_GRAVITY_M_S2
+            window_drag = -np.einsum("ni,ni->n", a_window, v_rel) / speed
+        else:
+            window_load, window_drag = load_factor, drag
+        lift = np.sqrt(np.maximum(0.0, (window_load * STANDARD_GRAVITY_M_S2) ** 2 - window_drag**2))
         sensed = drag > 0.05 * STANDARD_GRAVITY_M_S2
-        lift_to_drag = np.where(sensed, lift / np.where(sensed, drag, 1.0), 0.0)
+        drag_sensed = np.where(sensed, window_drag, drag)
+        lift_to_drag = np.where(sensed, lift / np.where(sensed, drag_sensed, 1.0), 0.0)
+        # Low-passed for the predictors (time constant aero_filter_time_constant_s): the sensed
+        # L/D follows the capsule's +-0.5 deg weathercock oscillation about trim (2.2 s period),
+        # and a bank command that follows it feeds the oscillation back (pitch command beyond E).
+        gain = 1.0 - math.exp(-1.0 / (c.guidance_rate_hz * c.aero_filter_time_constant_s))
+        started = sensed & (self._lift_to_drag > 0.0)
+        self._lift_to_drag = np.where(
+            sensed,
+            np.where(started, self._lift_to_drag + gain * (lift_to_drag - self._lift_to_drag), lift_to_drag),
+            self._lift_to_drag,
+        )  # fmt: skip
+        lift_to_drag = np.where(sensed, self._lift_to_drag, 0.0)
         radius = np.sqrt(np.einsum("ni,ni->n", r, r))
         cos_latitude = np.hypot(r[:, 0], r[:, 1]) / radius
 
@@ -562,7 +602,7 @@ class GuidanceCore:
             # The offset whose predicted, load-limited flight lands on the range to go.
             active = self._lq_active & ~self._final & sensed
             solve_bank_offset(
-                radius, altitude, speed, gamma, drag, lift_to_drag, coriolis, u_now, range_to_go,
+                radius, altitude, speed, gamma, drag_sensed, lift_to_drag, coriolis, u_now, range_to_go,
                 active, self._offset, self._slope, self._bank_schedule,
                 cos_bank_limits=(self._u_min, self._u_max),
                 response_time_s=c.load_limit_response_time_s,
@@ -577,7 +617,7 @@ class GuidanceCore:
             if c.predictor_load_limit_g > 0.0:
                 # The same load barrier the prediction flies: approach the limit, never cross it.
                 floor = load_barrier_cos_bank(
-                    radius, altitude, speed, gamma, drag, lift_to_drag, coriolis, u_now,
+                    radius, altitude, speed, gamma, drag_sensed, lift_to_drag, coriolis, u_now,
                     load_limit_g=c.predictor_load_limit_g,
                     omega_rad_s=c.predictor_barrier_omega_rad_s,
                     lead_time_s=c.predictor_barrier_lead_s,
@@ -690,6 +730,8 @@ class GuidanceCore:
         bank_raw = np.where(self._final, final_bank, bank_raw)
         self._prev_bank = bank_raw
         self._prev_time, self._prev_r, self._prev_v = t, r.copy(), v.copy()
+        self._history.append((t, r.copy(), v.copy()))
+        del self._history[:-_AERO_WINDOW]
 
         n = self.batch_size
         out = GuidanceOutput(

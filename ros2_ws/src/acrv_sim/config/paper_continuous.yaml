@@ -26,3 +26,9 @@ flight_software:
     manoeuvre_limits: false
   modulator:
     continuous: true
+  guidance:
+    # The trajectory control of the paper's Ref. 3 (as config/paper_gnc.yaml).
+    vertical_guidance: lq
+    reversal_max_load_factor: 3.5
+    reversal_shortest_roll: false
+    max_bank_rad: 2.0943951023931953

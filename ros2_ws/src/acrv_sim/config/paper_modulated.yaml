@@ -27,3 +27,9 @@ flight_software:
   modulator:
     hysteresis_half_width_n_m_s: [200.0, 50.0, 100.0]
     anti_windup: false
+  guidance:
+    # The trajectory control of the paper's Ref. 3 (as config/paper_gnc.yaml).
+    vertical_guidance: lq
+    reversal_max_load_factor: 3.5
+    reversal_shortest_roll: false
+    max_bank_rad: 2.0943951023931953

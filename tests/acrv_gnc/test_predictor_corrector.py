@@ -1,0 +1,121 @@
+"""The guidance's range predictor and corrector against the 3-DOF simulator.
+
+Independent truth: acrv_sim.point_mass (J2 gravity, rotating US76 atmosphere, trim aerodynamics,
+RK4 at 0.5 s) flies a constant bank from the state where the load factor first reaches 1 g,
+down to 30 km. Its ground range (the arc between the Earth-fixed start and end points) is what
+the onboard prediction must reproduce, and the corrector, asked for that range from another
+bank, must find the bank that flew it. Band: 1 % of the range flown, i.e. 5-8 km over these
+500-800 km; the final phase can take out a few km of range from 700 m/s, and the corrector runs
+again every second, so a 1 % prediction error is recovered long before the end; a wrong sign of
+the gravity or centrifugal term, or a missing Coriolis turn, moves the range by more than 5 %.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from acrv_gnc.constants import EARTH_ROTATION_RATE_RAD_S, STANDARD_GRAVITY_M_S2
+from acrv_gnc.frames import flight_path_state
+from acrv_gnc.guidance.predictor_corrector import load_barrier_cos_bank, solve_bank_offset
+from acrv_sim.point_mass import PointMassModel, entry_state_eci, simulate
+
+LIFT_TO_DRAG = 0.4154 / 1.3697  # the trim CL / CD of the point-mass vehicle
+EARTH_RADIUS_M = 6378137.0
+FINAL_ALTITUDE_M = 30e3
+
+
+def _earth_fixed(r_eci: np.ndarray, time_s: float) -> np.ndarray:
+    angle = -EARTH_ROTATION_RATE_RAD_S * time_s
+    c, s = math.cos(angle), math.sin(angle)
+    return np.array([c * r_eci[0] - s * r_eci[1], s * r_eci[0] + c * r_eci[1], r_eci[2]])
+
+
+def _fly(bank_deg: float) -> tuple[dict[str, float], float]:
+    """The state at the first 1 g of the nominal entry flown at a constant bank, and the true
+    ground range from there to 30 km altitude."""
+    r0, v0 = entry_state_eci(
+        math.radians(-5.0), math.radians(-160.0), 120e3, 7870.0, math.radians(-2.0),
+        math.radians(60.0),
+    )  # fmt: skip
+    bank = math.radians(bank_deg)
+    flight = simulate(PointMassModel(), r0, v0, lambda *_: np.array([bank]), dt_s=0.5,
+                      terminal_altitude_m=FINAL_ALTITUDE_M, max_time_s=1500.0)  # fmt: skip
+    load = flight.load_factor[:, 0]
+    i = int(np.argmax(load >= 1.0))
+    last = int(np.flatnonzero(np.isfinite(flight.altitude_m[:, 0]))[-1])
+    r, v = flight.position_eci[i, 0], flight.velocity_eci[i, 0]
+    a = _earth_fixed(r, float(flight.time_s[i]))
+    b = _earth_fixed(flight.position_eci[last, 0], float(flight.time_s[last]))
+    arc = math.atan2(np.linalg.norm(np.cross(a, b)), float(np.dot(a, b)))
+    speed, gamma, heading = (float(x) for x in flight_path_state(r, v))
+    radius = float(np.linalg.norm(r))
+    state = {
+        "radius": radius,
+        "altitude": float(flight.altitude_m[i, 0]),
+        "speed": speed,
+        "gamma": gamma,
+        "drag": float(load[i]) * STANDARD_GRAVITY_M_S2 / math.sqrt(1.0 + LIFT_TO_DRAG**2),
+        "coriolis": 2.0 * EARTH_ROTATION_RATE_RAD_S * math.hypot(r[0], r[1]) / radius
+        * math.sin(heading),
+    }  # fmt: skip
+    return state, EARTH_RADIUS_M * arc
+
+
+def _solve(
+    state: dict[str, float], schedule_bank_deg: float, range_m: float, tolerance_m: float = 10.0
+) -> tuple[float, float]:
+    """(offset, predicted range) the corrector finds for range_m, the schedule flat at a bank
+    (with a tolerance beyond any error: the prediction at the schedule's own bank)."""
+    one = lambda x: np.array([x], dtype=float)  # noqa: E731
+    u = math.cos(math.radians(schedule_bank_deg))
+    offset, slope = one(0.0), one(2.0e6)
+    schedule = (np.array([0.0, 1.0e9]), np.array([u, u]))
+    predicted = solve_bank_offset(
+        one(state["radius"]), one(state["altitude"]), one(state["speed"]), one(state["gamma"]),
+        one(state["drag"]), one(LIFT_TO_DRAG), one(state["coriolis"]), one(u), one(range_m),
+        np.array([True]), offset, slope, schedule, cos_bank_limits=(-0.87, 0.97),
+        response_time_s=1e-3, target_radius_m=EARTH_RADIUS_M, final_altitude_m=FINAL_ALTITUDE_M,
+        final_phase_speed_m_s=0.0, load_limit_g=0.0, barrier_omega_rad_s=0.07, tolerance_m=tolerance_m,
+    )  # fmt: skip
+    return float(offset[0]), float(predicted[0])
+
+
+@pytest.mark.parametrize("bank_deg", [50.0, 70.0])
+def test_prediction_flies_the_simulators_range(bank_deg: float) -> None:
+    state, true_range = _fly(bank_deg)
+    offset, predicted = _solve(state, bank_deg, true_range, tolerance_m=1e12)
+    assert offset == 0.0  # no iteration: the prediction of the bank flown
+    assert predicted == pytest.approx(true_range, rel=0.01)
+
+
+def test_corrector_finds_the_bank_that_flew_a_range() -> None:
+    state, true_range = _fly(60.0)
+    # from a schedule at 45 deg the corrector must come to about cos 60 - cos 45
+    offset, predicted = _solve(state, 45.0, true_range)
+    assert predicted == pytest.approx(true_range, abs=100.0)
+    found = math.degrees(math.acos(math.cos(math.radians(45.0)) + offset))
+    assert found == pytest.approx(60.0, abs=2.0)
+
+
+def test_out_of_reach_ranges_fly_the_bounds() -> None:
+    state, true_range = _fly(60.0)
+    offset, _ = _solve(state, 60.0, 10.0 * true_range)
+    assert math.cos(math.radians(60.0)) + offset == pytest.approx(0.97)
+    offset, _ = _solve(state, 60.0, 0.1 * true_range)
+    assert math.cos(math.radians(60.0)) + offset == pytest.approx(-0.87)
+
+
+def test_barrier_needs_sensed_drag_and_lifts_up_near_the_limit() -> None:
+    one = lambda x: np.array([x], dtype=float)  # noqa: E731
+    args = (one(6.43e6), one(55e3), one(6000.0), one(math.radians(-1.5)))
+    rest = (one(LIFT_TO_DRAG), one(0.0), one(0.3))
+    kwargs = {"load_limit_g": 4.0, "omega_rad_s": 0.07, "lead_time_s": 6.0}
+    assert load_barrier_cos_bank(*args, one(0.0), *rest, **kwargs)[0] == -math.inf
+    far = load_barrier_cos_bank(*args, one(1.0 * STANDARD_GRAVITY_M_S2), *rest, **kwargs)[0]
+    near = load_barrier_cos_bank(*args, one(3.6 * STANDARD_GRAVITY_M_S2), *rest, **kwargs)[0]
+    # far from the limit no bound (below full lift-down); near it, lift-up is required
+    assert far < -1.0
+    assert near > far

@@ -37,7 +37,12 @@ from acrv_gnc.constants import EARTH_GM_M3_S2, STANDARD_GRAVITY_M_S2
 
 FloatArray = NDArray[np.float64]
 
-__all__ = ["minimum_lift_up", "standard_log_density", "standard_log_density_and_slope"]
+__all__ = [
+    "minimum_lift_up",
+    "standard_log_density",
+    "standard_log_density_and_slope",
+    "vertical_plane_step",
+]
 
 _BISECTIONS = 8
 
@@ -88,6 +93,21 @@ def standard_log_density(altitude_m: float) -> float:
 
 
 @njit(cache=True, error_model="numpy")
+def vertical_plane_step(
+    h: float, v: float, gamma: float, r: float, g: float, drag: float, lift_to_drag: float,
+    u: float, coriolis: float, dt: float,
+) -> tuple[float, float, float]:  # fmt: skip
+    """One semi-implicit Euler step [s] of the onboard vertical-plane model (module docstring):
+    (h [m], V [m/s], gamma [rad]) after dt, with drag D [m/s^2], lift L = (L/D) D u, gravity g
+    [m/s^2] at radius r [m]; gamma kept within +-90 deg (the model's path never turns over)."""
+    v = max(v + (-drag - g * math.sin(gamma)) * dt, 1.0)
+    gamma += (lift_to_drag * drag * u / v + (v / r - g / v) * math.cos(gamma) + coriolis) * dt
+    gamma = min(max(gamma, -0.5 * math.pi), 0.5 * math.pi)
+    h += v * math.sin(gamma) * dt
+    return h, v, gamma
+
+
+@njit(cache=True, error_model="numpy")
 def _peak(
     r0: float, h0: float, v0: float, gamma0: float, drag0: float, lift_to_drag: float,
     coriolis: float, u_now: float, correction: float, schedule_x: NDArray[np.float64],
@@ -122,9 +142,7 @@ def _peak(
             if decreasing >= 3:
                 break
         previous = n
-        v = max(v + (-drag - g * math.sin(gamma)) * dt, 1.0)
-        gamma += (lift_to_drag * drag * u / v + (v / r - g / v) * math.cos(gamma) + coriolis) * dt
-        h += v * math.sin(gamma) * dt
+        h, v, gamma = vertical_plane_step(h, v, gamma, r, g, drag, lift_to_drag, u, coriolis, dt)
         t += dt
     return peak
 

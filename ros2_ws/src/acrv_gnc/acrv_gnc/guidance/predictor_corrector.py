@@ -50,7 +50,11 @@ from numba import njit
 from numpy.typing import NDArray
 
 from acrv_gnc.constants import EARTH_GM_M3_S2, STANDARD_GRAVITY_M_S2
-from acrv_gnc.guidance.load_limiter import standard_log_density, standard_log_density_and_slope
+from acrv_gnc.guidance.load_limiter import (
+    standard_log_density,
+    standard_log_density_and_slope,
+    vertical_plane_step,
+)
 
 FloatArray = NDArray[np.float64]
 
@@ -118,11 +122,9 @@ def _barrier_ahead(
     for _ in range(steps):
         r = r0 + (h - h0)
         g = EARTH_GM_M3_S2 / (r * r)
-        v = max(v + (-drag - g * math.sin(gamma)) * dt, 1.0)
-        gamma += (
-            lift_to_drag * drag * u_now / v + (v / r - g / v) * math.cos(gamma) + coriolis
-        ) * dt
-        h += v * math.sin(gamma) * dt
+        h, v, gamma = vertical_plane_step(
+            h, v, gamma, r, g, drag, lift_to_drag, u_now, coriolis, dt
+        )
         log_density, slope = standard_log_density_and_slope(h)
         drag = k * math.exp(log_density) * v * v
     r = r0 + (h - h0)
@@ -189,10 +191,7 @@ def _predicted_range(
             )
             command = min(max(command, floor), u_max)
         u += (command - u) * follow
-        v = max(v + (-drag - g * math.sin(gamma)) * dt, 1.0)
-        gamma += (lift_to_drag * drag * u / v + (v / r - g / v) * math.cos(gamma) + coriolis) * dt
-        gamma = min(max(gamma, -0.5 * math.pi), 0.5 * math.pi)
-        h += v * math.sin(gamma) * dt
+        h, v, gamma = vertical_plane_step(h, v, gamma, r, g, drag, lift_to_drag, u, coriolis, dt)
         s += v * math.cos(gamma) * target_radius / r * dt
         t += dt
     if h > final_altitude and v <= final_speed:

@@ -33,7 +33,7 @@ def test_capsule_trim_lift_to_drag_and_static_stability() -> None:
     assert cl / cd == pytest.approx(0.30, abs=0.01)
     slope = (_aero_at(trim + 0.5)[2] - _aero_at(trim - 0.5)[2]) / np.radians(1.0)
     assert slope < 0.0
-    # Newtonian force on the heat shield pushes toward the apex; CA/CN as DESIGN.md section 5.
+    # Newtonian force on the heat shield pushes toward the apex; CA/CN as docs/design.md, Vehicle and aerodynamics.
     table = aerodynamics.newtonian_table()
     k = round(np.radians(160.0) / table.step_rad)
     assert table.cx[k] == pytest.approx(1.43, abs=0.01)

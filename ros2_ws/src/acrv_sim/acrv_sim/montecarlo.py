@@ -63,7 +63,7 @@ RESULT_KEYS = (
     "landing_longitude_deg",
 )
 CASE_COLUMNS = ("index", "seed", "batch", *DISPERSION_NAMES, *RESULT_KEYS)
-#: limits checked per case (DESIGN.md / paper mission): load factor, heat flux, dynamic pressure
+#: limits checked per case (docs/design.md, Mission limits): load factor, heat flux, dynamic pressure
 LIMITS = {
     "peak_load_factor_g": 4.0,
     "peak_heat_flux_kw_m2": 500.0,

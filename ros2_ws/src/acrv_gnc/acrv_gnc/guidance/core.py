@@ -125,11 +125,7 @@ VERTICAL_GUIDANCE_MODES = ("lq", "predictor_corrector")
 # First guess of d(range flown)/d(cos sigma offset) [m]: 0.1 of cos(sigma) held from the 0.1 g
 # point moves the landing by about 200 km on the reference (point-mass model).
 _INITIAL_RANGE_SLOPE_M = 2.0e6
-# The first pull-out is over once the sensed load factor, having exceeded 2 g, is 10 % below its
-# highest value so far.
-_FIRST_PEAK_MIN_LOAD_G = 2.0
 _AERO_WINDOW = 3  # guidance calls the predictors' aerodynamic estimate spans
-_FIRST_PEAK_DROP = 0.9
 
 _WEIGHT_FIELDS = (
     "lq_altitude_scale_m",
@@ -213,21 +209,23 @@ class GuidanceConfig:
       below the 4 g mission limit for the prediction's error; the bank sign and the reversal
       logic are unchanged. load_limit_response_time_s = 6 s: the lag it assumes between the
       guidance's cos(sigma) and the flown one (F(s) of Eq. 46: 63 % of a step in about 6 s).
-      With the predictor-corrector it guards the first pull-out only (off by default: it lifts
-      up early and leaves shallow entries tens of km long).
+      Off by default: with either law its open-loop prediction (the correction held to the end)
+      lifts up in the plunge for a pull-out the guidance would not fly, and the shallow entries
+      it protects then land tens of km long.
     vertical_guidance: "predictor_corrector" or "lq" (module docstring). Predictor-corrector:
       predictor_load_limit_g = 3.6 g, the load barrier's limit, in the prediction and in flight
-      (the barrier settles 0.1-0.35 g above it, through the shaping lag and the model's neglect of
-      the density shape's curvature: 3.7 g let 1.2 % of 1000 dispersed entries reach 4.0-4.06 g);
+      (the load factor overshoots it by up to 0.4 g in the transients of the first plunge and of
+      the range-shedding plateau: at 3.7 g, 1.2 % of 1000 dispersed entries reached 4.0-4.08 g);
       predictor_barrier_omega_rad_s = 0.07 rad/s (critically damped approach, ~30 s: faster
       overshoots the first peak through the 6 s shaping lag, 0.1 rad/s reached 4.5 g on a thin
       atmosphere); predictor_barrier_lead_s = 6 s (the bound is the one of the state that long
       ahead, the command's time to reach the vehicle); predictor_tolerance_m = 100 m (range
       error at which the secant iteration stops; at most 6 predictions per call);
       predictor_step_s = 1 s (Euler step of the prediction: the phugoid periods are > 60 s).
-    aero_filter_time_constant_s = 10 s: first-order low-pass of the sensed L/D the predictors use
-      (the sensed L/D carries the weathercock oscillation; fed back through the bank it drove the
-      pitch command beyond E in 2.7 % of one dispersed case's ticks).
+    aero_filter_time_constant_s = 10 s: first-order low-pass of the sensed L/D the predictors use,
+      on top of their 3-call (3 s) aerodynamic estimate (the 1 s estimate carries the 2.2-2.6 s
+      weathercock oscillation; fed back through the barrier's bank it drove the pitch command
+      beyond E in 2.7 % of one dispersed case's ticks).
     """
 
     guidance_rate_hz: float = 1.0
@@ -468,29 +466,27 @@ class GuidanceCore:
         self._prev_u = np.full(n, np.nan)
         self._offset = np.zeros(n)
         self._lift_to_drag = np.zeros(n)
-        self._peak_load = np.zeros(n)
-        self._past_first_peak = np.zeros(n, dtype=bool)
         self._slope = np.full(n, _INITIAL_RANGE_SLOPE_M)
-        self._prev_time: float | None = None
-        self._prev_r: FloatArray | None = None
-        self._prev_v: FloatArray | None = None
+        # the last _AERO_WINDOW navigation samples (time, position, velocity), oldest first
         self._history: list[tuple[float, FloatArray, FloatArray]] = []
 
     @property
     def reversal_count(self) -> NDArray[np.int64]:
         return self._count.copy()
 
-    def _aero_acceleration(self, time_s: float, r: FloatArray, v: FloatArray) -> FloatArray:
-        if (
-            self._prev_time is None
-            or self._prev_r is None
-            or self._prev_v is None
-            or time_s <= self._prev_time
-        ):
-            return np.zeros_like(v)
-        dt = time_s - self._prev_time
-        gravity = 0.5 * (gravity_j2_eci(r) + gravity_j2_eci(self._prev_r))
-        return (v - self._prev_v) / dt - gravity
+    def _aero_acceleration(
+        self, time_s: float, r: FloatArray, v: FloatArray, calls_back: int
+    ) -> FloatArray | None:
+        """Aerodynamic acceleration [m/s^2] (N, 3) over the last ``calls_back`` guidance calls:
+        the change of inertial velocity minus the onboard J2 gravity at both ends (trapezoid);
+        None until that many samples are stored."""
+        if len(self._history) < calls_back:
+            return None
+        t0, r0, v0 = self._history[-calls_back]
+        if time_s <= t0:
+            return None
+        gravity = 0.5 * (gravity_j2_eci(r) + gravity_j2_eci(r0))
+        return (v - v0) / (time_s - t0) - gravity
 
     def _guarded_lq(
         self,
@@ -518,16 +514,6 @@ class GuidanceCore:
         u = np.where(predicted_load > c.g_guard_lift_up_load_factor, self._u_max, u)
         return np.clip(u, self._u_min, self._u_max)
 
-    def _aero_window(self, time_s: float, r: FloatArray, v: FloatArray) -> FloatArray | None:
-        """Aerodynamic acceleration averaged over the last _AERO_WINDOW calls (None before)."""
-        if len(self._history) < _AERO_WINDOW:
-            return None
-        t0, r0, v0 = self._history[0]
-        if time_s <= t0:
-            return None
-        gravity = 0.5 * (gravity_j2_eci(r) + gravity_j2_eci(r0))
-        return (v - v0) / (time_s - t0) - gravity
-
     def step(
         self, time_s: float, position_eci: ArrayLike, velocity_eci: ArrayLike
     ) -> GuidanceOutput:
@@ -553,7 +539,8 @@ class GuidanceCore:
         energy = specific_energy(r, v)
 
         # Onboard aero acceleration (velocity differences minus gravity), load factor, drag.
-        a_aero = self._aero_acceleration(t, r, v)
+        a_last = self._aero_acceleration(t, r, v, 1)
+        a_aero = np.zeros_like(v) if a_last is None else a_last
         load_factor = np.sqrt(np.einsum("ni,ni->n", a_aero, a_aero)) / STANDARD_GRAVITY_M_S2
         v_rel = relative_velocity_eci(r, v)
         drag = -np.einsum("ni,ni->n", a_aero, v_rel) / speed
@@ -562,9 +549,8 @@ class GuidanceCore:
         # _AERO_WINDOW calls (3 s: longer than the 2.2-2.6 s weathercock oscillation, whose
         # modulation of lift and drag, sampled at 1 Hz, would alias into the bank command and feed
         # the oscillation back), L/D low-passed besides; and the Coriolis turn of the path.
-        window = self._aero_window(t, r, v)
-        if window is not None:
-            a_window = window
+        a_window = self._aero_acceleration(t, r, v, _AERO_WINDOW)
+        if a_window is not None:
             window_load = np.sqrt(np.einsum("ni,ni->n", a_window, a_window)) / STANDARD_GRAVITY_M_S2
             window_drag = -np.einsum("ni,ni->n", a_window, v_rel) / speed
         else:
@@ -627,19 +613,9 @@ class GuidanceCore:
             correction = np.where(self._lq_active, -np.einsum("ni,ni->n", ref.gains, dx), 0.0)
             u = self._guarded_lq(u_ref + correction, u_ref, energy, load_factor, speed, gamma, drag)
         # Predictive load limiter: the least lift-up whose predicted pull-out stays under the limit.
-        # With the predictor-corrector it guards the first pull-out only: its open-loop prediction
-        # (the correction held) is right for the plunge, but after the peak the plan's lift-down
-        # is met by the barrier's later lift-up, which it does not foresee.
-        self._peak_load = np.maximum(self._peak_load, load_factor)
-        self._past_first_peak |= (self._peak_load > _FIRST_PEAK_MIN_LOAD_G) & (
-            load_factor < _FIRST_PEAK_DROP * self._peak_load
-        )
         if c.load_limit_g > 0.0:
-            limited = self._lq_active & ~self._final & sensed
-            if c.vertical_guidance == "predictor_corrector":
-                limited &= ~self._past_first_peak
             u = minimum_lift_up(
-                radius, altitude, speed, gamma, drag, lift_to_drag, coriolis, u_now, u, u_ref, limited,
+                radius, altitude, speed, gamma, drag, lift_to_drag, coriolis, u_now, u, u_ref, self._lq_active & ~self._final & sensed,
                 self._bank_schedule, cos_bank_limits=(self._u_min, self._u_max),
                 load_limit_g=c.load_limit_g, response_time_s=c.load_limit_response_time_s,
             )  # fmt: skip
@@ -674,17 +650,13 @@ class GuidanceCore:
             # lift-down when |sigma| > 90 deg (through lift-up it would add the range being shed),
             # unless the load factor is high (the roll through lift-down steepens the path).
             step = wrap_angle(bank_raw - self._prev_bank)
-            short = self._prev_bank + step
-            turns = np.floor(np.maximum(short, self._prev_bank) / (2.0 * np.pi)) - np.floor(
-                np.minimum(short, self._prev_bank) / (2.0 * np.pi)
+            through_lift_down = np.abs(wrap_angle(self._prev_bank) + step) > np.pi
+            long_way = (
+                reverse & through_lift_down & (load_factor >= c.reversal_lift_down_max_load_factor)
             )
-            keep = (
-                (load_factor < c.reversal_lift_down_max_load_factor)
-                | (turns != 0.0)
-                | ~reverse  # only a reversal chooses its way round
+            bank_raw = self._prev_bank + np.where(
+                long_way, step - 2.0 * np.pi * np.sign(step), step
             )
-            long = short - 2.0 * np.pi * np.sign(step)
-            bank_raw = np.where(keep, short, long)
 
         # Final phase: point the horizontal lift at the zero-effort miss (module docstring).
         lim = c.final_phase_max_bank_rad
@@ -729,7 +701,6 @@ class GuidanceCore:
         )
         bank_raw = np.where(self._final, final_bank, bank_raw)
         self._prev_bank = bank_raw
-        self._prev_time, self._prev_r, self._prev_v = t, r.copy(), v.copy()
         self._history.append((t, r.copy(), v.copy()))
         del self._history[:-_AERO_WINDOW]
 

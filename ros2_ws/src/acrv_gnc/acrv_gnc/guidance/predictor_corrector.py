@@ -37,8 +37,8 @@ u = cos(sigma) through dgamma/dt = (L/D) D u / V + (V / r - g / V) cos(gamma) + 
 :func:`load_barrier_cos_bank`. The plan's command is raised to that bound and the flown cos(sigma)
 follows with the first-order lag of the command shaping. The corrector then sees the range the
 g-limited flight really leaves, and asks for the range shedding after the peak, where it costs less.
-In flight the load limit itself is kept by the predictive limiter
-(:func:`acrv_gnc.guidance.load_limiter.minimum_lift_up`, the same model without the barrier).
+In flight the same barrier bounds the command (:func:`load_barrier_cos_bank`), evaluated on the
+state a shaping lag ahead.
 """
 
 from __future__ import annotations

@@ -6,8 +6,9 @@ down to 30 km. Its ground range (the arc between the Earth-fixed start and end p
 the onboard prediction must reproduce, and the corrector, asked for that range from another
 bank, must find the bank that flew it. Band: 1 % of the range flown, i.e. 5-8 km over these
 500-800 km; the final phase can take out a few km of range from 700 m/s, and the corrector runs
-again every second, so a 1 % prediction error is recovered long before the end; a wrong sign of
-the gravity or centrifugal term, or a missing Coriolis turn, moves the range by more than 5 %.
+again every second, so a 1 % prediction error is recovered long before the end. Measured:
+-0.8 % (50 deg) and -0.4 % (70 deg); without the Coriolis turn the prediction is 8-11 % short,
+with it reversed 15-19 % short, and either fails.
 """
 
 from __future__ import annotations

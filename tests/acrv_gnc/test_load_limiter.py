@@ -17,7 +17,7 @@ import math
 import numpy as np
 import pytest
 
-from acrv_gnc.constants import EARTH_ROTATION_RATE_RAD_S, STANDARD_GRAVITY_M_S2
+from acrv_gnc.constants import STANDARD_GRAVITY_M_S2
 from acrv_gnc.frames import flight_path_state
 from acrv_gnc.guidance.load_limiter import minimum_lift_up, standard_log_density
 from acrv_sim.models.atmosphere import us76
@@ -54,8 +54,8 @@ def _state_and_truth(bank_deg: float, start_load_g: float) -> tuple[dict[str, fl
         "gamma": gamma,
         "drag": float(load[i]) * STANDARD_GRAVITY_M_S2 / math.sqrt(1.0 + lift_to_drag**2),
         "lift_to_drag": lift_to_drag,
-        "coriolis": 2.0 * EARTH_ROTATION_RATE_RAD_S * math.hypot(r[0], r[1]) / radius
-        * math.sin(heading),
+        "latitude": math.asin(r[2] / radius),
+        "heading": heading,
         "u": math.cos(bank),
     }  # fmt: skip
     return state, _peak_ahead(load[i:])
@@ -72,7 +72,7 @@ def _limited_cos_bank(state: dict[str, float], limit_g: float) -> float:
     return float(
         minimum_lift_up(
             s["radius"], s["altitude"], s["speed"], s["gamma"], s["drag"], s["lift_to_drag"],
-            s["coriolis"], s["u"], s["u"], s["u"], np.array([True]), schedule,
+            s["latitude"], s["heading"], s["u"], s["u"], s["u"], np.array([True]), schedule,
             cos_bank_limits=(-0.5, math.cos(math.radians(15.0))), load_limit_g=limit_g,
             response_time_s=1e-3,
         )[0]

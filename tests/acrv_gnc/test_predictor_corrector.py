@@ -20,7 +20,11 @@ import pytest
 
 from acrv_gnc.constants import EARTH_ROTATION_RATE_RAD_S, STANDARD_GRAVITY_M_S2
 from acrv_gnc.frames import flight_path_state
-from acrv_gnc.guidance.predictor_corrector import load_barrier_cos_bank, solve_bank_offset
+from acrv_gnc.guidance.predictor_corrector import (
+    BankState,
+    load_barrier_cos_bank,
+    solve_bank_offset,
+)
 from acrv_sim.point_mass import PointMassModel, entry_state_eci, simulate
 
 LIFT_TO_DRAG = 0.4154 / 1.3697  # the trim CL / CD of the point-mass vehicle
@@ -59,8 +63,8 @@ def _fly(bank_deg: float) -> tuple[dict[str, float], float]:
         "speed": speed,
         "gamma": gamma,
         "drag": float(load[i]) * STANDARD_GRAVITY_M_S2 / math.sqrt(1.0 + LIFT_TO_DRAG**2),
-        "coriolis": 2.0 * EARTH_ROTATION_RATE_RAD_S * math.hypot(r[0], r[1]) / radius
-        * math.sin(heading),
+        "latitude": math.asin(r[2] / radius),
+        "heading": heading,
     }  # fmt: skip
     return state, EARTH_RADIUS_M * arc
 
@@ -76,7 +80,8 @@ def _solve(
     schedule = (np.array([0.0, 1.0e9]), np.array([u, u]))
     predicted = solve_bank_offset(
         one(state["radius"]), one(state["altitude"]), one(state["speed"]), one(state["gamma"]),
-        one(state["drag"]), one(LIFT_TO_DRAG), one(state["coriolis"]), one(u), one(range_m),
+        one(state["drag"]), one(LIFT_TO_DRAG), one(state["latitude"]), one(state["heading"]),
+        BankState.level(one(u)), one(range_m),
         np.array([True]), offset, slope, schedule, cos_bank_limits=(-0.87, 0.97),
         response_time_s=1e-3, target_radius_m=EARTH_RADIUS_M, final_altitude_m=FINAL_ALTITUDE_M,
         final_phase_speed_m_s=0.0, load_limit_g=0.0, barrier_omega_rad_s=0.07, tolerance_m=tolerance_m,
@@ -112,7 +117,7 @@ def test_out_of_reach_ranges_fly_the_bounds() -> None:
 def test_barrier_needs_sensed_drag_and_lifts_up_near_the_limit() -> None:
     one = lambda x: np.array([x], dtype=float)  # noqa: E731
     args = (one(6.43e6), one(55e3), one(6000.0), one(math.radians(-1.5)))
-    rest = (one(LIFT_TO_DRAG), one(0.0), one(0.3))
+    rest = (one(LIFT_TO_DRAG), one(0.0), one(0.0), one(0.3))
     kwargs = {"load_limit_g": 4.0, "omega_rad_s": 0.07, "lead_time_s": 6.0}
     assert load_barrier_cos_bank(*args, one(0.0), *rest, **kwargs)[0] == -math.inf
     far = load_barrier_cos_bank(*args, one(1.0 * STANDARD_GRAVITY_M_S2), *rest, **kwargs)[0]

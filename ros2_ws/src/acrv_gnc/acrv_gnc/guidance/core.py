@@ -103,7 +103,7 @@ from dataclasses import asdict, dataclass, fields
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from acrv_gnc.constants import EARTH_ROTATION_RATE_RAD_S, STANDARD_GRAVITY_M_S2
+from acrv_gnc.constants import STANDARD_GRAVITY_M_S2
 from acrv_gnc.frames import flight_path_state, relative_velocity_eci
 from acrv_gnc.guidance.geometry import (
     altitude_geodetic,
@@ -116,7 +116,12 @@ from acrv_gnc.guidance.geometry import (
 )
 from acrv_gnc.guidance.load_limiter import minimum_lift_up
 from acrv_gnc.guidance.lq import solve_riccati
-from acrv_gnc.guidance.predictor_corrector import load_barrier_cos_bank, solve_bank_offset
+from acrv_gnc.guidance.predictor_corrector import (
+    BankState,
+    ReversalLogic,
+    load_barrier_cos_bank,
+    solve_bank_offset,
+)
 from acrv_gnc.guidance.reference import ReferenceTrajectory
 
 FloatArray = NDArray[np.float64]
@@ -451,6 +456,11 @@ class GuidanceCore:
         self._u_max = math.cos(c.min_bank_rad)
         self._bank_schedule = self.reference.bank_cosine_schedule()
         self._target_radius = float(np.linalg.norm(self.target_position_ecef))
+        self._reversal_logic = ReversalLogic(
+            c.corridor_bias_rad, c.corridor_gain_rad, c.corridor_reference_speed_m_s,
+            c.reversal_max_load_factor, c.reversal_min_speed_m_s, c.reversal_min_interval_s,
+            c.reversal_shortest_roll, c.reversal_lift_down_max_load_factor,
+        )  # fmt: skip
         self.reset()
 
     def reset(self) -> None:
@@ -463,6 +473,7 @@ class GuidanceCore:
         self._final = np.zeros(n, dtype=bool)
         self._final_sign = np.ones(n)
         self._prev_bank = np.zeros(n)
+        self._bank_flown = np.full(n, np.nan)
         self._prev_u = np.full(n, np.nan)
         self._offset = np.zeros(n)
         self._lift_to_drag = np.zeros(n)
@@ -571,7 +582,7 @@ class GuidanceCore:
         )  # fmt: skip
         lift_to_drag = np.where(sensed, self._lift_to_drag, 0.0)
         radius = np.sqrt(np.einsum("ni,ni->n", r, r))
-        cos_latitude = np.hypot(r[:, 0], r[:, 1]) / radius
+        latitude = np.arcsin(r[:, 2] / radius)  # geocentric, for the Earth-rotation terms
 
         # Vertical plane: cos(sigma) = reference schedule at the current energy + a correction.
         ref = self.reference.at_energy(energy)
@@ -583,19 +594,32 @@ class GuidanceCore:
         self._lq_active = self._lq_active | (load_factor >= c.lq_activation_load_factor)
         self._final = self._final | (self._lq_active & (speed < c.final_phase_speed_m_s))
         u_now = np.where(np.isnan(self._prev_u), u_ref, self._prev_u)
-        coriolis = 2.0 * EARTH_ROTATION_RATE_RAD_S * cos_latitude * np.sin(psi)
         if c.vertical_guidance == "predictor_corrector":
-            # The offset whose predicted, load-limited flight lands on the range to go.
+            # The offset whose predicted, load-limited flight, reversals included, lands on the
+            # range to go; it starts from the flown bank as the shaping lag makes it.
             active = self._lq_active & ~self._final & sensed
+            first = np.isnan(self._bank_flown)
+            sign_now = np.where(first, np.where(heading_error >= 0.0, 1.0, -1.0), self._sign)
+            follow = 1.0 - math.exp(-1.0 / (c.guidance_rate_hz * c.load_limit_response_time_s))
+            self._bank_flown = np.where(
+                first,
+                sign_now * np.arccos(u_now),
+                self._bank_flown + (self._prev_bank - self._bank_flown) * follow,
+            )
+            bank_state = BankState(
+                self._bank_flown, np.where(first, self._bank_flown, self._prev_bank), sign_now,
+                heading_error, t - self._last_reversal_time,
+            )  # fmt: skip
             solve_bank_offset(
-                radius, altitude, speed, gamma, drag_sensed, lift_to_drag, coriolis, u_now, range_to_go,
-                active, self._offset, self._slope, self._bank_schedule,
+                radius, altitude, speed, gamma, drag_sensed, lift_to_drag, latitude, psi,
+                bank_state, range_to_go, active, self._offset, self._slope, self._bank_schedule,
                 cos_bank_limits=(self._u_min, self._u_max),
                 response_time_s=c.load_limit_response_time_s,
                 target_radius_m=self._target_radius, final_altitude_m=self._terminal_altitude,
                 final_phase_speed_m_s=c.final_phase_speed_m_s,
                 load_limit_g=c.predictor_load_limit_g,
                 barrier_omega_rad_s=c.predictor_barrier_omega_rad_s,
+                reversals=self._reversal_logic,
                 tolerance_m=c.predictor_tolerance_m, step_s=c.predictor_step_s,
             )  # fmt: skip
             correction = np.where(self._lq_active, self._offset, 0.0)
@@ -603,7 +627,7 @@ class GuidanceCore:
             if c.predictor_load_limit_g > 0.0:
                 # The same load barrier the prediction flies: approach the limit, never cross it.
                 floor = load_barrier_cos_bank(
-                    radius, altitude, speed, gamma, drag_sensed, lift_to_drag, coriolis, u_now,
+                    radius, altitude, speed, gamma, drag_sensed, lift_to_drag, latitude, psi, u_now,
                     load_limit_g=c.predictor_load_limit_g,
                     omega_rad_s=c.predictor_barrier_omega_rad_s,
                     lead_time_s=c.predictor_barrier_lead_s,
@@ -615,7 +639,8 @@ class GuidanceCore:
         # Predictive load limiter: the least lift-up whose predicted pull-out stays under the limit.
         if c.load_limit_g > 0.0:
             u = minimum_lift_up(
-                radius, altitude, speed, gamma, drag, lift_to_drag, coriolis, u_now, u, u_ref, self._lq_active & ~self._final & sensed,
+                radius, altitude, speed, gamma, drag, lift_to_drag, latitude, psi, u_now, u, u_ref,
+                self._lq_active & ~self._final & sensed,
                 self._bank_schedule, cos_bank_limits=(self._u_min, self._u_max),
                 load_limit_g=c.load_limit_g, response_time_s=c.load_limit_response_time_s,
             )  # fmt: skip

@@ -1,12 +1,18 @@
 """Predictive load-factor limiter: the least lift-up that keeps the coming load peak under a limit.
 
 At each guidance call the onboard model flies the vertical plane ahead (point mass over a
-spherical Earth; of its rotation only the Coriolis turn of a level path, held at its current
-value, which is as large as the gravity-minus-centrifugal term at entry speed; relative speed V, flight-path angle gamma, altitude h):
+spherical Earth rotating at Omega; relative speed V, flight-path angle gamma, altitude h, latitude
+lat and heading psi (from north, clockwise) held at their current values; Vinh's equations with
+the lateral ones dropped):
 
-    dh/dt = V sin(gamma),   dV/dt = -D - g sin(gamma),
-    dgamma/dt = L u / V + (V / r - g / V) cos(gamma) + 2 Omega cos(lat) sin(psi),   u = cos(sigma),
+    dh/dt = V sin(gamma),
+    dV/dt = -D - g sin(gamma) + Omega^2 r cos(lat) (sin(gamma) cos(lat) - cos(gamma) sin(lat) cos(psi)),
+    dgamma/dt = L u / V + (V / r - g / V) cos(gamma) + 2 Omega cos(lat) sin(psi)
+                + Omega^2 r cos(lat) (cos(gamma) cos(lat) + sin(gamma) sin(lat) cos(psi)) / V,
 
+u = cos(sigma). The Coriolis turn is as large as the gravity-minus-centrifugal term at entry speed;
+the centrifugal terms (Omega^2 r = 0.034 m/s^2) lighten gravity by up to 1.7 % of the net
+gravity-minus-centrifugal term at 7 km/s, worth about 1 % of the range;
 with the aerodynamics taken from what the vehicle senses now rather than from a database: the
 drag acceleration D0 at h0 gives D = D0 (V / V0)^2 rho_s(h) / rho_s(h0), with the density shape
 rho_s of the U.S. Standard Atmosphere 1976 (its scale height runs from 6 km at 75 km to 8 km near
@@ -33,14 +39,16 @@ import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
-from acrv_gnc.constants import EARTH_GM_M3_S2, STANDARD_GRAVITY_M_S2
+from acrv_gnc.constants import EARTH_GM_M3_S2, EARTH_ROTATION_RATE_RAD_S, STANDARD_GRAVITY_M_S2
 
 FloatArray = NDArray[np.float64]
 
 __all__ = [
+    "earth_rotation_terms",
     "minimum_lift_up",
     "standard_log_density",
     "standard_log_density_and_slope",
+    "vertical_plane_rates",
     "vertical_plane_step",
 ]
 
@@ -93,15 +101,47 @@ def standard_log_density(altitude_m: float) -> float:
 
 
 @njit(cache=True, error_model="numpy")
+def earth_rotation_terms(
+    radius_m: float, latitude_rad: float, heading_rad: float
+) -> tuple[float, float, float]:
+    """The Earth-rotation terms of the vertical-plane model (module docstring), held constant over a
+    prediction: (2 Omega cos(lat) sin(psi) [rad/s], Omega^2 r cos(lat)^2 [m/s^2],
+    Omega^2 r cos(lat) sin(lat) cos(psi) [m/s^2]); latitude geocentric, heading from north."""
+    cos_lat, sin_lat = math.cos(latitude_rad), math.sin(latitude_rad)
+    centrifugal = EARTH_ROTATION_RATE_RAD_S * EARTH_ROTATION_RATE_RAD_S * radius_m * cos_lat
+    return (
+        2.0 * EARTH_ROTATION_RATE_RAD_S * cos_lat * math.sin(heading_rad),
+        centrifugal * cos_lat,
+        centrifugal * sin_lat * math.cos(heading_rad),
+    )
+
+
+@njit(cache=True, error_model="numpy")
+def vertical_plane_rates(
+    v: float, gamma: float, r: float, g: float, rotation: tuple[float, float, float]
+) -> tuple[float, float]:
+    """(dV/dt + D [m/s^2], dgamma/dt - L u / V [rad/s]): the gravity, curvature and Earth-rotation
+    part of the vertical-plane model (module docstring); rotation from earth_rotation_terms."""
+    coriolis, level, cross = rotation
+    sin_g, cos_g = math.sin(gamma), math.cos(gamma)
+    v_dot = -g * sin_g + level * sin_g - cross * cos_g
+    gamma_dot = (v / r - g / v) * cos_g + coriolis + (level * cos_g + cross * sin_g) / v
+    return v_dot, gamma_dot
+
+
+@njit(cache=True, error_model="numpy")
 def vertical_plane_step(
     h: float, v: float, gamma: float, r: float, g: float, drag: float, lift_to_drag: float,
-    u: float, coriolis: float, dt: float,
+    u: float, rotation: tuple[float, float, float], dt: float,
 ) -> tuple[float, float, float]:  # fmt: skip
     """One semi-implicit Euler step [s] of the onboard vertical-plane model (module docstring):
     (h [m], V [m/s], gamma [rad]) after dt, with drag D [m/s^2], lift L = (L/D) D u, gravity g
-    [m/s^2] at radius r [m]; gamma kept within +-90 deg (the model's path never turns over)."""
-    v = max(v + (-drag - g * math.sin(gamma)) * dt, 1.0)
-    gamma += (lift_to_drag * drag * u / v + (v / r - g / v) * math.cos(gamma) + coriolis) * dt
+    [m/s^2] at radius r [m], the Earth-rotation terms of earth_rotation_terms; gamma kept within
+    +-90 deg (the model's path never turns over)."""
+    v_dot, _ = vertical_plane_rates(v, gamma, r, g, rotation)
+    v = max(v + (v_dot - drag) * dt, 1.0)
+    _, gamma_dot = vertical_plane_rates(v, gamma, r, g, rotation)
+    gamma += (lift_to_drag * drag * u / v + gamma_dot) * dt
     gamma = min(max(gamma, -0.5 * math.pi), 0.5 * math.pi)
     h += v * math.sin(gamma) * dt
     return h, v, gamma
@@ -110,7 +150,8 @@ def vertical_plane_step(
 @njit(cache=True, error_model="numpy")
 def _peak(
     r0: float, h0: float, v0: float, gamma0: float, drag0: float, lift_to_drag: float,
-    coriolis: float, u_now: float, correction: float, schedule_x: NDArray[np.float64],
+    rotation: tuple[float, float, float], u_now: float, correction: float,
+    schedule_x: NDArray[np.float64],
     schedule_u: NDArray[np.float64], u_min: float, u_max: float, tau: float,
     dt: float, horizon: float,
 ) -> float:  # fmt: skip
@@ -142,14 +183,15 @@ def _peak(
             if decreasing >= 3:
                 break
         previous = n
-        h, v, gamma = vertical_plane_step(h, v, gamma, r, g, drag, lift_to_drag, u, coriolis, dt)
+        h, v, gamma = vertical_plane_step(h, v, gamma, r, g, drag, lift_to_drag, u, rotation, dt)
         t += dt
     return peak
 
 
 @njit(cache=True, error_model="numpy")
 def _minimum_lift_up(
-    radius, altitude, speed, gamma, drag, lift_to_drag, coriolis, u_now, u_guidance, u_reference,
+    radius, altitude, speed, gamma, drag, lift_to_drag, latitude, heading, u_now, u_guidance,
+    u_reference,
     active, schedule_x, schedule_u, u_min, u_max, limit_g, tau, dt, horizon, out,
 ):  # fmt: skip
     for i in range(altitude.shape[0]):
@@ -159,8 +201,8 @@ def _minimum_lift_up(
         lo = u_guidance[i] - u_reference[i]
         hi = u_max - u_min  # lifts every future command to u_max
         state = (
-            radius[i], altitude[i], speed[i], gamma[i], drag[i], lift_to_drag[i], coriolis[i],
-            u_now[i],
+            radius[i], altitude[i], speed[i], gamma[i], drag[i], lift_to_drag[i],
+            earth_rotation_terms(radius[i], latitude[i], heading[i]), u_now[i],
         )  # fmt: skip
         rest = (schedule_x, schedule_u, u_min, u_max, tau, dt, horizon)
         if _peak(*state, lo, *rest) <= limit_g:
@@ -184,7 +226,8 @@ def minimum_lift_up(
     flight_path_angle_rad: FloatArray,
     drag_m_s2: FloatArray,
     lift_to_drag: FloatArray,
-    coriolis_rad_s: FloatArray,
+    latitude_rad: FloatArray,
+    heading_rad: FloatArray,
     cos_bank_now: FloatArray,
     cos_bank_guidance: FloatArray,
     cos_bank_reference: FloatArray,
@@ -200,14 +243,15 @@ def minimum_lift_up(
     """Per vehicle (N,): the cos(sigma) to fly, max(guidance, least lift-up under the limit).
 
     radius_m |r|, altitude_m h, speed_m_s relative V, flight_path_angle_rad gamma, drag_m_s2
-    the sensed drag acceleration, lift_to_drag the sensed L/D, coriolis_rad_s the Coriolis turn
-    of the flight path 2 Omega cos(latitude) sin(heading) (held), cos_bank_now the cos(sigma) of
+    the sensed drag acceleration, lift_to_drag the sensed L/D, latitude_rad the geocentric
+    latitude and heading_rad the heading of the relative velocity from north (both held over the
+    prediction, for the Earth-rotation terms), cos_bank_now the cos(sigma) of
     the previous call, cos_bank_guidance this call's, cos_bank_reference the reference's at the
     current energy; schedule = (-E ascending (J/kg), cos of the reference bank there)."""
     out = np.empty(np.asarray(altitude_m).shape[0])
     arrays = (
         radius_m, altitude_m, speed_m_s, flight_path_angle_rad, drag_m_s2, lift_to_drag,
-        coriolis_rad_s, cos_bank_now, cos_bank_guidance, cos_bank_reference,
+        latitude_rad, heading_rad, cos_bank_now, cos_bank_guidance, cos_bank_reference,
     )  # fmt: skip
     # numba's Dispatcher stub does not accept *args, hence the ignore.
     _minimum_lift_up(  # type: ignore[call-arg]

@@ -2,7 +2,7 @@
 
 Each guidance call flies the vertical plane ahead to the terminal altitude with the onboard model
 of :mod:`acrv_gnc.guidance.load_limiter` (point mass over a spherical Earth, relative speed V,
-flight-path angle gamma, altitude h, the Coriolis turn held; drag from the sensed drag and the
+flight-path angle gamma, altitude h, the Coriolis and centrifugal terms held; drag from the sensed drag and the
 U.S. Standard Atmosphere 1976 density shape, lift from the sensed L/D), and adds the ground range
 
     ds/dt = V cos(gamma) R_t / r          (R_t: the target's geocentric radius)
@@ -33,7 +33,7 @@ So the predicted flight obeys the same load limit the vehicle does: with y = ln(
 
 and the second-order barrier d2y/dt2 + 2 zeta omega dy/dt + omega^2 y >= 0 (the load factor
 approaches the limit like a critically damped response, never through it) is a lower bound on
-u = cos(sigma) through dgamma/dt = (L/D) D u / V + (V / r - g / V) cos(gamma) + Coriolis:
+u = cos(sigma) through dgamma/dt = (L/D) D u / V + (V / r - g / V) cos(gamma) + rotation terms:
 :func:`load_barrier_cos_bank`. The plan's command is raised to that bound and the flown cos(sigma)
 follows with the first-order lag of the command shaping. The corrector then sees the range the
 g-limited flight really leaves, and asks for the range shedding after the peak, where it costs less.
@@ -44,6 +44,8 @@ state a shaping lag ahead.
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
@@ -51,16 +53,23 @@ from numpy.typing import NDArray
 
 from acrv_gnc.constants import EARTH_GM_M3_S2, STANDARD_GRAVITY_M_S2
 from acrv_gnc.guidance.load_limiter import (
+    earth_rotation_terms,
     standard_log_density,
     standard_log_density_and_slope,
+    vertical_plane_rates,
     vertical_plane_step,
 )
 
 FloatArray = NDArray[np.float64]
 
-__all__ = ["load_barrier_cos_bank", "solve_bank_offset"]
+__all__ = ["BankState", "ReversalLogic", "load_barrier_cos_bank", "solve_bank_offset"]
 
 _MAX_ITERATIONS = 6
+_MAX_PREDICTED_REVERSALS = 32
+# Bounds of d(range)/d(offset) [m]: an offset of 1 held from the first 0.1 g moves the landing by
+# ~2000 km (GuidanceCore's first guess), near the final phase by a few km.
+_MIN_RANGE_SLOPE_M = 100.0
+_MAX_RANGE_SLOPE_M = 1.0e7
 
 
 @njit(cache=True, error_model="numpy")
@@ -85,7 +94,7 @@ def _schedule_at(
 @njit(cache=True, error_model="numpy")
 def _barrier(
     r: float, v: float, gamma: float, drag: float, beta: float, lift_to_drag: float,
-    coriolis: float, load_limit_g: float, omega: float, zeta: float,
+    rotation: tuple[float, float, float], load_limit_g: float, omega: float, zeta: float,
 ) -> float:  # fmt: skip
     """Least cos(sigma) of the second-order load barrier (module docstring); -inf without drag.
     beta = -d ln(rho)/dh [1/m] at the vehicle's altitude."""
@@ -95,19 +104,20 @@ def _barrier(
     n = drag * math.sqrt(1.0 + lift_to_drag * lift_to_drag) / STANDARD_GRAVITY_M_S2
     y = math.log(load_limit_g / n)
     sin_g, cos_g = math.sin(gamma), math.cos(gamma)
-    deceleration = drag + g * sin_g  # -dV/dt
+    v_dot_free, free = vertical_plane_rates(v, gamma, r, g, rotation)
+    deceleration = drag - v_dot_free  # -dV/dt
     y_dot = beta * v * sin_g + 2.0 * deceleration / v
     a = (beta * v + 2.0 * g / v) * cos_g
     b = -beta * deceleration * sin_g + 2.0 * (deceleration**2 / v**2 - drag * y_dot / v)
     wanted_gamma_dot = -(b + 2.0 * zeta * omega * y_dot + omega * omega * y) / a
-    free = (v / r - g / v) * cos_g + coriolis
     return (wanted_gamma_dot - free) * v / (lift_to_drag * drag)
 
 
 @njit(cache=True, error_model="numpy")
 def _barrier_ahead(
     r0: float, h0: float, v0: float, gamma0: float, drag0: float, lift_to_drag: float,
-    coriolis: float, u_now: float, load_limit_g: float, omega: float, zeta: float, lead: float,
+    rotation: tuple[float, float, float], u_now: float, load_limit_g: float, omega: float,
+    zeta: float, lead: float,
 ) -> float:  # fmt: skip
     """The barrier's cos(sigma) at the state ``lead`` seconds ahead, flown with u_now held (the
     command needs about the shaping lag to reach the vehicle, so the bound is the one that will
@@ -123,12 +133,12 @@ def _barrier_ahead(
         r = r0 + (h - h0)
         g = EARTH_GM_M3_S2 / (r * r)
         h, v, gamma = vertical_plane_step(
-            h, v, gamma, r, g, drag, lift_to_drag, u_now, coriolis, dt
+            h, v, gamma, r, g, drag, lift_to_drag, u_now, rotation, dt
         )
         log_density, slope = standard_log_density_and_slope(h)
         drag = k * math.exp(log_density) * v * v
     r = r0 + (h - h0)
-    return _barrier(r, v, gamma, drag, -slope, lift_to_drag, coriolis, load_limit_g, omega, zeta)
+    return _barrier(r, v, gamma, drag, -slope, lift_to_drag, rotation, load_limit_g, omega, zeta)
 
 
 def load_barrier_cos_bank(
@@ -138,7 +148,8 @@ def load_barrier_cos_bank(
     flight_path_angle_rad: FloatArray,
     drag_m_s2: FloatArray,
     lift_to_drag: FloatArray,
-    coriolis_rad_s: FloatArray,
+    latitude_rad: FloatArray,
+    heading_rad: FloatArray,
     cos_bank_now: FloatArray,
     *,
     load_limit_g: float,
@@ -154,8 +165,10 @@ def load_barrier_cos_bank(
         out[i] = _barrier_ahead(
             float(radius_m[i]), float(altitude_m[i]), float(speed_m_s[i]),
             float(flight_path_angle_rad[i]), float(drag_m_s2[i]), float(lift_to_drag[i]),
-            float(coriolis_rad_s[i]), float(cos_bank_now[i]), load_limit_g, omega_rad_s, zeta,
-            lead_time_s,
+            earth_rotation_terms(
+                float(radius_m[i]), float(latitude_rad[i]), float(heading_rad[i])
+            ),
+            float(cos_bank_now[i]), load_limit_g, omega_rad_s, zeta, lead_time_s,
         )  # fmt: skip
     return out
 
@@ -163,21 +176,44 @@ def load_barrier_cos_bank(
 @njit(cache=True, error_model="numpy")
 def _predicted_range(
     r0: float, h0: float, v0: float, gamma0: float, drag0: float, lift_to_drag: float,
-    coriolis: float, u_now: float, offset: float, schedule_x: NDArray[np.float64],
-    schedule_u: NDArray[np.float64], u_min: float, u_max: float, tau: float,
-    target_radius: float, final_altitude: float, final_speed: float, load_limit_g: float,
-    omega: float, dt: float, horizon: float,
+    rotation: tuple[float, float, float],
+    bank: tuple[float, float, float, float, float, float], offset: float,
+    schedule_x: NDArray[np.float64], schedule_u: NDArray[np.float64], u_min: float,
+    u_max: float, tau: float, target_radius: float, final_altitude: float, final_speed: float,
+    load_limit_g: float, omega: float, reversals: NDArray[np.float64], dt: float,
+    horizon: float, reversal_times: NDArray[np.float64], record: bool,
 ) -> float:  # fmt: skip
-    """Ground range [m] to the final altitude: flown under the plan with ``offset`` down to the
-    final-phase speed (semi-implicit Euler; the barrier is applied when load_limit_g > 0), then
-    the final phase's own coast estimate (module docstring)."""
-    h, v, gamma, u = h0, v0, gamma0, u_now
+    """Ground range [m] toward the target down to the final altitude: flown under the plan with
+    ``offset`` down to the final-phase speed (semi-implicit Euler; the barrier is applied when
+    load_limit_g > 0), then the final phase's own coast estimate (module docstring). The step
+    that crosses the final altitude or speed is cut at the crossing (linear), so the range is
+    continuous in ``offset`` (the secant iteration needs that; uncut, it moves in steps of V dt).
+
+    bank = (flown bank [rad], previous raw command [rad], bank sign, heading error [rad], range
+    to go [m], time since the last reversal [s]); reversals = the lateral logic of the guidance
+    (module docstring; reversals[0] = 0: none flown). record: the lateral logic decides the
+    reversals and their times [s from now] are written to reversal_times (inf after the last);
+    else the reversals are flown at those times: the corrector's iterations keep the first
+    prediction's reversals, so the range stays continuous in the offset (a reversal decided
+    one step earlier or later would make it jump by the range of that step's lift)."""
+    h, v, gamma = h0, v0, gamma0
+    sigma, raw, sign, heading_error, to_go, since = bank
     follow = 1.0 - math.exp(-dt / tau)
     k = drag0 / (v0 * v0 * math.exp(standard_log_density(h0)))  # D / (rho_s V^2)
+    lateral = reversals[0] > 0.0
+    corridor_bias, corridor_gain, corridor_speed = reversals[1], reversals[2], reversals[3]
+    max_load, min_speed, min_interval = reversals[4], reversals[5], reversals[6]
+    shortest_roll, lift_down_max_load = reversals[7] > 0.0, reversals[8]
+    count = 0
+    if record:
+        reversal_times[:] = math.inf
+    load_per_drag = math.sqrt(1.0 + lift_to_drag * lift_to_drag) / STANDARD_GRAVITY_M_S2
     s = 0.0
     t = 0.0
     j = 0
+    h_prev, v_prev, gamma_prev, s_prev = h, v, gamma, s
     while t < horizon and h > final_altitude and v > final_speed:
+        h_prev, v_prev, gamma_prev, s_prev = h, v, gamma, s
         r = r0 + (h - h0)
         g = EARTH_GM_M3_S2 / (r * r)
         energy = 0.5 * v * v - EARTH_GM_M3_S2 / r
@@ -187,14 +223,71 @@ def _predicted_range(
         command = min(max(u_schedule + offset, u_min), u_max)
         if load_limit_g > 0.0:
             floor = _barrier(
-                r, v, gamma, drag, -density_slope, lift_to_drag, coriolis, load_limit_g, omega, 1.0
+                r, v, gamma, drag, -density_slope, lift_to_drag, rotation, load_limit_g, omega,
+                1.0,
             )
             command = min(max(command, floor), u_max)
-        u += (command - u) * follow
-        h, v, gamma = vertical_plane_step(h, v, gamma, r, g, drag, lift_to_drag, u, coriolis, dt)
-        s += v * math.cos(gamma) * target_radius / r * dt
+        # The bank sign of the guidance's heading-error corridor, and the raw command as the
+        # guidance forms it (an unwrapped angle; the reversal rolls the short way if enabled).
+        reverse = False
+        load = drag * load_per_drag
+        if lateral and not record:
+            # the reversals of the recorded prediction, at the same times
+            if count < reversal_times.shape[0] and t >= reversal_times[count]:
+                sign = -sign
+                count += 1
+                reverse = True
+        elif lateral:
+            corridor = corridor_bias + corridor_gain * (v / corridor_speed) ** 2
+            wanted = sign
+            if heading_error > corridor:
+                wanted = 1.0
+            elif heading_error < -corridor:
+                wanted = -1.0
+            if wanted != sign and load <= max_load and v >= min_speed and since >= min_interval:
+                sign = wanted
+                since = 0.0
+                reverse = True
+                if count < reversal_times.shape[0]:
+                    reversal_times[count] = t
+                count += 1
+        target = sign * math.acos(command)
+        if shortest_roll:
+            step = target - raw
+            step = step - 2.0 * math.pi * math.floor((step + math.pi) / (2.0 * math.pi))
+            wrapped = raw - 2.0 * math.pi * math.floor((raw + math.pi) / (2.0 * math.pi))
+            if reverse and abs(wrapped + step) > math.pi and load >= lift_down_max_load:
+                step -= 2.0 * math.pi * (1.0 if step > 0.0 else -1.0)
+            raw += step
+        else:
+            raw = target
+        # The flown bank follows the raw command with the shaping lag (a reversal rolls through
+        # lift-up or lift-down, as the vehicle does).
+        sigma += (raw - sigma) * follow
+        u = math.cos(sigma)
+        h, v, gamma = vertical_plane_step(h, v, gamma, r, g, drag, lift_to_drag, u, rotation, dt)
+        ground_speed = v * math.cos(gamma) * target_radius / r
+        if lateral and record:
+            # heading error: the line of sight turns as the vehicle flies off it (the range to go
+            # floored at 10 km: the final phase takes over before the sight line swings), the
+            # lateral lift turns the heading (bank > 0: lift to the right, heading grows)
+            turn = lift_to_drag * drag * math.sin(sigma) / max(v * math.cos(gamma), 1.0)
+            sight = ground_speed * math.sin(heading_error) / max(to_go, 10000.0)
+            heading_error += (sight - turn) * dt
+            to_go -= ground_speed * math.cos(heading_error) * dt
+            since += dt
+        s += ground_speed * dt  # along the ground track, as without the lateral logic
         t += dt
-    if h > final_altitude and v <= final_speed:
+    to_altitude = (h_prev - final_altitude) / (h_prev - h) if h < final_altitude else 1.0
+    to_speed = (v_prev - final_speed) / (v_prev - v) if v < final_speed else 1.0
+    coast = to_speed < to_altitude or (v <= final_speed and h > final_altitude)
+    cut = min(to_altitude, to_speed)
+    if cut < 1.0:
+        h = h_prev + cut * (h - h_prev)
+        v = v_prev + cut * (v - v_prev)
+        gamma = gamma_prev + cut * (gamma - gamma_prev)
+        s = s_prev + cut * (s - s_prev)
+    if coast:
         r = r0 + (h - h0)
         drag = k * math.exp(standard_log_density(h)) * v * v
         sink = max(-v * math.sin(gamma), 1.0)
@@ -206,44 +299,106 @@ def _predicted_range(
 
 @njit(cache=True, error_model="numpy")
 def _solve(
-    radius, altitude, speed, gamma, drag, lift_to_drag, coriolis, u_now, range_to_go, active,
-    offset, slope, schedule_x, schedule_u, u_min, u_max, tau, target_radius, final_altitude,
-    final_speed, load_limit_g, omega, tolerance, dt, horizon, out_range,
+    radius, altitude, speed, gamma, drag, lift_to_drag, latitude, heading, bank_flown,
+    bank_previous, bank_sign, heading_error, since_reversal, range_to_go, active, offset, slope,
+    schedule_x, schedule_u, u_min, u_max, tau, target_radius, final_altitude, final_speed,
+    load_limit_g, omega, reversals, tolerance, dt, horizon, out_range,
 ):  # fmt: skip
     lo = u_min - schedule_u.max()
     hi = u_max - schedule_u.min()
+    reversal_times = np.empty(_MAX_PREDICTED_REVERSALS)
     for i in range(altitude.shape[0]):
         out_range[i] = math.nan
         if not active[i] or drag[i] <= 0.0 or speed[i] <= 0.0:
             continue
         state = (
-            radius[i], altitude[i], speed[i], gamma[i], drag[i], lift_to_drag[i], coriolis[i],
-            u_now[i],
+            radius[i], altitude[i], speed[i], gamma[i], drag[i], lift_to_drag[i],
+            earth_rotation_terms(radius[i], latitude[i], heading[i]),
+            (
+                bank_flown[i], bank_previous[i], bank_sign[i], heading_error[i], range_to_go[i],
+                since_reversal[i],
+            ),
         )  # fmt: skip
         rest = (
             schedule_x, schedule_u, u_min, u_max, tau, target_radius, final_altitude,
-            final_speed, load_limit_g, omega, dt, horizon,
+            final_speed, load_limit_g, omega, reversals, dt, horizon,
         )  # fmt: skip
         x0 = min(max(offset[i], lo), hi)
-        f0 = _predicted_range(*state, x0, *rest) - range_to_go[i]
+        f0 = _predicted_range(*state, x0, *rest, reversal_times, True) - range_to_go[i]
         best_x, best_f = x0, f0
-        s = slope[i]
+        s = min(max(slope[i], _MIN_RANGE_SLOPE_M), _MAX_RANGE_SLOPE_M)
         for _ in range(_MAX_ITERATIONS):
             if abs(f0) <= tolerance:
                 break
             x1 = min(max(x0 - f0 / s, lo), hi)
             if x1 == x0:
                 break  # out of reach: the bound is flown
-            f1 = _predicted_range(*state, x1, *rest) - range_to_go[i]
+            f1 = _predicted_range(*state, x1, *rest, reversal_times, False) - range_to_go[i]
             if abs(f1) < abs(best_f):
                 best_x, best_f = x1, f1
             secant = (f1 - f0) / (x1 - x0)
-            if secant > 0.01 * slope[i]:  # keep a positive, not vanishing, slope
-                s = secant
+            # keep a positive slope within what the vehicle can do (a jump of the range between
+            # two offsets, a reversal decided differently, must not freeze the iteration)
+            if secant > _MIN_RANGE_SLOPE_M:
+                s = min(secant, _MAX_RANGE_SLOPE_M)
             x0, f0 = x1, f1
         offset[i] = best_x
         slope[i] = s
         out_range[i] = best_f + range_to_go[i]
+
+
+class BankState(NamedTuple):
+    """Per vehicle (N,): the bank a prediction starts from, and the state of the lateral logic.
+
+    flown_rad: the guidance's estimate of the flown bank (unwrapped; the raw commands through the
+    shaping lag), command_rad: the previous raw command (unwrapped), sign: the bank sign (+1 lift
+    to the right), heading_error_rad: bearing to target - heading, time_since_reversal_s."""
+
+    flown_rad: FloatArray
+    command_rad: FloatArray
+    sign: FloatArray
+    heading_error_rad: FloatArray
+    time_since_reversal_s: FloatArray
+
+    @classmethod
+    def level(cls, cos_bank: FloatArray) -> BankState:
+        """A bank held at arccos(cos_bank), lift to the right, on the target's bearing."""
+        bank = np.arccos(np.clip(np.asarray(cos_bank, dtype=np.float64), -1.0, 1.0))
+        n = bank.shape[0]
+        return cls(bank, bank.copy(), np.ones(n), np.zeros(n), np.full(n, np.inf))
+
+
+@dataclass(frozen=True)
+class ReversalLogic:
+    """The guidance's bank-reversal logic as the prediction flies it (GuidanceConfig holds the
+    values and their reasons): heading-error corridor bias + gain (V / reference speed)^2 [rad],
+    reversals inhibited above max_load_factor [g], below min_speed_m_s and within min_interval_s
+    of the last; shortest_roll through lift-down unless the load factor exceeds
+    lift_down_max_load_factor [g]."""
+
+    corridor_bias_rad: float
+    corridor_gain_rad: float
+    corridor_reference_speed_m_s: float
+    max_load_factor: float
+    min_speed_m_s: float
+    min_interval_s: float
+    shortest_roll: bool
+    lift_down_max_load_factor: float
+
+    def as_array(self) -> FloatArray:
+        """The kernel's layout: [1 (on), the fields in order, shortest_roll as 1.0 / 0.0]."""
+        return np.array(
+            [
+                1.0, self.corridor_bias_rad, self.corridor_gain_rad,
+                self.corridor_reference_speed_m_s, self.max_load_factor, self.min_speed_m_s,
+                self.min_interval_s, 1.0 if self.shortest_roll else 0.0,
+                self.lift_down_max_load_factor,
+            ],
+            dtype=np.float64,
+        )  # fmt: skip
+
+
+_NO_REVERSALS = np.zeros(9)
 
 
 def solve_bank_offset(
@@ -253,8 +408,9 @@ def solve_bank_offset(
     flight_path_angle_rad: FloatArray,
     drag_m_s2: FloatArray,
     lift_to_drag: FloatArray,
-    coriolis_rad_s: FloatArray,
-    cos_bank_now: FloatArray,
+    latitude_rad: FloatArray,
+    heading_rad: FloatArray,
+    bank: BankState,
     range_to_go_m: FloatArray,
     active: NDArray[np.bool_],
     offset: FloatArray,
@@ -268,6 +424,7 @@ def solve_bank_offset(
     final_phase_speed_m_s: float,
     load_limit_g: float,
     barrier_omega_rad_s: float,
+    reversals: ReversalLogic | None = None,
     tolerance_m: float = 100.0,
     step_s: float = 1.0,
     horizon_s: float = 1500.0,
@@ -276,16 +433,17 @@ def solve_bank_offset(
     where inactive).
 
     radius_m |r|, altitude_m h, speed_m_s relative V, flight_path_angle_rad gamma, drag_m_s2 the
-    sensed drag acceleration, lift_to_drag the sensed L/D, coriolis_rad_s 2 Omega cos(lat)
-    sin(heading), cos_bank_now the cos(sigma) commanded on the previous call (the lag's start),
-    range_to_go_m the navigation's great-circle range to go; offset (c, updated in place) and
-    slope_m (ds/dc [m], updated in place) carry the iteration from call to call; schedule = (-E
-    ascending (J/kg), cos of the reference bank there). load_limit_g 0 = no barrier."""
+    sensed drag acceleration, lift_to_drag the sensed L/D, latitude_rad (geocentric) and
+    heading_rad (of the relative velocity, from north) for the Earth-rotation terms, bank the
+    bank and lateral-logic state the prediction starts from, range_to_go_m the navigation's
+    great-circle range to go; offset (c, updated in place) and slope_m (ds/dc [m], updated in
+    place) carry the iteration from call to call; schedule = (-E ascending (J/kg), cos of the
+    reference bank there). load_limit_g 0 = no barrier; reversals None = the bank sign held."""
     n = np.asarray(altitude_m).shape[0]
     out = np.empty(n)
     arrays = (
         radius_m, altitude_m, speed_m_s, flight_path_angle_rad, drag_m_s2, lift_to_drag,
-        coriolis_rad_s, cos_bank_now, range_to_go_m,
+        latitude_rad, heading_rad, *bank, range_to_go_m,
     )  # fmt: skip
     if offset.dtype != np.float64 or slope_m.dtype != np.float64:
         raise TypeError("solve_bank_offset: offset and slope_m must be float64 arrays")
@@ -298,7 +456,8 @@ def solve_bank_offset(
         np.ascontiguousarray(schedule[1], dtype=np.float64),
         float(cos_bank_limits[0]), float(cos_bank_limits[1]), float(response_time_s),
         float(target_radius_m), float(final_altitude_m), float(final_phase_speed_m_s),
-        float(load_limit_g),
-        float(barrier_omega_rad_s), float(tolerance_m), float(step_s), float(horizon_s), out,
+        float(load_limit_g), float(barrier_omega_rad_s),
+        _NO_REVERSALS if reversals is None else reversals.as_array(),
+        float(tolerance_m), float(step_s), float(horizon_s), out,
     )  # fmt: skip
     return out

@@ -114,7 +114,7 @@ from acrv_gnc.guidance.geometry import (
     target_relations,
     wrap_angle,
 )
-from acrv_gnc.guidance.load_limiter import minimum_lift_up
+from acrv_gnc.guidance.load_limiter import coast_range_m, minimum_lift_up
 from acrv_gnc.guidance.lq import solve_riccati
 from acrv_gnc.guidance.predictor_corrector import (
     BankState,
@@ -620,6 +620,7 @@ class GuidanceCore:
                 load_limit_g=c.predictor_load_limit_g,
                 barrier_omega_rad_s=c.predictor_barrier_omega_rad_s,
                 reversals=self._reversal_logic,
+                final_phase_max_turn_rate_rad_s=c.final_phase_max_turn_rate_rad_s,
                 tolerance_m=c.predictor_tolerance_m, step_s=c.predictor_step_s,
             )  # fmt: skip
             correction = np.where(self._lq_active, self._offset, 0.0)
@@ -686,11 +687,17 @@ class GuidanceCore:
         # Final phase: point the horizontal lift at the zero-effort miss (module docstring).
         lim = c.final_phase_max_bank_rad
         offset, v_h = horizontal_relations(t, r, v, self.target_position_ecef)
-        h_dot = speed * np.sin(gamma)
-        t_go = np.maximum(altitude - self._terminal_altitude, 0.0) / np.maximum(-h_dot, 1.0)
-        tau = speed / np.maximum(drag, 0.5)
-        coast = tau * (1.0 - np.exp(-t_go / tau))
-        zem = offset - v_h * coast[:, None]
+        coast = np.zeros(self.batch_size)
+        f = self._final
+        if f.any():
+            coast[f] = coast_range_m(
+                radius[f], altitude[f], speed[f], gamma[f], np.maximum(drag[f], 0.0),
+                lift_to_drag[f], latitude[f], psi[f],
+                max_turn_rate_rad_s=c.final_phase_max_turn_rate_rad_s,
+                final_altitude_m=self._terminal_altitude,
+            )  # fmt: skip
+        zem = offset.copy()
+        zem[:, 0] -= coast  # along the ground track (v_h is along it)
         final_bank = np.arctan2(
             c.final_phase_gain * np.maximum(-np.sin(gamma), 0.2) * zem[:, 1], zem[:, 0]
         )

@@ -44,7 +44,9 @@ from acrv_gnc.constants import EARTH_GM_M3_S2, EARTH_ROTATION_RATE_RAD_S, STANDA
 FloatArray = NDArray[np.float64]
 
 __all__ = [
+    "coast_range_m",
     "earth_rotation_terms",
+    "glide_range",
     "minimum_lift_up",
     "standard_log_density",
     "standard_log_density_and_slope",
@@ -145,6 +147,81 @@ def vertical_plane_step(
     gamma = min(max(gamma, -0.5 * math.pi), 0.5 * math.pi)
     h += v * math.sin(gamma) * dt
     return h, v, gamma
+
+
+@njit(cache=True, error_model="numpy")
+def glide_range(
+    r0: float, h0: float, v0: float, gamma0: float, drag0: float, lift_to_drag: float,
+    rotation: tuple[float, float, float], max_turn_rate: float, final_altitude: float,
+    dt: float,
+) -> float:  # fmt: skip
+    """Ground range [m] the onboard model flies from (r0 [m], h0 [m], V0 [m/s], gamma0 [rad]) down
+    to final_altitude [m] as the final phase would with the target reached: the lift horizontal
+    (cos(sigma) = 0, the middle of its authority, which lifts up or down from there) until the
+    steep-path bound |sin(sigma)| <= max_turn_rate V cos(gamma) / L [rad/s] forces lift-up, then
+    the least lift-up it allows (the terminal glide the vehicle drifts on). Drag: D0 [m/s^2]
+    sensed at h0 scaled with rho_s(h) V^2; the step that crosses the altitude is cut there."""
+    if drag0 <= 0.0 or v0 <= 0.0:
+        return 0.0
+    k = drag0 / (v0 * v0 * math.exp(standard_log_density(h0)))
+    surface = r0 - h0
+    h, v, gamma, s = h0, v0, gamma0, 0.0
+    t = 0.0
+    while h > final_altitude and t < 3600.0:
+        h_prev, s_prev = h, s
+        r = r0 + (h - h0)
+        g = EARTH_GM_M3_S2 / (r * r)
+        drag = k * math.exp(standard_log_density(h)) * v * v
+        ratio = max_turn_rate * v * math.cos(gamma) / max(lift_to_drag * drag, 1e-9)
+        u = math.sqrt(1.0 - ratio * ratio) if max_turn_rate > 0.0 and ratio < 1.0 else 0.0
+        h, v, gamma = vertical_plane_step(h, v, gamma, r, g, drag, lift_to_drag, u, rotation, dt)
+        s += v * math.cos(gamma) * surface / r * dt
+        t += dt
+        if h < final_altitude:
+            s = s_prev + (s - s_prev) * (h_prev - final_altitude) / (h_prev - h)
+    return s
+
+
+def coast_range_m(
+    radius_m: FloatArray,
+    altitude_m: FloatArray,
+    speed_m_s: FloatArray,
+    flight_path_angle_rad: FloatArray,
+    drag_m_s2: FloatArray,
+    lift_to_drag: FloatArray,
+    latitude_rad: FloatArray,
+    heading_rad: FloatArray,
+    *,
+    max_turn_rate_rad_s: float,
+    final_altitude_m: float,
+    step_s: float = 0.5,
+) -> FloatArray:
+    """Per vehicle (N,): :func:`glide_range` [m], the final phase's predicted ground range to the
+    final altitude (inputs as :func:`minimum_lift_up`; max_turn_rate_rad_s 0 = no steep-path
+    bound)."""
+    arrays = (
+        radius_m, altitude_m, speed_m_s, flight_path_angle_rad, drag_m_s2, lift_to_drag,
+        latitude_rad, heading_rad,
+    )  # fmt: skip
+    return _coast_ranges(  # type: ignore[no-any-return]
+        *(np.ascontiguousarray(a, dtype=np.float64) for a in arrays),
+        float(max_turn_rate_rad_s), float(final_altitude_m), float(step_s),
+    )
+
+
+@njit(cache=True, error_model="numpy")
+def _coast_ranges(  # type: ignore[no-untyped-def]
+    radius, altitude, speed, gamma, drag, lift_to_drag, latitude, heading, max_turn_rate,
+    final_altitude, dt,
+):  # fmt: skip
+    out = np.empty(altitude.shape[0])
+    for i in range(altitude.shape[0]):
+        rotation = earth_rotation_terms(radius[i], latitude[i], heading[i])
+        out[i] = glide_range(
+            radius[i], altitude[i], speed[i], gamma[i], drag[i], lift_to_drag[i], rotation,
+            max_turn_rate, final_altitude, dt,
+        )
+    return out
 
 
 @njit(cache=True, error_model="numpy")

@@ -54,6 +54,7 @@ from numpy.typing import NDArray
 from acrv_gnc.constants import EARTH_GM_M3_S2, STANDARD_GRAVITY_M_S2
 from acrv_gnc.guidance.load_limiter import (
     earth_rotation_terms,
+    glide_range,
     standard_log_density,
     standard_log_density_and_slope,
     vertical_plane_rates,
@@ -180,7 +181,8 @@ def _predicted_range(
     bank: tuple[float, float, float, float, float, float], offset: float,
     schedule_x: NDArray[np.float64], schedule_u: NDArray[np.float64], u_min: float,
     u_max: float, tau: float, target_radius: float, final_altitude: float, final_speed: float,
-    load_limit_g: float, omega: float, reversals: NDArray[np.float64], dt: float,
+    max_turn_rate: float, load_limit_g: float, omega: float, reversals: NDArray[np.float64],
+    dt: float,
     horizon: float, reversal_times: NDArray[np.float64], record: bool,
 ) -> float:  # fmt: skip
     """Ground range [m] toward the target down to the final altitude: flown under the plan with
@@ -290,10 +292,9 @@ def _predicted_range(
     if coast:
         r = r0 + (h - h0)
         drag = k * math.exp(standard_log_density(h)) * v * v
-        sink = max(-v * math.sin(gamma), 1.0)
-        time_to_go = (h - final_altitude) / sink
-        tau_drag = v / max(drag, 0.5)
-        s += v * math.cos(gamma) * tau_drag * (1.0 - math.exp(-time_to_go / tau_drag))
+        s += glide_range(
+            r, h, v, gamma, drag, lift_to_drag, rotation, max_turn_rate, final_altitude, 0.5
+        )
     return s
 
 
@@ -302,7 +303,7 @@ def _solve(
     radius, altitude, speed, gamma, drag, lift_to_drag, latitude, heading, bank_flown,
     bank_previous, bank_sign, heading_error, since_reversal, range_to_go, active, offset, slope,
     schedule_x, schedule_u, u_min, u_max, tau, target_radius, final_altitude, final_speed,
-    load_limit_g, omega, reversals, tolerance, dt, horizon, out_range,
+    max_turn_rate, load_limit_g, omega, reversals, tolerance, dt, horizon, out_range,
 ):  # fmt: skip
     lo = u_min - schedule_u.max()
     hi = u_max - schedule_u.min()
@@ -321,7 +322,7 @@ def _solve(
         )  # fmt: skip
         rest = (
             schedule_x, schedule_u, u_min, u_max, tau, target_radius, final_altitude,
-            final_speed, load_limit_g, omega, reversals, dt, horizon,
+            final_speed, max_turn_rate, load_limit_g, omega, reversals, dt, horizon,
         )  # fmt: skip
         x0 = min(max(offset[i], lo), hi)
         f0 = _predicted_range(*state, x0, *rest, reversal_times, True) - range_to_go[i]
@@ -425,6 +426,7 @@ def solve_bank_offset(
     load_limit_g: float,
     barrier_omega_rad_s: float,
     reversals: ReversalLogic | None = None,
+    final_phase_max_turn_rate_rad_s: float = 0.0,
     tolerance_m: float = 100.0,
     step_s: float = 1.0,
     horizon_s: float = 1500.0,
@@ -438,7 +440,8 @@ def solve_bank_offset(
     bank and lateral-logic state the prediction starts from, range_to_go_m the navigation's
     great-circle range to go; offset (c, updated in place) and slope_m (ds/dc [m], updated in
     place) carry the iteration from call to call; schedule = (-E ascending (J/kg), cos of the
-    reference bank there). load_limit_g 0 = no barrier; reversals None = the bank sign held."""
+    reference bank there). load_limit_g 0 = no barrier; reversals None = the bank sign held;
+    final_phase_max_turn_rate_rad_s: the final phase's steep-path bound (glide_range; 0 none)."""
     n = np.asarray(altitude_m).shape[0]
     out = np.empty(n)
     arrays = (
@@ -456,7 +459,7 @@ def solve_bank_offset(
         np.ascontiguousarray(schedule[1], dtype=np.float64),
         float(cos_bank_limits[0]), float(cos_bank_limits[1]), float(response_time_s),
         float(target_radius_m), float(final_altitude_m), float(final_phase_speed_m_s),
-        float(load_limit_g), float(barrier_omega_rad_s),
+        float(final_phase_max_turn_rate_rad_s), float(load_limit_g), float(barrier_omega_rad_s),
         _NO_REVERSALS if reversals is None else reversals.as_array(),
         float(tolerance_m), float(step_s), float(horizon_s), out,
     )  # fmt: skip

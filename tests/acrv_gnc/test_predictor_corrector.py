@@ -14,14 +14,18 @@ with it reversed 15-19 % short, and either fails.
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 import pytest
 
 from acrv_gnc.constants import EARTH_ROTATION_RATE_RAD_S, STANDARD_GRAVITY_M_S2
 from acrv_gnc.frames import flight_path_state
+from acrv_gnc.guidance.geometry import target_relations
+from acrv_gnc.guidance.load_limiter import coast_range_m
 from acrv_gnc.guidance.predictor_corrector import (
     BankState,
+    ReversalLogic,
     load_barrier_cos_bank,
     solve_bank_offset,
 )
@@ -38,7 +42,7 @@ def _earth_fixed(r_eci: np.ndarray, time_s: float) -> np.ndarray:
     return np.array([c * r_eci[0] - s * r_eci[1], s * r_eci[0] + c * r_eci[1], r_eci[2]])
 
 
-def _fly(bank_deg: float) -> tuple[dict[str, float], float]:
+def _fly(bank_deg: float) -> tuple[dict[str, Any], float]:
     """The state at the first 1 g of the nominal entry flown at a constant bank, and the true
     ground range from there to 30 km altitude."""
     r0, v0 = entry_state_eci(
@@ -58,6 +62,9 @@ def _fly(bank_deg: float) -> tuple[dict[str, float], float]:
     speed, gamma, heading = (float(x) for x in flight_path_state(r, v))
     radius = float(np.linalg.norm(r))
     state = {
+        "position_eci": r,
+        "velocity_eci": v,
+        "time_s": float(flight.time_s[i]),
         "radius": radius,
         "altitude": float(flight.altitude_m[i, 0]),
         "speed": speed,
@@ -70,7 +77,7 @@ def _fly(bank_deg: float) -> tuple[dict[str, float], float]:
 
 
 def _solve(
-    state: dict[str, float], schedule_bank_deg: float, range_m: float, tolerance_m: float = 10.0
+    state: dict[str, Any], schedule_bank_deg: float, range_m: float, tolerance_m: float = 10.0
 ) -> tuple[float, float]:
     """(offset, predicted range) the corrector finds for range_m, the schedule flat at a bank
     (with a tolerance beyond any error: the prediction at the schedule's own bank)."""
@@ -125,3 +132,129 @@ def test_barrier_needs_sensed_drag_and_lifts_up_near_the_limit() -> None:
     # far from the limit no bound (below full lift-down); near it, lift-up is required
     assert far < -1.0
     assert near > far
+
+
+# --- reversals flown in the prediction ----------------------------------------------------------
+
+CORRIDOR_BIAS_RAD, CORRIDOR_GAIN_RAD, CORRIDOR_SPEED_M_S = math.radians(1.0), math.radians(5.0), 7500.0
+LAG_S = 6.0  # the shaping lag both the test's vehicle and the prediction fly
+REVERSALS = ReversalLogic(
+    CORRIDOR_BIAS_RAD, CORRIDOR_GAIN_RAD, CORRIDOR_SPEED_M_S, max_load_factor=10.0,
+    min_speed_m_s=300.0, min_interval_s=15.0, shortest_roll=True, lift_down_max_load_factor=3.0,
+)  # fmt: skip
+
+
+def _surface_point(a_ecef: np.ndarray, azimuth_rad: float, distance_m: float) -> np.ndarray:
+    """The point distance_m along the great circle leaving a_ecef at azimuth_rad (from north),
+    on the sphere of radius EARTH_RADIUS_M."""
+    up = a_ecef / np.linalg.norm(a_ecef)
+    east = np.cross([0.0, 0.0, 1.0], up)
+    east /= np.linalg.norm(east)
+    north = np.cross(up, east)
+    direction = math.cos(azimuth_rad) * north + math.sin(azimuth_rad) * east
+    angle = distance_m / EARTH_RADIUS_M
+    return EARTH_RADIUS_M * (math.cos(angle) * up + math.sin(angle) * direction)
+
+
+def _fly_with_reversals(bank_deg: float) -> tuple[dict[str, Any], float, int, np.ndarray]:
+    """From the first 1 g of the constant-bank flight, the 3-DOF simulator flies |sigma| =
+    bank_deg with the corridor reversal logic toward a target 1000 km out, 2 deg right of the
+    heading, the lift starting to the left (so the heading error grows and reversals follow),
+    the flown bank lagging the raw command by LAG_S (first order, in angle, so a reversal rolls
+    through lift-up). Returns the start state, the true ground range to 30 km, the number of
+    reversals flown and the target (ECEF)."""
+    state, _ = _fly(bank_deg)
+    r0, v0, t0 = state["position_eci"], state["velocity_eci"], state["time_s"]
+    a = _earth_fixed(r0, t0)
+    target = _surface_point(a, state["heading"] + math.radians(2.0), 1.0e6)
+    bank = math.radians(bank_deg)
+    law = {"sign": -1.0, "raw": -bank, "flown": -bank, "tick": t0, "last": -math.inf, "count": 0}
+
+    def bank_law(t: float, r: np.ndarray, v: np.ndarray, _out: object) -> np.ndarray:
+        if t >= law["tick"] - 1e-9:  # the guidance's 1 Hz corridor logic
+            law["tick"] += 1.0
+            _, _, heading_error, _ = target_relations(t, r, v, target)
+            speed = float(flight_path_state(r, v)[0][0])
+            corridor = CORRIDOR_BIAS_RAD + CORRIDOR_GAIN_RAD * (speed / CORRIDOR_SPEED_M_S) ** 2
+            error = float(heading_error[0])
+            wanted = 1.0 if error > corridor else -1.0 if error < -corridor else law["sign"]
+            if wanted != law["sign"] and t - law["last"] >= 15.0 and speed >= 300.0:
+                law.update(sign=wanted, last=t, count=law["count"] + 1)
+            law["raw"] = law["sign"] * bank
+        law["flown"] += (law["raw"] - law["flown"]) * (1.0 - math.exp(-0.5 / LAG_S))
+        return np.array([law["flown"]])
+
+    flight = simulate(PointMassModel(), r0, v0, bank_law, dt_s=0.5, t0_s=t0,
+                      terminal_altitude_m=FINAL_ALTITUDE_M, max_time_s=t0 + 1500.0)  # fmt: skip
+    last = int(np.flatnonzero(np.isfinite(flight.altitude_m[:, 0]))[-1])
+    b = _earth_fixed(flight.position_eci[last, 0], float(flight.time_s[last]))
+    arc = math.atan2(np.linalg.norm(np.cross(a, b)), float(np.dot(a, b)))
+    _, _, heading_error, _ = target_relations(t0, r0, v0, target)
+    state["heading_error"] = float(heading_error)
+    return state, EARTH_RADIUS_M * arc, int(law["count"]), target
+
+
+def _predict(state: dict[str, Any], bank_deg: float, reversals: ReversalLogic | None) -> float:
+    one = lambda x: np.array([x], dtype=float)  # noqa: E731
+    u = math.cos(math.radians(bank_deg))
+    bank = BankState(
+        one(-math.radians(bank_deg)), one(-math.radians(bank_deg)), one(-1.0),
+        one(state["heading_error"]), one(math.inf),
+    )  # fmt: skip
+    predicted = solve_bank_offset(
+        one(state["radius"]), one(state["altitude"]), one(state["speed"]), one(state["gamma"]),
+        one(state["drag"]), one(LIFT_TO_DRAG), one(state["latitude"]), one(state["heading"]),
+        bank, one(1.0e6), np.array([True]), one(0.0), one(2.0e6),
+        (np.array([0.0, 1.0e9]), np.array([u, u])), cos_bank_limits=(-0.87, 0.97),
+        response_time_s=LAG_S, target_radius_m=EARTH_RADIUS_M,
+        final_altitude_m=FINAL_ALTITUDE_M, final_phase_speed_m_s=0.0, load_limit_g=0.0,
+        barrier_omega_rad_s=0.07, reversals=reversals, tolerance_m=1e12,
+    )  # fmt: skip
+    return float(predicted[0])
+
+
+def test_prediction_flies_the_reversals_of_the_corridor_logic() -> None:
+    """Band: 1 %, as the constant-bank prediction. Measured: -0.3 % with the reversals (six at
+    70 deg); holding the bank sign instead, the prediction is 9 % short (each reversal rolls
+    through lift-up) and fails."""
+    state, true_range, count, _ = _fly_with_reversals(70.0)
+    assert count >= 3  # the case exercises the logic
+    with_reversals = _predict(state, 70.0, REVERSALS)
+    assert with_reversals == pytest.approx(true_range, rel=0.01)
+    assert _predict(state, 70.0, None) < 0.97 * true_range
+
+
+def test_glide_range_flies_the_simulators_terminal_descent() -> None:
+    """The final phase's glide prediction (lift horizontal) against the 3-DOF simulator flying
+    sigma = 90 deg from 700 m/s down to 7 km: the ground distance along its track. Band: 2 % of
+    the 15-20 km flown (0.3 km, a tenth of the 3 km worst-miss goal). Measured: -1.5 % (16.49
+    against 16.73 km)."""
+    r0, v0 = entry_state_eci(
+        math.radians(-5.0), math.radians(-160.0), 120e3, 7870.0, math.radians(-2.0),
+        math.radians(60.0),
+    )  # fmt: skip
+    bank = math.radians(60.0)
+    entry = simulate(PointMassModel(), r0, v0, lambda *_: np.array([bank]), dt_s=0.5,
+                     terminal_altitude_m=7000.0, max_time_s=1500.0)  # fmt: skip
+    i = int(np.argmax(entry.speed_relative_m_s[:, 0] < 700.0))
+    r, v, t0 = entry.position_eci[i, 0], entry.velocity_eci[i, 0], float(entry.time_s[i])
+    glide = simulate(PointMassModel(), r, v, lambda *_: np.array([0.5 * math.pi]), dt_s=0.1,
+                     t0_s=t0, terminal_altitude_m=7000.0, max_time_s=t0 + 600.0)  # fmt: skip
+    active = np.flatnonzero(glide.active[:, 0])
+    points = [_earth_fixed(glide.position_eci[k, 0], float(glide.time_s[k])) for k in active]
+    points.append(_earth_fixed(glide.terminal_position_eci[0], float(glide.terminal_time_s[0])))
+    track = sum(
+        EARTH_RADIUS_M * math.atan2(np.linalg.norm(np.cross(p, q)), float(np.dot(p, q)))
+        for p, q in zip(points[:-1], points[1:], strict=True)
+    )
+    speed, gamma, heading = (float(x) for x in flight_path_state(r, v))
+    radius = float(np.linalg.norm(r))
+    load = float(entry.load_factor[i, 0])
+    one = lambda x: np.array([x], dtype=float)  # noqa: E731
+    predicted = coast_range_m(
+        one(radius), one(float(entry.altitude_m[i, 0])), one(speed), one(gamma),
+        one(load * STANDARD_GRAVITY_M_S2 / math.sqrt(1.0 + LIFT_TO_DRAG**2)), one(LIFT_TO_DRAG),
+        one(math.asin(r[2] / radius)), one(heading), max_turn_rate_rad_s=0.0,
+        final_altitude_m=7000.0,
+    )[0]  # fmt: skip
+    assert predicted == pytest.approx(track, rel=0.02), (predicted, track)

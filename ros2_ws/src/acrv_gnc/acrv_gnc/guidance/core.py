@@ -60,10 +60,13 @@ unsigned and the heading error ill-defined, and the flight path steepens (-30 to
 lift is mostly horizontal: its horizontal part is L (-sin(gamma) cos(sigma), sin(sigma)) in
 (along-track, cross-track). The bank then points that horizontal lift at the zero-effort miss
 
-    ZEM = p - v_h tau (1 - exp(-t_go / tau)),  t_go = (h - h_f) / (-h_dot),  tau = V / D,
+    ZEM = p - (s_glide, 0)
 
-(p target offset and v_h velocity in the local horizontal, (along, cross); the horizontal speed
-coasts down under drag with time constant V/D): sigma = atan2(k (-sin gamma) ZEM_cross, ZEM_along),
+(p the target offset in the local horizontal, (along, cross); s_glide the ground range the
+onboard model flies to the terminal altitude with the lift horizontal, the middle of the final
+phase's authority, until the steep-path bound below forces lift-up:
+:func:`~acrv_gnc.guidance.load_limiter.glide_range`, which the predictor-corrector's prediction
+ends with too): sigma = atan2(k (-sin gamma) ZEM_cross, ZEM_along),
 |sigma| <= final_phase_max_bank_rad with the sign held beyond it. Lift up extends the glide, lift
 down (sigma ~ 180 deg) shortens it, +-90 deg moves it sideways: the final phase nulls down-range
 and cross-range together and absorbs the reversal-timing and spiral (ground-track curl) errors of
@@ -208,6 +211,8 @@ class GuidanceConfig:
       within what the RCS rolls to in about a second (5 deg/s^2). It binds below
       v_h = L / psi_dot_max (about 60 m/s) and leaves |sigma| <= about 30 deg on the lift-up
       terminal glide.
+    load_limit_response_time_s = 6 s is also the lag the predictor-corrector's prediction and its
+      flown-bank estimate assume (F(s): 63 % of a step in about 6 s).
     load_limit_g = 3.8 g (0 = off; not in the paper's Ref. 3): the predictive load limiter
       (guidance/load_limiter.py) flies the vertical plane ahead from the sensed drag and L/D and
       keeps cos(sigma) >= the least lift-up whose predicted peak load stays under it, 0.2 g

@@ -2,12 +2,29 @@
 
 Each guidance call flies the vertical plane ahead to the terminal altitude with the onboard model
 of :mod:`acrv_gnc.guidance.load_limiter` (point mass over a spherical Earth, relative speed V,
-flight-path angle gamma, altitude h, the Coriolis and centrifugal terms held; drag from the sensed drag and the
-U.S. Standard Atmosphere 1976 density shape, lift from the sensed L/D), and adds the ground range
+flight-path angle gamma, altitude h, the Coriolis and centrifugal terms held; drag from the
+sensed drag and the U.S. Standard Atmosphere 1976 density shape, lift from the sensed L/D), and
+adds the ground range
 
     ds/dt = V cos(gamma) R_t / r          (R_t: the target's geocentric radius)
 
-so the predicted range flown compares with the great-circle range to go of the navigation.
+so the predicted range flown compares with the great-circle range to go of the navigation. Below
+the final-phase speed the final phase's own glide prediction (:func:`glide_range`) ends it.
+
+Bank reversals. The prediction flies the guidance's lateral logic too: the heading error dpsi
+(bearing to target - heading) evolves as the line of sight turns and the lateral lift turns the
+heading,
+
+    d(dpsi)/dt = V cos(gamma) sin(dpsi) / s_to_go - (L/D) D sin(sigma) / (V cos(gamma)),
+
+the bank sign reverses where |dpsi| leaves the corridor (the guidance's inhibits included), and
+the flown bank follows the raw command with the shaping lag in bank angle, so a reversal rolls
+through lift-up (or lift-down, the short way) as the vehicle does. Each roll through lift-up
+adds range: held to its present sign, the prediction of an entry with six reversals is 9 %
+short, and the corrector, finding the surplus only as each reversal is flown, ended on its
+lift-down bound. The first prediction of a call decides the reversal times; the secant's further
+predictions fly those same times, so the range stays continuous in the offset. The prediction
+starts from the guidance's estimate of the flown bank (the raw commands through the same lag).
 
 Bank plan. One unknown per vehicle, the offset c of cos(sigma) from the reference schedule:
 

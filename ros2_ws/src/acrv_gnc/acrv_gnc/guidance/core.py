@@ -236,6 +236,14 @@ class GuidanceConfig:
       on top of their 3-call (3 s) aerodynamic estimate (the 1 s estimate carries the 2.2-2.6 s
       weathercock oscillation; fed back through the barrier's bank it drove the pitch command
       beyond E in 2.7 % of one dispersed case's ticks).
+    lift_roll_time_constant_s = 20 s (predictor-corrector only; 0 = off): the lift vector of the
+      6-DOF vehicle is not at the commanded bank: a lateral centre-of-mass offset trims the
+      capsule in sideslip, which rolls its lift by a few degrees (a 13 mm offset: 3-8 deg at a
+      60 deg bank, 20 % less vertical lift). The guidance senses the lift's roll about the
+      relative velocity (the 3 s aerodynamic estimate), integrates its difference from the flown
+      bank estimate with this time constant (outside manoeuvres and the final phase) into an
+      offset, and commands the bank minus that offset, so the lift flies where the prediction and
+      the barrier assume it does.
     """
 
     guidance_rate_hz: float = 1.0
@@ -281,6 +289,7 @@ class GuidanceConfig:
     predictor_tolerance_m: float = 100.0
     predictor_step_s: float = 1.0
     aero_filter_time_constant_s: float = 10.0
+    lift_roll_time_constant_s: float = 20.0
 
     def __post_init__(self) -> None:
         positive = (
@@ -317,6 +326,7 @@ class GuidanceConfig:
             "final_phase_max_turn_rate_rad_s",
             "predictor_barrier_lead_s",
             "reversal_lift_down_max_load_factor",
+            "lift_roll_time_constant_s",
         ):
             value = getattr(self, key)
             if not (math.isfinite(value) and value >= 0.0):
@@ -479,6 +489,7 @@ class GuidanceCore:
         self._final_sign = np.ones(n)
         self._prev_bank = np.zeros(n)
         self._bank_flown = np.full(n, np.nan)
+        self._lift_roll_offset = np.zeros(n)
         self._prev_u = np.full(n, np.nan)
         self._offset = np.zeros(n)
         self._lift_to_drag = np.zeros(n)
@@ -503,6 +514,30 @@ class GuidanceCore:
             return None
         gravity = 0.5 * (gravity_j2_eci(r) + gravity_j2_eci(r0))
         return (v - v0) / (time_s - t0) - gravity
+
+    def _update_lift_roll_offset(
+        self, r: FloatArray, v_rel: FloatArray, a_aero: FloatArray, steady: NDArray[np.bool_]
+    ) -> None:
+        """Integrate the sensed lift roll minus the flown-bank estimate into the lift-roll offset
+        (GuidanceConfig.lift_roll_time_constant_s), where the bank is steady (within 5 deg of its
+        command) and the lift is sensed. Lift roll: the angle of the aerodynamic acceleration
+        normal to v_rel from the local vertical plane, positive to the right, like the bank."""
+        c = self.config
+        speed = np.sqrt(np.einsum("ni,ni->n", v_rel, v_rel))
+        along = v_rel / speed[:, None]
+        up = r - np.einsum("ni,ni->n", r, along)[:, None] * along
+        up /= np.sqrt(np.einsum("ni,ni->n", up, up))[:, None]
+        right = np.cross(along, up)
+        lift_up = np.einsum("ni,ni->n", a_aero, up)
+        lift_right = np.einsum("ni,ni->n", a_aero, right)
+        roll = np.arctan2(lift_right, lift_up)
+        sensed = np.hypot(lift_up, lift_right) > 0.05 * STANDARD_GRAVITY_M_S2
+        steady = steady & sensed & (np.abs(self._prev_bank - self._bank_flown) < math.radians(5.0))
+        error = wrap_angle(roll - wrap_angle(self._bank_flown))
+        gain = 1.0 - math.exp(-1.0 / (c.guidance_rate_hz * c.lift_roll_time_constant_s))
+        self._lift_roll_offset = np.where(
+            steady, self._lift_roll_offset + gain * error, self._lift_roll_offset
+        )
 
     def _guarded_lq(
         self,
@@ -611,6 +646,8 @@ class GuidanceCore:
                 sign_now * np.arccos(u_now),
                 self._bank_flown + (self._prev_bank - self._bank_flown) * follow,
             )
+            if c.lift_roll_time_constant_s > 0.0 and a_window is not None:
+                self._update_lift_roll_offset(r, v_rel, a_window, active & ~first)
             bank_state = BankState(
                 self._bank_flown, np.where(first, self._bank_flown, self._prev_bank), sign_now,
                 heading_error, t - self._last_reversal_time,
@@ -738,6 +775,8 @@ class GuidanceCore:
         )
         bank_raw = np.where(self._final, final_bank, bank_raw)
         self._prev_bank = bank_raw
+        # the lift flies at the command plus the sensed lift-roll offset: command that much less
+        bank_raw = bank_raw - self._lift_roll_offset
         self._history.append((t, r.copy(), v.copy()))
         del self._history[:-_AERO_WINDOW]
 

@@ -490,6 +490,7 @@ class GuidanceCore:
         self._prev_bank = np.zeros(n)
         self._bank_flown = np.full(n, np.nan)
         self._lift_roll_offset = np.zeros(n)
+        self._bank_flown_history: list[FloatArray] = []  # the last _AERO_WINDOW + 1 estimates
         self._prev_u = np.full(n, np.nan)
         self._offset = np.zeros(n)
         self._lift_to_drag = np.zeros(n)
@@ -500,6 +501,11 @@ class GuidanceCore:
     @property
     def reversal_count(self) -> NDArray[np.int64]:
         return self._count.copy()
+
+    @property
+    def lift_roll_offset_rad(self) -> FloatArray:
+        """The sensed roll of the lift beyond the flown bank (GuidanceConfig.lift_roll_*), (N,)."""
+        return self._lift_roll_offset.copy()
 
     def _aero_acceleration(
         self, time_s: float, r: FloatArray, v: FloatArray, calls_back: int
@@ -519,9 +525,11 @@ class GuidanceCore:
         self, r: FloatArray, v_rel: FloatArray, a_aero: FloatArray, steady: NDArray[np.bool_]
     ) -> None:
         """Integrate the sensed lift roll minus the flown-bank estimate into the lift-roll offset
-        (GuidanceConfig.lift_roll_time_constant_s), where the bank is steady (within 5 deg of its
-        command) and the lift is sensed. Lift roll: the angle of the aerodynamic acceleration
-        normal to v_rel from the local vertical plane, positive to the right, like the bank."""
+        (GuidanceConfig.lift_roll_time_constant_s), where the bank is steady (the estimate within
+        1 deg of its command: the lag model's error on a bank ramp would bias the offset) and the
+        lift is sensed. Lift roll: the angle of the aerodynamic acceleration (averaged over the
+        last _AERO_WINDOW calls, so compared with the flown-bank estimate averaged over the same
+        calls) normal to v_rel from the local vertical plane, positive to the right."""
         c = self.config
         speed = np.sqrt(np.einsum("ni,ni->n", v_rel, v_rel))
         along = v_rel / speed[:, None]
@@ -532,8 +540,13 @@ class GuidanceCore:
         lift_right = np.einsum("ni,ni->n", a_aero, right)
         roll = np.arctan2(lift_right, lift_up)
         sensed = np.hypot(lift_up, lift_right) > 0.05 * STANDARD_GRAVITY_M_S2
-        steady = steady & sensed & (np.abs(self._prev_bank - self._bank_flown) < math.radians(5.0))
-        error = wrap_angle(roll - wrap_angle(self._bank_flown))
+        history = self._bank_flown_history
+        if len(history) < _AERO_WINDOW + 1:
+            return
+        # trapezoid over the window's calls, as the velocity difference averages the lift
+        flown = (0.5 * (history[0] + history[-1]) + sum(history[1:-1])) / _AERO_WINDOW
+        steady = steady & sensed & (np.abs(self._prev_bank - self._bank_flown) < math.radians(1.0))
+        error = wrap_angle(roll - wrap_angle(flown))
         gain = 1.0 - math.exp(-1.0 / (c.guidance_rate_hz * c.lift_roll_time_constant_s))
         self._lift_roll_offset = np.where(
             steady, self._lift_roll_offset + gain * error, self._lift_roll_offset
@@ -646,6 +659,8 @@ class GuidanceCore:
                 sign_now * np.arccos(u_now),
                 self._bank_flown + (self._prev_bank - self._bank_flown) * follow,
             )
+            self._bank_flown_history.append(self._bank_flown.copy())
+            del self._bank_flown_history[: -(_AERO_WINDOW + 1)]
             if c.lift_roll_time_constant_s > 0.0 and a_window is not None:
                 self._update_lift_roll_offset(r, v_rel, a_window, active & ~first)
             bank_state = BankState(

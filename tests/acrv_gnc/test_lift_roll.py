@@ -17,6 +17,7 @@ from acrv_gnc.guidance import GuidanceConfig, GuidanceCore, ReferenceTrajectory
 from acrv_gnc.itae_filter import ItaeFilter
 from acrv_sim.point_mass import DispersionCase, fly_guidance_cases
 
+
 class _RolledLift:
     """The ITAE filter, with the flown bank lift_roll_rad beyond its output."""
 

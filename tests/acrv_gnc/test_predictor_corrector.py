@@ -13,6 +13,7 @@ with it reversed 15-19 % short, and either fails.
 
 from __future__ import annotations
 
+import itertools
 import math
 from typing import Any
 
@@ -136,7 +137,11 @@ def test_barrier_needs_sensed_drag_and_lifts_up_near_the_limit() -> None:
 
 # --- reversals flown in the prediction ----------------------------------------------------------
 
-CORRIDOR_BIAS_RAD, CORRIDOR_GAIN_RAD, CORRIDOR_SPEED_M_S = math.radians(1.0), math.radians(5.0), 7500.0
+CORRIDOR_BIAS_RAD, CORRIDOR_GAIN_RAD, CORRIDOR_SPEED_M_S = (
+    math.radians(1.0),
+    math.radians(5.0),
+    7500.0,
+)
 LAG_S = 6.0  # the shaping lag both the test's vehicle and the prediction fly
 REVERSALS = ReversalLogic(
     CORRIDOR_BIAS_RAD, CORRIDOR_GAIN_RAD, CORRIDOR_SPEED_M_S, max_load_factor=10.0,
@@ -245,7 +250,7 @@ def test_glide_range_flies_the_simulators_terminal_descent() -> None:
     points.append(_earth_fixed(glide.terminal_position_eci[0], float(glide.terminal_time_s[0])))
     track = sum(
         EARTH_RADIUS_M * math.atan2(np.linalg.norm(np.cross(p, q)), float(np.dot(p, q)))
-        for p, q in zip(points[:-1], points[1:], strict=True)
+        for p, q in itertools.pairwise(points)
     )
     speed, gamma, heading = (float(x) for x in flight_path_state(r, v))
     radius = float(np.linalg.norm(r))

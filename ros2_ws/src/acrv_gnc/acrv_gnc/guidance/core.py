@@ -745,11 +745,11 @@ class GuidanceCore:
         lim = c.final_phase_max_bank_rad
         offset, v_h = horizontal_relations(t, r, v, self.target_position_ecef)
         coast = np.zeros(self.batch_size)
-        f = self._final
-        if f.any():
-            coast[f] = coast_range_m(
-                radius[f], altitude[f], speed[f], gamma[f], np.maximum(drag[f], 0.0),
-                lift_to_drag[f], latitude[f], psi[f],
+        final = self._final
+        if final.any():
+            coast[final] = coast_range_m(
+                radius[final], altitude[final], speed[final], gamma[final],
+                np.maximum(drag[final], 0.0), lift_to_drag[final], latitude[final], psi[final],
                 max_turn_rate_rad_s=c.final_phase_max_turn_rate_rad_s,
                 final_altitude_m=self._terminal_altitude,
             )  # fmt: skip

@@ -203,10 +203,10 @@ def coast_range_m(
         radius_m, altitude_m, speed_m_s, flight_path_angle_rad, drag_m_s2, lift_to_drag,
         latitude_rad, heading_rad,
     )  # fmt: skip
-    return _coast_ranges(  # type: ignore[no-any-return]
+    return _coast_ranges(  # type: ignore[no-any-return, call-arg]
         *(np.ascontiguousarray(a, dtype=np.float64) for a in arrays),
         float(max_turn_rate_rad_s), float(final_altitude_m), float(step_s),
-    )
+    )  # fmt: skip
 
 
 @njit(cache=True, error_model="numpy")
@@ -220,7 +220,7 @@ def _coast_ranges(  # type: ignore[no-untyped-def]
         out[i] = glide_range(
             radius[i], altitude[i], speed[i], gamma[i], drag[i], lift_to_drag[i], rotation,
             max_turn_rate, final_altitude, dt,
-        )
+        )  # fmt: skip
     return out
 
 

@@ -244,7 +244,7 @@ def _predicted_range(
             floor = _barrier(
                 r, v, gamma, drag, -density_slope, lift_to_drag, rotation, load_limit_g, omega,
                 1.0,
-            )
+            )  # fmt: skip
             command = min(max(command, floor), u_max)
         # The bank sign of the guidance's heading-error corridor, and the raw command as the
         # guidance forms it (an unwrapped angle; the reversal rolls the short way if enabled).

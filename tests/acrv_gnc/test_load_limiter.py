@@ -19,7 +19,7 @@ import pytest
 
 from acrv_gnc.constants import STANDARD_GRAVITY_M_S2
 from acrv_gnc.frames import flight_path_state
-from acrv_gnc.guidance.load_limiter import minimum_lift_up, standard_log_density
+from acrv_gnc.guidance.load_limiter import SensedState, minimum_lift_up, standard_log_density
 from acrv_sim.models.atmosphere import us76
 from acrv_sim.point_mass import PointMassModel, entry_state_eci, simulate
 
@@ -71,8 +71,11 @@ def _limited_cos_bank(state: dict[str, float], limit_g: float) -> float:
     schedule = (np.array([-1e9, 1e9]), np.array([state["u"], state["u"]]))  # constant bank
     return float(
         minimum_lift_up(
-            s["radius"], s["altitude"], s["speed"], s["gamma"], s["drag"], s["lift_to_drag"],
-            s["latitude"], s["heading"], s["u"], s["u"], s["u"], np.array([True]), schedule,
+            SensedState(
+                s["radius"], s["altitude"], s["speed"], s["gamma"], s["drag"], s["lift_to_drag"],
+                s["latitude"], s["heading"],
+            ),
+            s["u"], s["u"], s["u"], np.array([True]), schedule,
             cos_bank_limits=(-0.5, math.cos(math.radians(15.0))), load_limit_g=limit_g,
             response_time_s=1e-3,
         )[0]

@@ -23,7 +23,7 @@ import pytest
 from acrv_gnc.constants import EARTH_ROTATION_RATE_RAD_S, STANDARD_GRAVITY_M_S2
 from acrv_gnc.frames import flight_path_state
 from acrv_gnc.guidance.geometry import target_relations
-from acrv_gnc.guidance.load_limiter import coast_range_m
+from acrv_gnc.guidance.load_limiter import SensedState, coast_range_m
 from acrv_gnc.guidance.predictor_corrector import (
     BankState,
     ReversalLogic,
@@ -77,6 +77,16 @@ def _fly(bank_deg: float) -> tuple[dict[str, Any], float]:
     return state, EARTH_RADIUS_M * arc
 
 
+def _sensed(state: dict[str, Any]) -> SensedState:
+    """The one-vehicle SensedState of a _fly state."""
+    keys = ("radius", "altitude", "speed", "gamma", "drag")
+    one = lambda x: np.array([x], dtype=float)  # noqa: E731
+    return SensedState(
+        *(one(state[k]) for k in keys), one(LIFT_TO_DRAG), one(state["latitude"]),
+        one(state["heading"]),
+    )  # fmt: skip
+
+
 def _solve(
     state: dict[str, Any], schedule_bank_deg: float, range_m: float, tolerance_m: float = 10.0
 ) -> tuple[float, float]:
@@ -87,9 +97,7 @@ def _solve(
     offset, slope = one(0.0), one(2.0e6)
     schedule = (np.array([0.0, 1.0e9]), np.array([u, u]))
     predicted = solve_bank_offset(
-        one(state["radius"]), one(state["altitude"]), one(state["speed"]), one(state["gamma"]),
-        one(state["drag"]), one(LIFT_TO_DRAG), one(state["latitude"]), one(state["heading"]),
-        BankState.level(one(u)), one(range_m),
+        _sensed(state), BankState.level(one(u)), one(range_m),
         np.array([True]), offset, slope, schedule, cos_bank_limits=(-0.87, 0.97),
         response_time_s=1e-3, target_radius_m=EARTH_RADIUS_M, final_altitude_m=FINAL_ALTITUDE_M,
         final_phase_speed_m_s=0.0, load_limit_g=0.0, barrier_omega_rad_s=0.07, tolerance_m=tolerance_m,
@@ -124,12 +132,21 @@ def test_out_of_reach_ranges_fly_the_bounds() -> None:
 
 def test_barrier_needs_sensed_drag_and_lifts_up_near_the_limit() -> None:
     one = lambda x: np.array([x], dtype=float)  # noqa: E731
-    args = (one(6.43e6), one(55e3), one(6000.0), one(math.radians(-1.5)))
-    rest = (one(LIFT_TO_DRAG), one(0.0), one(0.0), one(0.3))
-    kwargs = {"load_limit_g": 4.0, "omega_rad_s": 0.07, "lead_time_s": 6.0}
-    assert load_barrier_cos_bank(*args, one(0.0), *rest, **kwargs)[0] == -math.inf
-    far = load_barrier_cos_bank(*args, one(1.0 * STANDARD_GRAVITY_M_S2), *rest, **kwargs)[0]
-    near = load_barrier_cos_bank(*args, one(3.6 * STANDARD_GRAVITY_M_S2), *rest, **kwargs)[0]
+
+    def barrier(drag_m_s2: float) -> float:
+        state = SensedState(
+            one(6.43e6), one(55e3), one(6000.0), one(math.radians(-1.5)), one(drag_m_s2),
+            one(LIFT_TO_DRAG), one(0.0), one(0.0),
+        )  # fmt: skip
+        return float(
+            load_barrier_cos_bank(
+                state, one(0.3), load_limit_g=4.0, omega_rad_s=0.07, lead_time_s=6.0
+            )[0]
+        )
+
+    assert barrier(0.0) == -math.inf
+    far = barrier(1.0 * STANDARD_GRAVITY_M_S2)
+    near = barrier(3.6 * STANDARD_GRAVITY_M_S2)
     # far from the limit no bound (below full lift-down); near it, lift-up is required
     assert far < -1.0
     assert near > far
@@ -207,9 +224,7 @@ def _predict(state: dict[str, Any], bank_deg: float, reversals: ReversalLogic | 
         one(state["heading_error"]), one(math.inf),
     )  # fmt: skip
     predicted = solve_bank_offset(
-        one(state["radius"]), one(state["altitude"]), one(state["speed"]), one(state["gamma"]),
-        one(state["drag"]), one(LIFT_TO_DRAG), one(state["latitude"]), one(state["heading"]),
-        bank, one(1.0e6), np.array([True]), one(0.0), one(2.0e6),
+        _sensed(state), bank, one(1.0e6), np.array([True]), one(0.0), one(2.0e6),
         (np.array([0.0, 1.0e9]), np.array([u, u])), cos_bank_limits=(-0.87, 0.97),
         response_time_s=LAG_S, target_radius_m=EARTH_RADIUS_M,
         final_altitude_m=FINAL_ALTITUDE_M, final_phase_speed_m_s=0.0, load_limit_g=0.0,
@@ -256,10 +271,10 @@ def test_glide_range_flies_the_simulators_terminal_descent() -> None:
     radius = float(np.linalg.norm(r))
     load = float(entry.load_factor[i, 0])
     one = lambda x: np.array([x], dtype=float)  # noqa: E731
-    predicted = coast_range_m(
+    state = SensedState(
         one(radius), one(float(entry.altitude_m[i, 0])), one(speed), one(gamma),
         one(load * STANDARD_GRAVITY_M_S2 / math.sqrt(1.0 + LIFT_TO_DRAG**2)), one(LIFT_TO_DRAG),
-        one(math.asin(r[2] / radius)), one(heading), max_turn_rate_rad_s=0.0,
-        final_altitude_m=7000.0,
-    )[0]  # fmt: skip
+        one(math.asin(r[2] / radius)), one(heading),
+    )  # fmt: skip
+    predicted = coast_range_m(state, max_turn_rate_rad_s=0.0, final_altitude_m=7000.0)[0]
     assert predicted == pytest.approx(track, rel=0.02), (predicted, track)

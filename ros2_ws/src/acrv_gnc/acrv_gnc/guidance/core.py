@@ -117,7 +117,7 @@ from acrv_gnc.guidance.geometry import (
     target_relations,
     wrap_angle,
 )
-from acrv_gnc.guidance.load_limiter import coast_range_m, minimum_lift_up
+from acrv_gnc.guidance.load_limiter import SensedState, coast_range_m, minimum_lift_up
 from acrv_gnc.guidance.lq import solve_riccati
 from acrv_gnc.guidance.predictor_corrector import (
     BankState,
@@ -636,6 +636,9 @@ class GuidanceCore:
         lift_to_drag = np.where(sensed, self._lift_to_drag, 0.0)
         radius = np.sqrt(np.einsum("ni,ni->n", r, r))
         latitude = np.arcsin(r[:, 2] / radius)  # geocentric, for the Earth-rotation terms
+        sensed_state = SensedState(
+            radius, altitude, speed, gamma, drag_sensed, lift_to_drag, latitude, psi
+        )
 
         # Vertical plane: cos(sigma) = reference schedule at the current energy + a correction.
         ref = self.reference.at_energy(energy)
@@ -668,8 +671,8 @@ class GuidanceCore:
                 heading_error, t - self._last_reversal_time,
             )  # fmt: skip
             solve_bank_offset(
-                radius, altitude, speed, gamma, drag_sensed, lift_to_drag, latitude, psi,
-                bank_state, range_to_go, active, self._offset, self._slope, self._bank_schedule,
+                sensed_state, bank_state, range_to_go, active, self._offset, self._slope,
+                self._bank_schedule,
                 cos_bank_limits=(self._u_min, self._u_max),
                 response_time_s=c.load_limit_response_time_s,
                 target_radius_m=self._target_radius, final_altitude_m=self._terminal_altitude,
@@ -685,8 +688,7 @@ class GuidanceCore:
             if c.predictor_load_limit_g > 0.0:
                 # The same load barrier the prediction flies: approach the limit, never cross it.
                 floor = load_barrier_cos_bank(
-                    radius, altitude, speed, gamma, drag_sensed, lift_to_drag, latitude, psi, u_now,
-                    load_limit_g=c.predictor_load_limit_g,
+                    sensed_state, u_now, load_limit_g=c.predictor_load_limit_g,
                     omega_rad_s=c.predictor_barrier_omega_rad_s,
                     lead_time_s=c.predictor_barrier_lead_s,
                 )  # fmt: skip
@@ -697,7 +699,7 @@ class GuidanceCore:
         # Predictive load limiter: the least lift-up whose predicted pull-out stays under the limit.
         if c.load_limit_g > 0.0:
             u = minimum_lift_up(
-                radius, altitude, speed, gamma, drag, lift_to_drag, latitude, psi, u_now, u, u_ref,
+                sensed_state._replace(drag_m_s2=drag), u_now, u, u_ref,
                 self._lq_active & ~self._final & sensed,
                 self._bank_schedule, cos_bank_limits=(self._u_min, self._u_max),
                 load_limit_g=c.load_limit_g, response_time_s=c.load_limit_response_time_s,
@@ -748,8 +750,7 @@ class GuidanceCore:
         final = self._final
         if final.any():
             coast[final] = coast_range_m(
-                radius[final], altitude[final], speed[final], gamma[final],
-                np.maximum(drag[final], 0.0), lift_to_drag[final], latitude[final], psi[final],
+                sensed_state._replace(drag_m_s2=np.maximum(drag, 0.0)).take(final),
                 max_turn_rate_rad_s=c.final_phase_max_turn_rate_rad_s,
                 final_altitude_m=self._terminal_altitude,
             )  # fmt: skip

@@ -34,6 +34,7 @@ exceedance; this one predicts the whole pull-out instead of extrapolating the lo
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
@@ -43,7 +44,35 @@ from acrv_gnc.constants import EARTH_GM_M3_S2, EARTH_ROTATION_RATE_RAD_S, STANDA
 
 FloatArray = NDArray[np.float64]
 
+
+class SensedState(NamedTuple):
+    """Per vehicle (N,): the onboard state every prediction of the guidance starts from.
+
+    radius_m |r|, altitude_m h, speed_m_s relative V, flight_path_angle_rad gamma, drag_m_s2 the
+    sensed drag acceleration, lift_to_drag the sensed L/D, latitude_rad the geocentric latitude
+    and heading_rad the heading of the relative velocity from north (both held over a
+    prediction, for the Earth-rotation terms)."""
+
+    radius_m: FloatArray
+    altitude_m: FloatArray
+    speed_m_s: FloatArray
+    flight_path_angle_rad: FloatArray
+    drag_m_s2: FloatArray
+    lift_to_drag: FloatArray
+    latitude_rad: FloatArray
+    heading_rad: FloatArray
+
+    def take(self, mask: NDArray[np.bool_]) -> SensedState:
+        """The vehicles where mask is True."""
+        return SensedState(*(np.asarray(a)[mask] for a in self))
+
+    def kernel_arrays(self) -> tuple[FloatArray, ...]:
+        """The fields as contiguous float64 arrays, in order (the numba kernels' arguments)."""
+        return tuple(np.ascontiguousarray(a, dtype=np.float64) for a in self)
+
+
 __all__ = [
+    "SensedState",
     "coast_range_m",
     "earth_rotation_terms",
     "glide_range",
@@ -183,28 +212,16 @@ def glide_range(
 
 
 def coast_range_m(
-    radius_m: FloatArray,
-    altitude_m: FloatArray,
-    speed_m_s: FloatArray,
-    flight_path_angle_rad: FloatArray,
-    drag_m_s2: FloatArray,
-    lift_to_drag: FloatArray,
-    latitude_rad: FloatArray,
-    heading_rad: FloatArray,
+    state: SensedState,
     *,
     max_turn_rate_rad_s: float,
     final_altitude_m: float,
     step_s: float = 0.5,
 ) -> FloatArray:
     """Per vehicle (N,): :func:`glide_range` [m], the final phase's predicted ground range to the
-    final altitude (inputs as :func:`minimum_lift_up`; max_turn_rate_rad_s 0 = no steep-path
-    bound)."""
-    arrays = (
-        radius_m, altitude_m, speed_m_s, flight_path_angle_rad, drag_m_s2, lift_to_drag,
-        latitude_rad, heading_rad,
-    )  # fmt: skip
+    final altitude (max_turn_rate_rad_s 0 = no steep-path bound)."""
     return _coast_ranges(  # type: ignore[no-any-return, call-arg]
-        *(np.ascontiguousarray(a, dtype=np.float64) for a in arrays),
+        *state.kernel_arrays(),
         float(max_turn_rate_rad_s), float(final_altitude_m), float(step_s),
     )  # fmt: skip
 
@@ -297,14 +314,7 @@ def _minimum_lift_up(
 
 
 def minimum_lift_up(
-    radius_m: FloatArray,
-    altitude_m: FloatArray,
-    speed_m_s: FloatArray,
-    flight_path_angle_rad: FloatArray,
-    drag_m_s2: FloatArray,
-    lift_to_drag: FloatArray,
-    latitude_rad: FloatArray,
-    heading_rad: FloatArray,
+    state: SensedState,
     cos_bank_now: FloatArray,
     cos_bank_guidance: FloatArray,
     cos_bank_reference: FloatArray,
@@ -319,20 +329,15 @@ def minimum_lift_up(
 ) -> FloatArray:
     """Per vehicle (N,): the cos(sigma) to fly, max(guidance, least lift-up under the limit).
 
-    radius_m |r|, altitude_m h, speed_m_s relative V, flight_path_angle_rad gamma, drag_m_s2
-    the sensed drag acceleration, lift_to_drag the sensed L/D, latitude_rad the geocentric
-    latitude and heading_rad the heading of the relative velocity from north (both held over the
-    prediction, for the Earth-rotation terms), cos_bank_now the cos(sigma) of
-    the previous call, cos_bank_guidance this call's, cos_bank_reference the reference's at the
-    current energy; schedule = (-E ascending (J/kg), cos of the reference bank there)."""
-    out = np.empty(np.asarray(altitude_m).shape[0])
-    arrays = (
-        radius_m, altitude_m, speed_m_s, flight_path_angle_rad, drag_m_s2, lift_to_drag,
-        latitude_rad, heading_rad, cos_bank_now, cos_bank_guidance, cos_bank_reference,
-    )  # fmt: skip
+    cos_bank_now: the cos(sigma) of the previous call, cos_bank_guidance this call's,
+    cos_bank_reference the reference's at the current energy; schedule = (-E ascending (J/kg),
+    cos of the reference bank there)."""
+    out = np.empty(np.asarray(state.altitude_m).shape[0])
+    banks = (cos_bank_now, cos_bank_guidance, cos_bank_reference)
     # numba's Dispatcher stub does not accept *args, hence the ignore.
     _minimum_lift_up(  # type: ignore[call-arg]
-        *(np.ascontiguousarray(a, dtype=np.float64) for a in arrays),
+        *state.kernel_arrays(),
+        *(np.ascontiguousarray(a, dtype=np.float64) for a in banks),
         np.ascontiguousarray(active, dtype=np.bool_),
         np.ascontiguousarray(schedule[0], dtype=np.float64),
         np.ascontiguousarray(schedule[1], dtype=np.float64),

@@ -70,6 +70,7 @@ from numpy.typing import NDArray
 
 from acrv_gnc.constants import EARTH_GM_M3_S2, STANDARD_GRAVITY_M_S2
 from acrv_gnc.guidance.load_limiter import (
+    SensedState,
     earth_rotation_terms,
     glide_range,
     standard_log_density,
@@ -160,14 +161,7 @@ def _barrier_ahead(
 
 
 def load_barrier_cos_bank(
-    radius_m: FloatArray,
-    altitude_m: FloatArray,
-    speed_m_s: FloatArray,
-    flight_path_angle_rad: FloatArray,
-    drag_m_s2: FloatArray,
-    lift_to_drag: FloatArray,
-    latitude_rad: FloatArray,
-    heading_rad: FloatArray,
+    state: SensedState,
     cos_bank_now: FloatArray,
     *,
     load_limit_g: float,
@@ -176,16 +170,14 @@ def load_barrier_cos_bank(
     zeta: float = 1.0,
 ) -> FloatArray:
     """Per vehicle (N,): the least cos(sigma) of the load barrier (module docstring) at the state
-    lead_time_s ahead (cos_bank_now held until then), -inf where no drag is sensed. Inputs as
-    :func:`solve_bank_offset`."""
-    out = np.empty(np.asarray(altitude_m).shape[0])
+    lead_time_s ahead (cos_bank_now held until then), -inf where no drag is sensed."""
+    radius, altitude, speed, gamma, drag, lift_to_drag, latitude, heading = state.kernel_arrays()
+    out = np.empty(altitude.shape[0])
     for i in range(out.shape[0]):
         out[i] = _barrier_ahead(
-            float(radius_m[i]), float(altitude_m[i]), float(speed_m_s[i]),
-            float(flight_path_angle_rad[i]), float(drag_m_s2[i]), float(lift_to_drag[i]),
-            earth_rotation_terms(
-                float(radius_m[i]), float(latitude_rad[i]), float(heading_rad[i])
-            ),
+            float(radius[i]), float(altitude[i]), float(speed[i]), float(gamma[i]),
+            float(drag[i]), float(lift_to_drag[i]),
+            earth_rotation_terms(float(radius[i]), float(latitude[i]), float(heading[i])),
             float(cos_bank_now[i]), load_limit_g, omega_rad_s, zeta, lead_time_s,
         )  # fmt: skip
     return out
@@ -420,14 +412,7 @@ _NO_REVERSALS = np.zeros(9)
 
 
 def solve_bank_offset(
-    radius_m: FloatArray,
-    altitude_m: FloatArray,
-    speed_m_s: FloatArray,
-    flight_path_angle_rad: FloatArray,
-    drag_m_s2: FloatArray,
-    lift_to_drag: FloatArray,
-    latitude_rad: FloatArray,
-    heading_rad: FloatArray,
+    state: SensedState,
     bank: BankState,
     range_to_go_m: FloatArray,
     active: NDArray[np.bool_],
@@ -451,20 +436,14 @@ def solve_bank_offset(
     """Solve the plan offset c per vehicle in place; return the predicted range flown [m] (NaN
     where inactive).
 
-    radius_m |r|, altitude_m h, speed_m_s relative V, flight_path_angle_rad gamma, drag_m_s2 the
-    sensed drag acceleration, lift_to_drag the sensed L/D, latitude_rad (geocentric) and
-    heading_rad (of the relative velocity, from north) for the Earth-rotation terms, bank the
-    bank and lateral-logic state the prediction starts from, range_to_go_m the navigation's
+    state the sensed state (SensedState), bank the bank and lateral-logic state the prediction
+    starts from, range_to_go_m the navigation's
     great-circle range to go; offset (c, updated in place) and slope_m (ds/dc [m], updated in
     place) carry the iteration from call to call; schedule = (-E ascending (J/kg), cos of the
     reference bank there). load_limit_g 0 = no barrier; reversals None = the bank sign held;
     final_phase_max_turn_rate_rad_s: the final phase's steep-path bound (glide_range; 0 none)."""
-    n = np.asarray(altitude_m).shape[0]
-    out = np.empty(n)
-    arrays = (
-        radius_m, altitude_m, speed_m_s, flight_path_angle_rad, drag_m_s2, lift_to_drag,
-        latitude_rad, heading_rad, *bank, range_to_go_m,
-    )  # fmt: skip
+    out = np.empty(np.asarray(state.altitude_m).shape[0])
+    arrays = (*state, *bank, range_to_go_m)
     if offset.dtype != np.float64 or slope_m.dtype != np.float64:
         raise TypeError("solve_bank_offset: offset and slope_m must be float64 arrays")
     # numba's Dispatcher stub does not accept *args, hence the ignore.

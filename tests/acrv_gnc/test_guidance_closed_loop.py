@@ -151,9 +151,11 @@ def test_final_phase_steers_to_the_target(
     ]
     raw = result.bank_angle_raw_rad
     in_final = np.stack(final)
-    # the final-phase command never wraps through +-180 deg and stays within its limit
-    # (the raw command is an unwrapped angle: compared modulo a turn)
-    assert np.all(np.abs(_wrap(raw[in_final])) <= cfg.final_phase_max_bank_rad + 1e-9)
+    # the bank the final phase gives the lift (the raw command plus the lift-roll offset it
+    # compensates) never wraps through +-180 deg and stays within its limit (the raw command is
+    # an unwrapped angle: compared modulo a turn)
+    lift_bank = raw + np.stack([g.lift_roll_offset_rad for g in result.guidance_outputs])
+    assert np.all(np.abs(_wrap(lift_bank[in_final])) <= cfg.final_phase_max_bank_rad + 1e-9)
     # rate-limited: no step of the raw command larger than the rate limit allows
     step = np.abs(np.diff(raw, axis=0))[in_final[1:] & in_final[:-1]]
     assert np.all(step <= cfg.final_phase_max_bank_rate_rad_s / cfg.guidance_rate_hz + 1e-9)

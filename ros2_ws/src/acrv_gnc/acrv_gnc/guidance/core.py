@@ -393,7 +393,8 @@ class GuidanceConfig:
 class GuidanceOutput:
     """Per-vehicle outputs, shape (N,) (or () for a single (3,) input); angles [rad].
 
-    Command: angle_of_attack_rad, sideslip_rad, bank_angle_raw_rad (before F(s)).
+    Command: angle_of_attack_rad, sideslip_rad, bank_angle_raw_rad (before F(s); the bank the
+    lift should fly minus lift_roll_offset_rad, the sensed roll of the lift beyond the bank).
     Geometry: range_to_go_m, crossrange_m (target right of the ground-track plane > 0),
     heading_error_rad (bearing to target - heading).
     Logic: reversal_count, bank_sign (+1 lift right), reversal_inhibited, corridor_rad.
@@ -426,6 +427,7 @@ class GuidanceOutput:
     speed_relative_m_s: FloatArray
     flight_path_angle_rad: FloatArray
     heading_rad: FloatArray
+    lift_roll_offset_rad: FloatArray
 
 
 class GuidanceCore:
@@ -821,6 +823,7 @@ class GuidanceCore:
             speed_relative_m_s=speed,
             flight_path_angle_rad=gamma,
             heading_rad=heading,
+            lift_roll_offset_rad=self._lift_roll_offset.copy(),
         )
         if single:
             for f in fields(out):

@@ -3,9 +3,9 @@
 Requirements (paper / issue): landing within 7.6 km of the target, peak heat flux <= 500 kW/m^2,
 peak dynamic pressure <= 15 kPa, the attitude law's continuous command within the thruster
 amplitude E on every axis in >= 99 % of the control ticks of every case, and peak load factor
-<= 4 g (the predictor-corrector guidance with its load barrier; README, Monte Carlo). The
-issue's accuracy goals are a campaign statistic: 1-sigma (RMS) miss <= 0.5 km and worst <= 3 km
-over 1000 cases, not met yet (README, Monte Carlo), so not asserted here.
+<= 4 g (the predictor-corrector guidance with its load barrier; README, Monte Carlo), and the
+issue's worst-case accuracy goal, every miss <= 3 km. Its RMS goal (<= 0.5 km over 1000 cases)
+is a campaign statistic, 0.53 km on seeds 1 and 2 (README, Monte Carlo): not asserted here.
 """
 
 from __future__ import annotations
@@ -33,6 +33,12 @@ def cases(tmp_path_factory: pytest.TempPathFactory) -> dict[str, np.ndarray]:
 def test_every_dispersed_case_lands_within_the_requirement(cases: dict[str, np.ndarray]) -> None:
     assert cases["end_condition"].tolist() == ["altitude"] * RUNS
     assert np.all(cases["miss_distance_km"] <= 7.6), cases["miss_distance_km"].max()
+
+
+def test_every_dispersed_case_lands_within_the_worst_case_goal(
+    cases: dict[str, np.ndarray],
+) -> None:
+    assert np.all(cases["miss_distance_km"] <= 3.0), cases["miss_distance_km"].max()
 
 
 def test_heating_and_dynamic_pressure_limits(cases: dict[str, np.ndarray]) -> None:

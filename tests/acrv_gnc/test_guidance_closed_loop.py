@@ -26,6 +26,7 @@ LQ_CONFIG = GuidanceConfig(
     reversal_max_load_factor=3.5,
     reversal_shortest_roll=False,
     max_bank_rad=math.radians(120.0),
+    final_phase_gain=2.0,
 )
 CONFIGS = {"predictor_corrector": GuidanceConfig(), "lq": LQ_CONFIG}
 

@@ -36,7 +36,7 @@
       reversal_min_interval_s: 15.0, lq_activation_load_factor: 0.1, g_guard_load_factor: 3.7,
       g_guard_lift_up_load_factor: 4.5, pre_peak_max_lift_down: 0.2, riccati_substeps: 4,
       final_phase_speed_m_s: 700.0, g_guard_lead_time_s: 10.0, g_guard_scale_height_m: 7000.0,
-      final_phase_gain: 2.0, final_phase_max_bank_rad: 2.6179938779914944, final_phase_max_bank_rate_rad_s: 0.2617993877991494,
+      final_phase_gain: 4.0, final_phase_max_bank_rad: 2.6179938779914944, final_phase_max_bank_rate_rad_s: 0.2617993877991494,
       final_phase_max_turn_rate_rad_s: 0.05235987755982989, load_limit_g: 0.0, load_limit_response_time_s: 6.0,
       vertical_guidance: predictor_corrector, reversal_shortest_roll: true, reversal_lift_down_max_load_factor: 3.0,
       predictor_load_limit_g: 3.6, predictor_barrier_lead_s: 6.0, predictor_barrier_omega_rad_s: 0.07,

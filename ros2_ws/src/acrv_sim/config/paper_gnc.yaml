@@ -19,3 +19,4 @@ flight_software:
     reversal_max_load_factor: 3.5
     reversal_shortest_roll: false
     max_bank_rad: 2.0943951023931953
+    final_phase_gain: 2.0  # the final phase as it was tuned with the LQ

@@ -199,8 +199,10 @@ class GuidanceConfig:
       15 s kept every case under 4.1 g but left the shallow entry 10 km long.
     final_phase_speed_m_s = 700 m/s (about 27 km altitude, 15 km to go; 0 disables): below it the
       bank steers the horizontal lift to null the zero-effort miss at the terminal altitude (see
-      the module docstring); the reversal logic is frozen. final_phase_gain = 2 (weight of the
-      cross-track miss against the along-track one in the bank angle), final_phase_max_bank_rad =
+      the module docstring); the reversal logic is frozen. final_phase_gain = 4 (weight of the
+      cross-track miss against the along-track one in the bank angle; 1000 dispersed 6-DOF
+      entries, seed 1: 2 left them 0.47 km short on average, RMS 0.53 km, 4 gives 0.28 km and
+      0.36 km, 1 gives 0.67 km; the paper configurations keep 2), final_phase_max_bank_rad =
       150 deg (beyond it the bank sign is held, so the command never rolls through +-180 deg),
       final_phase_max_bank_rate_rad_s = 15 deg/s (raw-command rate limit: a change of side is
       rolled through lift-up at about the ITAE reversal rate instead of a 300 deg step).
@@ -274,7 +276,7 @@ class GuidanceConfig:
     final_phase_speed_m_s: float = 700.0
     g_guard_lead_time_s: float = 10.0
     g_guard_scale_height_m: float = 7000.0
-    final_phase_gain: float = 2.0
+    final_phase_gain: float = 4.0
     final_phase_max_bank_rad: float = math.radians(150.0)
     final_phase_max_bank_rate_rad_s: float = math.radians(15.0)
     final_phase_max_turn_rate_rad_s: float = math.radians(3.0)

@@ -22,6 +22,7 @@ from acrv_gnc.frames import flight_path_state
 from acrv_gnc.guidance.load_limiter import SensedState, minimum_lift_up, standard_log_density
 from acrv_sim.models.atmosphere import us76
 from acrv_sim.point_mass import PointMassModel, entry_state_eci, simulate
+from support.entry import fly_constant_bank
 
 
 def test_onboard_density_shape_is_the_us76_table() -> None:
@@ -34,13 +35,8 @@ def test_onboard_density_shape_is_the_us76_table() -> None:
 def _state_and_truth(bank_deg: float, start_load_g: float) -> tuple[dict[str, float], float]:
     """Fly the nominal entry at a constant bank; the state where the load first reaches
     start_load_g, and the true peak load factor over the predictor's 200 s horizon from there."""
-    r0, v0 = entry_state_eci(
-        math.radians(-5.0), math.radians(-160.0), 120e3, 7870.0, math.radians(-2.0),
-        math.radians(60.0),
-    )  # fmt: skip
     bank = math.radians(bank_deg)
-    flight = simulate(PointMassModel(), r0, v0, lambda *_: np.array([bank]), dt_s=0.5,
-                      terminal_altitude_m=30e3, max_time_s=800.0)  # fmt: skip
+    flight = fly_constant_bank(bank_deg, terminal_altitude_m=30e3, max_time_s=800.0)
     load = flight.load_factor[:, 0]
     i = int(np.argmax(load >= start_load_g))
     r, v = flight.position_eci[i, 0], flight.velocity_eci[i, 0]

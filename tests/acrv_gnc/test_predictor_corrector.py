@@ -20,8 +20,8 @@ from typing import Any
 import numpy as np
 import pytest
 
-from acrv_gnc.constants import EARTH_ROTATION_RATE_RAD_S, STANDARD_GRAVITY_M_S2
-from acrv_gnc.frames import flight_path_state
+from acrv_gnc.constants import STANDARD_GRAVITY_M_S2
+from acrv_gnc.frames import eci_to_ecef, flight_path_state
 from acrv_gnc.guidance.geometry import target_relations
 from acrv_gnc.guidance.load_limiter import SensedState, coast_range_m
 from acrv_gnc.guidance.predictor_corrector import (
@@ -30,7 +30,8 @@ from acrv_gnc.guidance.predictor_corrector import (
     load_barrier_cos_bank,
     solve_bank_offset,
 )
-from acrv_sim.point_mass import PointMassModel, entry_state_eci, simulate
+from acrv_sim.point_mass import PointMassModel, simulate
+from support.entry import fly_constant_bank
 
 LIFT_TO_DRAG = 0.4154 / 1.3697  # the trim CL / CD of the point-mass vehicle
 EARTH_RADIUS_M = 6378137.0
@@ -38,21 +39,13 @@ FINAL_ALTITUDE_M = 30e3
 
 
 def _earth_fixed(r_eci: np.ndarray, time_s: float) -> np.ndarray:
-    angle = -EARTH_ROTATION_RATE_RAD_S * time_s
-    c, s = math.cos(angle), math.sin(angle)
-    return np.array([c * r_eci[0] - s * r_eci[1], s * r_eci[0] + c * r_eci[1], r_eci[2]])
+    return np.asarray(eci_to_ecef(r_eci, time_s))
 
 
 def _fly(bank_deg: float) -> tuple[dict[str, Any], float]:
     """The state at the first 1 g of the nominal entry flown at a constant bank, and the true
     ground range from there to 30 km altitude."""
-    r0, v0 = entry_state_eci(
-        math.radians(-5.0), math.radians(-160.0), 120e3, 7870.0, math.radians(-2.0),
-        math.radians(60.0),
-    )  # fmt: skip
-    bank = math.radians(bank_deg)
-    flight = simulate(PointMassModel(), r0, v0, lambda *_: np.array([bank]), dt_s=0.5,
-                      terminal_altitude_m=FINAL_ALTITUDE_M, max_time_s=1500.0)  # fmt: skip
+    flight = fly_constant_bank(bank_deg, terminal_altitude_m=FINAL_ALTITUDE_M)
     load = flight.load_factor[:, 0]
     i = int(np.argmax(load >= 1.0))
     last = int(np.flatnonzero(np.isfinite(flight.altitude_m[:, 0]))[-1])
@@ -249,13 +242,7 @@ def test_glide_range_flies_the_simulators_terminal_descent() -> None:
     sigma = 90 deg from 700 m/s down to 7 km: the ground distance along its track. Band: 2 % of
     the 15-20 km flown (0.3 km, a tenth of the 3 km worst-miss goal). Measured: -1.5 % (16.49
     against 16.73 km)."""
-    r0, v0 = entry_state_eci(
-        math.radians(-5.0), math.radians(-160.0), 120e3, 7870.0, math.radians(-2.0),
-        math.radians(60.0),
-    )  # fmt: skip
-    bank = math.radians(60.0)
-    entry = simulate(PointMassModel(), r0, v0, lambda *_: np.array([bank]), dt_s=0.5,
-                     terminal_altitude_m=7000.0, max_time_s=1500.0)  # fmt: skip
+    entry = fly_constant_bank(60.0, terminal_altitude_m=7000.0)
     i = int(np.argmax(entry.speed_relative_m_s[:, 0] < 700.0))
     r, v, t0 = entry.position_eci[i, 0], entry.velocity_eci[i, 0], float(entry.time_s[i])
     glide = simulate(PointMassModel(), r, v, lambda *_: np.array([0.5 * math.pi]), dt_s=0.1,

@@ -227,35 +227,14 @@ def test_live_graph_has_six_nodes_with_their_topics(
         node = rclpy.create_node("acrv_graph_probe", context=context)
         executor = rclpy.executors.SingleThreadedExecutor(context=context)
         executor.add_node(node)
+        # Discovery is eventual: the graph may list a node before all its endpoints.
+        # Poll until the whole expected graph is seen (or 20 s pass), then assert it.
         deadline = time.monotonic() + 20
-        expected = set(NODES)
-        names: set[str] = set()
-        while time.monotonic() < deadline and not expected <= names:
+        problems = _graph_problems(node)
+        while time.monotonic() < deadline and problems:
             executor.spin_once(timeout_sec=0.2)
-            names = {n for n, ns in node.get_node_names_and_namespaces() if ns == "/acrv"}
-        assert expected <= names
-        topics = dict(node.get_topic_names_and_types())
-        for topic, msgtype in TOPIC_TYPES.items():
-            assert msgtype in topics[topic], topic
-        wiring = {
-            "plant": ({"/acrv/plant/state", "/clock"}, {"/acrv/rcs/command"}),
-            "navigation": ({"/acrv/nav/state"}, {"/acrv/plant/state"}),
-            "guidance": ({"/acrv/guidance/command"}, {"/acrv/nav/state"}),
-            "reference": (
-                {"/acrv/attitude/reference"},
-                {"/acrv/nav/state", "/acrv/guidance/command"},
-            ),
-            "attitude_controller": (
-                {"/acrv/attitude/torque_command"},
-                {"/acrv/nav/state", "/acrv/attitude/reference"},
-            ),
-            "modulator": ({"/acrv/rcs/command"}, {"/acrv/attitude/torque_command"}),
-        }
-        for name, (publishes, subscribes) in wiring.items():
-            pubs = {t for t, _ in node.get_publisher_names_and_types_by_node(name, "/acrv")}
-            subs = {t for t, _ in node.get_subscriber_names_and_types_by_node(name, "/acrv")}
-            assert publishes <= pubs, (name, pubs)
-            assert subscribes <= subs, (name, subs)
+            problems = _graph_problems(node)
+        assert not problems, problems
         pids = _node_pids(tmp_path / "live")
         assert len(set(pids.values())) >= 6
     finally:
@@ -265,6 +244,42 @@ def test_live_graph_has_six_nodes_with_their_topics(
     assert run.returncode == 130
     assert (tmp_path / "live" / "summary.json").exists()
     assert json.loads((tmp_path / "live" / "summary.json").read_text())["completed"] is False
+
+
+_WIRING = {
+    "plant": ({"/acrv/plant/state", "/clock"}, {"/acrv/rcs/command"}),
+    "navigation": ({"/acrv/nav/state"}, {"/acrv/plant/state"}),
+    "guidance": ({"/acrv/guidance/command"}, {"/acrv/nav/state"}),
+    "reference": (
+        {"/acrv/attitude/reference"},
+        {"/acrv/nav/state", "/acrv/guidance/command"},
+    ),
+    "attitude_controller": (
+        {"/acrv/attitude/torque_command"},
+        {"/acrv/nav/state", "/acrv/attitude/reference"},
+    ),
+    "modulator": ({"/acrv/rcs/command"}, {"/acrv/attitude/torque_command"}),
+}
+"""Per node (namespace /acrv): the topics it must publish and subscribe to."""
+
+
+def _graph_problems(node: Any) -> list[str]:
+    """What the live graph seen by ``node`` lacks against the six-node design; empty if nothing."""
+    problems: list[str] = []
+    names = {n for n, ns in node.get_node_names_and_namespaces() if ns == "/acrv"}
+    problems += [f"node {name} missing" for name in sorted(set(NODES) - names)]
+    topics = dict(node.get_topic_names_and_types())
+    for topic, msgtype in TOPIC_TYPES.items():
+        if msgtype not in topics.get(topic, []):
+            problems.append(f"topic {topic} ({msgtype}) missing")
+    for name, (publishes, subscribes) in _WIRING.items():
+        if name not in names:
+            continue
+        pubs = {t for t, _ in node.get_publisher_names_and_types_by_node(name, "/acrv")}
+        subs = {t for t, _ in node.get_subscriber_names_and_types_by_node(name, "/acrv")}
+        problems += [f"{name} does not publish {t}" for t in sorted(publishes - pubs)]
+        problems += [f"{name} does not subscribe to {t}" for t in sorted(subscribes - subs)]
+    return problems
 
 
 def _node_pids(run_dir: Path) -> dict[str, int]:

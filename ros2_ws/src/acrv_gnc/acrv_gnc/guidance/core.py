@@ -117,7 +117,12 @@ from acrv_gnc.guidance.geometry import (
     target_relations,
     wrap_angle,
 )
-from acrv_gnc.guidance.load_limiter import SensedState, coast_range_m, minimum_lift_up
+from acrv_gnc.guidance.load_limiter import (
+    DensitySlopeEstimate,
+    SensedState,
+    coast_range_m,
+    minimum_lift_up,
+)
 from acrv_gnc.guidance.lq import solve_riccati
 from acrv_gnc.guidance.predictor_corrector import (
     BankState,
@@ -134,6 +139,7 @@ VERTICAL_GUIDANCE_MODES = ("lq", "predictor_corrector")
 # point moves the landing by about 200 km on the reference (point-mass model).
 _INITIAL_RANGE_SLOPE_M = 2.0e6
 _AERO_WINDOW = 3  # guidance calls the predictors' aerodynamic estimate spans
+_SHAPING_DAMPING = 1.0 / math.sqrt(2.0)  # zeta of the ITAE prototype F(s) (Eq. 46)
 
 _WEIGHT_FIELDS = (
     "lq_altitude_scale_m",
@@ -214,13 +220,14 @@ class GuidanceConfig:
       v_h = L / psi_dot_max (about 60 m/s) and leaves |sigma| <= about 30 deg on the lift-up
       terminal glide.
     load_limit_response_time_s = 6 s is also the lag the predictor-corrector's prediction and its
-      flown-bank estimate assume (F(s): 63 % of a step in about 6 s).
+      flown-bank estimate assume: a first-order stand-in for the shaping, faster than F(s) itself
+      (Eq. 46, second order: 30 % of a step at 6 s, 63 % at 10.5 s, mean delay 8.5 s).
     load_limit_g = 3.8 g (0 = off; not in the paper's Ref. 3): the predictive load limiter
       (guidance/load_limiter.py) flies the vertical plane ahead from the sensed drag and L/D and
       keeps cos(sigma) >= the least lift-up whose predicted peak load stays under it, 0.2 g
       below the 4 g mission limit for the prediction's error; the bank sign and the reversal
       logic are unchanged. load_limit_response_time_s = 6 s: the lag it assumes between the
-      guidance's cos(sigma) and the flown one (F(s) of Eq. 46: 63 % of a step in about 6 s).
+      guidance's cos(sigma) and the flown one (the first-order stand-in above).
       Off by default: with either law its open-loop prediction (the correction held to the end)
       lifts up in the plunge for a pull-out the guidance would not fly, and the shallow entries
       it protects then land tens of km long.
@@ -246,6 +253,26 @@ class GuidanceConfig:
       bank estimate with this time constant (outside manoeuvres and the final phase) into an
       offset, and commands the bank minus that offset, so the lift flies where the prediction and
       the barrier assume it does.
+    density_slope_time_constant_s = 4 s (predictor-corrector only; 0 = off): memory of the
+      onboard estimate of the density's local log-slope against the onboard standard shape,
+      s = d ln(rho / rho_std) / dh [1/m] (a least-squares fit of ln(D / (V^2 rho_std(h))) on h
+      over the last seconds of descent), which the layer barrier flies.
+    layer_barrier_load_limit_g = 3.85 g (predictor-corrector only; 0 = off): a second in-flight
+      load barrier, 0.15 g under the 4 g mission limit, the command the larger of the two bounds.
+      It flies its look-ahead state with the sensed density slope over the next kilometre
+      (predictor_corrector.load_barrier_cos_bank) and, with the flown lift down, looks further
+      ahead by half the time F(s) needs to roll it to horizontal on a full lift-up step (3.9 s
+      from 150 deg; shaping_step_time_s). Why: a dispersed atmosphere's density may grow 40 %
+      faster with depth than the standard shape over a kilometre or two (a density factor
+      0.80 -> 0.94 from 51 to 48 km); the 3.6 g barrier then sees the load factor steady where
+      it grows 0.016 g/s and let it reach 4.04 g on the range-shedding plateau; and a plunge flown
+      lift-down at 150 deg, pulled up 6 s ahead, reached 4.06 g. Only s < 0 (density growing
+      faster with depth) is flown: a dispersed profile's slope changes from one kilometre to the
+      next, and a thinning layer taken at its word let the plan dive into the denser one below
+      (4.14 g). A second barrier rather than the 3.6 g one made cautious: flying that one with
+      the slope and the longer look-ahead held the shallowest entries, which shed their range
+      surplus at the load limit, 0.1-0.2 g lower on the plateau, and six of 1000 landed 7-33 km
+      long.
     """
 
     guidance_rate_hz: float = 1.0
@@ -292,6 +319,8 @@ class GuidanceConfig:
     predictor_step_s: float = 1.0
     aero_filter_time_constant_s: float = 10.0
     lift_roll_time_constant_s: float = 20.0
+    density_slope_time_constant_s: float = 4.0
+    layer_barrier_load_limit_g: float = 3.85
 
     def __post_init__(self) -> None:
         positive = (
@@ -329,6 +358,8 @@ class GuidanceConfig:
             "predictor_barrier_lead_s",
             "reversal_lift_down_max_load_factor",
             "lift_roll_time_constant_s",
+            "density_slope_time_constant_s",
+            "layer_barrier_load_limit_g",
         ):
             value = getattr(self, key)
             if not (math.isfinite(value) and value >= 0.0):
@@ -432,6 +463,18 @@ class GuidanceOutput:
     lift_roll_offset_rad: FloatArray
 
 
+def shaping_step_time_s(fraction: FloatArray, response_time_s: float) -> FloatArray:
+    """Time [s] the bank shaping's unit step response needs to reach ``fraction`` (in [0, 1];
+    beyond the response's first peak, 1.043, the time of that peak), the shaping modelled as
+    the ITAE prototype F(s) = 1 / (tau^2 s^2 + 2 zeta tau s + 1), zeta = 1/sqrt(2), tau =
+    response_time_s (Eq. 46: tau = 6 s)."""
+    z = _SHAPING_DAMPING
+    wd = math.sqrt(1.0 - z * z)
+    x = np.linspace(0.0, math.pi / wd, 1001)  # omega_n t, up to the first peak
+    y = 1.0 - np.exp(-z * x) * (np.cos(wd * x) + z / wd * np.sin(wd * x))
+    return np.interp(np.asarray(fraction, dtype=np.float64), y, x) * response_time_s
+
+
 class GuidanceCore:
     """Batch trajectory controller with explicit state (bank sign, reversal count, last sample).
 
@@ -498,6 +541,7 @@ class GuidanceCore:
         self._prev_u = np.full(n, np.nan)
         self._offset = np.zeros(n)
         self._lift_to_drag = np.zeros(n)
+        self._density_slope = DensitySlopeEstimate.start(n)
         self._slope = np.full(n, _INITIAL_RANGE_SLOPE_M)
         # the last _AERO_WINDOW navigation samples (time, position, velocity), oldest first
         self._history: list[tuple[float, FloatArray, FloatArray]] = []
@@ -555,6 +599,26 @@ class GuidanceCore:
         self._lift_roll_offset = np.where(
             steady, self._lift_roll_offset + gain * error, self._lift_roll_offset
         )
+
+    def _layer_barrier(self, sensed_state: SensedState, u_now: FloatArray) -> FloatArray:
+        """The layer barrier's least cos(sigma) (GuidanceConfig.layer_barrier_load_limit_g): the
+        load barrier at its limit, flown with the sensed density slope where the density grows
+        faster with depth than the standard shape, its look-ahead lengthened by half the
+        shaping's time to roll a lift-down flown bank to horizontal on a full lift-up step."""
+        c = self.config
+        slope = np.minimum(self._density_slope.slope_per_m, 0.0)
+        flown = np.abs(wrap_angle(self._bank_flown))
+        lift_down = flown > 0.5 * math.pi
+        to_horizontal = np.where(
+            lift_down, (flown - 0.5 * math.pi) / np.maximum(flown - c.min_bank_rad, 1e-9), 0.0
+        )
+        roll_time = shaping_step_time_s(to_horizontal, c.load_limit_response_time_s)
+        lead = c.predictor_barrier_lead_s + np.where(lift_down, 0.5 * roll_time, 0.0)
+        return load_barrier_cos_bank(
+            sensed_state, u_now, load_limit_g=c.layer_barrier_load_limit_g,
+            omega_rad_s=c.predictor_barrier_omega_rad_s, lead_time_s=lead,
+            density_slope_per_m=slope,
+        )  # fmt: skip
 
     def _guarded_lq(
         self,
@@ -668,6 +732,9 @@ class GuidanceCore:
             )
             self._bank_flown_history.append(self._bank_flown.copy())
             del self._bank_flown_history[: -(_AERO_WINDOW + 1)]
+            if c.density_slope_time_constant_s > 0.0:
+                forgetting = math.exp(-1.0 / (c.guidance_rate_hz * c.density_slope_time_constant_s))
+                self._density_slope.update(altitude, speed, drag_sensed, sensed, forgetting)
             if c.lift_roll_time_constant_s > 0.0 and a_window is not None:
                 self._update_lift_roll_offset(r, v_rel, a_window, active & ~first)
             bank_state = BankState(
@@ -696,6 +763,8 @@ class GuidanceCore:
                     omega_rad_s=c.predictor_barrier_omega_rad_s,
                     lead_time_s=c.predictor_barrier_lead_s,
                 )  # fmt: skip
+                if c.layer_barrier_load_limit_g > 0.0:
+                    floor = np.maximum(floor, self._layer_barrier(sensed_state, u_now))
                 u = np.where(active, np.clip(np.maximum(u, floor), self._u_min, self._u_max), u)
         else:
             correction = np.where(self._lq_active, -np.einsum("ni,ni->n", ref.gains, dx), 0.0)

@@ -34,6 +34,7 @@ exceedance; this one predicts the whole pull-out instead of extrapolating the lo
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from typing import NamedTuple
 
 import numpy as np
@@ -72,6 +73,7 @@ class SensedState(NamedTuple):
 
 
 __all__ = [
+    "DensitySlopeEstimate",
     "SensedState",
     "coast_range_m",
     "earth_rotation_terms",
@@ -129,6 +131,65 @@ def standard_log_density(altitude_m: float) -> float:
     """ln(rho / rho_sea-level) of the U.S. Standard Atmosphere 1976 at a geometric altitude (m)
     (:func:`standard_log_density_and_slope`)."""
     return standard_log_density_and_slope(altitude_m)[0]
+
+
+# Density-slope estimate: the prior weight (m^2 of altitude change) that pulls the fit to the
+# standard shape when the vehicle hardly descends, and the bound of the estimate (the standard
+# log-slope is 1.2-1.8e-4 1/m between 40 and 70 km).
+_DENSITY_SLOPE_PRIOR_M2 = 100.0**2
+_MAX_DENSITY_SLOPE_PER_M = 1.0e-4
+
+
+@dataclass
+class DensitySlopeEstimate:
+    """Per vehicle (N,): the density's local log-slope against the onboard standard shape,
+    s = d ln(rho / rho_std) / dh [1/m], from the sensed drag.
+
+    ln(D / (V^2 rho_std(h))) is ln(rho / rho_std) plus a constant (C_D A / 2m): its change
+    between guidance calls against the change of altitude, fitted by exponentially forgotten
+    least squares with a prior toward s = 0 (:data:`_DENSITY_SLOPE_PRIOR_M2`), bounded by
+    :data:`_MAX_DENSITY_SLOPE_PER_M`."""
+
+    log_factor: FloatArray  # last ln(D / (V^2 rho_std(h))), nan before the first sample
+    altitude_m: FloatArray  # altitude of that sample [m]
+    sum_dh_dlog: FloatArray  # forgotten sum of dh * d ln(factor) [m]
+    sum_dh2: FloatArray  # forgotten sum of dh^2 [m^2]
+
+    @classmethod
+    def start(cls, batch_size: int) -> DensitySlopeEstimate:
+        """No samples yet: s = 0 for every vehicle."""
+        return cls(
+            np.full(batch_size, np.nan), np.zeros(batch_size), np.zeros(batch_size),
+            np.zeros(batch_size),
+        )  # fmt: skip
+
+    def update(
+        self,
+        altitude_m: FloatArray,
+        speed_m_s: FloatArray,
+        drag_m_s2: FloatArray,
+        sensed: NDArray[np.bool_],
+        forgetting: float,
+    ) -> None:
+        """Add the sample of this call where ``sensed`` (drag sensed); ``forgetting`` in (0, 1]
+        multiplies the past sums once per call."""
+        log_std = np.array([standard_log_density(float(h)) for h in altitude_m])
+        log_factor = np.log(np.maximum(drag_m_s2, 1e-12) / speed_m_s**2) - log_std
+        use = sensed & np.isfinite(self.log_factor)
+        dh = np.where(use, altitude_m - self.altitude_m, 0.0)
+        dlog = np.where(use, log_factor - self.log_factor, 0.0)
+        self.sum_dh_dlog = np.where(
+            use, forgetting * self.sum_dh_dlog + dh * dlog, self.sum_dh_dlog
+        )
+        self.sum_dh2 = np.where(use, forgetting * self.sum_dh2 + dh * dh, self.sum_dh2)
+        self.log_factor = np.where(sensed, log_factor, np.nan)
+        self.altitude_m = np.where(sensed, altitude_m, self.altitude_m)
+
+    @property
+    def slope_per_m(self) -> FloatArray:
+        """s [1/m] per vehicle (0 without samples)."""
+        slope = self.sum_dh_dlog / (self.sum_dh2 + _DENSITY_SLOPE_PRIOR_M2)
+        return np.clip(slope, -_MAX_DENSITY_SLOPE_PER_M, _MAX_DENSITY_SLOPE_PER_M)
 
 
 @njit(cache=True, error_model="numpy")

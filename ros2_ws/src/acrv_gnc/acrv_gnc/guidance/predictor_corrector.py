@@ -89,6 +89,9 @@ _MAX_PREDICTED_REVERSALS = 32
 # ~2000 km (GuidanceCore's first guess), near the final phase by a few km.
 _MIN_RANGE_SLOPE_M = 100.0
 _MAX_RANGE_SLOPE_M = 1.0e7
+# Thickness [m] over which the sensed density slope is extrapolated: the dispersed profiles (and
+# the layering of a real atmosphere) change their slope from one kilometre to the next.
+_DENSITY_LAYER_M = 1000.0
 
 
 @njit(cache=True, error_model="numpy")
@@ -136,11 +139,14 @@ def _barrier(
 def _barrier_ahead(
     r0: float, h0: float, v0: float, gamma0: float, drag0: float, lift_to_drag: float,
     rotation: tuple[float, float, float], u_now: float, load_limit_g: float, omega: float,
-    zeta: float, lead: float,
+    zeta: float, lead: float, density_slope: float,
 ) -> float:  # fmt: skip
     """The barrier's cos(sigma) at the state ``lead`` seconds ahead, flown with u_now held (the
     command needs about the shaping lag to reach the vehicle, so the bound is the one that will
-    hold when it arrives); 1 s semi-implicit Euler steps of the prediction model."""
+    hold when it arrives); 1 s semi-implicit Euler steps of the prediction model, the density
+    the standard shape times exp(density_slope (h - h0)) (density_slope [1/m], the sensed
+    log-slope against the standard shape) within the layer of _DENSITY_LAYER_M about h0, the
+    standard shape beyond."""
     if drag0 <= 0.0 or v0 <= 0.0:
         return -math.inf
     log_density0, slope = standard_log_density_and_slope(h0)
@@ -155,9 +161,11 @@ def _barrier_ahead(
             h, v, gamma, r, g, drag, lift_to_drag, u_now, rotation, dt
         )
         log_density, slope = standard_log_density_and_slope(h)
-        drag = k * math.exp(log_density) * v * v
+        layer = min(max(h - h0, -_DENSITY_LAYER_M), _DENSITY_LAYER_M)
+        drag = k * math.exp(log_density + density_slope * layer) * v * v
     r = r0 + (h - h0)
-    return _barrier(r, v, gamma, drag, -slope, lift_to_drag, rotation, load_limit_g, omega, zeta)
+    beta = -slope - (density_slope if abs(h - h0) < _DENSITY_LAYER_M else 0.0)
+    return _barrier(r, v, gamma, drag, beta, lift_to_drag, rotation, load_limit_g, omega, zeta)
 
 
 def load_barrier_cos_bank(
@@ -166,19 +174,28 @@ def load_barrier_cos_bank(
     *,
     load_limit_g: float,
     omega_rad_s: float,
-    lead_time_s: float,
+    lead_time_s: float | FloatArray,
     zeta: float = 1.0,
+    density_slope_per_m: FloatArray | None = None,
 ) -> FloatArray:
     """Per vehicle (N,): the least cos(sigma) of the load barrier (module docstring) at the state
-    lead_time_s ahead (cos_bank_now held until then), -inf where no drag is sensed."""
+    lead_time_s [s] (scalar or per vehicle) ahead (cos_bank_now held until then), -inf where no
+    drag is sensed.
+    density_slope_per_m: the sensed d ln(rho / rho_std) / dh [1/m] (DensitySlopeEstimate);
+    None = the standard shape."""
     radius, altitude, speed, gamma, drag, lift_to_drag, latitude, heading = state.kernel_arrays()
     out = np.empty(altitude.shape[0])
+    density_slope = (
+        np.zeros(out.shape[0]) if density_slope_per_m is None else np.asarray(density_slope_per_m)
+    )
+    lead = np.broadcast_to(np.asarray(lead_time_s, dtype=np.float64), out.shape)
     for i in range(out.shape[0]):
         out[i] = _barrier_ahead(
             float(radius[i]), float(altitude[i]), float(speed[i]), float(gamma[i]),
             float(drag[i]), float(lift_to_drag[i]),
             earth_rotation_terms(float(radius[i]), float(latitude[i]), float(heading[i])),
-            float(cos_bank_now[i]), load_limit_g, omega_rad_s, zeta, lead_time_s,
+            float(cos_bank_now[i]), load_limit_g, omega_rad_s, zeta, float(lead[i]),
+            float(density_slope[i]),
         )  # fmt: skip
     return out
 

@@ -29,7 +29,7 @@ from acrv_gnc.nodes.lockstep import (
     run_driver_node,
     spin_until,
 )
-from acrv_gnc.topics import CLOCK, NODES, PLANT_STATE, RCS_COMMAND
+from acrv_gnc.topics import CLOCK, NAMESPACE, NODES, PLANT_STATE, RCS_COMMAND
 from acrv_sim.dispersions import DispersionError, load_case_file
 from acrv_sim.plant import PlantCore
 from acrv_sim.scenario import ScenarioError, load_scenario
@@ -88,10 +88,25 @@ class PlantNode(Node):
         self.commands[int(command["step"])] = command
 
     def graph_complete(self) -> bool:
+        """Every node waited for is in the graph, the command has a publisher, and the plant's
+        own publishers are matched to every reader the graph shows (the recorder's among them
+        when it is waited for): a sample sent before a reader is matched is lost to it, and the
+        graph may list a node before its endpoints."""
         names = {
-            name for name, namespace in self.get_node_names_and_namespaces() if namespace == "/acrv"
+            name
+            for name, namespace in self.get_node_names_and_namespaces()
+            if namespace == NAMESPACE
         }
-        return set(self.wait_for_nodes) <= names and self.count_publishers(RCS_COMMAND) > 0
+        if not (set(self.wait_for_nodes) <= names and self.count_publishers(RCS_COMMAND) > 0):
+            return False
+        for topic, publisher in ((PLANT_STATE, self.state_pub), (CLOCK, self.clock_pub)):
+            readers = self.get_subscriptions_info_by_topic(topic)
+            reading = {r.node_name for r in readers if r.node_namespace == NAMESPACE}
+            if "recorder" in self.wait_for_nodes and "recorder" not in reading:
+                return False
+            if publisher.get_subscription_count() < len(readers):
+                return False
+        return True
 
     def publish_state(self) -> float:
         k = self.core.step_index

@@ -55,7 +55,9 @@ u = cos(sigma) through dgamma/dt = (L/D) D u / V + (V / r - g / V) cos(gamma) + 
 follows with the first-order lag of the command shaping. The corrector then sees the range the
 g-limited flight really leaves, and asks for the range shedding after the peak, where it costs less.
 In flight the same barrier bounds the command (:func:`load_barrier_cos_bank`), evaluated on the
-state a shaping lag ahead.
+state a shaping lag ahead; a second one, closer to the mission limit, flies that look-ahead with
+the density slope the guidance senses (layers of the real or dispersed atmosphere in which the
+density grows faster with depth than the standard shape; GuidanceConfig.layer_barrier_*).
 """
 
 from __future__ import annotations

@@ -13,9 +13,9 @@ import math
 import numpy as np
 import pytest
 
-from acrv_gnc.guidance.core import shaping_step_time_s
+from acrv_gnc.guidance.core import shaping_step_response, shaping_step_time_s
 from acrv_gnc.guidance.load_limiter import DensitySlopeEstimate
-from acrv_gnc.itae_filter import ItaeFilter
+from acrv_gnc.itae_filter import ItaeFilter, ItaeFilterConfig
 from acrv_sim.models.atmosphere import us76
 
 _BALLISTIC = 0.004  # C_D A / (2 m) [m^2/kg], any constant: the estimate must not depend on it
@@ -74,4 +74,5 @@ def test_shaping_step_time_is_the_itae_filters(fraction: float) -> None:
         if float(itae.step(np.array([1.0])).bank_angle[0]) >= fraction:
             t_cross = k / 50.0  # the step acts from the second call on
             break
-    assert float(shaping_step_time_s(np.array(fraction), 6.0)) == pytest.approx(t_cross, abs=0.05)
+    table = shaping_step_response(ItaeFilterConfig())
+    assert float(shaping_step_time_s(np.array(fraction), table)) == pytest.approx(t_cross, abs=0.05)

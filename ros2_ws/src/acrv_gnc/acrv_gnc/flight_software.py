@@ -140,7 +140,9 @@ class GuidanceTask:
         if self.law_period_steps % self.period_steps:
             msg = f"rates.guidance_hz = {rates.guidance_hz} must divide the control rate"
             raise ValueError(msg)
-        self.core = GuidanceCore(config.guidance, ReferenceTrajectory.load(), batch_size=batch_size)
+        self.core = GuidanceCore(
+            config.guidance, ReferenceTrajectory.load(), batch_size=batch_size, shaping=config.itae
+        )
         self.itae = ItaeFilter(config.itae)
         itae = config.itae
         self.limiter = (

@@ -105,6 +105,7 @@ from dataclasses import asdict, dataclass, fields
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+from scipy import signal
 
 from acrv_gnc.constants import STANDARD_GRAVITY_M_S2
 from acrv_gnc.frames import flight_path_state, relative_velocity_eci
@@ -131,6 +132,7 @@ from acrv_gnc.guidance.predictor_corrector import (
     solve_bank_offset,
 )
 from acrv_gnc.guidance.reference import ReferenceTrajectory
+from acrv_gnc.itae_filter import ItaeFilterConfig
 
 FloatArray = NDArray[np.float64]
 
@@ -139,7 +141,6 @@ VERTICAL_GUIDANCE_MODES = ("lq", "predictor_corrector")
 # point moves the landing by about 200 km on the reference (point-mass model).
 _INITIAL_RANGE_SLOPE_M = 2.0e6
 _AERO_WINDOW = 3  # guidance calls the predictors' aerodynamic estimate spans
-_SHAPING_DAMPING = 1.0 / math.sqrt(2.0)  # zeta of the ITAE prototype F(s) (Eq. 46)
 
 _WEIGHT_FIELDS = (
     "lq_altitude_scale_m",
@@ -463,16 +464,24 @@ class GuidanceOutput:
     lift_roll_offset_rad: FloatArray
 
 
-def shaping_step_time_s(fraction: FloatArray, response_time_s: float) -> FloatArray:
-    """Time [s] the bank shaping's unit step response needs to reach ``fraction`` (in [0, 1];
-    beyond the response's first peak, 1.043, the time of that peak), the shaping modelled as
-    the ITAE prototype F(s) = 1 / (tau^2 s^2 + 2 zeta tau s + 1), zeta = 1/sqrt(2), tau =
-    response_time_s (Eq. 46: tau = 6 s)."""
-    z = _SHAPING_DAMPING
-    wd = math.sqrt(1.0 - z * z)
-    x = np.linspace(0.0, math.pi / wd, 1001)  # omega_n t, up to the first peak
-    y = 1.0 - np.exp(-z * x) * (np.cos(wd * x) + z / wd * np.sin(wd * x))
-    return np.interp(np.asarray(fraction, dtype=np.float64), y, x) * response_time_s
+def shaping_step_response(shaping: ItaeFilterConfig) -> tuple[FloatArray, FloatArray]:
+    """(time [s], response) of the bank shaping F(s) = b0 / (a2 s^2 + a1 s + a0) (Eq. 46) to a
+    unit step, normalised to unit DC gain, up to its first maximum (monotone there): the table
+    :func:`shaping_step_time_s` inverts."""
+    horizon_s = 20.0 * shaping.a1 / shaping.a0  # ten of its mean delays a1 / a0
+    time_s, response = signal.step(([shaping.a0], [shaping.a2, shaping.a1, shaping.a0]),
+                                   T=np.linspace(0.0, horizon_s, 4001))  # fmt: skip
+    end = int(np.argmax(response)) + 1
+    return time_s[:end], response[:end]
+
+
+def shaping_step_time_s(
+    fraction: FloatArray, step_response: tuple[FloatArray, FloatArray]
+) -> FloatArray:
+    """Time [s] the bank shaping's unit step response (:func:`shaping_step_response`) needs to
+    reach ``fraction`` (beyond its first maximum, the time of that maximum)."""
+    time_s, response = step_response
+    return np.interp(np.asarray(fraction, dtype=np.float64), response, time_s)
 
 
 class GuidanceCore:
@@ -486,6 +495,7 @@ class GuidanceCore:
         config: GuidanceConfig | None = None,
         reference: ReferenceTrajectory | None = None,
         batch_size: int = 1,
+        shaping: ItaeFilterConfig | None = None,
     ) -> None:
         if batch_size < 1:
             raise ValueError(f"GuidanceCore.batch_size must be >= 1, got {batch_size}")
@@ -517,6 +527,8 @@ class GuidanceCore:
         self._u_min = math.cos(c.max_bank_rad)
         self._u_max = math.cos(c.min_bank_rad)
         self._bank_schedule = self.reference.bank_cosine_schedule()
+        # F(s) the flown bank follows (the layer barrier's roll time): the paper's by default.
+        self._shaping_step = shaping_step_response(shaping or ItaeFilterConfig())
         self._target_radius = float(np.linalg.norm(self.target_position_ecef))
         self._reversal_logic = ReversalLogic(
             c.corridor_bias_rad, c.corridor_gain_rad, c.corridor_reference_speed_m_s,
@@ -612,7 +624,7 @@ class GuidanceCore:
         to_horizontal = np.where(
             lift_down, (flown - 0.5 * math.pi) / np.maximum(flown - c.min_bank_rad, 1e-9), 0.0
         )
-        roll_time = shaping_step_time_s(to_horizontal, c.load_limit_response_time_s)
+        roll_time = shaping_step_time_s(to_horizontal, self._shaping_step)
         lead = c.predictor_barrier_lead_s + np.where(lift_down, 0.5 * roll_time, 0.0)
         return load_barrier_cos_bank(
             sensed_state, u_now, load_limit_g=c.layer_barrier_load_limit_g,

@@ -153,10 +153,13 @@ class GuidanceTask:
             else None
         )
         self._law: Values | None = None
+        self._shaped: tuple[FloatArray, FloatArray] | None = None  # the last tick's bank, rate
 
     def tick(self, step: int, nav: Values) -> Values:
         if self._law is None or step % self.law_period_steps == 0:
-            out = self.core.step(nav["time_s"], nav["position_eci"], nav["velocity_eci"])
+            out = self.core.step(
+                nav["time_s"], nav["position_eci"], nav["velocity_eci"], shaped_bank=self._shaped
+            )
             self._law = {
                 "angle_of_attack_rad": out.angle_of_attack_rad,
                 "sideslip_rad": out.sideslip_rad,
@@ -171,6 +174,7 @@ class GuidanceTask:
         if self.limiter is not None:
             limited = self.limiter.step(bank, bank_rate)
             bank, bank_rate = limited.bank_angle, limited.bank_angle_rate
+        self._shaped = (bank, bank_rate)
         return {**self._law, "bank_angle_rad": bank, "bank_angle_rate_rad_s": bank_rate}
 
 

@@ -41,7 +41,8 @@
       vertical_guidance: predictor_corrector, reversal_shortest_roll: true, reversal_lift_down_max_load_factor: 3.0,
       predictor_load_limit_g: 3.6, predictor_barrier_lead_s: 6.0, predictor_barrier_omega_rad_s: 0.07,
       predictor_tolerance_m: 100.0, predictor_step_s: 1.0, aero_filter_time_constant_s: 10.0,
-      lift_roll_time_constant_s: 20.0, density_slope_time_constant_s: 4.0, layer_barrier_load_limit_g: 3.85}
+      lift_roll_time_constant_s: 20.0, density_slope_time_constant_s: 4.0, layer_barrier_load_limit_g: 3.85,
+      layer_barrier_roll_lead_fraction: 0.25, load_rate_error_time_constant_s: 4.0}
     itae: {a2: 36.0, a1: 8.484, a0: 1.0, b0: 1.0, rate_hz: 50.0, manoeuvre_limits: true,
       bank_rate_limit_rad_s: 0.3154908459645421, bank_acceleration_limit_rad_s2: 0.04788740116890144}
 /acrv/reference:

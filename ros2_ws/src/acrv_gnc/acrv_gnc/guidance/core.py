@@ -120,6 +120,7 @@ from acrv_gnc.guidance.geometry import (
 )
 from acrv_gnc.guidance.load_limiter import (
     DensitySlopeEstimate,
+    LoadRateErrorEstimate,
     SensedState,
     coast_range_m,
     minimum_lift_up,
@@ -128,7 +129,9 @@ from acrv_gnc.guidance.lq import solve_riccati
 from acrv_gnc.guidance.predictor_corrector import (
     BankState,
     ReversalLogic,
+    ShapedBank,
     load_barrier_cos_bank,
+    load_log_rate,
     solve_bank_offset,
 )
 from acrv_gnc.guidance.reference import ReferenceTrajectory
@@ -261,9 +264,13 @@ class GuidanceConfig:
     layer_barrier_load_limit_g = 3.85 g (predictor-corrector only; 0 = off): a second in-flight
       load barrier, 0.15 g under the 4 g mission limit, the command the larger of the two bounds.
       It flies its look-ahead state with the sensed density slope over the next kilometre
-      (predictor_corrector.load_barrier_cos_bank) and, with the flown lift down, looks further
-      ahead by half the time F(s) needs to roll it to horizontal on a full lift-up step (3.9 s
-      from 150 deg; shaping_step_time_s). Why: a dispersed atmosphere's density may grow 40 %
+      (predictor_corrector.load_barrier_cos_bank) and with the bank the shaping will give the
+      vehicle (F(s) from the shaping's present angle and rate toward the command, when the
+      caller passes them to ``step``; else the command held), adds the sensed error of the
+      model's load rate where the load is over the 3.6 g barrier's limit
+      (load_rate_error_time_constant_s), and, with the flown lift down, looks further ahead by
+      layer_barrier_roll_lead_fraction = 0.25 of the time F(s) needs to roll it to horizontal on
+      a full lift-up step (2 s from 150 deg; shaping_step_time_s). Why: a dispersed atmosphere's density may grow 40 %
       faster with depth than the standard shape over a kilometre or two (a density factor
       0.80 -> 0.94 from 51 to 48 km); the 3.6 g barrier then sees the load factor steady where
       it grows 0.016 g/s and let it reach 4.04 g on the range-shedding plateau; and a plunge flown
@@ -273,7 +280,16 @@ class GuidanceConfig:
       (4.14 g). A second barrier rather than the 3.6 g one made cautious: flying that one with
       the slope and the longer look-ahead held the shallowest entries, which shed their range
       surplus at the load limit, 0.1-0.2 g lower on the plateau, and six of 1000 landed 7-33 km
-      long.
+      long. The shaping's own state: F(s) is second order (30 % of a step at 6 s), so after a
+      lift-up step the vehicle's bank lags the first-order stand-in by up to 12 deg (a plateau
+      case of 1000: 66 deg flown where the stand-in said 55 deg, 4.01 g).
+    load_rate_error_time_constant_s = 4 s (0 = off): low-pass of the sensed error of the model's
+      load rate (guidance/load_limiter.LoadRateErrorEstimate). Why: the barrier holds the load
+      where 2 zeta (dy/dt error) / omega + y = 0, so a model error of 0.002 1/s (measured on the
+      slow plateaus, V ~ 3 km/s) leaves it 6 % over its limit: 4.02-4.10 g in 2 of 4000 dispersed
+      entries before, under 4 g after. Only the side of a load growing faster than modelled is
+      flown, and only above the 3.6 g barrier's limit: below, it held the shallowest entries
+      off their range-shedding plateau (13 km long).
     """
 
     guidance_rate_hz: float = 1.0
@@ -322,6 +338,8 @@ class GuidanceConfig:
     lift_roll_time_constant_s: float = 20.0
     density_slope_time_constant_s: float = 4.0
     layer_barrier_load_limit_g: float = 3.85
+    layer_barrier_roll_lead_fraction: float = 0.25
+    load_rate_error_time_constant_s: float = 4.0
 
     def __post_init__(self) -> None:
         positive = (
@@ -361,6 +379,8 @@ class GuidanceConfig:
             "lift_roll_time_constant_s",
             "density_slope_time_constant_s",
             "layer_barrier_load_limit_g",
+            "layer_barrier_roll_lead_fraction",
+            "load_rate_error_time_constant_s",
         ):
             value = getattr(self, key)
             if not (math.isfinite(value) and value >= 0.0):
@@ -528,7 +548,8 @@ class GuidanceCore:
         self._u_max = math.cos(c.min_bank_rad)
         self._bank_schedule = self.reference.bank_cosine_schedule()
         # F(s) the flown bank follows (the layer barrier's roll time): the paper's by default.
-        self._shaping_step = shaping_step_response(shaping or ItaeFilterConfig())
+        self._shaping = shaping or ItaeFilterConfig()
+        self._shaping_step = shaping_step_response(self._shaping)
         self._target_radius = float(np.linalg.norm(self.target_position_ecef))
         self._reversal_logic = ReversalLogic(
             c.corridor_bias_rad, c.corridor_gain_rad, c.corridor_reference_speed_m_s,
@@ -548,6 +569,8 @@ class GuidanceCore:
         self._final_sign = np.ones(n)
         self._prev_bank = np.zeros(n)
         self._bank_flown = np.full(n, np.nan)
+        self._shaped_bank: tuple[FloatArray, FloatArray] | None = None
+        self._load_rate_error = LoadRateErrorEstimate.start(n)
         self._lift_roll_offset = np.zeros(n)
         self._bank_flown_history: list[FloatArray] = []  # the last _AERO_WINDOW + 1 estimates
         self._prev_u = np.full(n, np.nan)
@@ -612,11 +635,22 @@ class GuidanceCore:
             steady, self._lift_roll_offset + gain * error, self._lift_roll_offset
         )
 
+    def _update_load_rate_error(self, state: SensedState, sensed: NDArray[np.bool_]) -> None:
+        """Add this call's sample to the load-rate error estimate
+        (GuidanceConfig.load_rate_error_time_constant_s), the model flown with the layer
+        barrier's density slope."""
+        c = self.config
+        model = load_log_rate(state, np.minimum(self._density_slope.slope_per_m, 0.0))
+        load = state.drag_m_s2 * np.sqrt(1.0 + state.lift_to_drag**2) / STANDARD_GRAVITY_M_S2
+        gain = 1.0 - math.exp(-1.0 / (c.guidance_rate_hz * c.load_rate_error_time_constant_s))
+        self._load_rate_error.update(load, model, sensed, 1.0 / c.guidance_rate_hz, gain)
+
     def _layer_barrier(self, sensed_state: SensedState, u_now: FloatArray) -> FloatArray:
-        """The layer barrier's least cos(sigma) (GuidanceConfig.layer_barrier_load_limit_g): the
-        load barrier at its limit, flown with the sensed density slope where the density grows
-        faster with depth than the standard shape, its look-ahead lengthened by half the
-        shaping's time to roll a lift-down flown bank to horizontal on a full lift-up step."""
+        """The layer barrier's least cos(sigma) (GuidanceConfig.layer_barrier_*): the load
+        barrier at its limit, flown with the sensed density slope where the density grows faster
+        with depth than the standard shape, with the shaping's bank when it is known, with the
+        sensed load-rate error where the load is over the 3.6 g barrier's limit, its look-ahead
+        lengthened for a lift-down flown bank."""
         c = self.config
         slope = np.minimum(self._density_slope.slope_per_m, 0.0)
         flown = np.abs(wrap_angle(self._bank_flown))
@@ -625,11 +659,23 @@ class GuidanceCore:
             lift_down, (flown - 0.5 * math.pi) / np.maximum(flown - c.min_bank_rad, 1e-9), 0.0
         )
         roll_time = shaping_step_time_s(to_horizontal, self._shaping_step)
-        lead = c.predictor_barrier_lead_s + np.where(lift_down, 0.5 * roll_time, 0.0)
+        lead = c.predictor_barrier_lead_s + np.where(
+            lift_down, c.layer_barrier_roll_lead_fraction * roll_time, 0.0
+        )
+        shaped = (
+            None
+            if self._shaped_bank is None
+            else ShapedBank(*self._shaped_bank, bank_command_rad=self._prev_bank)
+        )
+        rate_error = None
+        if c.load_rate_error_time_constant_s > 0.0:
+            over = np.exp(self._load_rate_error.log_load) > c.predictor_load_limit_g
+            rate_error = np.where(over, np.minimum(self._load_rate_error.error_per_s, 0.0), 0.0)
         return load_barrier_cos_bank(
             sensed_state, u_now, load_limit_g=c.layer_barrier_load_limit_g,
             omega_rad_s=c.predictor_barrier_omega_rad_s, lead_time_s=lead,
-            density_slope_per_m=slope,
+            density_slope_per_m=slope, shaped_bank=shaped, shaping=self._shaping,
+            load_rate_error_per_s=rate_error,
         )  # fmt: skip
 
     def _guarded_lq(
@@ -659,9 +705,23 @@ class GuidanceCore:
         return np.clip(u, self._u_min, self._u_max)
 
     def step(
-        self, time_s: float, position_eci: ArrayLike, velocity_eci: ArrayLike
+        self,
+        time_s: float,
+        position_eci: ArrayLike,
+        velocity_eci: ArrayLike,
+        shaped_bank: tuple[ArrayLike, ArrayLike] | None = None,
     ) -> GuidanceOutput:
-        """One guidance cycle at time_s [s] from the navigation position [m] / velocity [m/s] (ECI)."""
+        """One guidance cycle at time_s [s] from the navigation position [m] / velocity [m/s] (ECI).
+
+        shaped_bank: the bank angle [rad] and rate [rad/s] the command shaping (F(s) and the
+        manoeuvre limits) gives the vehicle now, shape (N,) or scalar, for the layer barrier's
+        look-ahead; None = not known (the barrier holds the command over it)."""
+        if shaped_bank is not None:
+            shape = (self.batch_size,)
+            self._shaped_bank = (
+                np.broadcast_to(np.asarray(shaped_bank[0], dtype=np.float64), shape).copy(),
+                np.broadcast_to(np.asarray(shaped_bank[1], dtype=np.float64), shape).copy(),
+            )
         r_in = np.asarray(position_eci, dtype=float)
         single = r_in.ndim == 1
         r = np.atleast_2d(r_in)
@@ -747,6 +807,8 @@ class GuidanceCore:
             if c.density_slope_time_constant_s > 0.0:
                 forgetting = math.exp(-1.0 / (c.guidance_rate_hz * c.density_slope_time_constant_s))
                 self._density_slope.update(altitude, speed, drag_sensed, sensed, forgetting)
+            if c.load_rate_error_time_constant_s > 0.0:
+                self._update_load_rate_error(sensed_state, sensed)
             if c.lift_roll_time_constant_s > 0.0 and a_window is not None:
                 self._update_lift_roll_offset(r, v_rel, a_window, active & ~first)
             bank_state = BankState(

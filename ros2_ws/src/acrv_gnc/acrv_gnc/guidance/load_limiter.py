@@ -74,6 +74,7 @@ class SensedState(NamedTuple):
 
 __all__ = [
     "DensitySlopeEstimate",
+    "LoadRateErrorEstimate",
     "SensedState",
     "coast_range_m",
     "earth_rotation_terms",
@@ -190,6 +191,52 @@ class DensitySlopeEstimate:
         """s [1/m] per vehicle (0 without samples)."""
         slope = self.sum_dh_dlog / (self.sum_dh2 + _DENSITY_SLOPE_PRIOR_M2)
         return np.clip(slope, -_MAX_DENSITY_SLOPE_PER_M, _MAX_DENSITY_SLOPE_PER_M)
+
+
+# Bound of the load-rate error estimate [1/s]: the model's d ln(n)/dt is 1e-2 1/s at most on the
+# plateaus; an error beyond 2e-2 1/s is a transient of the sensed drag, not of the model.
+_MAX_LOAD_RATE_ERROR_PER_S = 2.0e-2
+
+
+@dataclass
+class LoadRateErrorEstimate:
+    """Per vehicle (N,): the error of the onboard model's dy/dt = -d ln(n)/dt [1/s] (n the load
+    factor), observed minus modelled, low-passed.
+
+    Between two guidance calls the sensed load gives the observed rate, -(ln n_k - ln n_(k-1)) /
+    dt; the model's is the mean of its values at both calls (predictor_corrector.load_log_rate).
+    Their difference, bounded by :data:`_MAX_LOAD_RATE_ERROR_PER_S`, is filtered to ``error``."""
+
+    error_per_s: FloatArray  # the filtered error [1/s] (0 before the second sample)
+    log_load: FloatArray  # ln(n [g]) at the last call, nan where nothing was sensed
+    model_rate_per_s: FloatArray  # the model's dy/dt at the last call [1/s]
+
+    @classmethod
+    def start(cls, batch_size: int) -> LoadRateErrorEstimate:
+        """No samples yet: error 0 for every vehicle."""
+        return cls(np.zeros(batch_size), np.full(batch_size, np.nan), np.zeros(batch_size))
+
+    def update(
+        self,
+        load_factor_g: FloatArray,
+        model_rate_per_s: FloatArray,
+        sensed: NDArray[np.bool_],
+        interval_s: float,
+        gain: float,
+    ) -> None:
+        """Add the sample of this call (load factor [g], the model's dy/dt [1/s] now) where
+        ``sensed``, interval_s [s] after the last; ``gain`` in (0, 1] is the low-pass's weight of
+        the new error."""
+        log_load = np.log(np.maximum(load_factor_g, 1e-12))
+        observed = -(log_load - self.log_load) / interval_s
+        error = observed - 0.5 * (model_rate_per_s + self.model_rate_per_s)
+        use = sensed & np.isfinite(error)
+        bounded = np.clip(error, -_MAX_LOAD_RATE_ERROR_PER_S, _MAX_LOAD_RATE_ERROR_PER_S)
+        self.error_per_s = np.where(
+            use, self.error_per_s + gain * (bounded - self.error_per_s), self.error_per_s
+        )
+        self.log_load = np.where(sensed, log_load, np.nan)
+        self.model_rate_per_s = np.where(sensed, model_rate_per_s, 0.0)
 
 
 @njit(cache=True, error_model="numpy")

@@ -57,7 +57,11 @@ g-limited flight really leaves, and asks for the range shedding after the peak, 
 In flight the same barrier bounds the command (:func:`load_barrier_cos_bank`), evaluated on the
 state a shaping lag ahead; a second one, closer to the mission limit, flies that look-ahead with
 the density slope the guidance senses (layers of the real or dispersed atmosphere in which the
-density grows faster with depth than the standard shape; GuidanceConfig.layer_barrier_*).
+density grows faster with depth than the standard shape; GuidanceConfig.layer_barrier_*), with
+the bank the shaping actually gives the vehicle (F(s) from its present angle and rate toward the
+command: :class:`ShapedBank`) and with dy/dt corrected by the sensed model error (the barrier
+holds y where 2 zeta omega (dy/dt error) + omega^2 y = 0, so an unmodelled dy/dt error e leaves
+the load 2 zeta e / omega over the limit in log: 0.002 1/s at omega = 0.07 rad/s is 6 %).
 """
 
 from __future__ import annotations
@@ -80,10 +84,18 @@ from acrv_gnc.guidance.load_limiter import (
     vertical_plane_rates,
     vertical_plane_step,
 )
+from acrv_gnc.itae_filter import ItaeFilterConfig
 
 FloatArray = NDArray[np.float64]
 
-__all__ = ["BankState", "ReversalLogic", "load_barrier_cos_bank", "solve_bank_offset"]
+__all__ = [
+    "BankState",
+    "ReversalLogic",
+    "ShapedBank",
+    "load_barrier_cos_bank",
+    "load_log_rate",
+    "solve_bank_offset",
+]
 
 _MAX_ITERATIONS = 6
 _MAX_PREDICTED_REVERSALS = 32
@@ -94,6 +106,9 @@ _MAX_RANGE_SLOPE_M = 1.0e7
 # Thickness [m] over which the sensed density slope is extrapolated: the dispersed profiles (and
 # the layering of a real atmosphere) change their slope from one kilometre to the next.
 _DENSITY_LAYER_M = 1000.0
+# Sub-steps of the shaping's second-order response per look-ahead step (<= 1 s): F(s)'s natural
+# frequency is sqrt(a0 / a2) = 0.17 rad/s, so 0.1 s steps follow it to well under 1 %.
+_SHAPING_SUBSTEPS = 10
 
 
 @njit(cache=True, error_model="numpy")
@@ -115,22 +130,46 @@ def _schedule_at(
     return us[j] + f * (us[j + 1] - us[j]), j
 
 
+class ShapedBank(NamedTuple):
+    """Per vehicle (N,): the bank the command shaping gives the vehicle now, bank_angle_rad [rad]
+    and bank_angle_rate_rad_s [rad/s] (F(s) of Eq. 46 and the manoeuvre limits), and the raw
+    command bank_command_rad [rad] it follows (held over a look-ahead)."""
+
+    bank_angle_rad: FloatArray
+    bank_angle_rate_rad_s: FloatArray
+    bank_command_rad: FloatArray
+
+
+@njit(cache=True, error_model="numpy")
+def _load_log_rate(
+    r: float, v: float, gamma: float, drag: float, beta: float,
+    rotation: tuple[float, float, float],
+) -> tuple[float, float, float]:  # fmt: skip
+    """(dy/dt [1/s], -dV/dt [m/s^2], the lift-free dgamma/dt [rad/s]) of the module docstring's
+    y = ln(n_max / n); beta = -d ln(rho)/dh [1/m]."""
+    g = EARTH_GM_M3_S2 / (r * r)
+    v_dot_free, free = vertical_plane_rates(v, gamma, r, g, rotation)
+    deceleration = drag - v_dot_free
+    return beta * v * math.sin(gamma) + 2.0 * deceleration / v, deceleration, free
+
+
 @njit(cache=True, error_model="numpy")
 def _barrier(
     r: float, v: float, gamma: float, drag: float, beta: float, lift_to_drag: float,
     rotation: tuple[float, float, float], load_limit_g: float, omega: float, zeta: float,
+    y_rate_error: float = 0.0,
 ) -> float:  # fmt: skip
     """Least cos(sigma) of the second-order load barrier (module docstring); -inf without drag.
-    beta = -d ln(rho)/dh [1/m] at the vehicle's altitude."""
+    beta = -d ln(rho)/dh [1/m] at the vehicle's altitude; y_rate_error [1/s] is added to the
+    model's dy/dt."""
     if drag <= 0.0 or lift_to_drag <= 0.0 or v <= 0.0:
         return -math.inf
     g = EARTH_GM_M3_S2 / (r * r)
     n = drag * math.sqrt(1.0 + lift_to_drag * lift_to_drag) / STANDARD_GRAVITY_M_S2
     y = math.log(load_limit_g / n)
     sin_g, cos_g = math.sin(gamma), math.cos(gamma)
-    v_dot_free, free = vertical_plane_rates(v, gamma, r, g, rotation)
-    deceleration = drag - v_dot_free  # -dV/dt
-    y_dot = beta * v * sin_g + 2.0 * deceleration / v
+    y_dot, deceleration, free = _load_log_rate(r, v, gamma, drag, beta, rotation)
+    y_dot += y_rate_error
     a = (beta * v + 2.0 * g / v) * cos_g
     b = -beta * deceleration * sin_g + 2.0 * (deceleration**2 / v**2 - drag * y_dot / v)
     wanted_gamma_dot = -(b + 2.0 * zeta * omega * y_dot + omega * omega * y) / a
@@ -142,32 +181,73 @@ def _barrier_ahead(
     r0: float, h0: float, v0: float, gamma0: float, drag0: float, lift_to_drag: float,
     rotation: tuple[float, float, float], u_now: float, load_limit_g: float, omega: float,
     zeta: float, lead: float, density_slope: float,
+    shaped: tuple[float, float, float], shaping: tuple[float, float, float, float],
+    y_rate_error: float,
 ) -> float:  # fmt: skip
-    """The barrier's cos(sigma) at the state ``lead`` seconds ahead, flown with u_now held (the
-    command needs about the shaping lag to reach the vehicle, so the bound is the one that will
-    hold when it arrives); 1 s semi-implicit Euler steps of the prediction model, the density
+    """The barrier's cos(sigma) at the state ``lead`` seconds ahead (the command needs about the
+    shaping lag to reach the vehicle, so the bound is the one that will hold when it arrives),
+    flown with u_now held, or where shaping = (a2, a1, a0, b0) has a2 > 0 with the bank of
+    F(s) = b0 / (a2 s^2 + a1 s + a0) from shaped = (bank [rad], rate [rad/s], raw command [rad])
+    toward that command held; 1 s semi-implicit Euler steps of the prediction model, the density
     the standard shape times exp(density_slope (h - h0)) (density_slope [1/m], the sensed
     log-slope against the standard shape) within the layer of _DENSITY_LAYER_M about h0, the
-    standard shape beyond."""
+    standard shape beyond; y_rate_error [1/s] added to the model's dy/dt there."""
     if drag0 <= 0.0 or v0 <= 0.0:
         return -math.inf
     log_density0, slope = standard_log_density_and_slope(h0)
     k = drag0 / (v0 * v0 * math.exp(log_density0))
     h, v, gamma, drag = h0, v0, gamma0, drag0
+    bank, bank_rate, bank_command = shaped
+    a2, a1, a0, b0 = shaping
     steps = math.ceil(lead)
     dt = lead / steps if steps > 0 else 0.0
+    sub_dt = dt / _SHAPING_SUBSTEPS
+    u = u_now
     for _ in range(steps):
         r = r0 + (h - h0)
         g = EARTH_GM_M3_S2 / (r * r)
-        h, v, gamma = vertical_plane_step(
-            h, v, gamma, r, g, drag, lift_to_drag, u_now, rotation, dt
-        )
+        if a2 > 0.0:
+            for _sub in range(_SHAPING_SUBSTEPS):
+                bank_rate += (b0 * bank_command - a0 * bank - a1 * bank_rate) / a2 * sub_dt
+                bank += bank_rate * sub_dt
+            u = math.cos(bank)
+        h, v, gamma = vertical_plane_step(h, v, gamma, r, g, drag, lift_to_drag, u, rotation, dt)
         log_density, slope = standard_log_density_and_slope(h)
         layer = min(max(h - h0, -_DENSITY_LAYER_M), _DENSITY_LAYER_M)
         drag = k * math.exp(log_density + density_slope * layer) * v * v
     r = r0 + (h - h0)
     beta = -slope - (density_slope if abs(h - h0) < _DENSITY_LAYER_M else 0.0)
-    return _barrier(r, v, gamma, drag, beta, lift_to_drag, rotation, load_limit_g, omega, zeta)
+    return _barrier(
+        r, v, gamma, drag, beta, lift_to_drag, rotation, load_limit_g, omega, zeta, y_rate_error
+    )
+
+
+@njit(cache=True, error_model="numpy")
+def _load_log_rates(  # type: ignore[no-untyped-def]
+    radius, altitude, speed, gamma, drag, latitude, heading, density_slope,
+):  # fmt: skip
+    out = np.zeros(altitude.shape[0])
+    for i in range(altitude.shape[0]):
+        if drag[i] > 0.0 and speed[i] > 0.0:
+            _, slope = standard_log_density_and_slope(altitude[i])
+            rotation = earth_rotation_terms(radius[i], latitude[i], heading[i])
+            out[i] = _load_log_rate(
+                radius[i], speed[i], gamma[i], drag[i], -slope - density_slope[i], rotation
+            )[0]
+    return out
+
+
+def load_log_rate(state: SensedState, density_slope_per_m: FloatArray) -> FloatArray:
+    """Per vehicle (N,): the model's dy/dt = -d ln(n)/dt [1/s] now (module docstring; 0 where no
+    drag is sensed), with the density slope density_slope_per_m [1/m] against the standard
+    shape."""
+    radius, altitude, speed, gamma, drag, _, latitude, heading = state.kernel_arrays()
+    return np.asarray(
+        _load_log_rates(
+            radius, altitude, speed, gamma, drag, latitude, heading,
+            np.ascontiguousarray(density_slope_per_m, dtype=np.float64),
+        )
+    )  # fmt: skip
 
 
 def load_barrier_cos_bank(
@@ -179,25 +259,38 @@ def load_barrier_cos_bank(
     lead_time_s: float | FloatArray,
     zeta: float = 1.0,
     density_slope_per_m: FloatArray | None = None,
+    shaped_bank: ShapedBank | None = None,
+    shaping: ItaeFilterConfig | None = None,
+    load_rate_error_per_s: FloatArray | None = None,
 ) -> FloatArray:
     """Per vehicle (N,): the least cos(sigma) of the load barrier (module docstring) at the state
-    lead_time_s [s] (scalar or per vehicle) ahead (cos_bank_now held until then), -inf where no
-    drag is sensed.
+    lead_time_s [s] (scalar or per vehicle) ahead, -inf where no drag is sensed. Until then the
+    vehicle flies cos_bank_now, or with shaped_bank the bank of F(s) (``shaping``, the paper's
+    Eq. 46 by default) from the shaping's present state toward its command.
     density_slope_per_m: the sensed d ln(rho / rho_std) / dh [1/m] (DensitySlopeEstimate);
-    None = the standard shape."""
+    None = the standard shape. load_rate_error_per_s: the sensed error of the model's dy/dt
+    [1/s] (LoadRateErrorEstimate), added to it; None = 0."""
     radius, altitude, speed, gamma, drag, lift_to_drag, latitude, heading = state.kernel_arrays()
     out = np.empty(altitude.shape[0])
-    density_slope = (
-        np.zeros(out.shape[0]) if density_slope_per_m is None else np.asarray(density_slope_per_m)
-    )
+    zero = np.zeros(out.shape[0])
+    density_slope = zero if density_slope_per_m is None else np.asarray(density_slope_per_m)
+    rate_error = zero if load_rate_error_per_s is None else np.asarray(load_rate_error_per_s)
     lead = np.broadcast_to(np.asarray(lead_time_s, dtype=np.float64), out.shape)
+    if shaped_bank is None:
+        bank, bank_rate, command = zero, zero, zero
+        coefficients = (0.0, 0.0, 0.0, 0.0)
+    else:
+        bank, bank_rate, command = (np.asarray(x, dtype=np.float64) for x in shaped_bank)
+        f = shaping if shaping is not None else ItaeFilterConfig()
+        coefficients = (f.a2, f.a1, f.a0, f.b0)
     for i in range(out.shape[0]):
         out[i] = _barrier_ahead(
             float(radius[i]), float(altitude[i]), float(speed[i]), float(gamma[i]),
             float(drag[i]), float(lift_to_drag[i]),
             earth_rotation_terms(float(radius[i]), float(latitude[i]), float(heading[i])),
             float(cos_bank_now[i]), load_limit_g, omega_rad_s, zeta, float(lead[i]),
-            float(density_slope[i]),
+            float(density_slope[i]), (float(bank[i]), float(bank_rate[i]), float(command[i])),
+            coefficients, float(rate_error[i]),
         )  # fmt: skip
     return out
 

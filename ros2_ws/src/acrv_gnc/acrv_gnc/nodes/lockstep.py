@@ -246,8 +246,37 @@ def profiled(name: str) -> Iterator[None]:
         profile.dump_stats(os.path.join(directory, f"{name}.prof"))
 
 
+_USAGE = """usage: {program} [-h] [--ros-args [--params-file FILE] [-p NAME:=VALUE ...] ...]
+
+{doc}
+Parameters: its declared ROS parameters (`ros2 param list` / `ros2 param describe` on the
+running node); `./acrv params --out FILE` writes those of the whole graph with the run's values,
+for --params-file. The nodes step together with /acrv/plant: start the graph with `./acrv run` or
+`ros2 launch acrv_sim entry.launch.py`.
+"""
+
+
+def usage_requested(argv: Sequence[str] | None, doc: str | None) -> bool:
+    """Print the usage of this node executable and return True when -h/--help comes before any
+    --ros-args (ROS arguments after it are rclpy's); nothing is initialised then."""
+    args = list(argv) if argv is not None else sys.argv
+    own = args[1 : args.index("--ros-args")] if "--ros-args" in args else args[1:]
+    if not ({"-h", "--help"} & set(own)):
+        return False
+    program = os.path.basename(args[0]) if args else "node"
+    print(_USAGE.format(program=program, doc=(doc or "").strip() + "\n"), end="", flush=True)
+    return True
+
+
+def _module_doc(factory: Callable[..., Any]) -> str | None:
+    return getattr(sys.modules.get(getattr(factory, "__module__", ""), None), "__doc__", None)
+
+
 def run_node(node_factory: Callable[[], Node], argv: Sequence[str] | None = None) -> int:
-    """Initialise rclpy, spin the node until it is done or interrupted, shut down, exit status."""
+    """Initialise rclpy, spin the node until it is done or interrupted, shut down, exit status
+    (with -h/--help: the usage, exit 0, nothing started)."""
+    if usage_requested(argv, _module_doc(node_factory)):
+        return 0
     with profiled(getattr(node_factory, "__name__", "node")):
         return _run_node(node_factory, argv)
 
@@ -304,8 +333,11 @@ def run_driver_node(
     """main() of a node that drives the steps itself (the plant, the replay plant).
 
     SIGINT/SIGTERM/SIGHUP set stop["requested"] instead of tearing rclpy down, so `drive` finishes its
-    step and returns (130 by convention); a configuration error exits 4 with a one-line message.
+    step and returns (130 by convention); a configuration error exits 4 with a one-line message;
+    -h/--help prints the usage and exits 0.
     """
+    if usage_requested(argv, _module_doc(node_factory)):
+        return 0
     rclpy.init(
         args=list(argv) if argv is not None else sys.argv,
         signal_handler_options=SignalHandlerOptions.NO,

@@ -28,7 +28,7 @@ from rclpy.serialization import deserialize_message
 from rclpy.signals import SignalHandlerOptions
 
 from acrv_gnc.nodes.conversions import message_class_for
-from acrv_gnc.nodes.lockstep import STEP_QOS, make_executor
+from acrv_gnc.nodes.lockstep import STEP_QOS, make_executor, usage_requested
 from acrv_gnc.topics import CLOCK, PLANT_STATE, TOPIC_TYPES
 from acrv_sim.bag import BagWriter, TopicSpec, bag_qos
 
@@ -112,6 +112,8 @@ class Recorder(Node):
 
 
 def main(argv: list[str] | None = None) -> int:
+    if usage_requested(argv, __doc__):
+        return 0
     rclpy.init(
         args=argv if argv is not None else sys.argv, signal_handler_options=SignalHandlerOptions.NO
     )

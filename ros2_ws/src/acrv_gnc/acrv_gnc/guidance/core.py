@@ -212,7 +212,7 @@ class GuidanceConfig:
       the module docstring); the reversal logic is frozen. final_phase_gain = 4 (weight of the
       cross-track miss against the along-track one in the bank angle; 1000 dispersed 6-DOF
       entries, seed 1: 2 left them 0.47 km short on average, RMS 0.53 km, 4 gives 0.28 km and
-      0.36 km, 1 gives 0.67 km; the paper configurations keep 2), final_phase_max_bank_rad =
+      0.38 km, 1 gives 0.67 km; the paper configurations keep 2), final_phase_max_bank_rad =
       150 deg (beyond it the bank sign is held, so the command never rolls through +-180 deg),
       final_phase_max_bank_rate_rad_s = 15 deg/s (raw-command rate limit: a change of side is
       rolled through lift-up at about the ITAE reversal rate instead of a 300 deg step).

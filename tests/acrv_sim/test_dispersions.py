@@ -31,7 +31,7 @@ from acrv_sim.dispersions import (
 from acrv_sim.engine import InProcessFlight
 from acrv_sim.models import kernel, rcs
 from acrv_sim.run_config import load_run_config
-from acrv_sim.runner import summarise
+from acrv_sim.summary import summarise
 
 #: summary fields that depend on the wall clock or the engine label, not on the flight
 CLOCK_KEYS = ("wall_time_s", "real_time_factor", "engine")

@@ -371,3 +371,47 @@ def test_ack_throttle_waits_before_a_reliable_history_overflows() -> None:
     for _ in range(50):
         idle.published("/a")
     assert publishers["/a"].waits == 2
+
+
+def test_fsw_replay_graph_is_the_run_graph_with_the_replay_plant_driving() -> None:
+    from acrv_sim.fsw_replay import REPLAY_GRAPH
+    from acrv_sim.runner import ENTRY_GRAPH
+
+    assert REPLAY_GRAPH.recorder == "recorder" and REPLAY_GRAPH.driver == "replay_plant"
+    assert set(REPLAY_GRAPH.nodes) == set(ENTRY_GRAPH.nodes) - {"plant"} | {"replay_plant"}
+    assert REPLAY_GRAPH.publisher_of[PLANT_STATE] == "replay_plant"
+    assert REPLAY_GRAPH.publisher_of[NAV_STATE] == "navigation"
+
+
+def _processes_naming(text: str) -> list[int]:
+    pids = []
+    for proc in Path("/proc").iterdir():
+        try:
+            if proc.name.isdigit() and text in (proc / "cmdline").read_text(errors="replace"):
+                pids.append(int(proc.name))
+        except OSError:
+            continue
+    return pids
+
+
+@pytest.mark.slow
+def test_fsw_replay_killed_leaves_no_process(recorded: Path, tmp_path: Path) -> None:
+    """SIGKILL of `replay --fsw` while its graph flies: every node (the replay plant among them)
+    dies with it (the run's death signal), none is left flying headless."""
+    out = tmp_path / "killed"
+    cmd = [sys.executable, "-m", "acrv_sim.cli", "replay", str(recorded), "--fsw", "--quiet"]
+    # an input timeout longer than the wait below: a node must go because its run died, not
+    # because its inputs stopped
+    cmd += ["--out", str(out), "--domain", str(fresh_domain_id()), "--input-timeout", "60"]
+    process = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    params = str(out / "params.yaml")
+    deadline = time.monotonic() + 120.0
+    while len(_processes_naming(params)) < 7 and time.monotonic() < deadline:
+        time.sleep(0.2)
+    assert len(_processes_naming(params)) == 7, "the replay graph did not start"
+    process.kill()
+    process.wait()
+    deadline = time.monotonic() + 10.0
+    while _processes_naming(params) and time.monotonic() < deadline:
+        time.sleep(0.2)
+    assert _processes_naming(params) == []

@@ -14,8 +14,8 @@ per topic.
 from __future__ import annotations
 
 import json
+import signal
 import struct
-import subprocess
 import sys
 import time
 from collections.abc import Iterator, Sequence
@@ -37,13 +37,12 @@ from acrv_gnc.topics import (
 from acrv_sim.bag import find_bag_dir, read_raw
 from acrv_sim.errors import print_error
 from acrv_sim.runner import (
-    EXIT_INTERRUPTED,
-    NodeProcess,
+    ENTRY_GRAPH,
     RosRun,
+    RosRunResult,
     RunError,
-    executable_path,
-    pick_domain_id,
-    prepare_run_dir,
+    exit_status_for,
+    prepare_run,
 )
 
 #: the flight-software outputs compared, in pipeline order
@@ -232,26 +231,8 @@ def comparison_document(results: Sequence[TopicComparison]) -> dict[str, Any]:
 # -- the run --------------------------------------------------------------------------------------
 
 
-class FswReplayRun(RosRun):
-    """`RosRun` with /acrv/replay_plant in the plant's place (same supervision, logs, recorder)."""
-
-    def _start(self, name: str) -> None:
-        if name != "plant":
-            super()._start(name)
-            return
-        path = executable_path(*REPLAY_PLANT)
-        log_path = self.log_dir / "replay_plant.log"
-        log_file = log_path.open("w")
-        cmd = [sys.executable, str(path), "--ros-args", "--params-file", str(self.params_file)]
-        process = subprocess.Popen(
-            cmd,
-            env=self.env,
-            stdout=log_file,
-            stderr=log_file,
-            text=True,
-            start_new_session=True,
-        )
-        self.processes[name] = NodeProcess(name, process, log_path, log_file)
+#: the run's graph with /acrv/replay_plant driving the lockstep in the plant's place
+REPLAY_GRAPH = ENTRY_GRAPH.with_driver("replay_plant", REPLAY_PLANT)
 
 
 @dataclass
@@ -290,13 +271,7 @@ def prepare_fsw_replay(
     """Re-resolve the run's configuration with the overrides and write OUT's run files."""
     from acrv_sim.flight_log import BagReadError, check_flight_bag
     from acrv_sim.nodes.replay_plant_node import FSW_NODES
-    from acrv_sim.run_config import (
-        ConfigError,
-        dump_ros_parameters,
-        load_run_config,
-        ros_parameters,
-    )
-    from acrv_sim.scenario import to_yaml
+    from acrv_sim.run_config import ConfigError, load_run_config
 
     source_bag = find_bag_dir(path)
     try:  # before any process starts: a truncated or foreign bag is one line, exit 2
@@ -317,65 +292,72 @@ def prepare_fsw_replay(
     except ConfigError as error:
         raise FswReplayError(str(error)) from error
     run_dir = config_file.parent
+    rates = config.rates
+    replay_plant = {
+        "use_sim_time": True,
+        "source_bag": str(source_bag.resolve()),
+        "command_period_steps": int(rates.period_steps(rates.modulator_hz, "modulator_hz")),
+        "input_timeout_s": float(input_timeout_s),
+        "wait_for_nodes": [*FSW_NODES, "recorder"],
+    }
     try:
-        out_dir = prepare_run_dir(
+        params_file = prepare_run(
             out
             if out is not None
-            else run_dir / time.strftime("fsw_replay_%Y%m%dT%H%M%SZ", time.gmtime())
+            else run_dir / time.strftime("fsw_replay_%Y%m%dT%H%M%SZ", time.gmtime()),
+            config,
+            input_timeout_s=input_timeout_s,
+            node_parameters={"/acrv/plant": None, "/acrv/replay_plant": replay_plant},
         )
     except RunError as error:
         raise FswReplayError(str(error)) from error
-    (out_dir / "config.yaml").write_text(config.to_yaml())
-    scenario_file = out_dir / "scenario.yaml"
-    scenario_file.write_text(to_yaml(config.scenario))
-    params = ros_parameters(
-        config,
-        scenario_file=scenario_file.resolve(),
-        bag_path=(out_dir / "bag").resolve(),
-        input_timeout_s=input_timeout_s,
-    )
-    params.pop("/acrv/plant", None)
-    rates = config.rates
-    params["/acrv/replay_plant"] = {
-        "ros__parameters": {
-            "use_sim_time": True,
-            "source_bag": str(source_bag.resolve()),
-            "command_period_steps": int(rates.period_steps(rates.modulator_hz, "modulator_hz")),
-            "input_timeout_s": float(input_timeout_s),
-            "wait_for_nodes": [*FSW_NODES, "recorder"],
-        }
-    }
-    params_file = out_dir / "params.yaml"
-    params_file.write_text(dump_ros_parameters(params))
+    out_dir = params_file.parent
     return FswReplaySetup(source_bag, out_dir, params_file, changed_parameters(recorded, config))
 
 
+def _fly(args: Any, setup: FswReplaySetup, domain_lock: Any) -> RosRunResult:
+    """Fly the flight software against the recorded truth on the locked domain."""
+    changes = ", ".join(f"{k}: {a!r} -> {b!r}" for k, (a, b) in setup.changed.items()) or "none"
+    print(
+        f"acrv replay --fsw: {setup.source_bag} -> {setup.out_dir} on "
+        f"ROS_DOMAIN_ID={domain_lock.domain_id}; parameter changes: {changes}",
+        file=sys.stderr,
+        flush=True,
+    )
+    run = RosRun(
+        setup.out_dir,
+        setup.params_file,
+        domain_id=domain_lock.domain_id,
+        network=args.network,
+        graph=REPLAY_GRAPH,
+        show_progress=not args.quiet,
+        inherit_fds=(domain_lock.fd,),
+    )
+    return run.fly()
+
+
 def fsw_replay_command(args: Any) -> int:
-    """`./acrv replay DIR --fsw`: exit 0 identical, 1 diverged or failed, 2 bad input, 130 Ctrl-C."""
+    """`./acrv replay DIR --fsw`: exit 0 identical, 1 diverged or failed, 2 bad input, 128 + N
+    stopped by signal N (130 Ctrl-C)."""
     try:
         setup = prepare_fsw_replay(args.path, args.set, args.out, args.input_timeout)
     except (FswReplayError, FileNotFoundError) as error:
         print_error(f"replay --fsw: {error}")
         return EXIT_USAGE
-    domain = args.domain if args.domain is not None else pick_domain_id()
-    changes = ", ".join(f"{k}: {a!r} -> {b!r}" for k, (a, b) in setup.changed.items()) or "none"
-    print(
-        f"acrv replay --fsw: {setup.source_bag} -> {setup.out_dir} on ROS_DOMAIN_ID={domain}; "
-        f"parameter changes: {changes}",
-        file=sys.stderr,
-        flush=True,
-    )
-    run = FswReplayRun(
-        setup.out_dir,
-        setup.params_file,
-        domain_id=domain,
-        network=args.network,
-        show_progress=not args.quiet,
-    )
-    outcome = run.fly()
+    from acrv_sim.domain_lock import DomainBusyError, acquire_domain
+
+    try:
+        domain_lock = acquire_domain(args.domain)
+    except DomainBusyError as error:
+        print_error(f"replay --fsw: {error}")
+        return EXIT_USAGE
+    try:
+        outcome = _fly(args, setup, domain_lock)
+    finally:
+        domain_lock.release()
     if outcome.interrupted:
         print(f"acrv replay --fsw: interrupted; partial bag in {setup.out_dir}", file=sys.stderr)
-        return EXIT_INTERRUPTED
+        return exit_status_for(outcome.signal or signal.SIGINT)
     if outcome.failure:
         print(f"acrv replay --fsw: failed: {outcome.failure}", file=sys.stderr)
         return EXIT_DIVERGED

@@ -484,7 +484,7 @@ def run_summary(run_dir: Path, log: FlightLog) -> tuple[dict[str, Any], str]:
         return {}, "none (no summary.json or config.yaml in the run directory)"
     from acrv_sim.flight_log import flight_record
     from acrv_sim.run_config import load_run_config
-    from acrv_sim.runner import summarise
+    from acrv_sim.summary import summarise
 
     config = load_run_config(config_file)
     summary = summarise(flight_record(log), config, wall_time_s=0.0, engine="bag")

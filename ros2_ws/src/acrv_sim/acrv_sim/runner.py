@@ -34,7 +34,6 @@ from acrv_gnc.topics import (
 )
 from acrv_sim.errors import print_error
 
-EXIT_INTERRUPTED = 130
 #: exit status of a run stopped by a signal: 128 + the signal number, as a shell reports it
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
 EXIT_TIMEOUT = 3  # acrv_gnc.nodes.lockstep.EXIT_TIMEOUT (no rclpy import here)
@@ -59,6 +58,43 @@ PUBLISHER_OF = {
     TORQUE_COMMAND: "attitude_controller",
     RCS_COMMAND: "modulator",
 }
+
+
+@dataclass(frozen=True)
+class RunGraph:
+    """The processes of a run: node name -> (package, executable), in start order.
+
+    The first node is the recorder (started alone, it must see step 0), the last the driver (it
+    steps the lockstep; its exit 0 completes the run). `publisher_of` names the node publishing
+    each topic, to name the culprit when a node times out waiting for it.
+    """
+
+    nodes: dict[str, tuple[str, str]]
+    publisher_of: dict[str, str]
+
+    @property
+    def recorder(self) -> str:
+        return next(iter(self.nodes))
+
+    @property
+    def driver(self) -> str:
+        return next(reversed(self.nodes))
+
+    def with_driver(self, name: str, executable: tuple[str, str]) -> RunGraph:
+        """The same graph with another node (e.g. the regression replay's plant) driving it,
+        publishing what the plant published."""
+        plant = self.driver
+        nodes = {n: e for n, e in self.nodes.items() if n != plant}
+        nodes[name] = executable
+        publishers = {t: (name if n == plant else n) for t, n in self.publisher_of.items()}
+        return RunGraph(nodes, publishers)
+
+
+#: `./acrv run`'s graph: the recorder, the five flight-software nodes, the plant
+ENTRY_GRAPH = RunGraph(
+    {name: (RECORDER if name == "recorder" else NODES[name]) for name in START_ORDER},
+    PUBLISHER_OF,
+)
 _WAITING_FOR = re.compile(r"waiting for (/[\w/]+)")
 
 
@@ -195,18 +231,6 @@ def executable_path(package: str, executable: str) -> Path:
     return path
 
 
-def pick_domain_id() -> int:
-    """A ROS_DOMAIN_ID no other run holds right now (10..99); see acrv_sim.domain_lock."""
-    from acrv_sim.domain_lock import AUTO_DOMAINS, acquire_domain
-
-    try:
-        lock = acquire_domain(None)
-    except RuntimeError:
-        return AUTO_DOMAINS.start + (os.getpid() * 31 + int(time.time())) % len(AUTO_DOMAINS)
-    lock.release()
-    return lock.domain_id
-
-
 def ros_environment(domain_id: int, network: bool, log_dir: Path) -> dict[str, str]:
     env = dict(os.environ)
     env["ROS_DOMAIN_ID"] = str(domain_id)
@@ -253,6 +277,7 @@ class RosRun:
         *,
         domain_id: int,
         network: bool,
+        graph: RunGraph = ENTRY_GRAPH,
         show_progress: bool = True,
         completion_timeout_s: float = 3600.0,
         inherit_fds: tuple[int, ...] = (),
@@ -261,6 +286,7 @@ class RosRun:
         self.run_dir = run_dir
         self.params_file = params_file
         self.domain_id = domain_id
+        self.graph = graph
         self.log_dir = run_dir / "logs"
         self.env = ros_environment(domain_id, network, self.log_dir)
         self.show_progress = show_progress
@@ -295,14 +321,14 @@ class RosRun:
         )
 
     def _start(self, name: str) -> None:
-        package, executable = RECORDER if name == "recorder" else NODES[name]
-        path = executable_path(package, executable)
+        path = executable_path(*self.graph.nodes[name])
         log_path = self.log_dir / f"{name}.log"
         log_file = log_path.open("w")
         cmd = [sys.executable, str(path), "--ros-args", "--params-file", str(self.params_file)]
-        process = self._popen(cmd, subprocess.PIPE if name == "recorder" else log_file, log_file)
+        recorder = name == self.graph.recorder
+        process = self._popen(cmd, subprocess.PIPE if recorder else log_file, log_file)
         self.processes[name] = NodeProcess(name, process, log_path, log_file)
-        if name == "recorder":
+        if recorder:
             assert process.stdout is not None
             threading.Thread(
                 target=_reader_thread, args=(process.stdout, self._recorder_lines), daemon=True
@@ -321,7 +347,8 @@ class RosRun:
                     return
             except (json.JSONDecodeError, AttributeError):
                 continue
-        msg = f"the recorder did not start within {timeout_s:.0f} s (see {self.log_dir / 'recorder.log'})"
+        log = self.log_dir / f"{self.graph.recorder}.log"
+        msg = f"the recorder did not start within {timeout_s:.0f} s (see {log})"
         raise RunError(msg)
 
     def _drain_recorder_lines(self) -> None:
@@ -382,7 +409,7 @@ class RosRun:
                 f"node {stopped[0]} is not responding (process stopped, SIGSTOP): {name} {detail}"
             )
         waited = _WAITING_FOR.search(detail)
-        culprit = PUBLISHER_OF.get(waited.group(1)) if waited else None
+        culprit = self.graph.publisher_of.get(waited.group(1)) if waited else None
         if culprit is not None and culprit != name and culprit in self.processes:
             code_of_culprit = self.processes[culprit].process.poll()
             if code_of_culprit is not None and code_of_culprit != EXIT_TIMEOUT:
@@ -432,10 +459,11 @@ class RosRun:
 
     def stop_all(self) -> None:
         """Stop the flight software and plant, then let the recorder drain and close the bag."""
-        others = tuple(n for n in START_ORDER if n != "recorder")
+        recorder = self.graph.recorder
+        others = tuple(n for n in self.graph.nodes if n != recorder)
         self._note_shm_use()
         self._stop(others)
-        self._stop(("recorder",), timeout_s=60.0)
+        self._stop((recorder,), timeout_s=60.0)
         self._drain_recorder_lines()
         for node in self.processes.values():
             if node.process.stdout is not None:
@@ -446,7 +474,7 @@ class RosRun:
         from acrv_sim.bag_repair import BagRepairError, describe, is_complete, repair_bag
 
         bag_dir = self.run_dir / "bag"
-        recorder = self.processes.get("recorder")
+        recorder = self.processes.get(self.graph.recorder)
         clean = recorder is not None and recorder.exit_code == 0
         if not bag_dir.is_dir() or (clean and is_complete(bag_dir)):
             return None
@@ -459,11 +487,12 @@ class RosRun:
 
     def _supervise(self) -> tuple[bool, str | None]:
         """Start the graph and watch it: (completed, failure)."""
-        self._start("recorder")
+        recorder, *others = self.graph.nodes
+        self._start(recorder)
         self._wait_recorder_ready()
-        for name in START_ORDER[1:]:
+        for name in others:
             self._start(name)
-        plant = self.processes["plant"].process
+        plant = self.processes[self.graph.driver].process
         deadline = time.monotonic() + self.completion_timeout_s
         while True:
             flying = self.last_progress is not None
@@ -534,21 +563,29 @@ def prepare_run_dir(out: Path | None) -> Path:
     return run_dir
 
 
-def write_run_files(
-    run_dir: Path,
+def prepare_run(
+    out: Path | None,
     config: Any,
-    realtime: float,
+    *,
     input_timeout_s: float,
-    dispersion_file: Path | None = None,
+    realtime: float = 0.0,
+    case: Any = None,
+    node_parameters: dict[str, dict[str, Any] | None] | None = None,
 ) -> Path:
-    """config.yaml (everything), scenario.yaml (the plant's part) and params.yaml (ROS).
+    """Make the run directory and write its files once: config.yaml (everything), scenario.yaml
+    (the plant's part), params.yaml (ROS; its path is returned) and, for a Monte Carlo case,
+    dispersion.json.
 
-    dispersion_file: a Monte Carlo case draw (acrv_sim.dispersions): the plant applies it (its
-    `dispersion_file` parameter), the navigation node gets its biases (`truth_bias`).
+    out: a new or empty directory (default runs/<UTC time>/). case: a campaign draw
+    (acrv_sim.dispersions.CaseDraw): the plant applies it (its `dispersion_file` parameter), the
+    navigation node gets its biases (`truth_bias`). node_parameters: node -> ROS parameters in
+    place of the generated ones, None to leave the node out (the regression replay puts
+    /acrv/replay_plant in /acrv/plant's place).
     """
     from acrv_sim.run_config import dump_ros_parameters, ros_parameters
     from acrv_sim.scenario import to_yaml
 
+    run_dir = prepare_run_dir(out)
     (run_dir / "config.yaml").write_text(config.to_yaml())
     scenario_file = run_dir / "scenario.yaml"
     scenario_file.write_text(to_yaml(config.scenario))
@@ -559,40 +596,23 @@ def write_run_files(
         realtime_factor=realtime,
         input_timeout_s=input_timeout_s,
     )
-    if dispersion_file is not None:
-        from acrv_sim.dispersions import load_case_file, navigation_bias_vector
+    if case is not None:
+        from acrv_sim.dispersions import load_case_file, navigation_bias_vector, write_case_file
 
+        dispersion_file = write_case_file(run_dir / "dispersion.json", case)
         plant = params["/acrv/plant"]["ros__parameters"]
         plant["dispersion_file"] = str(dispersion_file.resolve())
-        draw = load_case_file(dispersion_file).draws[0]
+        draw = load_case_file(dispersion_file).draws[0]  # what the plant reads
         navigation = params["/acrv/navigation"]["ros__parameters"]
         navigation["truth_bias"] = [float(v) for v in navigation_bias_vector(draw)]
+    for node, values in (node_parameters or {}).items():
+        if values is None:
+            params.pop(node, None)
+        else:
+            params[node] = {"ros__parameters": values}
     params_file = run_dir / "params.yaml"
     params_file.write_text(dump_ros_parameters(params))
     return params_file
-
-
-def summarise(record: Any, config: Any, *, wall_time_s: float, engine: str) -> dict[str, Any]:
-    from dataclasses import replace
-
-    import numpy as np
-
-    from acrv_sim.summary import flight_summary
-
-    if config.scenario["vehicle"]["rcs"]["actuator"] == "continuous":
-        record = replace(record, thruster_firings=0)  # an ideal actuator: no thrusters fired
-    target = config.scenario["target"]
-    return flight_summary(
-        record,
-        target_latitude_rad=float(np.radians(target["latitude_deg"])),
-        target_longitude_rad=float(np.radians(target["longitude_deg"])),
-        end_altitude_m=float(config.scenario["termination"]["altitude_m"]),
-        wall_time_s=wall_time_s,
-        engine=engine,
-        seed=config.seed,
-        config_hash=config.hash(),
-        torque_amplitude_n_m=config.fsw_config().modulator.torque_amplitude_n_m,
-    )
 
 
 def _print_inprocess_progress(
@@ -685,7 +705,6 @@ def run_command(args: Any) -> int:
 
 def _run_command(args: Any, guard: SignalGuard) -> int:
     from acrv_sim.run_config import ConfigError, load_run_config
-    from acrv_sim.summary import format_summary
 
     case = None
     try:
@@ -719,28 +738,27 @@ def _run_command(args: Any, guard: SignalGuard) -> int:
             print_error(str(error))
             return 2
     try:
-        return _fly(args, guard, config, case, domain_lock, format_summary)
+        return _fly(args, guard, config, case, domain_lock)
     finally:
         if domain_lock is not None:
             domain_lock.release()
 
 
-def _fly(
-    args: Any, guard: SignalGuard, config: Any, case: Any, domain_lock: Any, format_summary: Any
-) -> int:
+def _fly(args: Any, guard: SignalGuard, config: Any, case: Any, domain_lock: Any) -> int:
+    from acrv_sim.summary import format_summary, summarise
+
     try:
-        run_dir = prepare_run_dir(args.out)
+        params_file = prepare_run(
+            args.out,
+            config,
+            input_timeout_s=args.input_timeout,
+            realtime=args.realtime,
+            case=case,
+        )
     except (RunError, OSError) as error:
         print_error(str(error))
         return 2
-    dispersion_file = None
-    if case is not None:
-        from acrv_sim.dispersions import write_case_file
-
-        dispersion_file = write_case_file(run_dir / "dispersion.json", case)
-    params_file = write_run_files(
-        run_dir, config, args.realtime, args.input_timeout, dispersion_file
-    )
+    run_dir = params_file.parent
     print(f"acrv run: {args.engine} engine, output in {run_dir}", file=sys.stderr, flush=True)
     failure: str | None = None
     interrupted = False

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -319,3 +319,24 @@ def format_summary(summary: Mapping[str, Any]) -> str:
         text = f"{value:.6g}" if isinstance(value, float) else str(value)
         lines.append(f"{key:<{width}}  {text}")
     return "\n".join(lines)
+
+
+def summarise(
+    record: FlightRecord, config: Any, *, wall_time_s: float, engine: str
+) -> dict[str, Any]:
+    """The summary of a flight flown with a run configuration (acrv_sim.run_config.RunConfig): its
+    target, end altitude and modulator amplitudes; an ideal (continuous) actuator fired nothing."""
+    if config.scenario["vehicle"]["rcs"]["actuator"] == "continuous":
+        record = replace(record, thruster_firings=0)  # an ideal actuator: no thrusters fired
+    target = config.scenario["target"]
+    return flight_summary(
+        record,
+        target_latitude_rad=float(np.radians(target["latitude_deg"])),
+        target_longitude_rad=float(np.radians(target["longitude_deg"])),
+        end_altitude_m=float(config.scenario["termination"]["altitude_m"]),
+        wall_time_s=wall_time_s,
+        engine=engine,
+        seed=config.seed,
+        config_hash=config.hash(),
+        torque_amplitude_n_m=config.fsw_config().modulator.torque_amplitude_n_m,
+    )

@@ -237,6 +237,9 @@ def test_live_graph_has_six_nodes_with_their_topics(
         assert not problems, problems
         pids = _node_pids(tmp_path / "live")
         assert len(set(pids.values())) >= 6
+        # loopback only (no --network): no node listens on another address (acrv_sim.dds)
+        addresses = _udp_addresses(set(pids.values()))
+        assert addresses and addresses <= {"127.0.0.1"}, addresses
     finally:
         rclpy.try_shutdown(context=context)
         run.send_signal(signal.SIGINT)
@@ -280,6 +283,31 @@ def _graph_problems(node: Any) -> list[str]:
         problems += [f"{name} does not publish {t}" for t in sorted(publishes - pubs)]
         problems += [f"{name} does not subscribe to {t}" for t in sorted(subscribes - subs)]
     return problems
+
+
+def _udp_addresses(pids: set[int]) -> set[str]:
+    """The local addresses of the UDP sockets (IPv4 and IPv6) the processes `pids` hold."""
+    inodes: set[str] = set()
+    for pid in pids:
+        for fd in Path(f"/proc/{pid}/fd").iterdir():
+            try:
+                target = os.readlink(fd)
+            except OSError:
+                continue
+            if target.startswith("socket:["):
+                inodes.add(target[8:-1])
+    addresses: set[str] = set()
+    for table in ("/proc/net/udp", "/proc/net/udp6"):
+        for line in Path(table).read_text().splitlines()[1:]:
+            fields = line.split()
+            if fields[9] not in inodes:
+                continue
+            hex_address = fields[1].split(":")[0]
+            if len(hex_address) == 8:  # IPv4, little-endian
+                addresses.add(".".join(str(int(hex_address[i : i + 2], 16)) for i in (6, 4, 2, 0)))
+            else:
+                addresses.add(f"ipv6:{hex_address}")
+    return addresses
 
 
 def _node_pids(run_dir: Path) -> dict[str, int]:

@@ -534,12 +534,12 @@ def format_progress(
 
 
 def replay_environment(domain_id: int, network: bool) -> dict[str, str]:
-    """The environment variables that place this process on the replay's DDS domain."""
-    return {
-        "ROS_DOMAIN_ID": str(domain_id),
-        "ROS_AUTOMATIC_DISCOVERY_RANGE": "SUBNET" if network else "LOCALHOST",
-        "RMW_IMPLEMENTATION": os.environ.get("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp"),
-    }
+    """The environment that places this process on the replay's DDS domain (acrv_sim.dds:
+    loopback only unless `network`; the profile lives in the user's lock directory)."""
+    from acrv_sim.dds import dds_environment
+    from acrv_sim.domain_lock import lock_dir
+
+    return dds_environment(domain_id, network, lock_dir())
 
 
 def play_bag(

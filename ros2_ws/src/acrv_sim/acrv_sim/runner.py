@@ -232,13 +232,14 @@ def executable_path(package: str, executable: str) -> Path:
 
 
 def ros_environment(domain_id: int, network: bool, log_dir: Path) -> dict[str, str]:
-    env = dict(os.environ)
-    env["ROS_DOMAIN_ID"] = str(domain_id)
-    env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "SUBNET" if network else "LOCALHOST"
+    """The nodes' environment: the run's domain, loopback-only DDS unless `network` (the Fast DDS
+    profile written in the run directory, acrv_sim.dds), logs under `log_dir`."""
+    from acrv_sim.dds import dds_environment
+
+    env = dds_environment(domain_id, network, log_dir.parent)
     env["ROS_LOG_DIR"] = str(log_dir / "ros")
     env["PYTHONUNBUFFERED"] = "1"
     env["ACRV_RUN_DIR"] = str(log_dir.parent.resolve())
-    env.setdefault("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp")
     return env
 
 
@@ -797,7 +798,13 @@ def _fly(args: Any, guard: SignalGuard, config: Any, case: Any, domain_lock: Any
 
         domain = domain_lock.domain_id
         print(
-            f"acrv run: ROS_DOMAIN_ID={domain} ({'network' if args.network else 'localhost only'})",
+            f"acrv run: ROS_DOMAIN_ID={domain} "
+            + (
+                "(network: discovery on the subnet)"
+                if args.network
+                else f"(loopback only: {run_dir / 'fastdds_loopback.xml'}; a ros2 CLI on this "
+                "machine sees it with ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST)"
+            ),
             file=sys.stderr,
             flush=True,
         )

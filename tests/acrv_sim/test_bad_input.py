@@ -531,6 +531,28 @@ def test_campaign_file_with_yaml_aliases_is_refused(
     assert not out.exists()
 
 
+def _closed_port() -> int:
+    import socket
+
+    with socket.socket() as probe:  # a port nothing listens on: bound, never listening
+        probe.bind(("127.0.0.1", 0))
+        return int(probe.getsockname()[1])
+
+
+@pytest.mark.parametrize("address", ["nohost", "tcp://h:99999", "udp://h:1", "closed"])
+def test_a_bad_scheduler_address_is_one_line_and_nothing_is_written(
+    address: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    if address == "closed":
+        address = f"tcp://127.0.0.1:{_closed_port()}"
+    out = tmp_path / "mc"
+    code, err = run_cli(
+        capsys, "montecarlo", "--runs", "2", "--scheduler", address, "--out", str(out)
+    )
+    assert_one_clear_line(code, err, f"--scheduler: {address}", "Dask scheduler")
+    assert not out.exists()
+
+
 def test_an_unexpected_error_is_one_line_unless_debug(
     monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
 ) -> None:

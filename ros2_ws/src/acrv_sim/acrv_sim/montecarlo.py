@@ -463,6 +463,29 @@ class Progress:
 # --- execution ----------------------------------------------------------------------------------
 
 
+def check_scheduler(address: str, timeout_s: float = 5.0) -> None:
+    """Refuse a --scheduler address that is malformed or where nothing accepts a connection
+    (CampaignError), before the campaign writes anything."""
+    import socket
+    from urllib.parse import urlsplit
+
+    allowed = "expected the address of a running Dask scheduler, e.g. tcp://host:8786"
+    parts = urlsplit(address if "://" in address else f"tcp://{address}")
+    try:
+        host, port = parts.hostname, parts.port
+    except ValueError:
+        host, port = None, None
+    if parts.scheme not in ("tcp", "tls") or not host or port is None:
+        raise CampaignError(f"--scheduler: {address}: {allowed}")
+    try:
+        socket.create_connection((host, port), timeout=timeout_s).close()
+    except OSError as error:
+        reason = error.strerror or type(error).__name__
+        raise CampaignError(
+            f"--scheduler: {address}: cannot connect ({reason}); {allowed}"
+        ) from None
+
+
 def _execute(
     tasks: list[BatchTask],
     on_done: Callable[[BatchOutput], None],
@@ -863,6 +886,8 @@ def montecarlo_command(args: argparse.Namespace) -> int:
         if workers < 0:
             msg = f"--workers = {workers}: expected >= 0 (0 = in this process, no Dask)"
             raise CampaignError(msg)
+        if args.scheduler is not None:
+            check_scheduler(args.scheduler)
     except CampaignError as error:
         print_error(str(error))
         return 2

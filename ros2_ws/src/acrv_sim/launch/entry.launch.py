@@ -1,9 +1,13 @@
-"""ros2 launch acrv_sim entry.launch.py [params_file:=PATH] [scenario_file:=PATH] [record:=true]
+"""ros2 launch acrv_sim entry.launch.py [params_file:=PATH] [record:=true|false]
+[realtime_factor:=1.0] [bag_path:=acrv_bag]
 
 The nominal ACRV entry on a full ROS 2 Jazzy install: the six nodes (same executables, topics and
 parameters as `./acrv run`) and, unless record:=false, the recorder writing a rosbag2 MCAP bag.
 `params_file` defaults to the package's config/entry_params.yaml; a run directory's params.yaml
-(written by `./acrv run`) works too.
+(written by `./acrv run`) works too. The flight is paced at `realtime_factor` (default 1.0: real
+time; 0 = as fast as possible). The launch ends when the flight does: the plant's exit shuts it
+down (the other nodes get SIGINT). Which nodes start with which overrides is
+`acrv_sim.launch_plan`.
 """
 
 from __future__ import annotations
@@ -11,25 +15,59 @@ from __future__ import annotations
 import os
 
 from ament_index_python.packages import get_package_share_directory
-from launch import LaunchDescription
-from launch.actions import DeclareLaunchArgument
-from launch.conditions import IfCondition
+from launch import LaunchContext, LaunchDescription
+from launch.actions import (
+    DeclareLaunchArgument,
+    EmitEvent,
+    LogInfo,
+    OpaqueFunction,
+    RegisterEventHandler,
+)
+from launch.event_handlers import OnProcessExit
+from launch.events import Shutdown
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 
-NODES = {
-    "plant": ("acrv_sim", "plant_node"),
-    "navigation": ("acrv_gnc", "navigation_node"),
-    "guidance": ("acrv_gnc", "guidance_node"),
-    "reference": ("acrv_gnc", "reference_node"),
-    "attitude_controller": ("acrv_gnc", "attitude_controller_node"),
-    "modulator": ("acrv_gnc", "modulator_node"),
-}
+from acrv_sim.launch_plan import DEFAULT_REALTIME_FACTOR, entry_launch_plan
+
+
+def _nodes(context: LaunchContext) -> list:
+    plan = entry_launch_plan(
+        record=LaunchConfiguration("record").perform(context),
+        realtime_factor=LaunchConfiguration("realtime_factor").perform(context),
+        bag_path=LaunchConfiguration("bag_path").perform(context),
+    )
+    params_file = LaunchConfiguration("params_file").perform(context)
+    actions: list = []
+    for planned in plan.nodes:
+        node = Node(
+            package=planned.package,
+            executable=planned.executable,
+            name=planned.name,
+            namespace="acrv",
+            parameters=[params_file, planned.overrides]
+            if planned.name != "recorder"
+            else [planned.overrides],
+            output="screen",
+        )
+        actions.append(node)
+        if planned.name == plan.ends_with:
+            actions.append(
+                RegisterEventHandler(
+                    OnProcessExit(
+                        target_action=node,
+                        on_exit=[
+                            LogInfo(msg=f"acrv: /acrv/{planned.name} exited: the flight is over"),
+                            EmitEvent(event=Shutdown(reason="the flight is over")),
+                        ],
+                    )
+                )
+            )
+    return actions
 
 
 def generate_launch_description() -> LaunchDescription:
     share = get_package_share_directory("acrv_sim")
-    params_file = LaunchConfiguration("params_file")
     arguments = [
         DeclareLaunchArgument(
             "params_file",
@@ -40,25 +78,10 @@ def generate_launch_description() -> LaunchDescription:
         DeclareLaunchArgument(
             "bag_path", default_value="acrv_bag", description="bag directory to write"
         ),
+        DeclareLaunchArgument(
+            "realtime_factor",
+            default_value=str(DEFAULT_REALTIME_FACTOR),
+            description="pace of the flight against the wall clock (1.0 real time, 0 unpaced)",
+        ),
     ]
-    nodes = [
-        Node(
-            package=package,
-            executable=executable,
-            name=name,
-            namespace="acrv",
-            parameters=[params_file, {"use_sim_time": True}],
-            output="screen",
-        )
-        for name, (package, executable) in NODES.items()
-    ]
-    recorder = Node(
-        package="acrv_sim",
-        executable="recorder_node",
-        name="recorder",
-        namespace="acrv",
-        parameters=[{"bag_path": LaunchConfiguration("bag_path")}],
-        condition=IfCondition(LaunchConfiguration("record")),
-        output="screen",
-    )
-    return LaunchDescription([*arguments, recorder, *nodes])
+    return LaunchDescription([*arguments, OpaqueFunction(function=_nodes)])

@@ -1,0 +1,84 @@
+"""What `ros2 launch acrv_sim entry.launch.py` starts, as plain data (no `launch` import here, so
+the tests check it without ros2launch, which is not on PyPI).
+
+The launch file turns the plan into `launch_ros` Node actions and ends the launch (Shutdown) when
+the plan's `ends_with` node exits: the plant, whose exit is the end of the flight; the other
+nodes are then stopped with SIGINT, as on Ctrl-C.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+from acrv_gnc.topics import NODES
+
+RECORDER = ("acrv_sim", "recorder_node")
+#: pace of the flight by default: real time, so `ros2 topic hz` shows the rates of the README table
+DEFAULT_REALTIME_FACTOR = 1.0
+
+
+class LaunchArgumentError(ValueError):
+    """A launch argument with a value that is not allowed."""
+
+
+@dataclass(frozen=True)
+class PlannedNode:
+    """One node of the launch: its name (namespace /acrv), executable and parameter overrides
+    (given after the parameter file, so they win)."""
+
+    name: str
+    package: str
+    executable: str
+    overrides: dict[str, Any] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class LaunchPlan:
+    nodes: tuple[PlannedNode, ...]
+    #: the node whose exit ends the launch
+    ends_with: str
+
+
+def parse_bool(name: str, text: str) -> bool:
+    value = text.strip().lower()
+    if value in ("true", "1", "yes", "on"):
+        return True
+    if value in ("false", "0", "no", "off"):
+        return False
+    raise LaunchArgumentError(f"{name}:={text}: expected true or false")
+
+
+def parse_realtime_factor(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        value = math.nan
+    if not math.isfinite(value) or value < 0.0:
+        raise LaunchArgumentError(
+            f"realtime_factor:={text}: expected a finite number >= 0 (1.0 = real time, 0 = unpaced)"
+        )
+    return value
+
+
+def entry_launch_plan(
+    record: str = "true", realtime_factor: str = "1.0", bag_path: str = "acrv_bag"
+) -> LaunchPlan:
+    """The nodes of the nominal entry from the launch arguments (as launch gives them: text).
+
+    record:=false leaves the recorder out and the plant flies without waiting for it;
+    realtime_factor:= paces the plant (0 = as fast as possible).
+    """
+    recording = parse_bool("record", record)
+    pace = parse_realtime_factor(realtime_factor)
+    graph = [*NODES, *(["recorder"] if recording else [])]
+    nodes = []
+    if recording:
+        nodes.append(PlannedNode("recorder", *RECORDER, {"bag_path": bag_path}))
+    for name, (package, executable) in NODES.items():
+        overrides: dict[str, Any] = {"use_sim_time": True}
+        if name == "plant":
+            overrides |= {"realtime_factor": pace, "wait_for_nodes": graph}
+        nodes.append(PlannedNode(name, package, executable, overrides))
+    return LaunchPlan(tuple(nodes), ends_with="plant")

@@ -138,14 +138,50 @@ def test_replay_of_a_bag_without_clock_synthesizes_clock(recorded: Path, tmp_pat
 
 
 @pytest.mark.slow
+def _list_parameters(domain: int, node_name: str, timeout_s: float) -> list[str]:
+    """What `ros2 param list NODE` asks: the node's list_parameters service, from a client on
+    `domain` (localhost discovery, as a ros2 CLI user on this machine)."""
+    import os
+
+    import rclpy
+    from rcl_interfaces.srv import ListParameters
+
+    previous = os.environ.get("ROS_AUTOMATIC_DISCOVERY_RANGE")
+    os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    context = rclpy.Context()
+    rclpy.init(context=context, domain_id=domain)
+    try:
+        node = rclpy.create_node("acrv_param_probe", context=context)
+        client = node.create_client(ListParameters, f"{node_name}/list_parameters")
+        executor = rclpy.executors.SingleThreadedExecutor(context=context)
+        executor.add_node(node)
+        deadline = time.monotonic() + timeout_s
+        while not client.service_is_ready() and time.monotonic() < deadline:
+            executor.spin_once(timeout_sec=0.1)
+        future = client.call_async(ListParameters.Request())
+        while not future.done() and time.monotonic() < deadline:
+            executor.spin_once(timeout_sec=0.1)
+        return list(future.result().result.names) if future.done() else []
+    finally:
+        rclpy.try_shutdown(context=context)
+        if previous is None:
+            os.environ.pop("ROS_AUTOMATIC_DISCOVERY_RANGE", None)
+        else:
+            os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = previous
+
+
 def test_ctrl_c_stops_cleanly_and_loop_repeats(recorded: Path) -> None:
     domain = fresh_domain_id()
     cmd = [sys.executable, "-m", "acrv_sim.cli", "replay", str(recorded), "--domain", str(domain)]
     cmd += ["--rate", "0", "--loop", "--topics", NAV_STATE, "--start", "0", "--end", "1"]
     process = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    time.sleep(6.0)
+    started = time.monotonic()
+    # while it publishes, the player answers its parameter services (`ros2 param list`)
+    names = _list_parameters(domain, "/acrv/bag_player", timeout_s=30.0)
+    time.sleep(max(0.0, 6.0 - (time.monotonic() - started)))
     process.send_signal(signal.SIGINT)
     _, stderr = process.communicate(timeout=30)
+    assert "use_sim_time" in names, names
     assert process.returncode == 130, stderr[-2000:]
     assert "interrupted" in stderr
     # 51 nav messages lie in [0, 1] s: several passes went out before Ctrl-C

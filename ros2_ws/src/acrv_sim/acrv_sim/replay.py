@@ -25,9 +25,11 @@ error line (exit 2), see `acrv_sim.flight_log.BagReadError`.
 
 from __future__ import annotations
 
+import contextlib
 import os
 import signal
 import sys
+import threading
 import time
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
@@ -35,6 +37,7 @@ from pathlib import Path
 from typing import Any
 
 from rclpy.duration import Duration
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import (
     DurabilityPolicy,
@@ -542,6 +545,12 @@ def replay_environment(domain_id: int, network: bool) -> dict[str, str]:
     return dds_environment(domain_id, network, lock_dir())
 
 
+def _spin_quietly(executor: SingleThreadedExecutor) -> None:
+    """Spin until the executor or its context is shut down (the end of the replay)."""
+    with contextlib.suppress(ExternalShutdownException, RuntimeError):
+        executor.spin()
+
+
 def play_bag(
     bag_dir: Path, options: ReplayOptions, *, domain_id: int, network: bool, quiet: bool
 ) -> int:
@@ -559,6 +568,8 @@ def play_bag(
     context = rclpy.Context()
     rclpy.init(context=context, domain_id=domain_id, signal_handler_options=SignalHandlerOptions.NO)
     node: PlayerNode | None = None
+    executor: SingleThreadedExecutor | None = None
+    spinner: threading.Thread | None = None
     try:
         node = PlayerNode(player.topics, player.classes, context)
         names = ", ".join(f"{t.name} ({t.msgtype})" for t in player.topics)
@@ -570,8 +581,17 @@ def play_bag(
             file=sys.stderr,
             flush=True,
         )
+        # The node's services (parameters) are answered from a thread while this one publishes.
+        executor = SingleThreadedExecutor(context=context)
+        executor.add_node(node)
+        spinner = threading.Thread(target=_spin_quietly, args=(executor,), daemon=True)
+        spinner.start()
         stats = player.play(node, None if quiet else lambda line: print(line, file=sys.stderr))
     finally:
+        if executor is not None:
+            executor.shutdown(timeout_sec=2.0)
+        if spinner is not None:
+            spinner.join(timeout=5.0)
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown(context=context)

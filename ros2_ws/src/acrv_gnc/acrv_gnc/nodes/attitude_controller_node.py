@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import sys
-from typing import Any
+from typing import Any, ClassVar
 
 from acrv_msgs.msg import AttitudeReference, NavState, TorqueCommand
 
@@ -14,10 +14,11 @@ from acrv_gnc.topics import ATTITUDE_REFERENCE, NAV_STATE, TORQUE_COMMAND
 
 
 class AttitudeControllerNode(LockstepNode):
+    SECTIONS: ClassVar[dict[str, type]] = {"attitude_controller": AttitudeControlConfig}
+
     def __init__(self) -> None:
         super().__init__("attitude_controller")
-        config = self.section_config("attitude_controller", AttitudeControlConfig)
-        self.task = AttitudeTask(config)
+        self.task = AttitudeTask(self.sections["attitude_controller"])
         check = self.task.core.theorem2
         self.get_logger().info(f"Theorem 2 conditions: {check}")
         self.add_input(NAV_STATE, NavState)

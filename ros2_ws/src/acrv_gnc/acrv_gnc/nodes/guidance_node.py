@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import sys
-from typing import Any
+from typing import Any, ClassVar
 
 from acrv_msgs.msg import GuidanceCommand, NavState
 
@@ -15,13 +15,11 @@ from acrv_gnc.topics import GUIDANCE_COMMAND, NAV_STATE
 
 
 class GuidanceNode(LockstepNode):
+    SECTIONS: ClassVar[dict[str, type]] = {"guidance": GuidanceConfig, "itae": ItaeFilterConfig}
+
     def __init__(self) -> None:
         super().__init__("guidance")
-        config = FlightSoftwareConfig(
-            rates=self.rates,
-            guidance=self.section_config("guidance", GuidanceConfig),
-            itae=self.section_config("itae", ItaeFilterConfig),
-        )
+        config = FlightSoftwareConfig(rates=self.rates, **self.sections)
         self.task = GuidanceTask(config)
         self.add_input(NAV_STATE, NavState)
         self.publisher = self.create_publisher(GuidanceCommand, GUIDANCE_COMMAND, STEP_QOS)

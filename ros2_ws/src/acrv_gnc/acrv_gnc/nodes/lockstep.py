@@ -18,9 +18,9 @@ import signal
 import sys
 import time
 from abc import ABC, abstractmethod
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
-from typing import Any, TypeVar
+from typing import Any, ClassVar, TypeVar
 
 import rclpy
 from rcl_interfaces.msg import ParameterDescriptor
@@ -78,13 +78,47 @@ class InputSpec:
     needed_step: Callable[[int], int]
 
 
+#: the step-protocol parameters of every lockstep node (name -> default)
+LOCKSTEP_PARAMETERS: dict[str, ParamValue] = {
+    "initial_time_s": 0.0,  # sim time of step 0, s
+    "input_timeout_s": 10.0,  # longest wait for an input once flying, s
+    "startup_timeout_s": 120.0,  # longest wait for step 0, s
+}
+
+
+def section_defaults(section: str, cls: type) -> dict[str, ParamValue]:
+    """`section.<field>` -> default of a core config dataclass, as the node declares them."""
+    return {f"{section}.{key}": value for key, value in config_to_params(cls()).items()}
+
+
+def declare_parameter_table(node: Node, table: Mapping[str, ParamValue]) -> dict[str, Any]:
+    """Declare every parameter of `table` (name -> default) on `node`; their values."""
+    return {name: node.declare_parameter(name, default).value for name, default in table.items()}
+
+
 class LockstepNode(Node, ABC):
     """Base of the flight-software nodes: collects inputs by step, computes in step order.
 
-    Subclasses call `add_input` for each subscription, `create_publisher(..., STEP_QOS)` for
-    outputs, and implement `compute(step, inputs)`. The node computes at the control ticks:
-    steps 0, period, 2 period, ... (period = plant steps per control tick, from `rates.*`).
+    Subclasses name their core config sections in `SECTIONS` (built from the ROS parameters
+    `section.<field>` into `self.sections`), any other parameter in `PARAMETERS`, call
+    `add_input` for each subscription and `create_publisher(..., STEP_QOS)` for outputs, and
+    implement `compute(step, inputs)`. The node computes at the control ticks: steps 0, period,
+    2 period, ... (period = plant steps per control tick, from `rates.*`).
     """
+
+    #: core config sections: section name -> config dataclass (its defaults are the parameters')
+    SECTIONS: ClassVar[dict[str, type]] = {}
+    #: the node's own further parameters (name -> default)
+    PARAMETERS: ClassVar[dict[str, ParamValue]] = {}
+
+    @classmethod
+    def parameter_defaults(cls) -> dict[str, ParamValue]:
+        """Every parameter the node declares, with its default (what `--help` lists)."""
+        table: dict[str, ParamValue] = {"use_sim_time": True}
+        table |= section_defaults("rates", Rates) | LOCKSTEP_PARAMETERS
+        for section, config_cls in cls.SECTIONS.items():
+            table |= section_defaults(section, config_cls)
+        return table | cls.PARAMETERS
 
     def __init__(self, name: str) -> None:
         super().__init__(
@@ -95,9 +129,17 @@ class LockstepNode(Node, ABC):
         )
         self.rates = self.section_config("rates", Rates)
         self.plant_rate_hz = self.rates.plant_hz
-        self.initial_time_s = float(self.declare_parameter("initial_time_s", 0.0).value)
-        self.input_timeout_s = float(self.declare_parameter("input_timeout_s", 10.0).value)
-        self.startup_timeout_s = float(self.declare_parameter("startup_timeout_s", 120.0).value)
+        protocol = declare_parameter_table(self, LOCKSTEP_PARAMETERS)
+        self.initial_time_s = float(protocol["initial_time_s"])
+        self.input_timeout_s = float(protocol["input_timeout_s"])
+        self.startup_timeout_s = float(protocol["startup_timeout_s"])
+        self.sections: dict[str, Any] = {
+            section: self.section_config(section, config_cls)
+            for section, config_cls in self.SECTIONS.items()
+        }
+        self.parameters = {
+            k: self.declare_parameter(k, v).value for k, v in self.PARAMETERS.items()
+        }
         self.period_steps = self.rates.control_period_steps
         self.next_step = 0
         self._inputs: list[InputSpec] = []
@@ -249,22 +291,41 @@ def profiled(name: str) -> Iterator[None]:
 _USAGE = """usage: {program} [-h] [--ros-args [--params-file FILE] [-p NAME:=VALUE ...] ...]
 
 {doc}
-Parameters: its declared ROS parameters (`ros2 param list` / `ros2 param describe` on the
-running node); `./acrv params --out FILE` writes those of the whole graph with the run's values,
-for --params-file. The nodes step together with /acrv/plant: start the graph with `./acrv run` or
+ROS parameters (name = default; `ros2 param list` / `describe` on the running node; set with
+-p NAME:=VALUE or --params-file FILE; `./acrv params --out FILE` writes those of the whole graph
+with the run's values):
+{parameters}
+The nodes step together with /acrv/plant: start the graph with `./acrv run` or
 `ros2 launch acrv_sim entry.launch.py`.
 """
 
 
-def usage_requested(argv: Sequence[str] | None, doc: str | None) -> bool:
-    """Print the usage of this node executable and return True when -h/--help comes before any
-    --ros-args (ROS arguments after it are rclpy's); nothing is initialised then."""
+def format_parameters(defaults: Mapping[str, Any]) -> str:
+    """One line per parameter, `  name = default` ('(unset)' for an optional one)."""
+    lines = []
+    for name, value in defaults.items():
+        text = "(unset)" if isinstance(value, list) and not value else repr(value)
+        lines.append(f"  {name} = {text}")
+    return "\n".join(lines) + "\n" if lines else "  (none)\n"
+
+
+def usage_requested(
+    argv: Sequence[str] | None, doc: str | None, parameters: Mapping[str, Any] | None = None
+) -> bool:
+    """Print the usage of this node executable (its description and its parameters with their
+    defaults) and return True when -h/--help comes before any --ros-args (ROS arguments after
+    it are rclpy's); nothing is initialised then."""
     args = list(argv) if argv is not None else sys.argv
     own = args[1 : args.index("--ros-args")] if "--ros-args" in args else args[1:]
     if not ({"-h", "--help"} & set(own)):
         return False
     program = os.path.basename(args[0]) if args else "node"
-    print(_USAGE.format(program=program, doc=(doc or "").strip() + "\n"), end="", flush=True)
+    text = _USAGE.format(
+        program=program,
+        doc=(doc or "").strip() + "\n",
+        parameters=format_parameters(parameters or {}),
+    )
+    print(text, end="", flush=True)
     return True
 
 
@@ -272,10 +333,15 @@ def _module_doc(factory: Callable[..., Any]) -> str | None:
     return getattr(sys.modules.get(getattr(factory, "__module__", ""), None), "__doc__", None)
 
 
+def _parameter_defaults(factory: Callable[..., Any]) -> dict[str, Any]:
+    defaults = getattr(factory, "parameter_defaults", None)
+    return dict(defaults()) if callable(defaults) else {}
+
+
 def run_node(node_factory: Callable[[], Node], argv: Sequence[str] | None = None) -> int:
     """Initialise rclpy, spin the node until it is done or interrupted, shut down, exit status
     (with -h/--help: the usage, exit 0, nothing started)."""
-    if usage_requested(argv, _module_doc(node_factory)):
+    if usage_requested(argv, _module_doc(node_factory), _parameter_defaults(node_factory)):
         return 0
     with profiled(getattr(node_factory, "__name__", "node")):
         return _run_node(node_factory, argv)
@@ -336,7 +402,7 @@ def run_driver_node(
     step and returns (130 by convention); a configuration error exits 4 with a one-line message;
     -h/--help prints the usage and exits 0.
     """
-    if usage_requested(argv, _module_doc(node_factory)):
+    if usage_requested(argv, _module_doc(node_factory), _parameter_defaults(node_factory)):
         return 0
     rclpy.init(
         args=list(argv) if argv is not None else sys.argv,

@@ -8,7 +8,7 @@ round trip (the pulse schedule of the period, at the modulator's resolution).
 from __future__ import annotations
 
 import sys
-from typing import Any
+from typing import Any, ClassVar
 
 from acrv_msgs.msg import ThrusterCommand, TorqueCommand
 
@@ -19,11 +19,11 @@ from acrv_gnc.topics import RCS_COMMAND, TORQUE_COMMAND
 
 
 class ModulatorNode(LockstepNode):
+    SECTIONS: ClassVar[dict[str, type]] = {"modulator": ModulatorConfig}
+
     def __init__(self) -> None:
         super().__init__("modulator")
-        config = FlightSoftwareConfig(
-            rates=self.rates, modulator=self.section_config("modulator", ModulatorConfig)
-        )
+        config = FlightSoftwareConfig(rates=self.rates, **self.sections)
         self.task = ModulatorTask(config)
         self.add_input(TORQUE_COMMAND, TorqueCommand)
         self.publisher = self.create_publisher(ThrusterCommand, RCS_COMMAND, STEP_QOS)

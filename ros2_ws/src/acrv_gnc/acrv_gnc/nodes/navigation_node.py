@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import sys
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 from acrv_msgs.msg import NavState, VehicleState
@@ -11,16 +11,20 @@ from acrv_msgs.msg import NavState, VehicleState
 from acrv_gnc.flight_software import NavigationTask
 from acrv_gnc.navigation import NavigationConfig, biased_truth
 from acrv_gnc.nodes.lockstep import STEP_QOS, LockstepNode, run_node
+from acrv_gnc.params import ParamValue
 from acrv_gnc.topics import NAV_STATE, PLANT_STATE
 
 
 class NavigationNode(LockstepNode):
+    SECTIONS: ClassVar[dict[str, type]] = {"navigation": NavigationConfig}
+    # A Monte Carlo case (./acrv run --case): its constant navigation biases, 12 values
+    # (position m, velocity m/s, attitude rad, rate rad/s), exactly as the campaign applied them.
+    PARAMETERS: ClassVar[dict[str, ParamValue]] = {"truth_bias": [0.0] * 12}
+
     def __init__(self) -> None:
         super().__init__("navigation")
-        self.task = NavigationTask(self.section_config("navigation", NavigationConfig))
-        # A Monte Carlo case (./acrv run --case): its constant navigation biases, 12 values
-        # (position m, velocity m/s, attitude rad, rate rad/s), exactly as the campaign applied them.
-        bias = self.declare_parameter("truth_bias", [0.0] * 12).value
+        self.task = NavigationTask(self.sections["navigation"])
+        bias = self.parameters["truth_bias"]
         self.truth_bias = np.asarray(bias, dtype=np.float64)
         if self.truth_bias.shape != (12,):
             msg = f"/acrv/navigation: truth_bias needs 12 values, got {len(bias)}"

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import sys
-from typing import Any
+from typing import Any, ClassVar
 
 from acrv_msgs.msg import AttitudeReference, GuidanceCommand, NavState
 
@@ -14,9 +14,11 @@ from acrv_gnc.topics import ATTITUDE_REFERENCE, GUIDANCE_COMMAND, NAV_STATE
 
 
 class ReferenceNode(LockstepNode):
+    SECTIONS: ClassVar[dict[str, type]] = {"reference": ReferenceConfig}
+
     def __init__(self) -> None:
         super().__init__("reference")
-        self.task = ReferenceTask(self.section_config("reference", ReferenceConfig))
+        self.task = ReferenceTask(self.sections["reference"])
         period = self.period_steps
         self.add_input(NAV_STATE, NavState)
         # One-cycle pipelining: the command of the previous control tick (see flight_software).

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import sys
 import time
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 from acrv_msgs.msg import ThrusterCommand, VehicleState
@@ -26,9 +26,11 @@ from acrv_gnc.nodes.lockstep import (
     CLOCK_PUBLISH_QOS,
     EXIT_TIMEOUT,
     STEP_QOS,
+    declare_parameter_table,
     run_driver_node,
     spin_until,
 )
+from acrv_gnc.params import ParamValue
 from acrv_gnc.topics import CLOCK, NAMESPACE, NODES, PLANT_STATE, RCS_COMMAND
 from acrv_sim.dispersions import DispersionError, load_case_file
 from acrv_sim.plant import PlantCore
@@ -38,30 +40,45 @@ from acrv_sim.scenario import ScenarioError, load_scenario
 class PlantNode(Node):
     """Publishes truth, consumes RCS commands, integrates."""
 
+    PARAMETERS: ClassVar[dict[str, ParamValue]] = {
+        "scenario_file": "",  # scenario YAML (default: the nominal entry)
+        "dispersion_file": "",  # a Monte Carlo case draw (./acrv run --case)
+        "input_timeout_s": 10.0,
+        "startup_timeout_s": 120.0,
+        "realtime_factor": 0.0,  # pace against the wall clock (0 = as fast as possible)
+        # /clock every n plant steps (default: every control tick, 50 Hz): tools need sim time,
+        # not every integration step, and each sample goes to every use_sim_time node (about
+        # 0.4 ms per publish with seven readers, measured here: a third of a plant step's cost).
+        "clock_period_steps": 2,
+        # the nodes (namespace /acrv) that must be in the graph, their readers matched, before
+        # step 0
+        "wait_for_nodes": [*NODES.keys(), "recorder"],
+    }
+
+    @classmethod
+    def parameter_defaults(cls) -> dict[str, ParamValue]:
+        return {"use_sim_time": True, **cls.PARAMETERS}
+
     def __init__(self) -> None:
         super().__init__(
             "plant",
             namespace="/acrv",
             parameter_overrides=[Parameter("use_sim_time", Parameter.Type.BOOL, True)],
         )
-        scenario_file = str(self.declare_parameter("scenario_file", "").value)
-        self.input_timeout_s = float(self.declare_parameter("input_timeout_s", 10.0).value)
-        self.startup_timeout_s = float(self.declare_parameter("startup_timeout_s", 120.0).value)
-        self.realtime_factor = float(self.declare_parameter("realtime_factor", 0.0).value)
-        # /clock every n plant steps (default: every control tick, 50 Hz): tools need sim time,
-        # not every integration step, and each sample goes to every use_sim_time node (about
-        # 0.4 ms per publish with seven readers, measured here: a third of a plant step's cost).
-        self.clock_period_steps = int(self.declare_parameter("clock_period_steps", 2).value)
+        values = declare_parameter_table(self, self.PARAMETERS)
+        scenario_file = str(values["scenario_file"])
+        self.input_timeout_s = float(values["input_timeout_s"])
+        self.startup_timeout_s = float(values["startup_timeout_s"])
+        self.realtime_factor = float(values["realtime_factor"])
+        self.clock_period_steps = int(values["clock_period_steps"])
         if self.clock_period_steps < 1:
             msg = f"/acrv/plant: clock_period_steps = {self.clock_period_steps}: must be >= 1"
             raise ValueError(msg)
-        self.wait_for_nodes = list(
-            self.declare_parameter("wait_for_nodes", [*NODES.keys(), "recorder"]).value
-        )
+        self.wait_for_nodes = list(values["wait_for_nodes"])
         self.scenario = load_scenario(scenario_file or None)
         self.core = PlantCore(self.scenario, batch_size=1)
         # A Monte Carlo case (./acrv run --case): applied exactly as the campaign engine does.
-        dispersion_file = str(self.declare_parameter("dispersion_file", "").value)
+        dispersion_file = str(values["dispersion_file"])
         if dispersion_file:
             load_case_file(dispersion_file).plant_setup(self.core)
         rates = Rates(**self.scenario["rates"])

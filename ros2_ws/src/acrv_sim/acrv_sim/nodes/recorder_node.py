@@ -18,7 +18,7 @@ import struct
 import sys
 import time
 from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar
 
 import rclpy
 from acrv_msgs.msg import VehicleState
@@ -28,7 +28,13 @@ from rclpy.serialization import deserialize_message
 from rclpy.signals import SignalHandlerOptions
 
 from acrv_gnc.nodes.conversions import message_class_for
-from acrv_gnc.nodes.lockstep import STEP_QOS, make_executor, usage_requested
+from acrv_gnc.nodes.lockstep import (
+    STEP_QOS,
+    declare_parameter_table,
+    make_executor,
+    usage_requested,
+)
+from acrv_gnc.params import ParamValue
 from acrv_gnc.topics import CLOCK, PLANT_STATE, TOPIC_TYPES
 from acrv_sim.bag import BagWriter, TopicSpec, bag_qos
 
@@ -53,11 +59,22 @@ def sim_time_ns(raw: bytes) -> int:
 class Recorder(Node):
     """Subscribes to every topic of the run and appends what arrives to the bag."""
 
+    PARAMETERS: ClassVar[dict[str, ParamValue]] = {
+        "bag_path": "",  # the bag directory to write (must not exist)
+        "drain_s": 0.5,  # after a stop, close once nothing arrived for this long, s
+        "progress_period_steps": 100,  # a progress line every n plant states
+    }
+
+    @classmethod
+    def parameter_defaults(cls) -> dict[str, ParamValue]:
+        return {"use_sim_time": False, **cls.PARAMETERS}
+
     def __init__(self) -> None:
         super().__init__("recorder", namespace="/acrv")
-        bag_path = str(self.declare_parameter("bag_path", "").value)
-        self.drain_s = float(self.declare_parameter("drain_s", 0.5).value)
-        self.progress_period_steps = int(self.declare_parameter("progress_period_steps", 100).value)
+        values = declare_parameter_table(self, self.PARAMETERS)
+        bag_path = str(values["bag_path"])
+        self.drain_s = float(values["drain_s"])
+        self.progress_period_steps = int(values["progress_period_steps"])
         if not bag_path:
             msg = "/acrv/recorder: parameter bag_path is empty; give the bag directory to write"
             raise ValueError(msg)
@@ -112,7 +129,7 @@ class Recorder(Node):
 
 
 def main(argv: list[str] | None = None) -> int:
-    if usage_requested(argv, __doc__):
+    if usage_requested(argv, __doc__, Recorder.parameter_defaults()):
         return 0
     rclpy.init(
         args=argv if argv is not None else sys.argv, signal_handler_options=SignalHandlerOptions.NO

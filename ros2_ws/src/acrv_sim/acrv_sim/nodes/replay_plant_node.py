@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import sys
 from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar
 
 from acrv_msgs.msg import ThrusterCommand, VehicleState
 from rclpy.node import Node
@@ -25,9 +25,11 @@ from acrv_gnc.nodes.lockstep import (
     CLOCK_PUBLISH_QOS,
     EXIT_TIMEOUT,
     STEP_QOS,
+    declare_parameter_table,
     run_driver_node,
     spin_until,
 )
+from acrv_gnc.params import ParamValue
 from acrv_gnc.topics import CLOCK, PLANT_STATE, RCS_COMMAND
 from acrv_sim.bag import find_bag_dir, read_raw
 from acrv_sim.nodes.recorder_node import sim_time_ns
@@ -59,19 +61,30 @@ def recorded_steps(
 class ReplayPlantNode(Node):
     """Publishes recorded truth in lockstep with the flight software's ThrusterCommands."""
 
+    PARAMETERS: ClassVar[dict[str, ParamValue]] = {
+        "source_bag": "",  # the recorded run (or its bag directory) whose truth is replayed
+        "command_period_steps": 1,  # plant steps per ThrusterCommand tick
+        "input_timeout_s": 10.0,
+        "startup_timeout_s": 120.0,
+        "wait_for_nodes": [*FSW_NODES, "recorder"],  # the graph that must be up before step 0
+    }
+
+    @classmethod
+    def parameter_defaults(cls) -> dict[str, ParamValue]:
+        return {"use_sim_time": True, **cls.PARAMETERS}
+
     def __init__(self) -> None:
         super().__init__(
             "replay_plant",
             namespace="/acrv",
             parameter_overrides=[Parameter("use_sim_time", Parameter.Type.BOOL, True)],
         )
-        source = str(self.declare_parameter("source_bag", "").value)
-        self.command_period_steps = int(self.declare_parameter("command_period_steps", 1).value)
-        self.input_timeout_s = float(self.declare_parameter("input_timeout_s", 10.0).value)
-        self.startup_timeout_s = float(self.declare_parameter("startup_timeout_s", 120.0).value)
-        self.wait_for_nodes = list(
-            self.declare_parameter("wait_for_nodes", [*FSW_NODES, "recorder"]).value
-        )
+        values = declare_parameter_table(self, self.PARAMETERS)
+        source = str(values["source_bag"])
+        self.command_period_steps = int(values["command_period_steps"])
+        self.input_timeout_s = float(values["input_timeout_s"])
+        self.startup_timeout_s = float(values["startup_timeout_s"])
+        self.wait_for_nodes = list(values["wait_for_nodes"])
         if not source:
             msg = "/acrv/replay_plant: parameter source_bag is empty; give the recorded run or bag"
             raise ValueError(msg)

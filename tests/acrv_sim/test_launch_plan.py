@@ -30,7 +30,7 @@ def test_default_records_paces_at_real_time_and_ends_with_the_plant() -> None:
     assert plan.ends_with == "plant"
     plant = nodes["plant"].overrides
     assert plant["realtime_factor"] == 1.0
-    assert set(plant["wait_for_nodes"]) == {*NODES, "recorder"}
+    assert all(set(nodes[n].overrides["wait_for_nodes"]) == {*NODES, "recorder"} for n in NODES)
     assert nodes["recorder"].overrides["bag_path"] == "acrv_bag"
     assert all(nodes[n].overrides["use_sim_time"] is True for n in NODES)
     assert [(n.package, n.executable) for n in plan.nodes if n.name in NODES] == list(
@@ -42,7 +42,7 @@ def test_record_false_starts_no_recorder_and_the_plant_does_not_wait_for_one() -
     plan = entry_launch_plan(record="false", realtime_factor="0", bag_path="x")
     nodes = _by_name(plan)
     assert "recorder" not in nodes
-    assert "recorder" not in nodes["plant"].overrides["wait_for_nodes"]
+    assert all("recorder" not in nodes[n].overrides["wait_for_nodes"] for n in NODES)
     assert nodes["plant"].overrides["realtime_factor"] == 0.0
 
 

@@ -23,6 +23,7 @@ from rosbags.rosbag2 import Reader, StoragePlugin, Writer
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 from rosgraph_msgs.msg import Clock
 
+from acrv_gnc.nodes.lockstep import STEP_QOS
 from acrv_gnc.topics import CLOCK, NAV_STATE, PLANT_STATE, TOPIC_TYPES, TORQUE_COMMAND
 from acrv_sim.bag import BagWriter, TopicSpec, bag_qos, read_raw
 from acrv_sim.fsw_replay import compare_topic, first_field_difference, format_comparison
@@ -316,7 +317,9 @@ def test_recorded_qos_is_offered_again(recorded: Path) -> None:
         assert (topic.qos.durability == DurabilityPolicy.TRANSIENT_LOCAL) == (
             profile.durability == QosDurability.TRANSIENT_LOCAL
         )
-    assert topics[PLANT_STATE].qos.durability == DurabilityPolicy.TRANSIENT_LOCAL
+    # the bag records what the step publishers offer (STEP_QOS: volatile, depth 5000)
+    assert topics[PLANT_STATE].qos.durability == STEP_QOS.durability == DurabilityPolicy.VOLATILE
+    assert topics[PLANT_STATE].qos.depth == STEP_QOS.depth
     assert topics[CLOCK].qos.durability == DurabilityPolicy.VOLATILE
     # two different recorded publishers: the most compatible offer
     mixed = rclpy_qos(

@@ -21,7 +21,7 @@ import yaml
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 
-from acrv_gnc.topics import NODES, TOPIC_TYPES
+from acrv_gnc.topics import CLOCK, NODES, PLANT_STATE, TOPIC_TYPES
 from acrv_sim.bag import read_raw
 from acrv_sim.flight_log import load_flight_log
 
@@ -240,6 +240,9 @@ def test_live_graph_has_six_nodes_with_their_topics(
         # loopback only (no --network): no node listens on another address (acrv_sim.dds)
         addresses = _udp_addresses(set(pids.values()))
         assert addresses and addresses <= {"127.0.0.1"}, addresses
+        # a late `ros2 topic echo` (it adopts the publisher's QoS) starts at the current step
+        lag_s = _late_echo_lag_s(node, executor, PLANT_STATE)
+        assert lag_s <= 1.0, f"the first sample a late reader got is {lag_s:.1f} s of sim time old"
     finally:
         rclpy.try_shutdown(context=context)
         run.send_signal(signal.SIGINT)
@@ -283,6 +286,35 @@ def _graph_problems(node: Any) -> list[str]:
         problems += [f"{name} does not publish {t}" for t in sorted(publishes - pubs)]
         problems += [f"{name} does not subscribe to {t}" for t in sorted(subscribes - subs)]
     return problems
+
+
+def _late_echo_lag_s(node: Any, executor: Any, topic: str, timeout_s: float = 20.0) -> float:
+    """Sim time between the first `topic` sample a late subscriber with the publisher's
+    reliability and durability receives (what `ros2 topic echo` does) and the first /clock it
+    receives: how stale the echo's first line is."""
+    from acrv_msgs.msg import VehicleState
+    from rclpy.qos import QoSProfile, qos_profile_sensor_data
+    from rosgraph_msgs.msg import Clock as ClockMsg
+
+    offered = node.get_publishers_info_by_topic(topic)[0].qos_profile
+    qos = QoSProfile(depth=10, reliability=offered.reliability, durability=offered.durability)
+    first: dict[str, float] = {}
+
+    def stamp_s(stamp: Any) -> float:
+        return float(stamp.sec) + 1e-9 * float(stamp.nanosec)
+
+    node.create_subscription(
+        VehicleState, topic, lambda m: first.setdefault("state", stamp_s(m.header.stamp)), qos
+    )
+    node.create_subscription(
+        ClockMsg, CLOCK, lambda m: first.setdefault("clock", stamp_s(m.clock)),
+        qos_profile_sensor_data,
+    )  # fmt: skip
+    deadline = time.monotonic() + timeout_s
+    while len(first) < 2 and time.monotonic() < deadline:
+        executor.spin_once(timeout_sec=0.1)
+    assert len(first) == 2, f"no {topic} or /clock within {timeout_s} s: {first}"
+    return first["clock"] - first["state"]
 
 
 def _udp_addresses(pids: set[int]) -> set[str]:

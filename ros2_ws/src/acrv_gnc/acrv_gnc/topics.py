@@ -35,6 +35,22 @@ NODES: Final[dict[str, tuple[str, str]]] = {
     "modulator": ("acrv_gnc", "modulator_node"),
 }
 
+#: topic -> the nodes (namespace /acrv) that read it, in any run's graph: a publisher waits until
+#: those of them the run has are matched before its first sample (volatile QoS: a sample sent
+#: before a reader is matched is not resent to it). Every use_sim_time node also reads /clock
+#: (best effort, for its clock only: not waited for).
+READERS: Final[dict[str, tuple[str, ...]]] = {
+    PLANT_STATE: ("navigation", "recorder"),
+    CLOCK: ("recorder",),
+    NAV_STATE: ("guidance", "reference", "attitude_controller", "recorder"),
+    GUIDANCE_COMMAND: ("reference", "recorder"),
+    ATTITUDE_REFERENCE: ("attitude_controller", "recorder"),
+    TORQUE_COMMAND: ("modulator", "recorder"),
+    RCS_COMMAND: ("plant", "replay_plant", "recorder"),
+}
+#: the nodes of `./acrv run`'s graph (what each node waits for by default)
+RUN_GRAPH: Final = (*NODES, "recorder")
+
 ACRV_MESSAGE_TYPES: Final = (
     "VehicleState",
     "NavState",

@@ -270,7 +270,6 @@ def prepare_fsw_replay(
 ) -> FswReplaySetup:
     """Re-resolve the run's configuration with the overrides and write OUT's run files."""
     from acrv_sim.flight_log import BagReadError, check_flight_bag
-    from acrv_sim.nodes.replay_plant_node import FSW_NODES
     from acrv_sim.run_config import ConfigError, load_run_config
 
     source_bag = find_bag_dir(path)
@@ -298,7 +297,7 @@ def prepare_fsw_replay(
         "source_bag": str(source_bag.resolve()),
         "command_period_steps": int(rates.period_steps(rates.modulator_hz, "modulator_hz")),
         "input_timeout_s": float(input_timeout_s),
-        "wait_for_nodes": [*FSW_NODES, "recorder"],
+        "wait_for_nodes": list(REPLAY_GRAPH.nodes),
     }
     try:
         params_file = prepare_run(
@@ -307,6 +306,7 @@ def prepare_fsw_replay(
             else run_dir / time.strftime("fsw_replay_%Y%m%dT%H%M%SZ", time.gmtime()),
             config,
             input_timeout_s=input_timeout_s,
+            graph=REPLAY_GRAPH,
             node_parameters={"/acrv/plant": None, "/acrv/replay_plant": replay_plant},
         )
     except RunError as error:

@@ -67,7 +67,7 @@ def entry_launch_plan(
 ) -> LaunchPlan:
     """The nodes of the nominal entry from the launch arguments (as launch gives them: text).
 
-    record:=false leaves the recorder out and the plant flies without waiting for it;
+    record:=false leaves the recorder out, and no node waits for it (`wait_for_nodes`);
     realtime_factor:= paces the plant (0 = as fast as possible).
     """
     recording = parse_bool("record", record)
@@ -77,8 +77,8 @@ def entry_launch_plan(
     if recording:
         nodes.append(PlannedNode("recorder", *RECORDER, {"bag_path": bag_path}))
     for name, (package, executable) in NODES.items():
-        overrides: dict[str, Any] = {"use_sim_time": True}
+        overrides: dict[str, Any] = {"use_sim_time": True, "wait_for_nodes": graph}
         if name == "plant":
-            overrides |= {"realtime_factor": pace, "wait_for_nodes": graph}
+            overrides["realtime_factor"] = pace
         nodes.append(PlannedNode(name, package, executable, overrides))
     return LaunchPlan(tuple(nodes), ends_with="plant")

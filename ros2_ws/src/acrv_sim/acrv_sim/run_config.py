@@ -21,6 +21,7 @@ import dataclasses
 import hashlib
 import json
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -42,6 +43,7 @@ from acrv_gnc.params import (
     nest_params,
 )
 from acrv_gnc.reference import ReferenceConfig
+from acrv_gnc.topics import RUN_GRAPH
 from acrv_sim.scenario import (
     DEFAULT_SCENARIO_PATH,
     ScenarioError,
@@ -295,14 +297,18 @@ def ros_parameters(
     bag_path: Path,
     realtime_factor: float = 0.0,
     input_timeout_s: float = 10.0,
+    graph: Sequence[str] = RUN_GRAPH,
 ) -> dict[str, Any]:
-    """The ROS 2 parameter file of a run (`--params-file`; `ros2 launch` takes it too)."""
+    """The ROS 2 parameter file of a run (`--params-file`; `ros2 launch` takes it too).
+
+    graph: the nodes of the run (what each lockstep node waits for before step 0)."""
     rates = config_to_params(config.rates)
     common = {
         "use_sim_time": True,
         "rates": rates,
         "initial_time_s": float(config.scenario["initial"]["time_s"]),
         "input_timeout_s": float(input_timeout_s),
+        "wait_for_nodes": list(graph),
     }
     params: dict[str, Any] = {
         "/acrv/plant": {
@@ -311,6 +317,7 @@ def ros_parameters(
                 "scenario_file": str(scenario_file),
                 "realtime_factor": float(realtime_factor),
                 "input_timeout_s": float(input_timeout_s),
+                "wait_for_nodes": list(graph),
             }
         },
         "/acrv/recorder": {"ros__parameters": {"bag_path": str(bag_path)}},

@@ -571,6 +571,7 @@ def prepare_run(
     input_timeout_s: float,
     realtime: float = 0.0,
     case: Any = None,
+    graph: RunGraph | None = None,
     node_parameters: dict[str, dict[str, Any] | None] | None = None,
 ) -> Path:
     """Make the run directory and write its files once: config.yaml (everything), scenario.yaml
@@ -596,6 +597,7 @@ def prepare_run(
         bag_path=(run_dir / "bag").resolve(),
         realtime_factor=realtime,
         input_timeout_s=input_timeout_s,
+        graph=list((graph or ENTRY_GRAPH).nodes),
     )
     if case is not None:
         from acrv_sim.dispersions import load_case_file, navigation_bias_vector, write_case_file

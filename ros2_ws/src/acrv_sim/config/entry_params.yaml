@@ -2,7 +2,13 @@
 # `./acrv params --out ros2_ws/src/acrv_sim/config/entry_params.yaml`; do not edit by hand).
 # Use: ros2 launch acrv_sim entry.launch.py, or ros2 run ... --ros-args --params-file FILE
 /acrv/plant:
-  ros__parameters: {use_sim_time: true, scenario_file: '', realtime_factor: 0.0, input_timeout_s: 10.0}
+  ros__parameters:
+    use_sim_time: true
+    scenario_file: ''
+    realtime_factor: 0.0
+    input_timeout_s: 10.0
+    wait_for_nodes: [plant, navigation, guidance, reference, attitude_controller,
+      modulator, recorder]
 /acrv/recorder:
   ros__parameters: {bag_path: acrv_bag}
 /acrv/navigation:
@@ -12,6 +18,8 @@
       attitude_hz: 50.0, modulator_hz: 100.0}
     initial_time_s: 0.0
     input_timeout_s: 10.0
+    wait_for_nodes: [plant, navigation, guidance, reference, attitude_controller,
+      modulator, recorder]
     navigation:
       position: {bias: 0.0, white_sigma: 0.0, gauss_markov_sigma: 0.0, gauss_markov_tau_s: 100.0}
       velocity: {bias: 0.0, white_sigma: 0.0, gauss_markov_sigma: 0.0, gauss_markov_tau_s: 100.0}
@@ -26,6 +34,8 @@
       attitude_hz: 50.0, modulator_hz: 100.0}
     initial_time_s: 0.0
     input_timeout_s: 10.0
+    wait_for_nodes: [plant, navigation, guidance, reference, attitude_controller,
+      modulator, recorder]
     guidance: {guidance_rate_hz: 1.0, angle_of_attack_rad: 2.792526803190927, sideslip_rad: 0.0,
       target_latitude_rad: 0.10433054669646503, target_longitude_rad: -2.4575073626121116,
       lq_altitude_scale_m: 2000.0, lq_speed_scale_m_s: 200.0, lq_flight_path_scale_rad: 0.008726646259971648,
@@ -52,6 +62,8 @@
       attitude_hz: 50.0, modulator_hz: 100.0}
     initial_time_s: 0.0
     input_timeout_s: 10.0
+    wait_for_nodes: [plant, navigation, guidance, reference, attitude_controller,
+      modulator, recorder]
     reference: {high_pass_corner_rad_s: 100.0, rate_hz: 50.0, discretisation: ramp_invariant}
 /acrv/attitude_controller:
   ros__parameters:
@@ -60,6 +72,8 @@
       attitude_hz: 50.0, modulator_hz: 100.0}
     initial_time_s: 0.0
     input_timeout_s: 10.0
+    wait_for_nodes: [plant, navigation, guidance, reference, attitude_controller,
+      modulator, recorder]
     attitude_controller:
       h1_prime: [10.0, 10.0, 10.0]
       h2: [100.0, 50.0, 50.0]
@@ -77,6 +91,8 @@
       attitude_hz: 50.0, modulator_hz: 100.0}
     initial_time_s: 0.0
     input_timeout_s: 10.0
+    wait_for_nodes: [plant, navigation, guidance, reference, attitude_controller,
+      modulator, recorder]
     modulator:
       torque_amplitude_n_m: [800.0, 200.0, 400.0]
       hysteresis_shift_n_m_s: [400.0, 100.0, 200.0]

@@ -9,7 +9,7 @@ from acrv_msgs.msg import AttitudeReference, NavState, TorqueCommand
 
 from acrv_gnc.attitude_control import AttitudeControlConfig
 from acrv_gnc.flight_software import AttitudeTask
-from acrv_gnc.nodes.lockstep import STEP_QOS, LockstepNode, run_node
+from acrv_gnc.nodes.lockstep import LockstepNode, run_node
 from acrv_gnc.topics import ATTITUDE_REFERENCE, NAV_STATE, TORQUE_COMMAND
 
 
@@ -23,7 +23,7 @@ class AttitudeControllerNode(LockstepNode):
         self.get_logger().info(f"Theorem 2 conditions: {check}")
         self.add_input(NAV_STATE, NavState)
         self.add_input(ATTITUDE_REFERENCE, AttitudeReference)
-        self.publisher = self.create_publisher(TorqueCommand, TORQUE_COMMAND, STEP_QOS)
+        self.publisher = self.add_output(TorqueCommand, TORQUE_COMMAND)
 
     def compute(self, step: int, inputs: dict[str, Any]) -> None:
         torque = self.task.tick(inputs[NAV_STATE], inputs[ATTITUDE_REFERENCE])

@@ -10,7 +10,7 @@ from acrv_msgs.msg import GuidanceCommand, NavState
 from acrv_gnc.flight_software import FlightSoftwareConfig, GuidanceTask
 from acrv_gnc.guidance import GuidanceConfig
 from acrv_gnc.itae_filter import ItaeFilterConfig
-from acrv_gnc.nodes.lockstep import STEP_QOS, LockstepNode, run_node
+from acrv_gnc.nodes.lockstep import LockstepNode, run_node
 from acrv_gnc.topics import GUIDANCE_COMMAND, NAV_STATE
 
 
@@ -22,7 +22,7 @@ class GuidanceNode(LockstepNode):
         config = FlightSoftwareConfig(rates=self.rates, **self.sections)
         self.task = GuidanceTask(config)
         self.add_input(NAV_STATE, NavState)
-        self.publisher = self.create_publisher(GuidanceCommand, GUIDANCE_COMMAND, STEP_QOS)
+        self.publisher = self.add_output(GuidanceCommand, GUIDANCE_COMMAND)
 
     def compute(self, step: int, inputs: dict[str, Any]) -> None:
         command = self.task.tick(step, inputs[NAV_STATE])

@@ -39,15 +39,18 @@ from rclpy.signals import SignalHandlerOptions
 from acrv_gnc.flight_software import Rates, stamp_ns
 from acrv_gnc.nodes.cdr import MessageCodec, codec_for
 from acrv_gnc.params import ConfigT, ParamValue, config_from_params, config_to_params
+from acrv_gnc.topics import NAMESPACE, READERS, RUN_GRAPH
 
-#: Step-chain topics: nothing may be lost (a lost step breaks determinism); transient-local so
-#: a subscriber matched a moment after the first publish still gets it; a deep history so the
-#: recorder may lag the chain without losing samples.
+#: Step-chain topics: nothing may be lost (a lost step breaks determinism), so reliable, and a
+#: deep history so the recorder may lag the chain without losing samples. Volatile: a late
+#: `ros2 topic echo` (which adopts the publisher's QoS) starts at the current step instead of
+#: replaying the history; that no reader of the run misses step 0 is the start-up handshake's
+#: job (`readers_matched`).
 STEP_QOS = QoSProfile(
     history=HistoryPolicy.KEEP_LAST,
     depth=5000,
     reliability=ReliabilityPolicy.RELIABLE,
-    durability=DurabilityPolicy.TRANSIENT_LOCAL,
+    durability=DurabilityPolicy.VOLATILE,
 )
 #: /clock as rclpy's TimeSource expects it (it subscribes best-effort, depth 1; a reliable
 #: publisher serves both it and the lossless recorder).
@@ -83,7 +86,41 @@ LOCKSTEP_PARAMETERS: dict[str, ParamValue] = {
     "initial_time_s": 0.0,  # sim time of step 0, s
     "input_timeout_s": 10.0,  # longest wait for an input once flying, s
     "startup_timeout_s": 120.0,  # longest wait for step 0, s
+    # the nodes (namespace /acrv) of the run's graph: the readers its outputs wait for
+    "wait_for_nodes": list(RUN_GRAPH),
 }
+
+
+def readers_matched(
+    node: Node, outputs: Sequence[tuple[str, Any]], graph: Sequence[str]
+) -> list[str]:
+    """The start-up handshake of a publisher: what it still waits for before its first sample
+    (empty: go). For each (topic, publisher) of `outputs`: every reader of the topic that the
+    run's `graph` has (topics.READERS) is in the graph with a subscription, and the publisher
+    is matched to every reader the graph shows (a sample published before a reader is matched
+    never reaches it; the graph may list a node before its endpoints)."""
+    waiting: list[str] = []
+    for topic, publisher in outputs:
+        readers = node.get_subscriptions_info_by_topic(topic)
+        reading = {r.node_name for r in readers if r.node_namespace == NAMESPACE}
+        expected = set(READERS.get(topic, ())) & set(graph)
+        waiting += [f"{name} to read {topic}" for name in sorted(expected - reading)]
+        matched = publisher.get_subscription_count()
+        if matched < len(readers):
+            waiting.append(f"{len(readers) - matched} reader(s) of {topic} to match")
+    return waiting
+
+
+def driver_waits_for(
+    node: Node, outputs: Sequence[tuple[str, Any]], graph: Sequence[str], command_topic: str
+) -> list[str]:
+    """What the node driving the steps (the plant) still waits for before step 0: every node of
+    the run's `graph`, a publisher of the command it waits on, and its own outputs' handshake."""
+    names = {n for n, ns in node.get_node_names_and_namespaces() if ns == NAMESPACE}
+    waiting = [f"node {name}" for name in graph if name not in names]
+    if node.count_publishers(command_topic) == 0:
+        waiting.append(f"a publisher of {command_topic}")
+    return waiting + readers_matched(node, outputs, graph)
 
 
 def section_defaults(section: str, cls: type) -> dict[str, ParamValue]:
@@ -101,8 +138,9 @@ class LockstepNode(Node, ABC):
 
     Subclasses name their core config sections in `SECTIONS` (built from the ROS parameters
     `section.<field>` into `self.sections`), any other parameter in `PARAMETERS`, call
-    `add_input` for each subscription and `create_publisher(..., STEP_QOS)` for outputs, and
-    implement `compute(step, inputs)`. The node computes at the control ticks: steps 0, period,
+    `add_input` for each subscription and `add_output` for each output, and implement
+    `compute(step, inputs)`; nothing is computed before every output is matched to its readers
+    (`readers_matched`). The node computes at the control ticks: steps 0, period,
     2 period, ... (period = plant steps per control tick, from `rates.*`).
     """
 
@@ -133,6 +171,9 @@ class LockstepNode(Node, ABC):
         self.initial_time_s = float(protocol["initial_time_s"])
         self.input_timeout_s = float(protocol["input_timeout_s"])
         self.startup_timeout_s = float(protocol["startup_timeout_s"])
+        self.wait_for_nodes = list(protocol["wait_for_nodes"])
+        self._outputs: list[tuple[str, Any]] = []
+        self._waiting: list[str] | None = None  # the handshake, until it is done ([] = done)
         self.sections: dict[str, Any] = {
             section: self.section_config(section, config_cls)
             for section, config_cls in self.SECTIONS.items()
@@ -180,6 +221,21 @@ class LockstepNode(Node, ABC):
                 )
         return values
 
+    # -- outputs and the start-up handshake -------------------------------------------------
+
+    def add_output(self, msg_type: type, topic: str) -> Any:
+        """A step-chain publisher (STEP_QOS) whose readers the handshake waits for."""
+        publisher = self.create_publisher(msg_type, topic, STEP_QOS)
+        self._outputs.append((topic, publisher))
+        return publisher
+
+    def outputs_ready(self) -> bool:
+        """True once every output is matched to its readers (checked until it first is)."""
+        if self._waiting == []:
+            return True
+        self._waiting = readers_matched(self, self._outputs, self.wait_for_nodes)
+        return not self._waiting
+
     # -- inputs -----------------------------------------------------------------------------
 
     def add_input(
@@ -200,6 +256,8 @@ class LockstepNode(Node, ABC):
         self._advance()
 
     def _advance(self) -> None:
+        if not self.outputs_ready():
+            return  # the inputs wait in their buffers; the watchdog checks again
         while not self.done:
             k = self.next_step
             needed = {spec.topic: spec.needed_step(k) for spec in self._inputs}
@@ -228,11 +286,13 @@ class LockstepNode(Node, ABC):
         ]
 
     def _check_timeout(self) -> None:
+        if self._waiting != [] and not self.done:
+            self._advance()
         limit = self.startup_timeout_s if self.next_step == 0 else self.input_timeout_s
         waited = time.monotonic() - self._last_progress
         if self.done or waited <= limit:
             return
-        missing = ", ".join(self.missing_inputs()) or "nothing (node stalled)"
+        missing = ", ".join(self._waiting or self.missing_inputs()) or "nothing (node stalled)"
         self.failure = (
             f"{self.get_fully_qualified_name()}: timed out after {waited:.1f} s waiting for "
             f"{missing} at step {self.next_step}"

@@ -14,7 +14,7 @@ from acrv_msgs.msg import ThrusterCommand, TorqueCommand
 
 from acrv_gnc.flight_software import FlightSoftwareConfig, ModulatorTask
 from acrv_gnc.modulator import ModulatorConfig
-from acrv_gnc.nodes.lockstep import STEP_QOS, LockstepNode, run_node
+from acrv_gnc.nodes.lockstep import LockstepNode, run_node
 from acrv_gnc.topics import RCS_COMMAND, TORQUE_COMMAND
 
 
@@ -26,7 +26,7 @@ class ModulatorNode(LockstepNode):
         config = FlightSoftwareConfig(rates=self.rates, **self.sections)
         self.task = ModulatorTask(config)
         self.add_input(TORQUE_COMMAND, TorqueCommand)
-        self.publisher = self.create_publisher(ThrusterCommand, RCS_COMMAND, STEP_QOS)
+        self.publisher = self.add_output(ThrusterCommand, RCS_COMMAND)
 
     def compute(self, step: int, inputs: dict[str, Any]) -> None:
         for substep, command in self.task.tick(step, inputs[TORQUE_COMMAND]):

@@ -10,7 +10,7 @@ from acrv_msgs.msg import NavState, VehicleState
 
 from acrv_gnc.flight_software import NavigationTask
 from acrv_gnc.navigation import NavigationConfig, biased_truth
-from acrv_gnc.nodes.lockstep import STEP_QOS, LockstepNode, run_node
+from acrv_gnc.nodes.lockstep import LockstepNode, run_node
 from acrv_gnc.params import ParamValue
 from acrv_gnc.topics import NAV_STATE, PLANT_STATE
 
@@ -30,7 +30,7 @@ class NavigationNode(LockstepNode):
             msg = f"/acrv/navigation: truth_bias needs 12 values, got {len(bias)}"
             raise ValueError(msg)
         self.add_input(PLANT_STATE, VehicleState)
-        self.publisher = self.create_publisher(NavState, NAV_STATE, STEP_QOS)
+        self.publisher = self.add_output(NavState, NAV_STATE)
 
     def compute(self, step: int, inputs: dict[str, Any]) -> None:
         nav = self.task.tick(biased_truth(inputs[PLANT_STATE], self.truth_bias))

@@ -8,7 +8,7 @@ from typing import Any, ClassVar
 from acrv_msgs.msg import AttitudeReference, GuidanceCommand, NavState
 
 from acrv_gnc.flight_software import ReferenceTask
-from acrv_gnc.nodes.lockstep import STEP_QOS, LockstepNode, run_node
+from acrv_gnc.nodes.lockstep import LockstepNode, run_node
 from acrv_gnc.reference import ReferenceConfig
 from acrv_gnc.topics import ATTITUDE_REFERENCE, GUIDANCE_COMMAND, NAV_STATE
 
@@ -23,7 +23,7 @@ class ReferenceNode(LockstepNode):
         self.add_input(NAV_STATE, NavState)
         # One-cycle pipelining: the command of the previous control tick (see flight_software).
         self.add_input(GUIDANCE_COMMAND, GuidanceCommand, lambda k: max(0, k - period))
-        self.publisher = self.create_publisher(AttitudeReference, ATTITUDE_REFERENCE, STEP_QOS)
+        self.publisher = self.add_output(AttitudeReference, ATTITUDE_REFERENCE)
 
     def compute(self, step: int, inputs: dict[str, Any]) -> None:
         reference = self.task.tick(inputs[NAV_STATE], inputs[GUIDANCE_COMMAND])

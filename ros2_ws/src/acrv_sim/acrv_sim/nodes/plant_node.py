@@ -27,11 +27,12 @@ from acrv_gnc.nodes.lockstep import (
     EXIT_TIMEOUT,
     STEP_QOS,
     declare_parameter_table,
+    driver_waits_for,
     run_driver_node,
     spin_until,
 )
 from acrv_gnc.params import ParamValue
-from acrv_gnc.topics import CLOCK, NAMESPACE, NODES, PLANT_STATE, RCS_COMMAND
+from acrv_gnc.topics import CLOCK, PLANT_STATE, RCS_COMMAND, RUN_GRAPH
 from acrv_sim.dispersions import DispersionError, load_case_file
 from acrv_sim.plant import PlantCore
 from acrv_sim.scenario import ScenarioError, load_scenario
@@ -52,7 +53,7 @@ class PlantNode(Node):
         "clock_period_steps": 2,
         # the nodes (namespace /acrv) that must be in the graph, their readers matched, before
         # step 0
-        "wait_for_nodes": [*NODES.keys(), "recorder"],
+        "wait_for_nodes": list(RUN_GRAPH),
     }
 
     @classmethod
@@ -104,26 +105,10 @@ class PlantNode(Node):
         command = self.command_codec.decode(raw)
         self.commands[int(command["step"])] = command
 
-    def graph_complete(self) -> bool:
-        """Every node waited for is in the graph, the command has a publisher, and the plant's
-        own publishers are matched to every reader the graph shows (the recorder's among them
-        when it is waited for): a sample sent before a reader is matched is lost to it, and the
-        graph may list a node before its endpoints."""
-        names = {
-            name
-            for name, namespace in self.get_node_names_and_namespaces()
-            if namespace == NAMESPACE
-        }
-        if not (set(self.wait_for_nodes) <= names and self.count_publishers(RCS_COMMAND) > 0):
-            return False
-        for topic, publisher in ((PLANT_STATE, self.state_pub), (CLOCK, self.clock_pub)):
-            readers = self.get_subscriptions_info_by_topic(topic)
-            reading = {r.node_name for r in readers if r.node_namespace == NAMESPACE}
-            if "recorder" in self.wait_for_nodes and "recorder" not in reading:
-                return False
-            if publisher.get_subscription_count() < len(readers):
-                return False
-        return True
+    def graph_waits_for(self) -> list[str]:
+        """What step 0 still waits for (empty: fly): `lockstep.driver_waits_for`."""
+        outputs = ((PLANT_STATE, self.state_pub), (CLOCK, self.clock_pub))
+        return driver_waits_for(self, outputs, self.wait_for_nodes, RCS_COMMAND)
 
     def publish_state(self) -> float:
         k = self.core.step_index
@@ -141,12 +126,12 @@ class PlantNode(Node):
 def fly(node: PlantNode, executor: Any, stop: dict[str, bool]) -> int:
     """The step loop; returns the exit status (0 = reached the end condition)."""
     log = node.get_logger()
-    if not spin_until(executor, node.graph_complete, node.startup_timeout_s, stop):
+    if not spin_until(executor, lambda: not node.graph_waits_for(), node.startup_timeout_s, stop):
         if stop["requested"]:
             return 130
-        seen = sorted(n for n, ns in node.get_node_names_and_namespaces() if ns == "/acrv")
         log.error(
-            f"graph incomplete after {node.startup_timeout_s:.0f} s: waiting for {node.wait_for_nodes}, saw {seen}"
+            f"graph incomplete after {node.startup_timeout_s:.0f} s: waiting for "
+            + ", ".join(node.graph_waits_for())
         )
         return EXIT_TIMEOUT
     log.info("graph complete; flying")

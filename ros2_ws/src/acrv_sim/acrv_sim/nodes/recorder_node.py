@@ -82,7 +82,13 @@ class Recorder(Node):
             TopicSpec(
                 topic,
                 msgtype,
-                bag_qos(reliable=True, transient_local=topic != CLOCK, depth=5000),
+                # what the publishers offer (replayed as such): STEP_QOS, /clock volatile
+                bag_qos(
+                    reliable=True,
+                    transient_local=topic != CLOCK
+                    and STEP_QOS.durability == DurabilityPolicy.TRANSIENT_LOCAL,
+                    depth=STEP_QOS.depth,
+                ),
             )
             for topic, msgtype in TOPIC_TYPES.items()
         ]

@@ -26,6 +26,7 @@ from acrv_gnc.nodes.lockstep import (
     EXIT_TIMEOUT,
     STEP_QOS,
     declare_parameter_table,
+    driver_waits_for,
     run_driver_node,
     spin_until,
 )
@@ -66,7 +67,8 @@ class ReplayPlantNode(Node):
         "command_period_steps": 1,  # plant steps per ThrusterCommand tick
         "input_timeout_s": 10.0,
         "startup_timeout_s": 120.0,
-        "wait_for_nodes": [*FSW_NODES, "recorder"],  # the graph that must be up before step 0
+        # the run's graph: what must be up before step 0
+        "wait_for_nodes": [*FSW_NODES, "recorder", "replay_plant"],
     }
 
     @classmethod
@@ -100,9 +102,10 @@ class ReplayPlantNode(Node):
     def _on_command(self, message: Any) -> None:
         self.commands.add(int(message.step))
 
-    def graph_complete(self) -> bool:
-        names = {n for n, ns in self.get_node_names_and_namespaces() if ns == "/acrv"}
-        return set(self.wait_for_nodes) <= names and self.count_publishers(RCS_COMMAND) > 0
+    def graph_waits_for(self) -> list[str]:
+        """What step 0 still waits for (empty: go): `lockstep.driver_waits_for`."""
+        outputs = ((PLANT_STATE, self.state_pub), (CLOCK, self.clock_pub))
+        return driver_waits_for(self, outputs, self.wait_for_nodes, RCS_COMMAND)
 
     def publish_step(self, index: int) -> int:
         """Publish the recorded /clock (if any) and state of row `index`; return its step."""
@@ -117,12 +120,12 @@ class ReplayPlantNode(Node):
 def drive(node: ReplayPlantNode, executor: Any, stop: dict[str, bool]) -> int:
     """The step loop over the recorded states; returns the exit status."""
     log = node.get_logger()
-    if not spin_until(executor, node.graph_complete, node.startup_timeout_s, stop):
+    if not spin_until(executor, lambda: not node.graph_waits_for(), node.startup_timeout_s, stop):
         if stop["requested"]:
             return EXIT_INTERRUPTED
-        seen = sorted(n for n, ns in node.get_node_names_and_namespaces() if ns == "/acrv")
         log.error(
-            f"graph incomplete after {node.startup_timeout_s:.0f} s: waiting for {node.wait_for_nodes}, saw {seen}"
+            f"graph incomplete after {node.startup_timeout_s:.0f} s: waiting for "
+            + ", ".join(node.graph_waits_for())
         )
         return EXIT_TIMEOUT
     log.info(f"graph complete; replaying {len(node.states)} recorded states")

@@ -7,8 +7,9 @@ import itertools
 import numpy as np
 import pytest
 
+from acrv_gnc import thrusters
+from acrv_gnc.constants import RCS_ISP_S
 from acrv_gnc.modulator import ModulatorConfig, ThrusterLayout, ThrusterModulator
-from acrv_sim.models import rcs
 
 E = np.array([800.0, 200.0, 400.0])
 
@@ -135,14 +136,14 @@ def test_thrusters_counts_and_propellant() -> None:
     n = round(50.0 / cfg.dt)
     log = run(np.tile(u, (n, 1)), cfg)
     final = log["final"]
-    np.testing.assert_array_equal(log["on"], rcs.thrusters_for_axis_states(log["state"]))
+    np.testing.assert_array_equal(log["on"], thrusters.thrusters_for_axis_states(log["state"]))
     np.testing.assert_allclose(log["torque"], log["state"] * E, atol=1e-9)
     transitions = ((log["state"][1:] != 0) & (log["state"][:-1] == 0)).sum(axis=0)
     transitions = transitions + (log["state"][0] != 0)
     np.testing.assert_array_equal(final.firing_count, transitions)
     on_time = log["on"].sum(axis=0) * cfg.dt
     np.testing.assert_allclose(final.thruster_on_time_s, on_time, rtol=1e-12)
-    expected_kg = (on_time * rcs.THRUSTER_THRUST_N / (rcs.RCS_ISP * 9.80665)).sum()
+    expected_kg = (on_time * thrusters.THRUSTER_THRUST_N / (RCS_ISP_S * 9.80665)).sum()
     assert final.propellant_used_kg == pytest.approx(expected_kg, rel=1e-12)
     thruster_fires = ((log["on"][1:]) & ~log["on"][:-1]).sum(axis=0) + log["on"][0]
     np.testing.assert_array_equal(final.thruster_firing_count, thruster_fires)

@@ -37,7 +37,8 @@ import numpy as np
 from numba import njit
 from numpy.typing import ArrayLike, NDArray
 
-from acrv_gnc.constants import STANDARD_GRAVITY_M_S2
+from acrv_gnc import thrusters
+from acrv_gnc.constants import RCS_ISP_S, STANDARD_GRAVITY_M_S2
 
 FloatArray = NDArray[np.float64]
 
@@ -79,14 +80,12 @@ class ThrusterLayout:
 
 
 def default_thruster_layout() -> ThrusterLayout:
-    """The plant's 12-thruster couple layout (acrv_sim.models.rcs)."""
-    from acrv_sim.models import rcs
-
+    """The vehicle's nominal 12-thruster couple layout (acrv_gnc.thrusters)."""
     return ThrusterLayout(
-        thrusters_for_axis_states=rcs.thrusters_for_axis_states,
-        thrust_n=np.asarray(rcs.THRUSTER_THRUST_N, dtype=np.float64),
-        isp_s=float(rcs.RCS_ISP),
-        torque_body_n_m=np.asarray(rcs.THRUSTER_TORQUE_BODY_N_M, dtype=np.float64),
+        thrusters_for_axis_states=thrusters.thrusters_for_axis_states,
+        thrust_n=np.asarray(thrusters.THRUSTER_THRUST_N, dtype=np.float64),
+        isp_s=float(RCS_ISP_S),
+        torque_body_n_m=np.asarray(thrusters.THRUSTER_TORQUE_BODY_N_M, dtype=np.float64),
     )
 
 

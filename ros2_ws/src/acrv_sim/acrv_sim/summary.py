@@ -18,7 +18,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from acrv_gnc.frames import geodetic_to_ecef, ned_from_ecef_matrix
-from acrv_sim.models.rcs import THRUSTER_TORQUE_BODY_N_M
+from acrv_gnc.thrusters import THRUSTER_TORQUE_BODY_N_M
 
 FloatArray = NDArray[np.float64]
 ATTITUDE_ERROR_START_S = 60.0

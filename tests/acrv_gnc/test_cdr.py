@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from rclpy.serialization import deserialize_message, serialize_message
 
-from acrv_gnc.nodes.cdr import MessageCodec
+from acrv_gnc.cdr import MessageCodec
 from acrv_gnc.topics import ACRV_MESSAGE_TYPES
 from support.messages import filled_message, message_arrays, message_class, message_fields
 

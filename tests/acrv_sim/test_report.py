@@ -127,7 +127,7 @@ def _panels(node: object) -> list[str]:
 
 
 def test_foxglove_layout_names_existing_topics_and_fields() -> None:
-    from acrv_gnc.nodes.conversions import message_class_for
+    from acrv_gnc.message_types import message_class_for
     from acrv_gnc.topics import TOPIC_TYPES
 
     layout = json.loads(LAYOUT.read_text())

@@ -16,8 +16,8 @@ from typing import Any
 import numpy as np
 from rosbags.rosbag2 import Reader
 
-from acrv_gnc.nodes.cdr import codec_for
-from acrv_gnc.nodes.conversions import message_class_for
+from acrv_gnc.cdr import codec_for
+from acrv_gnc.message_types import message_class_for
 from acrv_gnc.topics import (
     ATTITUDE_REFERENCE,
     GUIDANCE_COMMAND,

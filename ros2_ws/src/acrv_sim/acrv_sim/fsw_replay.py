@@ -25,7 +25,7 @@ from typing import Any
 
 from rclpy.serialization import deserialize_message
 
-from acrv_gnc.nodes.conversions import message_class_for
+from acrv_gnc.message_types import message_class_for
 from acrv_gnc.topics import (
     ATTITUDE_REFERENCE,
     GUIDANCE_COMMAND,

@@ -19,9 +19,9 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock as ClockMsg
 
+from acrv_gnc.cdr import codec_for
 from acrv_gnc.flight_software import Rates
-from acrv_gnc.nodes.cdr import codec_for
-from acrv_gnc.nodes.conversions import stamp_from_step
+from acrv_gnc.message_types import stamp_from_step
 from acrv_gnc.nodes.lockstep import (
     CLOCK_PUBLISH_QOS,
     EXIT_TIMEOUT,

@@ -27,7 +27,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rclpy.serialization import deserialize_message
 from rclpy.signals import SignalHandlerOptions
 
-from acrv_gnc.nodes.conversions import message_class_for
+from acrv_gnc.message_types import message_class_for
 from acrv_gnc.nodes.lockstep import (
     STEP_QOS,
     declare_parameter_table,

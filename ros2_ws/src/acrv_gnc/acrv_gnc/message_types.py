@@ -1,5 +1,5 @@
 """Message types and sim-time stamps of the ACRV topics (the values themselves go through
-`acrv_gnc.nodes.cdr`, straight between serialized bytes and the cores' value dicts)."""
+`acrv_gnc.cdr`, straight between serialized bytes and the cores' value dicts)."""
 
 from __future__ import annotations
 

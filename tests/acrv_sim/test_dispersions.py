@@ -10,6 +10,8 @@ import numpy as np
 import pytest
 import yaml
 
+from acrv_gnc import thrusters
+from acrv_gnc.constants import RCS_ISP_S, STANDARD_GRAVITY_M_S2
 from acrv_sim.dispersions import (
     APPENDED_NAMES,
     DEFAULT_CAMPAIGN_PATH,
@@ -29,7 +31,7 @@ from acrv_sim.dispersions import (
     write_case_file,
 )
 from acrv_sim.engine import InProcessFlight
-from acrv_sim.models import kernel, rcs
+from acrv_sim.models import kernel
 from acrv_sim.run_config import load_run_config
 from acrv_sim.summary import summarise
 
@@ -334,7 +336,9 @@ def test_new_draws_reach_the_table_the_case_file_and_the_plant(tmp_path: Any) ->
         )
         scale = 1.0 + np.array([v[n] for n in THRUST_SCALE_NAMES])
         np.testing.assert_allclose(
-            plant.thruster_mass_flow_kg_s[i], rcs.THRUSTER_MASS_FLOW_KG_S * scale, rtol=1e-15
+            plant.thruster_mass_flow_kg_s[i],
+            thrusters.THRUSTER_THRUST_N / (RCS_ISP_S * STANDARD_GRAVITY_M_S2) * scale,
+            rtol=1e-15,
         )
         # thruster 0 (roll, +z): tilted by the drawn angles about x and y
         ax, ay = np.radians(
@@ -352,7 +356,7 @@ def test_new_draws_reach_the_table_the_case_file_and_the_plant(tmp_path: Any) ->
         assert np.abs(offset).max() > 0.0
         np.testing.assert_allclose(
             plant.thruster_torque_body[i, 0],
-            np.cross(rcs.THRUSTER_POSITION_BODY_M[0] - offset, force),
+            np.cross(thrusters.THRUSTER_POSITION_BODY_M[0] - offset, force),
             rtol=1e-12,
         )
 

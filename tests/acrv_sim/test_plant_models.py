@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from acrv_gnc import frames
+from acrv_gnc import frames, thrusters
 from acrv_gnc.constants import EARTH_EQUATORIAL_RADIUS_M, EARTH_GM_M3_S2, EARTH_J2
 from acrv_gnc.quaternion import dcm_from_quaternion
 from acrv_sim.models import aerodynamics, atmosphere, gravity, kernel, rcs, rigid_body
@@ -66,18 +66,18 @@ def test_rcs_pure_couples_and_axis_mapping() -> None:
         for sign in (-1, 1):
             state = np.zeros(3, dtype=int)
             state[axis] = sign
-            on = rcs.thrusters_for_axis_states(state)
+            on = thrusters.thrusters_for_axis_states(state)
             assert on.sum() == 2
-            torque = rcs.thrust_torque_body(on)
+            torque = thrusters.thrust_torque_body(on)
             expected = np.zeros(3)
-            expected[axis] = sign * rcs.AXIS_TORQUE_N_M[axis]
+            expected[axis] = sign * thrusters.AXIS_TORQUE_N_M[axis]
             np.testing.assert_allclose(torque, expected, atol=1e-12)
-            np.testing.assert_allclose(rcs.thrust_force_body(on), 0.0, atol=1e-12)
-    np.testing.assert_allclose(rcs.AXIS_TORQUE_N_M, [800.0, 200.0, 400.0])
-    batch = rcs.thrusters_for_axis_states(RNG.integers(-1, 2, size=(5, 7, 3)))
+            np.testing.assert_allclose(thrusters.thrust_force_body(on), 0.0, atol=1e-12)
+    np.testing.assert_allclose(thrusters.AXIS_TORQUE_N_M, [800.0, 200.0, 400.0])
+    batch = thrusters.thrusters_for_axis_states(RNG.integers(-1, 2, size=(5, 7, 3)))
     assert batch.shape == (5, 7, 12)
     with pytest.raises(ValueError, match="-1, 0 or \\+1"):
-        rcs.thrusters_for_axis_states([2, 0, 0])
+        thrusters.thrusters_for_axis_states([2, 0, 0])
 
 
 def test_j2_gravity_closed_form_pole_and_equator() -> None:
@@ -144,7 +144,7 @@ def test_kernel_derivative_matches_numpy_models() -> None:
                   initial={"altitude_m": 60000.0, "bank_angle_deg": 30.0,
                            "angular_velocity_body_rad_s": [0.01, -0.02, 0.03]})  # fmt: skip
     core = PlantCore(s)
-    on = rcs.thrusters_for_axis_states(np.array([[1, -1, 0]]))
+    on = thrusters.thrusters_for_axis_states(np.array([[1, -1, 0]]))
     core.thruster_on = on
     dy, aux = core.derivatives()
     r, v, q, w, m = (core.state[0, 0:3], core.state[0, 3:6], core.state[0, 6:10],
@@ -156,7 +156,7 @@ def test_kernel_derivative_matches_numpy_models() -> None:
     )
     v_air_body = dcm_from_quaternion(q).T @ v_air
     aero = aerodynamics.capsule_aero(v_air_body, rho, w, s["vehicle"]["aero"]["cg_from_vertex_m"])
-    torque = aero.moment_body + rcs.thrust_torque_body(on[0])
+    torque = aero.moment_body + thrusters.thrust_torque_body(on[0])
     J = np.asarray(s["vehicle"]["inertia_kg_m2"])
     np.testing.assert_allclose(aux[0, kernel.A_ALTITUDE], alt, atol=1e-6)
     np.testing.assert_allclose(
@@ -172,7 +172,7 @@ def test_kernel_derivative_matches_numpy_models() -> None:
     np.testing.assert_allclose(
         dy[0, 10:13], rigid_body.angular_acceleration(J, w, torque), rtol=1e-9
     )
-    assert dy[0, 13] == pytest.approx(-rcs.mass_flow_kg_s(on[0]))
+    assert dy[0, 13] == pytest.approx(-thrusters.mass_flow_kg_s(on[0]))
     speed = np.linalg.norm(v_air)
     assert dy[0, 14] == pytest.approx(1.7415e-4 * np.sqrt(rho / 5.4) * speed**3, rel=1e-9)
 
@@ -181,7 +181,7 @@ def test_batch_of_1000_steps_exactly_like_one() -> None:
     s = resolve()
     single = PlantCore(s, batch_size=1)
     batch = PlantCore(s, batch_size=1000)
-    pattern = rcs.thrusters_for_axis_states(np.array([1, 0, -1]))
+    pattern = thrusters.thrusters_for_axis_states(np.array([1, 0, -1]))
     for k in range(200):
         on = pattern if k % 3 == 0 else None
         single.step(None if on is None else on[None, :])
@@ -200,7 +200,7 @@ def test_nominal_outputs_are_consistent() -> None:
     assert np.degrees(out["angle_of_attack_rad"][0]) == pytest.approx(160.0, abs=1e-9)
     assert np.degrees(out["bank_angle_rad"][0]) == pytest.approx(0.0, abs=1e-9)
     assert out["orientation"].shape == (1, 4) and out["aero_torque_body"].shape == (1, 3)
-    core.advance(10, rcs.thrusters_for_axis_states(np.array([[1, 0, 0]])))
+    core.advance(10, thrusters.thrusters_for_axis_states(np.array([[1, 0, 0]])))
     out = core.outputs()
     np.testing.assert_allclose(out["thrust_torque_body"][0], [800.0, 0.0, 0.0])
     mdot = 2 * 200.0 / (225.0 * 9.80665)
@@ -298,7 +298,7 @@ def test_misaligned_thrusters_give_the_hand_computed_cross_torque_and_force() ->
     # directions stay unit vectors for any angles; mass flow does not depend on the direction
     directions = rcs.misaligned_directions(RNG.normal(scale=0.02, size=(5, 12, 2)))
     np.testing.assert_allclose(np.linalg.norm(directions, axis=-1), 1.0, rtol=1e-15)
-    np.testing.assert_array_equal(core.thruster_mass_flow_kg_s[0], rcs.THRUSTER_MASS_FLOW_KG_S)
+    np.testing.assert_array_equal(core.thruster_mass_flow_kg_s[0], thrusters.THRUSTER_MASS_FLOW_KG_S)
 
 
 def test_default_thruster_dispersion_and_lift_scale_are_bit_identical() -> None:
@@ -308,13 +308,13 @@ def test_default_thruster_dispersion_and_lift_scale_are_bit_identical() -> None:
     dispersed.set_thruster_dispersion(np.ones((2, 12)), np.zeros((2, 12, 2)), np.zeros((2, 3)))
     dispersed.params[:, kernel.P_LIFT_SCALE] = 1.0
     for name, nominal in (
-        ("thruster_force_body", rcs.THRUSTER_FORCE_BODY_N),
-        ("thruster_torque_body", rcs.THRUSTER_TORQUE_BODY_N_M),
-        ("thruster_mass_flow_kg_s", rcs.THRUSTER_MASS_FLOW_KG_S),
+        ("thruster_force_body", thrusters.THRUSTER_FORCE_BODY_N),
+        ("thruster_torque_body", thrusters.THRUSTER_TORQUE_BODY_N_M),
+        ("thruster_mass_flow_kg_s", thrusters.THRUSTER_MASS_FLOW_KG_S),
     ):
         table = getattr(dispersed, name)
         np.testing.assert_array_equal(table, np.broadcast_to(nominal, table.shape))
-    pattern = rcs.thrusters_for_axis_states(np.array([[1, -1, 0], [0, 1, -1]]))
+    pattern = thrusters.thrusters_for_axis_states(np.array([[1, -1, 0], [0, 1, -1]]))
     for k in range(300):
         on = pattern if k % 4 else None
         plain.step(on)

@@ -100,7 +100,7 @@ def message_arrays(message: Any) -> dict[str, Any]:
     every field as numpy arrays / Python scalars, the header as `time_s`."""
     from geometry_msgs.msg import Point, Quaternion, Vector3
 
-    from acrv_gnc.flight_software import stamp_seconds
+    from acrv_gnc.schedule import stamp_seconds
 
     out: dict[str, Any] = {}
     for name in message.get_fields_and_field_types():

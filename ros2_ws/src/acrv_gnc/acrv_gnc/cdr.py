@@ -19,7 +19,7 @@ from typing import Any
 import numpy as np
 from rosidl_parser import definition as idl
 
-from acrv_gnc.flight_software import stamp_seconds
+from acrv_gnc.schedule import stamp_seconds
 
 _PRIMITIVES: dict[str, tuple[str, int, Any]] = {
     "double": ("d", 8, np.float64),

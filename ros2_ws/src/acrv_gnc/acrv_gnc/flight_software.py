@@ -6,9 +6,7 @@ inside a 50 Hz ITAE filter; the modulator's 100 Hz substeps inside a 50 Hz contr
 The ROS nodes (`acrv_gnc.nodes.*`) translate messages to these dicts and back; the in-process
 engine (`acrv_sim.engine`) passes the dicts directly. Same code, same order, same numbers.
 
-Pipelining: the reference generator at tick k uses the guidance command of the previous control
-tick (k - period; tick 0 uses tick 0), so guidance is off the critical path of the step chain;
-flight software has that one-cycle latency anyway (20 ms, against the 12 s bank manoeuvres).
+When each task runs and which steps it consumes is `acrv_gnc.schedule`.
 """
 
 from __future__ import annotations
@@ -26,68 +24,10 @@ from acrv_gnc.itae_filter import ItaeFilter, ItaeFilterConfig
 from acrv_gnc.modulator import ModulatorConfig, ThrusterModulator
 from acrv_gnc.navigation import NavigationConfig, NavigationCore
 from acrv_gnc.reference import ReferenceConfig, ReferenceGenerator
+from acrv_gnc.schedule import Rates, time_through_stamp
 
 FloatArray = NDArray[np.float64]
 Values = dict[str, Any]
-
-
-def stamp_ns(step: int, plant_rate_hz: float, initial_time_s: float = 0.0) -> int:
-    """Sim time of plant step `step` in integer nanoseconds (the message header stamp)."""
-    return round(initial_time_s * 1e9) + round(step * 1e9 / plant_rate_hz)
-
-
-def stamp_seconds(sec: int, nanosec: int) -> float:
-    """Seconds of a (sec, nanosec) stamp, computed the same way in every scheduler."""
-    return float(sec) + float(nanosec) * 1e-9
-
-
-def step_time_s(step: int, plant_rate_hz: float, initial_time_s: float = 0.0) -> float:
-    """Sim time (s) of plant step `step`, as a flight-software node reads it from a header."""
-    ns = stamp_ns(step, plant_rate_hz, initial_time_s)
-    return stamp_seconds(ns // 1_000_000_000, ns % 1_000_000_000)
-
-
-def time_through_stamp(time_s: Any) -> Any:
-    """`time_s` after the trip through an integer-nanosecond header stamp (what a node reads)."""
-    t = np.asarray(time_s, dtype=np.float64)
-    ns = np.round(t * 1e9).astype(np.int64)
-    out = (ns // 1_000_000_000).astype(np.float64) + (ns % 1_000_000_000).astype(np.float64) * 1e-9
-    return out if out.shape else float(out)
-
-
-@dataclass(frozen=True)
-class Rates:
-    """Rates of the step protocol (Hz); every rate divides the plant rate."""
-
-    plant_hz: float = 100.0
-    navigation_hz: float = 50.0
-    guidance_hz: float = 1.0
-    reference_hz: float = 50.0
-    attitude_hz: float = 50.0
-    modulator_hz: float = 100.0
-
-    def period_steps(self, rate_hz: float, name: str) -> int:
-        ratio = self.plant_hz / rate_hz
-        if rate_hz <= 0 or abs(ratio - round(ratio)) > 1e-9:
-            msg = f"rates.{name} = {rate_hz}: must divide rates.plant_hz = {self.plant_hz}"
-            raise ValueError(msg)
-        return round(ratio)
-
-    @property
-    def control_period_steps(self) -> int:
-        """Plant steps per control tick (navigation, reference, attitude share one rate)."""
-        periods = {
-            self.period_steps(self.navigation_hz, "navigation_hz"),
-            self.period_steps(self.reference_hz, "reference_hz"),
-            self.period_steps(self.attitude_hz, "attitude_hz"),
-        }
-        if len(periods) != 1:
-            msg = (
-                "rates.navigation_hz, reference_hz and attitude_hz must be equal (one control "
-                f"tick), got {self.navigation_hz}, {self.reference_hz}, {self.attitude_hz}"
-            )
-            raise ValueError(msg)
-        return periods.pop()
 
 
 @dataclass(frozen=True)

@@ -7,7 +7,7 @@ import importlib
 
 from builtin_interfaces.msg import Time
 
-from acrv_gnc.flight_software import stamp_ns
+from acrv_gnc.schedule import stamp_ns
 
 
 def message_class_for(msgtype: str) -> type:

@@ -24,7 +24,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from acrv_gnc.constants import RCS_AXIS_TORQUE_N_M
+from acrv_gnc.constants import RCS_AXIS_TORQUE_N_M, RCS_ISP_S, STANDARD_GRAVITY_M_S2
 
 FloatArray = NDArray[np.float64]
 
@@ -79,6 +79,8 @@ for _array in (THRUSTER_POSITION_BODY_M, THRUSTER_DIRECTION_BODY, THRUSTER_THRUS
 # Force vector and torque of each thruster when on (body axes).
 THRUSTER_FORCE_BODY_N: FloatArray = THRUSTER_DIRECTION_BODY * THRUSTER_THRUST_N[:, None]
 THRUSTER_TORQUE_BODY_N_M: FloatArray = np.cross(THRUSTER_POSITION_BODY_M, THRUSTER_FORCE_BODY_N)
+THRUSTER_MASS_FLOW_KG_S: FloatArray = THRUSTER_THRUST_N / (RCS_ISP_S * STANDARD_GRAVITY_M_S2)
+AXIS_TORQUE_N_M: FloatArray = np.asarray(RCS_AXIS_TORQUE_N_M, dtype=float)
 
 
 def thrusters_for_axis_states(axis_state: ArrayLike) -> NDArray[np.bool_]:
@@ -93,3 +95,18 @@ def thrusters_for_axis_states(axis_state: ArrayLike) -> NDArray[np.bool_]:
     if not np.all(np.isin(state, (-1, 0, 1))):
         raise ValueError(f"axis_state entries must be -1, 0 or +1, got {np.unique(state)}")
     return state[..., THRUSTER_AXIS] == THRUSTER_SIGN
+
+
+def thrust_force_body(on: ArrayLike) -> FloatArray:
+    """Net thrust force [N] in body axes of an on-mask (..., 12) (zero for the couples)."""
+    return np.asarray(on, dtype=float) @ THRUSTER_FORCE_BODY_N
+
+
+def thrust_torque_body(on: ArrayLike) -> FloatArray:
+    """Thrust torque M_t [N m] in body axes of an on-mask (..., 12)."""
+    return np.asarray(on, dtype=float) @ THRUSTER_TORQUE_BODY_N_M
+
+
+def mass_flow_kg_s(on: ArrayLike) -> FloatArray:
+    """Propellant mass flow [kg/s] of an on-mask (..., 12): sum of F / (Isp g0)."""
+    return np.asarray(on, dtype=float) @ THRUSTER_MASS_FLOW_KG_S

@@ -30,8 +30,9 @@ from acrv_gnc.flight_software import (
     ModulatorTask,
     NavigationTask,
     ReferenceTask,
-    step_time_s,
 )
+from acrv_gnc.schedule import EndCondition, guidance_input_step, step_time_s
+from acrv_gnc.thrusters import NUMBER_OF_THRUSTERS
 from acrv_sim.plant import PlantCore
 from acrv_sim.run_config import RunConfig
 from acrv_sim.summary import (
@@ -331,12 +332,10 @@ class InProcessFlight:
         self.attitude = AttitudeTask(fsw.attitude_controller)
         self.modulator = ModulatorTask(fsw)
         self.control_period = self.rates.control_period_steps
-        self.command_period = self.rates.period_steps(self.rates.modulator_hz, "modulator_hz")
+        self.command_period = self.rates.command_period_steps
         self.initial_time_s = float(config.scenario["initial"]["time_s"])
-        self.end_altitude_m = float(config.scenario["termination"]["altitude_m"])
-        self.max_steps = round(
-            float(config.scenario["termination"]["max_time_s"]) * self.rates.plant_hz
-        )
+        self.end = EndCondition.of(config.scenario["termination"], self.rates)
+        self.end_altitude_m = self.end.altitude_m
 
     def _squeeze(self, values: Values) -> Values:
         return _row(values, 0) if self.batch_size == 1 else values
@@ -413,7 +412,7 @@ class InProcessFlight:
     ) -> tuple[_Finals, int]:
         n = self.batch_size
         commands: dict[int, Values] = {}
-        previous_guidance: Values | None = None
+        guidance_by_step: dict[int, Values] = {}
         last_thrusters: Values | None = None
         reversals = np.zeros(n, dtype=np.int64)
         finished = np.zeros(n, dtype=bool)
@@ -424,7 +423,7 @@ class InProcessFlight:
             propellant=np.zeros(n),
             reversals=np.zeros(n, dtype=np.int64),
         )
-        thruster_on = np.zeros((n, 12), dtype=bool)
+        thruster_on = np.zeros((n, NUMBER_OF_THRUSTERS), dtype=bool)
         commanded_torque = np.zeros((n, 3))
         axes_on = np.zeros((n, 3), dtype=bool)  # as summary.count_firings, step by step
         firings = np.zeros(n, dtype=np.int64)
@@ -447,9 +446,11 @@ class InProcessFlight:
                 if self.batch_size > 1:
                     # One sim time for the whole batch: the scalar a node reads from its header.
                     nav["time_s"] = float(np.asarray(nav["time_s"]).flat[0])
-                guidance = self.guidance.tick(k, nav)
+                guidance = guidance_by_step[k] = self.guidance.tick(k, nav)
                 reversals = np.broadcast_to(np.asarray(guidance["reversal_count"]), (n,)).copy()
-                command = previous_guidance if previous_guidance is not None else guidance
+                command = guidance_by_step[guidance_input_step(k, self.control_period)]
+                for old in [s for s in guidance_by_step if s < k]:
+                    del guidance_by_step[old]  # consumed; this tick's serves the next one
                 reference = self.reference.tick(nav, command)
                 q_ref = np.broadcast_to(reference["orientation"], (n, 4))
                 observer.reference(k, t, q_ref, outputs, active)
@@ -459,19 +460,15 @@ class InProcessFlight:
                     control_tick(k, outputs, nav, command, reference, torque)
                 for step, values in self.modulator.tick(k, torque):
                     commands[step] = values
-                previous_guidance = guidance
             if k % self.command_period == 0:
                 last_thrusters = commands.pop(k)
                 thruster_on = np.broadcast_to(
-                    np.asarray(last_thrusters["thruster_on"], dtype=bool), (n, 12)
+                    np.asarray(last_thrusters["thruster_on"], dtype=bool), (n, NUMBER_OF_THRUSTERS)
                 )
                 commanded_torque = np.broadcast_to(np.asarray(last_thrusters["torque"]), (n, 3))
             if at_control:
                 assert last_thrusters is not None
-                done_now = ~finished & (
-                    (np.asarray(outputs["altitude_m"]) <= self.end_altitude_m)
-                    | (k >= self.max_steps)
-                )
+                done_now = ~finished & self.end.reached(k, np.asarray(outputs["altitude_m"]))
                 # The propellant the plant lost (truth), not the modulator's own count.
                 propellant = np.broadcast_to(np.asarray(outputs["propellant_used_kg"]), (n,))
                 for j in np.nonzero(done_now)[0]:

@@ -295,7 +295,7 @@ def prepare_fsw_replay(
     replay_plant = {
         "use_sim_time": True,
         "source_bag": str(source_bag.resolve()),
-        "command_period_steps": int(rates.period_steps(rates.modulator_hz, "modulator_hz")),
+        "command_period_steps": rates.command_period_steps,
         "input_timeout_s": float(input_timeout_s),
         "wait_for_nodes": list(REPLAY_GRAPH.nodes),
     }

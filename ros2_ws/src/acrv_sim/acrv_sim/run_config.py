@@ -30,7 +30,7 @@ import numpy as np
 import yaml
 
 from acrv_gnc.attitude_control import AttitudeControlConfig
-from acrv_gnc.flight_software import FlightSoftwareConfig, Rates
+from acrv_gnc.flight_software import FlightSoftwareConfig
 from acrv_gnc.guidance import GuidanceConfig
 from acrv_gnc.itae_filter import ItaeFilterConfig
 from acrv_gnc.modulator import ModulatorConfig
@@ -43,6 +43,7 @@ from acrv_gnc.params import (
     nest_params,
 )
 from acrv_gnc.reference import ReferenceConfig
+from acrv_gnc.schedule import Rates
 from acrv_gnc.topics import RUN_GRAPH
 from acrv_sim.scenario import (
     DEFAULT_SCENARIO_PATH,

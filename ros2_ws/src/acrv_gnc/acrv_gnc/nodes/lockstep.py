@@ -37,8 +37,8 @@ from rclpy.qos import (
 from rclpy.signals import SignalHandlerOptions
 
 from acrv_gnc.cdr import MessageCodec, codec_for
-from acrv_gnc.flight_software import Rates, stamp_ns
 from acrv_gnc.params import ConfigT, ParamValue, config_from_params, config_to_params
+from acrv_gnc.schedule import Rates, stamp_ns
 from acrv_gnc.topics import NAMESPACE, READERS, RUN_GRAPH
 
 #: Step-chain topics: nothing may be lost (a lost step breaks determinism), so reliable, and a

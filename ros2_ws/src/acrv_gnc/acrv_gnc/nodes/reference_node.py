@@ -10,6 +10,7 @@ from acrv_msgs.msg import AttitudeReference, GuidanceCommand, NavState
 from acrv_gnc.flight_software import ReferenceTask
 from acrv_gnc.nodes.lockstep import LockstepNode, run_node
 from acrv_gnc.reference import ReferenceConfig
+from acrv_gnc.schedule import guidance_input_step
 from acrv_gnc.topics import ATTITUDE_REFERENCE, GUIDANCE_COMMAND, NAV_STATE
 
 
@@ -21,8 +22,8 @@ class ReferenceNode(LockstepNode):
         self.task = ReferenceTask(self.sections["reference"])
         period = self.period_steps
         self.add_input(NAV_STATE, NavState)
-        # One-cycle pipelining: the command of the previous control tick (see flight_software).
-        self.add_input(GUIDANCE_COMMAND, GuidanceCommand, lambda k: max(0, k - period))
+        # One-cycle pipelining: the command of the previous control tick (acrv_gnc.schedule).
+        self.add_input(GUIDANCE_COMMAND, GuidanceCommand, lambda k: guidance_input_step(k, period))
         self.publisher = self.add_output(AttitudeReference, ATTITUDE_REFERENCE)
 
     def compute(self, step: int, inputs: dict[str, Any]) -> None:

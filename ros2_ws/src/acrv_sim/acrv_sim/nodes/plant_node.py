@@ -20,7 +20,6 @@ from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock as ClockMsg
 
 from acrv_gnc.cdr import codec_for
-from acrv_gnc.flight_software import Rates
 from acrv_gnc.message_types import stamp_from_step
 from acrv_gnc.nodes.lockstep import (
     CLOCK_PUBLISH_QOS,
@@ -32,6 +31,7 @@ from acrv_gnc.nodes.lockstep import (
     spin_until,
 )
 from acrv_gnc.params import ParamValue
+from acrv_gnc.schedule import EndCondition, Rates
 from acrv_gnc.topics import CLOCK, PLANT_STATE, RCS_COMMAND, RUN_GRAPH
 from acrv_sim.dispersions import DispersionError, load_case_file
 from acrv_sim.plant import PlantCore
@@ -85,12 +85,8 @@ class PlantNode(Node):
         rates = Rates(**self.scenario["rates"])
         self.plant_rate_hz = rates.plant_hz
         self.initial_time_s = float(self.scenario["initial"]["time_s"])
-        self.control_period_steps = rates.control_period_steps
-        self.command_period_steps = rates.period_steps(rates.modulator_hz, "modulator_hz")
-        self.end_altitude_m = float(self.scenario["termination"]["altitude_m"])
-        self.max_steps = round(
-            float(self.scenario["termination"]["max_time_s"]) * self.plant_rate_hz
-        )
+        self.command_period_steps = rates.command_period_steps
+        self.end = EndCondition.of(self.scenario["termination"], rates)
         self.state_pub = self.create_publisher(VehicleState, PLANT_STATE, STEP_QOS)
         self.clock_pub = self.create_publisher(ClockMsg, CLOCK, CLOCK_PUBLISH_QOS)
         self.commands: dict[int, Any] = {}
@@ -139,8 +135,7 @@ def fly(node: PlantNode, executor: Any, stop: dict[str, bool]) -> int:
     while True:
         k = node.core.step_index
         altitude_m = node.publish_state()
-        at_control_tick = k % node.control_period_steps == 0
-        finished = at_control_tick and (altitude_m <= node.end_altitude_m or k >= node.max_steps)
+        finished = node.end.reached(k, altitude_m)
         if k % node.command_period_steps == 0:
             timeout = node.startup_timeout_s if k == 0 else node.input_timeout_s
             if not spin_until(executor, lambda k=k: k in node.commands, timeout, stop):

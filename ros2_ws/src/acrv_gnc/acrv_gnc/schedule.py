@@ -1,0 +1,119 @@
+"""The lockstep schedule, written once for the three that fly it: the lockstep nodes, the plant
+node and the in-process engine (`acrv_sim.engine`).
+
+Plant step k is at sim time t0 + k / plant_hz (stamped in integer nanoseconds). The control tasks
+(navigation, reference, attitude control) run on the control ticks, every `control_period_steps`
+plant steps; the modulator sends a ThrusterCommand every `command_period_steps` (its substeps
+of a control period are sent at once); the guidance law runs at `guidance_hz` inside its task.
+
+Pipelining: the reference generator at tick k uses the guidance command of the previous control
+tick (`guidance_input_step`: k - period; tick 0 uses tick 0), so guidance is off the critical path
+of the step chain; flight software has that one-cycle latency anyway (20 ms, against the 12 s
+bank manoeuvres).
+
+The flight ends at the first control tick at or below the end altitude, or at the time limit
+(`EndCondition`); that tick's commands are still awaited, so every topic is complete.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+
+def stamp_ns(step: int, plant_rate_hz: float, initial_time_s: float = 0.0) -> int:
+    """Sim time of plant step `step` in integer nanoseconds (the message header stamp)."""
+    return round(initial_time_s * 1e9) + round(step * 1e9 / plant_rate_hz)
+
+
+def stamp_seconds(sec: int, nanosec: int) -> float:
+    """Seconds of a (sec, nanosec) stamp, computed the same way in every scheduler."""
+    return float(sec) + float(nanosec) * 1e-9
+
+
+def step_time_s(step: int, plant_rate_hz: float, initial_time_s: float = 0.0) -> float:
+    """Sim time (s) of plant step `step`, as a flight-software node reads it from a header."""
+    ns = stamp_ns(step, plant_rate_hz, initial_time_s)
+    return stamp_seconds(ns // 1_000_000_000, ns % 1_000_000_000)
+
+
+def time_through_stamp(time_s: Any) -> Any:
+    """`time_s` after the trip through an integer-nanosecond header stamp (what a node reads)."""
+    t = np.asarray(time_s, dtype=np.float64)
+    ns = np.round(t * 1e9).astype(np.int64)
+    out = (ns // 1_000_000_000).astype(np.float64) + (ns % 1_000_000_000).astype(np.float64) * 1e-9
+    return out if out.shape else float(out)
+
+
+@dataclass(frozen=True)
+class Rates:
+    """Rates of the step protocol (Hz); every rate divides the plant rate."""
+
+    plant_hz: float = 100.0
+    navigation_hz: float = 50.0
+    guidance_hz: float = 1.0
+    reference_hz: float = 50.0
+    attitude_hz: float = 50.0
+    modulator_hz: float = 100.0
+
+    def period_steps(self, rate_hz: float, name: str) -> int:
+        ratio = self.plant_hz / rate_hz
+        if rate_hz <= 0 or abs(ratio - round(ratio)) > 1e-9:
+            msg = f"rates.{name} = {rate_hz}: must divide rates.plant_hz = {self.plant_hz}"
+            raise ValueError(msg)
+        return round(ratio)
+
+    @property
+    def control_period_steps(self) -> int:
+        """Plant steps per control tick (navigation, reference, attitude share one rate)."""
+        periods = {
+            self.period_steps(self.navigation_hz, "navigation_hz"),
+            self.period_steps(self.reference_hz, "reference_hz"),
+            self.period_steps(self.attitude_hz, "attitude_hz"),
+        }
+        if len(periods) != 1:
+            msg = (
+                "rates.navigation_hz, reference_hz and attitude_hz must be equal (one control "
+                f"tick), got {self.navigation_hz}, {self.reference_hz}, {self.attitude_hz}"
+            )
+            raise ValueError(msg)
+        return periods.pop()
+
+    @property
+    def command_period_steps(self) -> int:
+        """Plant steps per ThrusterCommand (the modulator's substep)."""
+        return self.period_steps(self.modulator_hz, "modulator_hz")
+
+
+def guidance_input_step(step: int, control_period_steps: int) -> int:
+    """The guidance command the reference generator uses at tick `step`: the previous control
+    tick's (one-cycle pipelining; tick 0 uses tick 0)."""
+    return max(0, step - control_period_steps)
+
+
+@dataclass(frozen=True)
+class EndCondition:
+    """When the flight ends: the first control tick at or below `altitude_m`, or at `max_steps`
+    plant steps (the time limit), whichever comes first."""
+
+    altitude_m: float
+    max_steps: int
+    control_period_steps: int
+
+    @classmethod
+    def of(cls, termination: Any, rates: Rates) -> EndCondition:
+        """From a scenario's `termination` section (altitude_m, max_time_s)."""
+        return cls(
+            altitude_m=float(termination["altitude_m"]),
+            max_steps=round(float(termination["max_time_s"]) * rates.plant_hz),
+            control_period_steps=rates.control_period_steps,
+        )
+
+    def reached(self, step: int, altitude_m: Any) -> Any:
+        """True (per vehicle, for an array of altitudes) where the flight ends at `step`."""
+        if step % self.control_period_steps != 0:
+            return np.zeros(np.shape(altitude_m), dtype=bool) if np.ndim(altitude_m) else False
+        ended = (np.asarray(altitude_m) <= self.altitude_m) | (step >= self.max_steps)
+        return ended if np.ndim(altitude_m) else bool(ended)

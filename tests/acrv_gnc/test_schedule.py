@@ -1,0 +1,37 @@
+"""The lockstep schedule (acrv_gnc.schedule) that the nodes, the plant node and the in-process
+engine share: the end rule, the pipelining, the periods."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from acrv_gnc.schedule import EndCondition, Rates, guidance_input_step, step_time_s
+
+RATES = Rates()  # 100 Hz plant, 50 Hz control, 100 Hz modulator
+END = EndCondition.of({"altitude_m": 7000.0, "max_time_s": 10.0}, RATES)
+
+
+def test_periods_of_the_nominal_rates() -> None:
+    assert RATES.control_period_steps == 2
+    assert RATES.command_period_steps == 1
+    assert END.max_steps == 1000
+    assert step_time_s(150, RATES.plant_hz, 20.0) == pytest.approx(21.5, abs=1e-12)
+
+
+def test_the_flight_ends_only_on_a_control_tick_at_or_below_the_end_altitude() -> None:
+    assert END.reached(4, 7000.0) is True  # at the altitude counts
+    assert END.reached(4, 7000.1) is False
+    assert END.reached(5, 6000.0) is False  # not a control tick: the next one ends it
+    assert END.reached(1000, 50_000.0) is True  # the time limit
+    assert END.reached(998, 50_000.0) is False
+
+
+def test_the_end_rule_per_vehicle() -> None:
+    altitudes = np.array([6999.0, 7001.0, 7000.0])
+    np.testing.assert_array_equal(END.reached(6, altitudes), [True, False, True])
+    np.testing.assert_array_equal(END.reached(7, altitudes), [False, False, False])
+
+
+def test_the_reference_uses_the_previous_control_ticks_guidance() -> None:
+    assert [guidance_input_step(k, 2) for k in (0, 2, 4, 10)] == [0, 0, 2, 8]

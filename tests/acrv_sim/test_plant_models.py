@@ -298,7 +298,9 @@ def test_misaligned_thrusters_give_the_hand_computed_cross_torque_and_force() ->
     # directions stay unit vectors for any angles; mass flow does not depend on the direction
     directions = rcs.misaligned_directions(RNG.normal(scale=0.02, size=(5, 12, 2)))
     np.testing.assert_allclose(np.linalg.norm(directions, axis=-1), 1.0, rtol=1e-15)
-    np.testing.assert_array_equal(core.thruster_mass_flow_kg_s[0], thrusters.THRUSTER_MASS_FLOW_KG_S)
+    np.testing.assert_array_equal(
+        core.thruster_mass_flow_kg_s[0], thrusters.THRUSTER_MASS_FLOW_KG_S
+    )
 
 
 def test_default_thruster_dispersion_and_lift_scale_are_bit_identical() -> None:

@@ -112,8 +112,12 @@ class EndCondition:
         )
 
     def reached(self, step: int, altitude_m: Any) -> Any:
-        """True (per vehicle, for an array of altitudes) where the flight ends at `step`."""
-        if step % self.control_period_steps != 0:
-            return np.zeros(np.shape(altitude_m), dtype=bool) if np.ndim(altitude_m) else False
+        """True where the flight ends at `step`: a bool for one altitude, an array of them for an
+        array of altitudes (one per vehicle)."""
+        at_control_tick = step % self.control_period_steps == 0
+        if np.ndim(altitude_m) == 0:
+            return at_control_tick and (
+                float(altitude_m) <= self.altitude_m or step >= self.max_steps
+            )
         ended = (np.asarray(altitude_m) <= self.altitude_m) | (step >= self.max_steps)
-        return ended if np.ndim(altitude_m) else bool(ended)
+        return ended & at_control_tick

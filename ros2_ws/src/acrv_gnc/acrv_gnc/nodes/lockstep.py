@@ -178,9 +178,7 @@ class LockstepNode(Node, ABC):
             section: self.section_config(section, config_cls)
             for section, config_cls in self.SECTIONS.items()
         }
-        self.parameters = {
-            k: self.declare_parameter(k, v).value for k, v in self.PARAMETERS.items()
-        }
+        self.parameters = declare_parameter_table(self, self.PARAMETERS)
         self.period_steps = self.rates.control_period_steps
         self.next_step = 0
         self._inputs: list[InputSpec] = []

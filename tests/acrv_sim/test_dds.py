@@ -36,6 +36,17 @@ def test_loopback_run_gets_a_profile_that_allows_only_127_0_0_1(tmp_path: Path) 
     addresses = {a.text for a in participant.iter(f"{{{NS['dds']}}}address")}
     assert addresses == {"127.0.0.1"}
     assert participant.find(".//dds:metatrafficMulticastLocatorList", NS) is None
+    # data between the run's processes goes over shared memory: a participant-wide list of
+    # data locators would replace the transports' own, shared memory's among them
+    shm = [
+        d
+        for d in root.iter(f"{{{NS['dds']}}}transport_descriptor")
+        if d.findtext("dds:type", namespaces=NS) == "SHM"
+    ]
+    assert len(shm) == 1
+    used = [t.text for t in participant.iter(f"{{{NS['dds']}}}transport_id")]
+    assert shm[0].findtext("dds:transport_id", namespaces=NS) in used
+    assert participant.find(".//dds:defaultUnicastLocatorList", NS) is None
 
 
 def test_network_run_uses_the_subnet_and_the_users_own_profile(tmp_path: Path) -> None:

@@ -5,7 +5,11 @@ this host but adds a UDP transport on every interface: each process still binds 
 0.0.0.0 and on the external address. So a run that is not `--network` gives its processes a
 Fast DDS participant profile of its own (written next to the run's files):
 
-- transports: shared memory, and UDPv4 on 127.0.0.1 only (an interface allow-list);
+- transports: shared memory, and UDPv4 on 127.0.0.1 only (an interface allow-list); the
+  participant's data locators are left to the transports (no `defaultUnicastLocatorList`), so
+  each process announces a shared-memory locator and samples between processes on this host
+  go through shared memory (a UDP-only locator list sent every sample through the loopback
+  sockets: measured here, a fifth of the nominal entry's speed);
 - discovery: no multicast; metatraffic on 127.0.0.1 at the standard ports; 127.0.0.1 as
   initial peer over the ports of participant ids 0..31 (what rmw_fastrtps's localhost mode
   does), so up to 32 participants of the domain on this host find each other;
@@ -65,13 +69,6 @@ LOOPBACK_PROFILE = f"""<?xml version="1.0" encoding="UTF-8" ?>
             </locator>
           </initialPeersList>
         </builtin>
-        <defaultUnicastLocatorList>
-          <locator>
-            <udpv4>
-              <address>127.0.0.1</address>
-            </udpv4>
-          </locator>
-        </defaultUnicastLocatorList>
         <userTransports>
           <transport_id>acrv_shm</transport_id>
           <transport_id>acrv_udp_loopback</transport_id>

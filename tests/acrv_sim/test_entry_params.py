@@ -30,7 +30,7 @@ def test_entry_params_configure_every_node_with_the_nominal_rates() -> None:
     params = yaml.safe_load(CHECKED_IN.read_text())
     for node in ("navigation", "guidance", "reference", "attitude_controller", "modulator"):
         values = params[f"/acrv/{node}"]["ros__parameters"]
-        assert values["use_sim_time"] is True
+        assert values["use_sim_time"] is False  # time from the step (acrv_gnc.topics.USE_SIM_TIME)
         assert values["rates"]["plant_hz"] == 100.0
     assert (
         params["/acrv/attitude_controller"]["ros__parameters"]["attitude_controller"]["epsilon"]

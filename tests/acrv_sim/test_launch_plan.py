@@ -32,7 +32,7 @@ def test_default_records_paces_at_real_time_and_ends_with_the_plant() -> None:
     assert plant["realtime_factor"] == 1.0
     assert all(set(nodes[n].overrides["wait_for_nodes"]) == {*NODES, "recorder"} for n in NODES)
     assert nodes["recorder"].overrides["bag_path"] == "acrv_bag"
-    assert all(nodes[n].overrides["use_sim_time"] is True for n in NODES)
+    assert all(nodes[n].overrides["use_sim_time"] is False for n in NODES)  # none reads /clock
     assert [(n.package, n.executable) for n in plan.nodes if n.name in NODES] == list(
         NODES.values()
     )

@@ -35,9 +35,16 @@ NODES: Final[dict[str, tuple[str, str]]] = {
     "modulator": ("acrv_gnc", "modulator_node"),
 }
 
+#: use_sim_time of every node of the step protocol: false. They take their time from the step
+#: of their inputs (a flight computer has no simulator clock) and never read their ROS clock, so
+#: none of them subscribes to /clock; the plant publishes /clock for tools (ros2 bag, Foxglove,
+#: a user's use_sim_time node). Measured here: the five flight-software nodes each reading
+#: /clock at 50 Hz cost the nominal entry a fifth of its speed.
+USE_SIM_TIME: Final = False
+
 #: topic -> the nodes (namespace /acrv) that read it, in any run's graph: a publisher waits until
 #: those of them the run has are matched before its first sample (volatile QoS: a sample sent
-#: before a reader is matched is not resent to it). Every use_sim_time node also reads /clock
+#: before a reader is matched is not resent to it). A tool's use_sim_time node also reads /clock
 #: (best effort, for its clock only: not waited for).
 READERS: Final[dict[str, tuple[str, ...]]] = {
     PLANT_STATE: ("navigation", "recorder"),

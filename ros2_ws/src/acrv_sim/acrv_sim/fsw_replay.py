@@ -33,6 +33,7 @@ from acrv_gnc.topics import (
     RCS_COMMAND,
     TOPIC_TYPES,
     TORQUE_COMMAND,
+    USE_SIM_TIME,
 )
 from acrv_sim.bag import find_bag_dir, read_raw
 from acrv_sim.errors import print_error
@@ -293,7 +294,7 @@ def prepare_fsw_replay(
     run_dir = config_file.parent
     rates = config.rates
     replay_plant = {
-        "use_sim_time": True,
+        "use_sim_time": USE_SIM_TIME,
         "source_bag": str(source_bag.resolve()),
         "command_period_steps": rates.command_period_steps,
         "input_timeout_s": float(input_timeout_s),

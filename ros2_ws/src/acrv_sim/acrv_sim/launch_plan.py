@@ -12,7 +12,7 @@ import math
 from dataclasses import dataclass, field
 from typing import Any
 
-from acrv_gnc.topics import NODES
+from acrv_gnc.topics import NODES, USE_SIM_TIME
 
 RECORDER = ("acrv_sim", "recorder_node")
 #: pace of the flight by default: real time, so `ros2 topic hz` shows the rates of the README table
@@ -77,7 +77,7 @@ def entry_launch_plan(
     if recording:
         nodes.append(PlannedNode("recorder", *RECORDER, {"bag_path": bag_path}))
     for name, (package, executable) in NODES.items():
-        overrides: dict[str, Any] = {"use_sim_time": True, "wait_for_nodes": graph}
+        overrides: dict[str, Any] = {"use_sim_time": USE_SIM_TIME, "wait_for_nodes": graph}
         if name == "plant":
             overrides["realtime_factor"] = pace
         nodes.append(PlannedNode(name, package, executable, overrides))

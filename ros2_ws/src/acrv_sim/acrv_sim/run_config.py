@@ -44,7 +44,7 @@ from acrv_gnc.params import (
 )
 from acrv_gnc.reference import ReferenceConfig
 from acrv_gnc.schedule import Rates
-from acrv_gnc.topics import RUN_GRAPH
+from acrv_gnc.topics import RUN_GRAPH, USE_SIM_TIME
 from acrv_sim.scenario import (
     DEFAULT_SCENARIO_PATH,
     ScenarioError,
@@ -305,7 +305,7 @@ def ros_parameters(
     graph: the nodes of the run (what each lockstep node waits for before step 0)."""
     rates = config_to_params(config.rates)
     common = {
-        "use_sim_time": True,
+        "use_sim_time": USE_SIM_TIME,
         "rates": rates,
         "initial_time_s": float(config.scenario["initial"]["time_s"]),
         "input_timeout_s": float(input_timeout_s),
@@ -314,7 +314,7 @@ def ros_parameters(
     params: dict[str, Any] = {
         "/acrv/plant": {
             "ros__parameters": {
-                "use_sim_time": True,
+                "use_sim_time": USE_SIM_TIME,
                 "scenario_file": str(scenario_file),
                 "realtime_factor": float(realtime_factor),
                 "input_timeout_s": float(input_timeout_s),

@@ -3,7 +3,7 @@
 # Use: ros2 launch acrv_sim entry.launch.py, or ros2 run ... --ros-args --params-file FILE
 /acrv/plant:
   ros__parameters:
-    use_sim_time: true
+    use_sim_time: false
     scenario_file: ''
     realtime_factor: 0.0
     input_timeout_s: 10.0
@@ -13,7 +13,7 @@
   ros__parameters: {bag_path: acrv_bag}
 /acrv/navigation:
   ros__parameters:
-    use_sim_time: true
+    use_sim_time: false
     rates: {plant_hz: 100.0, navigation_hz: 50.0, guidance_hz: 1.0, reference_hz: 50.0,
       attitude_hz: 50.0, modulator_hz: 100.0}
     initial_time_s: 0.0
@@ -29,7 +29,7 @@
       seed: 0
 /acrv/guidance:
   ros__parameters:
-    use_sim_time: true
+    use_sim_time: false
     rates: {plant_hz: 100.0, navigation_hz: 50.0, guidance_hz: 1.0, reference_hz: 50.0,
       attitude_hz: 50.0, modulator_hz: 100.0}
     initial_time_s: 0.0
@@ -57,7 +57,7 @@
       bank_rate_limit_rad_s: 0.3154908459645421, bank_acceleration_limit_rad_s2: 0.04788740116890144}
 /acrv/reference:
   ros__parameters:
-    use_sim_time: true
+    use_sim_time: false
     rates: {plant_hz: 100.0, navigation_hz: 50.0, guidance_hz: 1.0, reference_hz: 50.0,
       attitude_hz: 50.0, modulator_hz: 100.0}
     initial_time_s: 0.0
@@ -67,7 +67,7 @@
     reference: {high_pass_corner_rad_s: 100.0, rate_hz: 50.0, discretisation: ramp_invariant}
 /acrv/attitude_controller:
   ros__parameters:
-    use_sim_time: true
+    use_sim_time: false
     rates: {plant_hz: 100.0, navigation_hz: 50.0, guidance_hz: 1.0, reference_hz: 50.0,
       attitude_hz: 50.0, modulator_hz: 100.0}
     initial_time_s: 0.0
@@ -86,7 +86,7 @@
       rate_hz: 50.0
 /acrv/modulator:
   ros__parameters:
-    use_sim_time: true
+    use_sim_time: false
     rates: {plant_hz: 100.0, navigation_hz: 50.0, guidance_hz: 1.0, reference_hz: 50.0,
       attitude_hz: 50.0, modulator_hz: 100.0}
     initial_time_s: 0.0

@@ -25,6 +25,7 @@ from typing import Any, ClassVar, TypeVar
 import rclpy
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.clock import Clock, ClockType
+from rclpy.duration import Duration
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -39,7 +40,7 @@ from rclpy.signals import SignalHandlerOptions
 from acrv_gnc.cdr import MessageCodec, codec_for
 from acrv_gnc.params import ConfigT, ParamValue, config_from_params, config_to_params
 from acrv_gnc.schedule import Rates, stamp_ns
-from acrv_gnc.topics import NAMESPACE, READERS, RUN_GRAPH
+from acrv_gnc.topics import NAMESPACE, READERS, RUN_GRAPH, USE_SIM_TIME
 
 #: Step-chain topics: nothing may be lost (a lost step breaks determinism), so reliable, and a
 #: deep history so the recorder may lag the chain without losing samples. Volatile: a late
@@ -152,7 +153,7 @@ class LockstepNode(Node, ABC):
     @classmethod
     def parameter_defaults(cls) -> dict[str, ParamValue]:
         """Every parameter the node declares, with its default (what `--help` lists)."""
-        table: dict[str, ParamValue] = {"use_sim_time": True}
+        table: dict[str, ParamValue] = {"use_sim_time": USE_SIM_TIME}
         table |= section_defaults("rates", Rates) | LOCKSTEP_PARAMETERS
         for section, config_cls in cls.SECTIONS.items():
             table |= section_defaults(section, config_cls)
@@ -162,7 +163,7 @@ class LockstepNode(Node, ABC):
         super().__init__(
             name,
             namespace="/acrv",
-            parameter_overrides=[Parameter("use_sim_time", Parameter.Type.BOOL, True)],
+            parameter_overrides=[Parameter("use_sim_time", Parameter.Type.BOOL, USE_SIM_TIME)],
             automatically_declare_parameters_from_overrides=False,
         )
         self.rates = self.section_config("rates", Rates)
@@ -317,6 +318,16 @@ class LockstepNode(Node, ABC):
         publisher.publish(raw)
 
 
+def wait_until_delivered(node: Node, timeout_s: float = 5.0) -> None:
+    """Before a node that ends normally exits: wait (at most `timeout_s`) until every reliable
+    reader has acknowledged everything the node published, so the recorder has the last
+    samples before their writer is gone."""
+    deadline = time.monotonic() + timeout_s
+    for publisher in node.publishers:
+        left = max(0.0, deadline - time.monotonic())
+        publisher.wait_for_all_acked(Duration(nanoseconds=int(left * 1e9)))
+
+
 def make_executor() -> Any:
     """rclpy's events executor (C++ event queue; about half the per-message latency of the
     SingleThreadedExecutor, measured here) where available, else the single-threaded one."""
@@ -427,6 +438,8 @@ def _run_node(node_factory: Callable[[], Node], argv: Sequence[str] | None) -> i
         code = 0
     finally:
         if node is not None:
+            if code == 0:
+                wait_until_delivered(node)
             node.destroy_node()
         rclpy.try_shutdown()
     return code
@@ -483,7 +496,10 @@ def run_driver_node(
         executor = make_executor()
         executor.add_node(node)
         with profiled(type(node).__name__):
-            return drive(node, executor, stop)
+            code = drive(node, executor, stop)
+        if code == 0:
+            wait_until_delivered(node)
+        return code
     finally:
         if node is not None:
             node.destroy_node()

@@ -32,7 +32,7 @@ from acrv_gnc.nodes.lockstep import (
 )
 from acrv_gnc.params import ParamValue
 from acrv_gnc.schedule import EndCondition, Rates
-from acrv_gnc.topics import CLOCK, PLANT_STATE, RCS_COMMAND, RUN_GRAPH
+from acrv_gnc.topics import CLOCK, PLANT_STATE, RCS_COMMAND, RUN_GRAPH, USE_SIM_TIME
 from acrv_sim.dispersions import DispersionError, load_case_file
 from acrv_sim.plant import PlantCore
 from acrv_sim.scenario import ScenarioError, load_scenario
@@ -48,8 +48,7 @@ class PlantNode(Node):
         "startup_timeout_s": 120.0,
         "realtime_factor": 0.0,  # pace against the wall clock (0 = as fast as possible)
         # /clock every n plant steps (default: every control tick, 50 Hz): tools need sim time,
-        # not every integration step, and each sample goes to every use_sim_time node (about
-        # 0.4 ms per publish with seven readers, measured here: a third of a plant step's cost).
+        # not every integration step, and each sample goes to every use_sim_time reader.
         "clock_period_steps": 2,
         # the nodes (namespace /acrv) that must be in the graph, their readers matched, before
         # step 0
@@ -58,13 +57,13 @@ class PlantNode(Node):
 
     @classmethod
     def parameter_defaults(cls) -> dict[str, ParamValue]:
-        return {"use_sim_time": True, **cls.PARAMETERS}
+        return {"use_sim_time": USE_SIM_TIME, **cls.PARAMETERS}
 
     def __init__(self) -> None:
         super().__init__(
             "plant",
             namespace="/acrv",
-            parameter_overrides=[Parameter("use_sim_time", Parameter.Type.BOOL, True)],
+            parameter_overrides=[Parameter("use_sim_time", Parameter.Type.BOOL, USE_SIM_TIME)],
         )
         values = declare_parameter_table(self, self.PARAMETERS)
         scenario_file = str(values["scenario_file"])

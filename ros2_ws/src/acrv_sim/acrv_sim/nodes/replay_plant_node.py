@@ -31,7 +31,7 @@ from acrv_gnc.nodes.lockstep import (
     spin_until,
 )
 from acrv_gnc.params import ParamValue
-from acrv_gnc.topics import CLOCK, PLANT_STATE, RCS_COMMAND
+from acrv_gnc.topics import CLOCK, PLANT_STATE, RCS_COMMAND, USE_SIM_TIME
 from acrv_sim.bag import find_bag_dir, read_raw
 from acrv_sim.nodes.recorder_node import sim_time_ns
 
@@ -73,13 +73,13 @@ class ReplayPlantNode(Node):
 
     @classmethod
     def parameter_defaults(cls) -> dict[str, ParamValue]:
-        return {"use_sim_time": True, **cls.PARAMETERS}
+        return {"use_sim_time": USE_SIM_TIME, **cls.PARAMETERS}
 
     def __init__(self) -> None:
         super().__init__(
             "replay_plant",
             namespace="/acrv",
-            parameter_overrides=[Parameter("use_sim_time", Parameter.Type.BOOL, True)],
+            parameter_overrides=[Parameter("use_sim_time", Parameter.Type.BOOL, USE_SIM_TIME)],
         )
         values = declare_parameter_table(self, self.PARAMETERS)
         source = str(values["source_bag"])

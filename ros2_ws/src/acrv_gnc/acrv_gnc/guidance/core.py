@@ -101,11 +101,10 @@ from __future__ import annotations
 
 import copy
 import math
-from dataclasses import asdict, dataclass, fields
+from dataclasses import asdict, dataclass, fields, replace
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy import signal
 
 from acrv_gnc.constants import STANDARD_GRAVITY_M_S2
 from acrv_gnc.frames import flight_path_state, relative_velocity_eci
@@ -135,7 +134,7 @@ from acrv_gnc.guidance.predictor_corrector import (
     solve_bank_offset,
 )
 from acrv_gnc.guidance.reference import ReferenceTrajectory
-from acrv_gnc.itae_filter import ItaeFilterConfig
+from acrv_gnc.itae_filter import ItaeFilter, ItaeFilterConfig
 
 FloatArray = NDArray[np.float64]
 
@@ -489,8 +488,17 @@ def shaping_step_response(shaping: ItaeFilterConfig) -> tuple[FloatArray, FloatA
     unit step, normalised to unit DC gain, up to its first maximum (monotone there): the table
     :func:`shaping_step_time_s` inverts."""
     horizon_s = 20.0 * shaping.a1 / shaping.a0  # ten of its mean delays a1 / a0
-    time_s, response = signal.step(([shaping.a0], [shaping.a2, shaping.a1, shaping.a0]),
-                                   T=np.linspace(0.0, horizon_s, 4001))  # fmt: skip
+    samples = 4000
+    time_s = np.linspace(0.0, horizon_s, samples + 1)
+    # the exact zero-order-hold samples of F(s) (unit DC gain) held at 1 from rest
+    unit = ItaeFilter(replace(shaping, b0=shaping.a0, rate_hz=samples / horizon_s))
+    (a11, a12), (a21, a22) = unit.Ad.tolist()
+    b1, b2 = unit.Bd.tolist()
+    response = np.empty(samples + 1)
+    x1 = x2 = 0.0
+    for i in range(samples + 1):
+        response[i] = x1
+        x1, x2 = a11 * x1 + a12 * x2 + b1, a21 * x1 + a22 * x2 + b2
     end = int(np.argmax(response)) + 1
     return time_s[:end], response[:end]
 

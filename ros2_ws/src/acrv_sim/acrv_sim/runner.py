@@ -38,7 +38,8 @@ from acrv_sim.errors import print_error
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
 EXIT_TIMEOUT = 3  # acrv_gnc.nodes.lockstep.EXIT_TIMEOUT (no rclpy import here)
 RECORDER = ("acrv_sim", "recorder_node")
-#: start order: the recorder first (it must see step 0), the plant last (it drives the steps)
+#: start order (all are started at once; the plant's start-up handshake waits for every node and
+#: every reader before step 0): the recorder first, the plant last (it drives the steps)
 START_ORDER = (
     "recorder",
     "navigation",
@@ -64,8 +65,8 @@ PUBLISHER_OF = {
 class RunGraph:
     """The processes of a run: node name -> (package, executable), in start order.
 
-    The first node is the recorder (started alone, it must see step 0), the last the driver (it
-    steps the lockstep; its exit 0 completes the run). `publisher_of` names the node publishing
+    The first node is the recorder, the last the driver (it steps the lockstep once every node
+    and reader of the graph is there; its exit 0 completes the run). `publisher_of` names the node publishing
     each topic, to name the culprit when a node times out waiting for it.
     """
 
@@ -335,23 +336,6 @@ class RosRun:
                 target=_reader_thread, args=(process.stdout, self._recorder_lines), daemon=True
             ).start()
 
-    def _wait_recorder_ready(self, timeout_s: float = 60.0) -> None:
-        deadline = time.monotonic() + timeout_s
-        while time.monotonic() < deadline:
-            self._check_unexpected_exit(exclude=())
-            try:
-                line = self._recorder_lines.get(timeout=0.1)
-            except queue.Empty:
-                continue
-            try:
-                if json.loads(line).get("ready"):
-                    return
-            except (json.JSONDecodeError, AttributeError):
-                continue
-        log = self.log_dir / f"{self.graph.recorder}.log"
-        msg = f"the recorder did not start within {timeout_s:.0f} s (see {log})"
-        raise RunError(msg)
-
     def _drain_recorder_lines(self) -> None:
         while True:
             try:
@@ -437,7 +421,7 @@ class RosRun:
         if first is not None:
             raise RunError(self.explain_exit(*first))
 
-    def _stop(self, names: tuple[str, ...], timeout_s: float = 15.0) -> None:
+    def _signal_stop(self, names: tuple[str, ...]) -> None:
         for name in names:
             node = self.processes.get(name)
             if node is not None and node.process.poll() is None:
@@ -446,6 +430,9 @@ class RosRun:
                     node.process.send_signal(signal.SIGCONT)  # a stopped node handles it too
                 except ProcessLookupError:
                     pass
+
+    def _wait_stopped(self, names: tuple[str, ...], timeout_s: float) -> None:
+        """Wait for `names` to exit (SIGKILL after `timeout_s`), noting their exit codes."""
         deadline = time.monotonic() + timeout_s
         for name in names:
             node = self.processes.get(name)
@@ -459,12 +446,14 @@ class RosRun:
             node.exit_code = node.process.returncode
 
     def stop_all(self) -> None:
-        """Stop the flight software and plant, then let the recorder drain and close the bag."""
+        """Stop every node at once: the flight software and plant exit, the recorder keeps
+        receiving until the graph has been quiet for its drain time, then closes the bag."""
         recorder = self.graph.recorder
         others = tuple(n for n in self.graph.nodes if n != recorder)
         self._note_shm_use()
-        self._stop(others)
-        self._stop((recorder,), timeout_s=60.0)
+        self._signal_stop((*others, recorder))
+        self._wait_stopped(others, timeout_s=15.0)
+        self._wait_stopped((recorder,), timeout_s=60.0)
         self._drain_recorder_lines()
         for node in self.processes.values():
             if node.process.stdout is not None:
@@ -488,10 +477,7 @@ class RosRun:
 
     def _supervise(self) -> tuple[bool, str | None]:
         """Start the graph and watch it: (completed, failure)."""
-        recorder, *others = self.graph.nodes
-        self._start(recorder)
-        self._wait_recorder_ready()
-        for name in others:
+        for name in self.graph.nodes:
             self._start(name)
         plant = self.processes[self.graph.driver].process
         deadline = time.monotonic() + self.completion_timeout_s

@@ -1,7 +1,12 @@
 """/acrv/recorder: records every ACRV topic and /clock to a rosbag2 (v9 + MCAP) bag.
 
 Messages are taken serialized (CDR) from DDS and written unchanged, stamped with their sim time
-(the header stamp, or the clock value for /clock). On SIGINT/SIGTERM/SIGHUP (the runner's stop, or
+(the header stamp, or the clock value for /clock). The recorder does not wake for each message:
+every `intake_period_s` it takes what has arrived on each topic (the readers' reliable histories
+hold it meanwhile, `STEP_QOS`'s depth) and writes the batch in sim-time order, the step chain's
+order within a step. On the critical path of the lockstep a wake-up per message costs more than
+the write; batching keeps the recorder off it. The node starts no parameter services (it is never
+spun; its parameters come from the run's params file). On SIGINT/SIGTERM/SIGHUP (the runner's stop, or
 its death: PR_SET_PDEATHSIG) it keeps receiving until the graph has been quiet for `drain_s`, then
 closes the bag, so a stopped, interrupted or crashed run still leaves a complete, readable bag of
 everything that was published. The bag file is flushed chunk by chunk (`BagWriter`): if the
@@ -11,7 +16,6 @@ altitude, speed) goes to stdout as JSON lines once per simulated second for the 
 
 from __future__ import annotations
 
-import functools
 import json
 import signal
 import struct
@@ -31,7 +35,6 @@ from acrv_gnc.message_types import message_class_for
 from acrv_gnc.nodes.lockstep import (
     STEP_QOS,
     declare_parameter_table,
-    make_executor,
     usage_requested,
 )
 from acrv_gnc.params import ParamValue
@@ -63,6 +66,7 @@ class Recorder(Node):
         "bag_path": "",  # the bag directory to write (must not exist)
         "drain_s": 0.5,  # after a stop, close once nothing arrived for this long, s
         "progress_period_steps": 100,  # a progress line every n plant states
+        "intake_period_s": 0.005,  # take what has arrived every this long, s (wall)
     }
 
     @classmethod
@@ -70,11 +74,12 @@ class Recorder(Node):
         return {"use_sim_time": False, **cls.PARAMETERS}
 
     def __init__(self) -> None:
-        super().__init__("recorder", namespace="/acrv")
+        super().__init__("recorder", namespace="/acrv", start_parameter_services=False)
         values = declare_parameter_table(self, self.PARAMETERS)
         bag_path = str(values["bag_path"])
         self.drain_s = float(values["drain_s"])
         self.progress_period_steps = int(values["progress_period_steps"])
+        self.intake_period_s = float(values["intake_period_s"])
         if not bag_path:
             msg = "/acrv/recorder: parameter bag_path is empty; give the bag directory to write"
             raise ValueError(msg)
@@ -96,20 +101,44 @@ class Recorder(Node):
         self.last_message_time = time.monotonic()
         self.messages = 0
         self._wall_start: float | None = None
-        for topic, msgtype in TOPIC_TYPES.items():
-            qos = _CLOCK_RECORD_QOS if topic == CLOCK else STEP_QOS
-            self.create_subscription(
-                message_class_for(msgtype),
+        # taken by `take_arrived`, never by an executor (the callback is not called)
+        self._intake = [
+            (
+                rank,
                 topic,
-                functools.partial(self._on_raw, topic),
-                qos,
-                raw=True,
+                self.create_subscription(
+                    message_class_for(msgtype),
+                    topic,
+                    lambda _raw: None,
+                    _CLOCK_RECORD_QOS if topic == CLOCK else STEP_QOS,
+                    raw=True,
+                ),
             )
+            for rank, (topic, msgtype) in enumerate(TOPIC_TYPES.items())
+        ]
 
-    def _on_raw(self, topic: str, raw: bytes) -> None:
-        self.writer.write(topic, sim_time_ns(raw), raw)
+    def take_arrived(self) -> int:
+        """Take every message that has arrived and write them in (sim time, chain order); the
+        number taken."""
+        batch: list[tuple[int, int, str, bytes]] = []
+        for rank, topic, subscription in self._intake:
+            while True:
+                with subscription.handle:
+                    taken = subscription.handle.take_message(subscription.msg_type, True)
+                if taken is None:
+                    break
+                raw = taken[0]
+                batch.append((sim_time_ns(raw), rank, topic, raw))
+        batch.sort(key=lambda item: (item[0], item[1]))
+        for stamp_ns, _, topic, raw in batch:
+            self._write(topic, stamp_ns, raw)
+        if batch:
+            self.last_message_time = time.monotonic()
+        return len(batch)
+
+    def _write(self, topic: str, stamp_ns: int, raw: bytes) -> None:
+        self.writer.write(topic, stamp_ns, raw)
         self.messages += 1
-        self.last_message_time = time.monotonic()
         if topic == PLANT_STATE:
             count = self.writer.counts[topic]
             if self._wall_start is None:
@@ -155,15 +184,14 @@ def main(argv: list[str] | None = None) -> int:
         except (ValueError, FileExistsError) as error:
             print(f"error: {error}", file=sys.stderr, flush=True)
             return 4
-        executor = make_executor()
-        executor.add_node(recorder)
         print(json.dumps({"ready": True}), flush=True)
         while True:
-            executor.spin_once(timeout_sec=0.05)
+            recorder.take_arrived()
             if stop_requested["at"] is not None:
                 quiet = time.monotonic() - max(recorder.last_message_time, stop_requested["at"])
                 if quiet >= recorder.drain_s:
                     break
+            time.sleep(recorder.intake_period_s)
     finally:
         if recorder is not None:
             recorder.close()

@@ -13,6 +13,7 @@ NUL-terminated). Bytes are identical to `rclpy.serialization.serialize_message` 
 from __future__ import annotations
 
 import struct
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -234,6 +235,125 @@ class MessageCodec:
         for name in self._groups:
             out[name] = np.array(out[name], dtype=np.float64)
         out["time_s"] = stamp_seconds(sec, nanosec)
+        return out
+
+    def decode_columns(self, raws: Sequence[bytes]) -> dict[str, np.ndarray]:
+        """The values of many serialized messages as columns, in the order given: exactly what
+        stacking `decode` of each would give (same keys, dtypes and values), in numpy's time.
+
+        Messages of one byte size whose string/sequence counts agree share one layout (each count
+        fixes the offset of the next, so agreeing counts mean identical offsets) and are read as
+        one structured array; any other message is decoded on its own (a malformed one raises
+        as `decode` does)."""
+        if not raws:
+            return {}
+        by_size: dict[int, list[int]] = {}
+        for index, raw in enumerate(raws):
+            by_size.setdefault(len(raw), []).append(index)
+        parts: list[tuple[np.ndarray, dict[str, np.ndarray]]] = []
+        for size, indices in by_size.items():
+            block = np.frombuffer(b"".join(raws[i] for i in indices), dtype=np.uint8)
+            block = block.reshape(len(indices), size)[:, 4:]
+            lengths = self._scan_lengths(memoryview(raws[indices[0]])[4:])
+            layout = self._structured(lengths, size - 4)
+            if layout is not None:
+                dtype, count_fields = layout
+                records = np.ascontiguousarray(block).view(dtype).reshape(-1)
+                agree = [records[name] == records[name][0] for name in count_fields]
+                same = np.logical_and.reduce(agree) if agree else np.ones(len(indices), bool)
+                if same.all():
+                    parts.append((np.asarray(indices), self._columns_of(records)))
+                    continue
+            rows = [self.decode(raws[i]) for i in indices]
+            parts.append(
+                (np.asarray(indices), {key: np.asarray([r[key] for r in rows]) for key in rows[0]})
+            )
+        order = np.argsort(np.concatenate([indices for indices, _ in parts]), kind="stable")
+        keys = list(parts[0][1])
+        return {key: np.concatenate([columns[key] for _, columns in parts])[order] for key in keys}
+
+    def _structured(
+        self, lengths: tuple[int, ...], payload_size: int
+    ) -> tuple[np.dtype, list[str]] | None:
+        """The numpy record of a `payload_size`-byte message for these string/sequence lengths
+        (the layout of `_layout`; trailing bytes, such as CDR's final alignment, ignored as
+        `decode` ignores them) and the names of its count fields; None if the layout does not
+        fit in the payload or a sequence is empty."""
+        names: list[str] = []
+        formats: list[Any] = []
+        offsets: list[int] = []
+        counts: list[str] = []
+        offset = 0
+        variable = iter(lengths)
+        for number, leaf in enumerate(self.leaves):
+            name = f"f{number}"
+            if leaf.kind in ("string", "sequence"):
+                count = next(variable)
+                offset += _pad(offset, 4)
+                names.append(f"{name}_count")
+                formats.append("<u4")
+                offsets.append(offset)
+                counts.append(f"{name}_count")
+                offset += 4
+                if leaf.kind == "string":
+                    names.append(name)
+                    formats.append(f"S{count}")
+                    offsets.append(offset)
+                    offset += count
+                    continue
+                if count == 0:
+                    return None
+                offset += _pad(offset, leaf.size)
+                names.append(name)
+                formats.append((np.dtype(leaf.dtype).newbyteorder("<"), (count,)))
+                offsets.append(offset)
+                offset += count * leaf.size
+                continue
+            offset += _pad(offset, leaf.size)
+            names.append(name)
+            element = np.dtype(leaf.dtype).newbyteorder("<")
+            formats.append((element, (leaf.count,)) if leaf.kind == "array" else element)
+            offsets.append(offset)
+            offset += leaf.count * leaf.size
+        if offset > payload_size:
+            return None
+        layout: Any = {
+            "names": names,
+            "formats": formats,
+            "offsets": offsets,
+            "itemsize": payload_size,
+        }
+        return np.dtype(layout), counts
+
+    def _columns_of(self, records: np.ndarray) -> dict[str, np.ndarray]:
+        """`decode`'s values, stacked, from records of `_structured`."""
+        out: dict[str, Any] = {}
+        sec = nanosec = np.zeros(len(records), dtype=np.int64)
+        for number, leaf in enumerate(self.leaves):
+            field = records[f"f{number}"]
+            path = leaf.path
+            if leaf.kind == "scalar":
+                # decode gives Python numbers: floats become float64, integers int64
+                value: Any = field.astype(
+                    np.float64 if leaf.code in "fd" else bool if leaf.code == "?" else np.int64
+                )
+            elif leaf.kind == "string":
+                value = np.asarray([item[:-1].decode() for item in field.tolist()])
+            else:
+                value = field.astype(leaf.dtype)
+            if path[0] == "header":
+                if path[-1] == "sec":
+                    sec = value
+                elif path[-1] == "nanosec":
+                    nanosec = value
+                continue
+            if path[0] in self._groups:
+                out.setdefault(path[0], []).append(value)
+            else:
+                out[path[0]] = value
+        for name in self._groups:
+            out[name] = np.stack(out[name], axis=-1).astype(np.float64)
+        out["time_s"] = sec.astype(np.float64) + nanosec.astype(np.float64) * 1e-9
         return out
 
     def _scan_lengths(self, payload: memoryview) -> tuple[int, ...]:

@@ -175,6 +175,22 @@ class FlightLog:
         return columns
 
 
+def _decode_columns(
+    bag_dir: Path, topic: str, messages: list[tuple[int, bytes]]
+) -> dict[str, np.ndarray]:
+    """The messages of `topic` as columns in step order (BagReadError naming a corrupt one)."""
+    codec = codec_for(message_class_for(TOPIC_TYPES[topic]))
+    if not messages:
+        return {}
+    try:
+        columns = codec.decode_columns([data for _, data in messages])
+    except Exception:  # a corrupt message: find and name it
+        _decode_rows(bag_dir, topic, messages)
+        raise
+    order = np.argsort(columns["step"], kind="stable")
+    return {key: value[order] for key, value in columns.items()}
+
+
 def _decode_rows(
     bag_dir: Path, topic: str, messages: list[tuple[int, bytes]]
 ) -> list[dict[str, Any]]:
@@ -203,12 +219,7 @@ def load_flight_log(path: Path, topics: tuple[str, ...] = FLIGHT_TOPICS) -> Flig
     raw, recorded = read_flight_raw(bag_dir, topics)
     columns: dict[str, dict[str, np.ndarray]] = {}
     for topic in topics:
-        rows = _decode_rows(bag_dir, topic, raw[topic])
-        rows.sort(key=lambda r: int(r["step"]))
-        if not rows:
-            columns[topic] = {}
-            continue
-        columns[topic] = {key: np.asarray([r[key] for r in rows]) for key in rows[0]}
+        columns[topic] = _decode_columns(bag_dir, topic, raw[topic])
     return FlightLog(
         topics=columns,
         counts={t: len(raw[t]) for t in topics},

@@ -12,7 +12,12 @@ Fast DDS participant profile of its own (written next to the run's files):
   sockets: measured here, a fifth of the nominal entry's speed);
 - discovery: no multicast; metatraffic on 127.0.0.1 at the standard ports; 127.0.0.1 as
   initial peer over the ports of participant ids 0..31 (what rmw_fastrtps's localhost mode
-  does), so up to 32 participants of the domain on this host find each other;
+  does), so up to 32 participants of the domain on this host find each other; participants
+  announce themselves every 0.5 s instead of 3 s (seven processes starting at once sometimes
+  miss one another's first announcements and then waited for the next: start-up 6.9 s -> 4.5 s
+  here);
+- writers: a heartbeat every 0.1 s instead of 3 s, so a node that ends learns within 0.1 s that
+  its readers have acknowledged its last samples (`lockstep.wait_until_delivered`);
 - `ROS_AUTOMATIC_DISCOVERY_RANGE=SYSTEM_DEFAULT`, with which rmw_fastrtps applies the profile
   as it is (with LOCALHOST it would add its own all-interface transport).
 
@@ -54,6 +59,12 @@ LOOPBACK_PROFILE = f"""<?xml version="1.0" encoding="UTF-8" ?>
     <participant profile_name="acrv_loopback" is_default_profile="true">
       <rtps>
         <builtin>
+          <discovery_config>
+            <leaseAnnouncement>
+              <sec>0</sec>
+              <nanosec>500000000</nanosec>
+            </leaseAnnouncement>
+          </discovery_config>
           <metatrafficUnicastLocatorList>
             <locator>
               <udpv4>
@@ -76,6 +87,14 @@ LOOPBACK_PROFILE = f"""<?xml version="1.0" encoding="UTF-8" ?>
         <useBuiltinTransports>false</useBuiltinTransports>
       </rtps>
     </participant>
+    <data_writer profile_name="acrv_writer" is_default_profile="true">
+      <times>
+        <heartbeatPeriod>
+          <sec>0</sec>
+          <nanosec>100000000</nanosec>
+        </heartbeatPeriod>
+      </times>
+    </data_writer>
   </profiles>
 </dds>
 """

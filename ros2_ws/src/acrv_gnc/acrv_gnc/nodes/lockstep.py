@@ -322,6 +322,8 @@ def wait_until_delivered(node: Node, timeout_s: float = 5.0) -> None:
     """Before a node that ends normally exits: wait (at most `timeout_s`) until every reliable
     reader has acknowledged everything the node published, so the recorder has the last
     samples before their writer is gone."""
+    if not node.context.ok():  # stopped by a signal: rclpy is already shut down
+        return
     deadline = time.monotonic() + timeout_s
     for publisher in node.publishers:
         left = max(0.0, deadline - time.monotonic())

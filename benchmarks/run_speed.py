@@ -1,11 +1,14 @@
 """Real-time factor of the nominal entry: `--engine ros` (six processes + recorder) and
-`--engine inprocess`, median of N runs each.
+`--engine inprocess`, median of N runs each, and the machine's calibration.
 
     ./acrv env -- python benchmarks/run_speed.py [--runs 3] [--engines ros inprocess]
 
 Prints a Markdown table (the README quotes it). Each run is a full `./acrv run` of the nominal
-entry to 7 km; the real-time factor is sim time / wall time of the flight (process start-up
-included for ros).
+entry to 7 km; the real-time factor is sim time / wall time of the whole command's flight
+(process start-up, the start-up handshake and shutdown included for ros). With the ros engine
+the same session also runs `step_protocol_calibration.py` (six bare rclpy processes in the naive
+step protocol, as long a flight) and prints engine / calibration: machines differ, the ratio
+carries over.
 """
 
 from __future__ import annotations
@@ -17,6 +20,8 @@ import subprocess
 import sys
 import tempfile
 from pathlib import Path
+
+from step_protocol_calibration import calibrate
 
 
 def one_run(engine: str, out: Path, domain: int) -> dict[str, float]:
@@ -50,11 +55,22 @@ def main() -> None:
                     rtf,
                 )
             )
+    if "ros" in args.engines:
+        sim_time_s = next(sim for engine, sim, *_ in rows if engine == "ros")
+        factors = [calibrate(sim_time_s, 70 + i) for i in range(args.runs)]
+        rows.append(
+            ("calibration", sim_time_s, sim_time_s / statistics.median(factors),
+             statistics.median(factors), factors)
+        )  # fmt: skip
     print("| engine | sim time (s) | wall time, median (s) | real-time factor, median | all runs |")
     print("|---|---|---|---|---|")
     for engine, sim, wall, rtf, all_rtf in rows:
         runs = ", ".join(f"{r:.1f}" for r in all_rtf)
         print(f"| {engine} | {sim:.1f} | {wall:.1f} | {rtf:.1f}x | {runs} |")
+    by_engine = {engine: rtf for engine, _, _, rtf, _ in rows}
+    if "ros" in by_engine:
+        ratio = by_engine["ros"] / by_engine["calibration"]
+        print(f"\nros engine / calibration: {ratio:.2f} (goal >= 1.2)")
 
 
 if __name__ == "__main__":

@@ -37,6 +37,7 @@ _PRIMITIVES: dict[str, tuple[str, int, Any]] = {
     "octet": ("B", 1, np.uint8),
 }
 _ENCAPSULATION = b"\x00\x01\x00\x00"
+_COUNT = struct.Struct("<I")
 _GROUPS = {
     "geometry_msgs/Point": ("x", "y", "z"),
     "geometry_msgs/Vector3": ("x", "y", "z"),
@@ -100,6 +101,19 @@ class MessageCodec:
             if type_name in _GROUPS:
                 self._groups[name] = _GROUPS[type_name]
         self._formats: dict[tuple[int, ...], struct.Struct] = {}
+        # what `_scan_lengths` walks: the leaves up to the last string/sequence (the lengths are
+        # all read there), each as (variable, string, alignment, bytes: of the leaf when fixed,
+        # of one element when a sequence)
+        variable = [i for i, leaf in enumerate(self.leaves) if leaf.kind in ("string", "sequence")]
+        self._scan_plan = tuple(
+            (
+                leaf.kind in ("string", "sequence"),
+                leaf.kind == "string",
+                min(leaf.size, 8),
+                leaf.size if leaf.kind == "sequence" else leaf.count * leaf.size,
+            )
+            for leaf in self.leaves[: variable[-1] + 1 if variable else 0]
+        )
 
     def _layout(self, lengths: tuple[int, ...]) -> struct.Struct:
         """The whole message as one struct, for the given string/sequence lengths (cached)."""
@@ -357,21 +371,21 @@ class MessageCodec:
         return out
 
     def _scan_lengths(self, payload: memoryview) -> tuple[int, ...]:
-        """The string/sequence lengths, read by walking the layout up to each of them."""
+        """The string/sequence lengths, read by walking the layout up to the last of them."""
         lengths: list[int] = []
         offset = 0
-        for leaf in self.leaves:
-            if leaf.kind in ("string", "sequence"):
-                offset += _pad(offset, 4)
-                (count,) = struct.unpack_from("<I", payload, offset)
+        for variable, string, alignment, size in self._scan_plan:
+            if variable:
+                offset += (-offset) % 4
+                (count,) = _COUNT.unpack_from(payload, offset)
                 lengths.append(count)
                 offset += 4
-                if leaf.kind == "string":
+                if string:
                     offset += count
                 elif count:
-                    offset += _pad(offset, leaf.size) + count * leaf.size
+                    offset += (-offset) % alignment + count * size
             else:
-                offset += _pad(offset, leaf.size) + leaf.count * leaf.size
+                offset += (-offset) % alignment + size
         return tuple(lengths)
 
 

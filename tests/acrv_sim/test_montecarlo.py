@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import csv
 import json
 import math
 import os
@@ -69,8 +70,17 @@ def test_same_seed_same_table_different_seed_different_draws(tmp_path: Path) -> 
     d = fly(tmp_path / "d", batch_size=3)
     assert rows(without(d.table, "batch")) == rows(without(a.table, "batch"))
     out = tmp_path / "a"
-    for name in ("cases.csv", "summary.json", "footprint.png", "histograms.png", "sensitivity.md"):
-        assert (out / name).stat().st_size > 0, name
+    for name in ("footprint.png", "histograms.png"):
+        assert (out / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n", name
+    # the CSV holds the table: same columns, same cases, the same values to its print precision
+    with (out / "cases.csv").open() as stream:
+        csv_rows = list(csv.DictReader(stream))
+    assert list(csv_rows[0]) == list(CASE_COLUMNS)
+    assert len(csv_rows) == a.table.num_rows
+    for row, expected in zip(csv_rows, a.table.to_pylist(), strict=True):
+        for key in ("miss_distance_km", "peak_load_factor_g"):
+            assert float(row[key]) == pytest.approx(expected[key], rel=1e-9, abs=1e-12), key
+    assert "| entry_flight_path_angle_deg |" in (out / "sensitivity.md").read_text()
     summary = json.loads((out / "summary.json").read_text())
     assert summary["statistics"]["cases"] == 4
     assert set(summary["statistics"]["fraction_violating"]) >= {"peak_load_factor_g", "any"}

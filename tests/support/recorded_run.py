@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import subprocess
 import sys
 from pathlib import Path
@@ -34,8 +35,10 @@ def short_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
             "--set",
             f"termination.max_time_s={SHORT_RUN_S}",
         )
-        # A time-limited run ends above 7 km: exit 1 "did not reach the end altitude" is expected.
+        # a time-limited run is a completed run: exit 0, ended by the time limit above 7 km
+        assert result.returncode == 0, result.stderr[-3000:]
         assert (out / "bag" / "metadata.yaml").exists(), result.stderr[-3000:]
-        assert (out / "summary.json").exists(), result.stderr[-3000:]
+        summary = json.loads((out / "summary.json").read_text())
+        assert summary["completed"] is True and summary["end_condition"] == "time_limit", summary
         _cache["short"] = out
     return _cache["short"]

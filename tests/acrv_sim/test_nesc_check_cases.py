@@ -1,9 +1,18 @@
 """NASA NESC 6-DOF atmospheric check cases (NASA/TM-2015-218675) through the plant core.
 
 Each case is configured through the scenario API (sphere: constant CD; brick: damping derivatives
-only) and run by PlantCore from the CSV initial conditions. Tolerance per quantity: the largest
-spread (max - min over the reference simulators) seen during the 30 s, plus a small floor.
-``pytest -s`` prints the worst error per quantity.
+only) and run by PlantCore from the CSV initial conditions. Two checks per quantity, at every
+sample of the 30 s:
+
+- inside the envelope of the reference simulators (min..max of the references at that time),
+  widened only by a numerical floor (about 1 mm of position, `QUANTITIES`) and, where a case
+  says why, by a stated allowance (`CASE_ALLOWANCES`);
+- close to the references' median: within their largest spread (or the floor where there is a
+  single reference).
+
+The floors are tight enough that a 1e-5 change of GM or a 1 % change of J2 is refused
+(`test_the_comparison_refuses_a_gravity_error`). ``pytest -s`` prints the worst error per
+quantity.
 """
 
 from __future__ import annotations
@@ -36,24 +45,40 @@ CASES = {
     "10": ("Atmos_10_NorthwardCannonball", "sphere", 0.1, 0.0, (1000 * FT, 0.0, -1000 * FT), None),
 }  # fmt: skip
 
-# name: (CSV columns, floor). Angles are compared modulo 2 pi.
+# name: (CSV columns, numerical floor). Angles are compared modulo 2 pi. Floors: 1 mm of
+# position (latitude/longitude 2e-10 rad = 1.3 mm), 0.1 mm/s, 2e-5 rad and 5e-6 rad/s of attitude
+# (the brick cases integrate a tumbling body 30 s), 2e-5 kg/m^3 of density (0.0016 % at sea level:
+# our tabulated US76 sits up to 1.3e-5 outside the references' atmospheres).
 QUANTITIES = {
-    "ecef_position_m": (["gePosition_m_X", "gePosition_m_Y", "gePosition_m_Z"], 0.05),
-    "ned_velocity_m_s": (["feVelocity_m_s_X", "feVelocity_m_s_Y", "feVelocity_m_s_Z"], 0.005),
-    "altitude_m": (["altitudeMsl_m"], 0.05),
-    "latitude_rad": (["latitude_rad"], 1e-8),
-    "longitude_rad": (["longitude_rad"], 1e-8),
-    "euler_rad": (["eulerAngle_rad_Yaw", "eulerAngle_rad_Pitch", "eulerAngle_rad_Roll"], 1e-4),
+    "ecef_position_m": (["gePosition_m_X", "gePosition_m_Y", "gePosition_m_Z"], 1e-3),
+    "ned_velocity_m_s": (["feVelocity_m_s_X", "feVelocity_m_s_Y", "feVelocity_m_s_Z"], 1e-4),
+    "altitude_m": (["altitudeMsl_m"], 1e-3),
+    "latitude_rad": (["latitude_rad"], 2e-10),
+    "longitude_rad": (["longitude_rad"], 2e-10),
+    "euler_rad": (["eulerAngle_rad_Yaw", "eulerAngle_rad_Pitch", "eulerAngle_rad_Roll"], 2e-5),
     "body_rate_rad_s": (
         [
             "bodyAngularRateWrtEi_rad_s_Roll",
             "bodyAngularRateWrtEi_rad_s_Pitch",
             "bodyAngularRateWrtEi_rad_s_Yaw",
         ],
-        1e-5,
+        5e-6,
     ),
-    "density_kg_m3": (["airDensity_kg_m3"], 5e-5),  # ~0.004 % at sea level
+    "density_kg_m3": (["airDensity_kg_m3"], 2e-5),
 }
+#: case -> quantity -> allowance beyond the envelope, with its cause. The cannonballs (09, 10)
+#: fly 30 s through sea-level air at up to 430 m/s, drag D/m up to 14 m/s^2: our density's
+#: 1.3e-5 kg/m^3 (1e-5 relative) outside the references' envelope is worth up to
+#: D/m x 1e-5 x t^2 / 2 = 6 cm of position and 4 mm/s of velocity over the flight; seen: 1.7 cm,
+#: 0.6 mm/s, 2e-9 rad of longitude (1.3 cm).
+_DRAG_ALLOWANCE = {
+    "ecef_position_m": 0.02,
+    "altitude_m": 0.02,
+    "ned_velocity_m_s": 1e-3,
+    "latitude_rad": 3e-9,
+    "longitude_rad": 3e-9,
+}
+CASE_ALLOWANCES: dict[str, dict[str, float]] = {"09": _DRAG_ALLOWANCE, "10": _DRAG_ALLOWANCE}
 SAMPLE_TIMES = np.round(np.arange(0.0, 30.0 + 1e-9, 0.1), 10)
 
 
@@ -172,39 +197,74 @@ def _initial_attitude(ref: dict[str, np.ndarray]) -> tuple[list[float], list[flo
     return (q / np.linalg.norm(q)).tolist(), rates
 
 
-@pytest.mark.parametrize("case", sorted(CASES))
-def test_nesc_case(case: str) -> None:
+def _compare(
+    name: str, ours: np.ndarray, refs: list[dict[str, np.ndarray]]
+) -> tuple[float, float, float, int]:
+    """(worst distance outside the reference envelope, worst |ours - median|, largest spread,
+    number of references) of one quantity over the 30 s."""
+    columns, _ = QUANTITIES[name]
+    have = [r for r in refs if all(c in r for c in columns)]
+    ref = np.stack([np.column_stack([r[c] for c in columns]) for r in have])  # (S, T, C)
+    median = np.median(ref, axis=0)
+    deviation = ref - median
+    error = ours - median
+    if name == "euler_rad":
+        deviation, error = _wrap(deviation), _wrap(error)
+        # Near pitch = +-90 deg yaw and roll are ill-defined: compare pitch only there.
+        gimbal = np.abs(np.cos(median[:, 1])) < 0.05
+        error[gimbal, 0] = 0.0
+        error[gimbal, 2] = 0.0
+    excess = np.maximum(error - deviation.max(axis=0), deviation.min(axis=0) - error)
+    worst_excess = float(np.max(np.maximum(excess, 0.0)))
+    worst = float(np.max(np.abs(error)))
+    spread = float(np.max(deviation.max(axis=0) - deviation.min(axis=0)))
+    return worst_excess, worst, spread, len(have)
+
+
+def _fly_case(case: str) -> tuple[dict[str, np.ndarray], list[dict[str, np.ndarray]]]:
     folder, kind, cd, altitude, v_ned, _ = CASES[case]
     refs = _load_references(folder)
     scenario = _scenario(kind, cd, altitude, v_ned)
     q0, w0 = _initial_attitude(refs[0])
     scenario["initial"]["quaternion"] = q0
     scenario["initial"]["angular_velocity_body_rad_s"] = w0
-    ours = _simulate(resolve(scenario))
+    return _simulate(resolve(scenario)), refs
+
+
+@pytest.mark.parametrize("case", sorted(CASES))
+def test_nesc_case(case: str) -> None:
+    kind = CASES[case][1]
+    ours, refs = _fly_case(case)
     failures = []
-    for name, (columns, floor) in QUANTITIES.items():
+    for name, (_, floor) in QUANTITIES.items():
         if name == "density_kg_m3" and kind != "sphere":
             continue
-        have = [r for r in refs if all(c in r for c in columns)]
-        ref = np.stack([np.column_stack([r[c] for c in columns]) for r in have])  # (S, T, C)
-        median = np.median(ref, axis=0)
-        deviation = ref - median
-        error = ours[name] - median
-        if name == "euler_rad":
-            deviation, error = _wrap(deviation), _wrap(error)
-            # Near pitch = +-90 deg yaw and roll are ill-defined: compare pitch only there.
-            gimbal = np.abs(np.cos(median[:, 1])) < 0.05
-            error[gimbal, 0] = 0.0
-            error[gimbal, 2] = 0.0
-        # Distance outside the envelope of the reference simulators.
-        excess = np.maximum(error - deviation.max(axis=0), deviation.min(axis=0) - error)
-        worst_excess = float(np.max(np.maximum(excess, 0.0)))
-        worst = float(np.max(np.abs(error)))
-        spread = float(np.max(deviation.max(axis=0) - deviation.min(axis=0)))
+        allowed = floor + CASE_ALLOWANCES.get(case, {}).get(name, 0.0)
+        worst_excess, worst, spread, count = _compare(name, ours[name], refs)
         print(
             f"NESC {case} {name:17s} worst |ours - median| {worst:.3e}  spread {spread:.3e}"
-            f"  outside envelope {worst_excess:.3e} (floor {floor:.0e}, {len(have)} refs)"
+            f"  outside envelope {worst_excess:.3e} (allowed {allowed:.0e}, {count} refs)"
         )
-        if worst_excess > floor:
+        if worst_excess > allowed:
             failures.append(f"{name}: {worst_excess:.3e} outside the reference envelope")
+        if worst > max(spread, allowed):
+            failures.append(f"{name}: {worst:.3e} from the median, spread {spread:.3e}")
     assert not failures, f"NESC case {case}: " + "; ".join(failures)
+
+
+@pytest.mark.parametrize(
+    ("what", "extra_acceleration_m_s2"),
+    [
+        ("GM + 1e-5", 1e-5 * 9.814),  # the point-mass pull at the equator's surface
+        ("J2 + 1 %", 0.01 * 1.5 * 1.08262668e-3 * 9.814),  # J2's extra pull there, x 1 %
+    ],
+)
+def test_the_comparison_refuses_a_gravity_error(what: str, extra_acceleration_m_s2: float) -> None:
+    """Case 01 (a sphere dropped from 9144 m, no drag) flown with gravity stronger by
+    `extra_acceleration_m_s2` falls a t^2 / 2 further (4 cm after 30 s for GM + 1e-5): the
+    altitude check must refuse it, while the true flight passes."""
+    ours, refs = _fly_case("01")
+    floor = QUANTITIES["altitude_m"][1]
+    assert _compare("altitude_m", ours["altitude_m"], refs)[0] <= floor
+    mutated = ours["altitude_m"] - 0.5 * extra_acceleration_m_s2 * SAMPLE_TIMES[:, None] ** 2
+    assert _compare("altitude_m", mutated, refs)[0] > floor, what

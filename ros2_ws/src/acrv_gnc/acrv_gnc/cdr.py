@@ -218,11 +218,9 @@ class MessageCodec:
         payload = memoryview(raw)[4:]
         lengths = self._scan_lengths(payload)
         items = self._layout(lengths).unpack_from(payload)
-        out: dict[str, Any] = {}
+        values: list[Any] = []
         i = 0
-        sec = nanosec = 0
         for leaf in self.leaves:
-            path = leaf.path
             if leaf.kind == "scalar":
                 value: Any = items[i]
                 i += 1
@@ -236,20 +234,28 @@ class MessageCodec:
                 count = items[i]
                 value = np.array(items[i + 1 : i + 1 + count], dtype=leaf.dtype)
                 i += 1 + count
-            if path[0] == "header":
-                if path[-1] == "sec":
-                    sec = value
-                elif path[-1] == "nanosec":
-                    nanosec = value
-                continue
-            if path[0] in self._groups:
-                out.setdefault(path[0], []).append(value)
-            else:
-                out[path[0]] = value
+            values.append(value)
+        out, (sec, nanosec) = self._assemble(values)
         for name in self._groups:
             out[name] = np.array(out[name], dtype=np.float64)
         out["time_s"] = stamp_seconds(sec, nanosec)
         return out
+
+    def _assemble(self, values: list[Any]) -> tuple[dict[str, Any], tuple[Any, Any]]:
+        """The value dict of `decode` from one value per leaf (group members as lists, not yet
+        arrays) and the header stamp's (sec, nanosec)."""
+        out: dict[str, Any] = {}
+        stamp = {"sec": 0, "nanosec": 0}
+        for leaf, value in zip(self.leaves, values, strict=True):
+            head = leaf.path[0]
+            if head == "header":
+                if leaf.path[-1] in stamp:
+                    stamp[leaf.path[-1]] = value
+            elif head in self._groups:
+                out.setdefault(head, []).append(value)
+            else:
+                out[head] = value
+        return out, (stamp["sec"], stamp["nanosec"])
 
     def decode_columns(self, raws: Sequence[bytes]) -> dict[str, np.ndarray]:
         """The values of many serialized messages as columns, in the order given: exactly what
@@ -341,11 +347,9 @@ class MessageCodec:
 
     def _columns_of(self, records: np.ndarray) -> dict[str, np.ndarray]:
         """`decode`'s values, stacked, from records of `_structured`."""
-        out: dict[str, Any] = {}
-        sec = nanosec = np.zeros(len(records), dtype=np.int64)
+        values: list[Any] = []
         for number, leaf in enumerate(self.leaves):
             field = records[f"f{number}"]
-            path = leaf.path
             if leaf.kind == "scalar":
                 # decode gives Python numbers: floats become float64, integers int64
                 value: Any = field.astype(
@@ -355,16 +359,8 @@ class MessageCodec:
                 value = np.asarray([item[:-1].decode() for item in field.tolist()])
             else:
                 value = field.astype(leaf.dtype)
-            if path[0] == "header":
-                if path[-1] == "sec":
-                    sec = value
-                elif path[-1] == "nanosec":
-                    nanosec = value
-                continue
-            if path[0] in self._groups:
-                out.setdefault(path[0], []).append(value)
-            else:
-                out[path[0]] = value
+            values.append(value)
+        out, (sec, nanosec) = self._assemble(values)
         for name in self._groups:
             out[name] = np.stack(out[name], axis=-1).astype(np.float64)
         out["time_s"] = sec.astype(np.float64) + nanosec.astype(np.float64) * 1e-9

@@ -1,4 +1,5 @@
-"""`./acrv report`: every figure of the list is a real, non-blank PNG; report.md carries the summary."""
+"""`./acrv report`: every figure of the list is a real, non-blank PNG that draws the recorded series;
+report.md carries the summary."""
 
 from __future__ import annotations
 
@@ -6,6 +7,7 @@ import json
 import re
 import shutil
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -153,3 +155,52 @@ def test_foxglove_layout_names_existing_topics_and_fields() -> None:
         "/acrv/attitude/torque_command.torque.x",
     ):
         assert wanted in plotted
+
+
+def test_figures_plot_what_the_bag_holds(
+    report_dir: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Altitude (Fig. 5), q1 (Fig. 8) and w_x (Fig. 9) tracking draw exactly the recorded series,
+    read here from the bag with rosbags' own CDR deserializer (not the project's codec)."""
+    from acrv_gnc.topics import ATTITUDE_REFERENCE, PLANT_STATE
+    from acrv_sim import report
+    from acrv_sim.bag import read_messages
+    from acrv_sim.flight_log import load_flight_log
+
+    drawn: dict[str, list[tuple[np.ndarray, np.ndarray]]] = {}
+    finish = report._finish
+
+    def capture(fig: Any, axes: Any, path: Path, *args: Any, **kwargs: Any) -> Any:
+        drawn[Path(path).stem] = [(ln.get_xdata(), ln.get_ydata()) for ln in axes[0].lines]
+        return finish(fig, axes, path, *args, **kwargs)
+
+    monkeypatch.setattr(report, "_finish", capture)
+    run = report_dir.parent
+    log = load_flight_log(run)
+    report.fig_altitude(log, None, tmp_path / "altitude.png")
+    report.fig_q1_tracking(log, tmp_path / "q1.png")
+    report.fig_wx_tracking(log, tmp_path / "wx.png")
+
+    def series(topic: str) -> list[tuple[float, Any]]:
+        rows = [(m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec, m)
+                for _, _, m in read_messages(run / "bag", [topic])]  # fmt: skip
+        return sorted(rows, key=lambda row: row[0])
+
+    states, references = series(PLANT_STATE), series(ATTITUDE_REFERENCE)
+    t_state = np.array([t for t, _ in states])
+    expected = {
+        "altitude": [(t_state, np.array([m.altitude_m for _, m in states]) / 1000.0)],
+        "q1": [
+            (t_state, np.array([m.orientation.x for _, m in states])),
+            (
+                np.array([t for t, _ in references]),
+                np.array([m.orientation.x for _, m in references]),
+            ),
+        ],
+        "wx": [(t_state, np.array([m.angular_velocity.x for _, m in states]))],
+    }
+    for stem, lines in expected.items():
+        assert len(drawn[stem]) >= len(lines), stem
+        for (x, y), (x_drawn, y_drawn) in zip(lines, drawn[stem][: len(lines)], strict=True):
+            np.testing.assert_allclose(np.asarray(x_drawn), x, rtol=0, atol=1e-9, err_msg=stem)
+            np.testing.assert_array_equal(np.asarray(y_drawn), y, err_msg=stem)

@@ -38,8 +38,7 @@ NODES: Final[dict[str, tuple[str, str]]] = {
 #: use_sim_time of every node of the step protocol: false. They take their time from the step
 #: of their inputs (a flight computer has no simulator clock) and never read their ROS clock, so
 #: none of them subscribes to /clock; the plant publishes /clock for tools (ros2 bag, Foxglove,
-#: a user's use_sim_time node). Measured here: the five flight-software nodes each reading
-#: /clock at 50 Hz cost the nominal entry a fifth of its speed.
+#: a user's use_sim_time node); each /clock reader would be a Python callback at 50 Hz.
 USE_SIM_TIME: Final = False
 
 #: topic -> the nodes (namespace /acrv) that read it, in any run's graph: a publisher waits until

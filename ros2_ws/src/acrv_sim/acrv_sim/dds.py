@@ -9,13 +9,12 @@ Fast DDS participant profile of its own (written next to the run's files):
   participant's data locators are left to the transports (no `defaultUnicastLocatorList`), so
   each process announces a shared-memory locator and samples between processes on this host
   go through shared memory (a UDP-only locator list sent every sample through the loopback
-  sockets: measured here, a fifth of the nominal entry's speed);
+  sockets);
 - discovery: no multicast; metatraffic on 127.0.0.1 at the standard ports; 127.0.0.1 as
   initial peer over the ports of participant ids 0..31 (what rmw_fastrtps's localhost mode
   does), so up to 32 participants of the domain on this host find each other; participants
   announce themselves every 0.5 s instead of 3 s (seven processes starting at once sometimes
-  miss one another's first announcements and then waited for the next: start-up 6.9 s -> 4.5 s
-  here);
+  miss one another's first announcements and then wait for the next);
 - writers: a heartbeat every 0.1 s instead of 3 s, so a node that ends learns within 0.1 s that
   its readers have acknowledged its last samples (`lockstep.wait_until_delivered`);
 - `ROS_AUTOMATIC_DISCOVERY_RANGE=SYSTEM_DEFAULT`, with which rmw_fastrtps applies the profile

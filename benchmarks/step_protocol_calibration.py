@@ -156,21 +156,64 @@ def _drive(node, rclpy, send, commands: dict[int, list[float]], steps: int) -> i
     return 0
 
 
+#: how long the other processes may take to exit once the plant has (normally well under 1 s)
+EXIT_GRACE_S = 15.0
+
+
 def calibrate(sim_time_s: float, domain: int) -> float:
-    """One calibration run: its real-time factor."""
+    """One calibration run: its real-time factor. A process still running `EXIT_GRACE_S` after
+    the plant ended, or any process past the run's wall-time limit, is killed and the run fails
+    naming it: a calibration never hangs its benchmark, nor leaves a process behind."""
     steps = round(sim_time_s * PLANT_HZ)
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
     env.pop("FASTRTPS_DEFAULT_PROFILES_FILE", None)
     started = time.monotonic()
-    processes = [
-        subprocess.Popen([sys.executable, __file__, "--role", role, "--steps", str(steps)], env=env)
+    limit = started + 120.0 + 10.0 * sim_time_s  # the slowest machine seen flew at 3.6x
+    processes = {
+        role: subprocess.Popen(
+            [sys.executable, __file__, "--role", role, "--steps", str(steps)], env=env
+        )
         for role in ROLES
-    ]
-    codes = [p.wait(timeout=3600) for p in processes]
+    }
+    try:
+        codes = _wait_all(processes, limit)
+    finally:
+        for process in processes.values():
+            if process.poll() is None:
+                process.kill()
+                process.wait()
     wall = time.monotonic() - started
-    if any(codes):
-        raise SystemExit(f"calibration failed: exit codes {dict(zip(ROLES, codes, strict=True))}")
+    if any(code != 0 for code in codes.values()):
+        raise SystemExit(f"calibration failed: exit codes {codes}")
     return steps / PLANT_HZ / wall
+
+
+def _wait_all(processes: dict[str, subprocess.Popen], limit: float) -> dict[str, int | str]:
+    """Exit codes by role ("killed: ..." for one that had to be killed)."""
+    codes: dict[str, int | str] = {}
+    plant_ended: float | None = None
+    while len(codes) < len(processes):
+        now = time.monotonic()
+        for role, process in processes.items():
+            if role not in codes and process.poll() is not None:
+                codes[role] = process.returncode
+        if "plant" in codes and plant_ended is None:
+            plant_ended = now
+        late = plant_ended is not None and now - plant_ended > EXIT_GRACE_S
+        if late or now > limit:
+            why = (
+                f"still running {EXIT_GRACE_S:.0f} s after the plant ended"
+                if late
+                else "past the run's wall-time limit"
+            )
+            for role, process in processes.items():
+                if role not in codes:
+                    process.kill()
+                    process.wait()
+                    codes[role] = f"killed: {why}"
+            break
+        time.sleep(0.05)
+    return codes
 
 
 def main() -> None:

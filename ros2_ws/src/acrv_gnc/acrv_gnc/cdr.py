@@ -37,6 +37,8 @@ _PRIMITIVES: dict[str, tuple[str, int, Any]] = {
     "octet": ("B", 1, np.uint8),
 }
 _ENCAPSULATION = b"\x00\x01\x00\x00"
+# how `decode` places one value: as the unpacked item, as a numpy array of items, as a string
+_SCALAR, _ARRAY, _STRING = "scalar", "array", "string"
 _COUNT = struct.Struct("<I")
 _GROUPS = {
     "geometry_msgs/Point": ("x", "y", "z"),
@@ -101,6 +103,7 @@ class MessageCodec:
             if type_name in _GROUPS:
                 self._groups[name] = _GROUPS[type_name]
         self._formats: dict[tuple[int, ...], struct.Struct] = {}
+        self._readers: dict[tuple[int, ...], Any] = {}
         # what `_scan_lengths` walks: the leaves up to the last string/sequence (the lengths are
         # all read there), each as (variable, string, alignment, bytes: of the leaf when fixed,
         # of one element when a sequence)
@@ -217,29 +220,56 @@ class MessageCodec:
         fixed arrays and sequences as numpy arrays, the header stamp as `time_s` (s)."""
         payload = memoryview(raw)[4:]
         lengths = self._scan_lengths(payload)
-        items = self._layout(lengths).unpack_from(payload)
-        values: list[Any] = []
-        i = 0
-        for leaf in self.leaves:
-            if leaf.kind == "scalar":
-                value: Any = items[i]
-                i += 1
-            elif leaf.kind == "array":
-                value = np.array(items[i : i + leaf.count], dtype=leaf.dtype)
-                i += leaf.count
-            elif leaf.kind == "string":
-                value = items[i + 1][:-1].decode()
-                i += 2
+        reader = self._readers.get(lengths)
+        if reader is None:
+            reader = self._readers[lengths] = self._reader(lengths)
+        layout, fields, (sec, nanosec) = reader
+        items = layout.unpack_from(payload)
+        out: dict[str, Any] = {}
+        for name, how, start, stop, dtype in fields:
+            if how is _SCALAR:
+                out[name] = items[start]
+            elif how is _ARRAY:
+                out[name] = np.array(items[start:stop], dtype=dtype)
             else:
-                count = items[i]
-                value = np.array(items[i + 1 : i + 1 + count], dtype=leaf.dtype)
-                i += 1 + count
-            values.append(value)
-        out, (sec, nanosec) = self._assemble(values)
-        for name in self._groups:
-            out[name] = np.array(out[name], dtype=np.float64)
-        out["time_s"] = stamp_seconds(sec, nanosec)
+                out[name] = items[start][:-1].decode()
+        out["time_s"] = stamp_seconds(items[sec], items[nanosec])
         return out
+
+    def _reader(
+        self, lengths: tuple[int, ...]
+    ) -> tuple[struct.Struct, list[tuple[str, str, int, int, Any]], tuple[int, int]]:
+        """How `decode` reads a message with these string/sequence lengths: its struct, one
+        (field, how, first item, end item, dtype) per value of the dict (in the order `_assemble`
+        gives them), and the items of the header stamp's sec and nanosec."""
+        fields: list[tuple[str, str, int, int, Any]] = []
+        stamp = {"sec": 0, "nanosec": 0}
+        variable = iter(lengths)
+        index = 0
+        for leaf in self.leaves:
+            head = leaf.path[0]
+            if leaf.kind == "scalar":
+                width, start, how, dtype = 1, index, _SCALAR, None
+            elif leaf.kind == "array":
+                width, start, how, dtype = leaf.count, index, _ARRAY, leaf.dtype
+            elif leaf.kind == "string":
+                next(variable)
+                width, start, how, dtype = 2, index + 1, _STRING, None
+            else:
+                count = next(variable)
+                width, start, how, dtype = 1 + count, index + 1, _ARRAY, leaf.dtype
+            if head == "header":
+                if leaf.path[-1] in stamp:
+                    stamp[leaf.path[-1]] = index
+            elif head in self._groups:
+                if fields and fields[-1][0] == head:  # the group's members are consecutive items
+                    fields[-1] = (head, _ARRAY, fields[-1][2], index + 1, np.float64)
+                else:
+                    fields.append((head, _ARRAY, index, index + 1, np.float64))
+            else:
+                fields.append((head, how, start, index + width, dtype))
+            index += width
+        return self._layout(lengths), fields, (stamp["sec"], stamp["nanosec"])
 
     def _assemble(self, values: list[Any]) -> tuple[dict[str, Any], tuple[Any, Any]]:
         """The value dict of `decode` from one value per leaf (group members as lists, not yet

@@ -151,6 +151,34 @@ def test_tustin_option_at_50hz_is_backward_difference() -> None:
     assert ReferenceConfig().effective_lag_s == pytest.approx(0.01313, abs=1e-5)
 
 
+@pytest.mark.parametrize("rate_hz", [25.0, 50.0, 100.0])
+@pytest.mark.parametrize("corner_rad_s", [20.0, 100.0])
+@pytest.mark.parametrize(
+    ("discretisation", "method"), [("ramp_invariant", "foh"), ("tustin", "bilinear")]
+)
+def test_hpf_coefficients_are_scipys_discretisation(
+    rate_hz: float, corner_rad_s: float, discretisation: str, method: str
+) -> None:
+    """y_k = p y_{k-1} + g (x_k - x_{k-1}) is H(z) = g (z - 1) / (z - p): the same transfer
+    function as scipy's discretisation of H(s) = a s / (s + a) (Eq. 47) by first-order hold
+    (ramp invariant) or by the bilinear transform."""
+    from scipy.signal import cont2discrete
+
+    cfg = ReferenceConfig(
+        high_pass_corner_rad_s=corner_rad_s, rate_hz=rate_hz, discretisation=discretisation
+    )
+    pole, gain = cfg.filter_coefficients()
+    num, den, _ = cont2discrete(([corner_rad_s, 0.0], [1.0, corner_rad_s]), 1.0 / rate_hz, method)
+    num, den = np.ravel(num) / den[0], np.ravel(den) / den[0]
+    np.testing.assert_allclose(den, [1.0, -pole], rtol=1e-12, atol=1e-15)
+    np.testing.assert_allclose(num, [gain, -gain], rtol=1e-12, atol=1e-12 * gain)
+
+
+def test_hpf_corner_is_eq47() -> None:
+    """H(s) = 100 s / (s + 100) (Eq. 47)."""
+    assert ReferenceConfig().high_pass_corner_rad_s == 100.0
+
+
 def test_batch_equals_single() -> None:
     single = ReferenceGenerator()
     batch = ReferenceGenerator()

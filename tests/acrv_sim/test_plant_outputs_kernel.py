@@ -1,5 +1,5 @@
 """PlantCore.outputs() (one compiled pass, models.kernel.vehicle_outputs) vs the previous numpy
-formulas (acrv_gnc.frames as it was, kept in support.oracle), N = 1 and a dispersed batch."""
+formulas (acrv_gnc.frames as it was, kept in support.numpy_regression), N = 1 and a dispersed batch."""
 
 from __future__ import annotations
 
@@ -10,8 +10,8 @@ from acrv_gnc.constants import STANDARD_GRAVITY_M_S2
 from acrv_sim.models import kernel
 from acrv_sim.plant import VEHICLE_STATE_FIELDS, PlantCore
 from acrv_sim.scenario import load_scenario
-from support.oracle import frames
-from support.oracle.quaternion import dcm_from_quaternion
+from support.numpy_regression import frames
+from support.numpy_regression.quaternion import dcm_from_quaternion
 
 
 def numpy_outputs(core: PlantCore) -> dict[str, np.ndarray]:

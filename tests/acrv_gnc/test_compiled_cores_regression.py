@@ -1,6 +1,11 @@
-"""Compiled (numba) fast paths of frames and the flight-software cores vs the previous numpy code.
+"""Regression tests: the compiled (numba) fast paths of frames and the flight-software cores
+against the previous numpy code.
 
-The oracles in ``support.oracle`` are the numpy implementations as they were before the kernels.
+``support.numpy_regression`` holds the numpy implementations as they were before the kernels.
+They show that compiling changed no number; they are not independent truth (they share the
+product's quaternion helpers and configs). The laws themselves are checked against the paper
+and against physics elsewhere (test_attitude_control.py, test_attitude_control_derivatives.py,
+test_reference.py, test_modulator.py, test_frames.py).
 Every check runs for one vehicle with unbatched shapes ((3,), (4,), scalar time) and for a random
 batch, and compares types, shapes, dtypes and values (round-off: 1e-12 relative, matrices and
 other unit-scale quantities 1e-12 absolute). N identical vehicles must match one bit for bit.
@@ -15,11 +20,11 @@ import numpy as np
 import pytest
 
 from acrv_gnc import attitude_control, frames, modulator, navigation, reference
-from support.oracle import attitude_control as attitude_oracle
-from support.oracle import frames as frames_oracle
-from support.oracle import modulator as modulator_oracle
-from support.oracle import navigation as navigation_oracle
-from support.oracle import reference as reference_oracle
+from support.numpy_regression import attitude_control as attitude_previous
+from support.numpy_regression import frames as frames_previous
+from support.numpy_regression import modulator as modulator_previous
+from support.numpy_regression import navigation as navigation_previous
+from support.numpy_regression import reference as reference_previous
 
 RTOL = 1e-12
 SHAPES = [(), (64,), (3, 5)]
@@ -60,7 +65,7 @@ def test_frames_kernels_match_numpy(shape: tuple[int, ...]) -> None:
     t = rng.uniform(0.0, 2000.0, size=shape)
     angles = [rng.uniform(-np.pi, np.pi, size=shape) for _ in range(5)]
     angles[1] = rng.uniform(-0.5, 0.5, size=shape)
-    ref_, fast = frames_oracle, frames
+    ref_, fast = frames_previous, frames
     _same_tuple(fast.ecef_to_geodetic(r), ref_.ecef_to_geodetic(r), "ecef_to_geodetic")
     _same_tuple(
         fast.geodetic_from_eci(r, t),
@@ -85,7 +90,7 @@ def test_frames_kernels_broadcast_and_special_points() -> None:
     rng = np.random.default_rng(12)
     r, v = _state(rng, ())
     t = np.linspace(0.0, 900.0, 7)
-    ref_, fast = frames_oracle, frames
+    ref_, fast = frames_previous, frames
     _same_tuple(
         fast.geodetic_from_eci(r, t), ref_.ecef_to_geodetic(ref_.eci_to_ecef(r, t)), "geo b"
     )
@@ -178,18 +183,18 @@ def test_navigation_matches_numpy(shape: tuple[int, ...], errors: bool) -> None:
             )
         return out
 
-    for fast, slow in zip(run(navigation), run(navigation_oracle), strict=True):
+    for fast, slow in zip(run(navigation), run(navigation_previous), strict=True):
         _compare_outputs(fast, slow, {"flight_path_angle_rad": 1e-15, "heading_rad": 1e-15})
 
 
 def test_navigation_validity_flags() -> None:
-    core, oracle = navigation.NavigationCore(), navigation_oracle.NavigationCore()
+    core, previous = navigation.NavigationCore(), navigation_previous.NavigationCore()
     r = np.array([[7e6, 0.0, 0.0], [0.0, 0.0, 0.0], [np.nan, 0.0, 0.0], [7e6, 0.0, 0.0]])
     v = np.array([[0.0, 7e3, 0.0]] * 4)
     q = np.array([[0.0, 0.0, 0.0, 1.0]] * 3 + [[np.inf, 0.0, 0.0, 1.0]])
     w = np.zeros((4, 3))
     with np.errstate(invalid="ignore", divide="ignore"):
-        fast, slow = core.step(r, v, q, w, 1.0), oracle.step(r, v, q, w, 1.0)
+        fast, slow = core.step(r, v, q, w, 1.0), previous.step(r, v, q, w, 1.0)
     np.testing.assert_array_equal(fast.valid, [True, False, False, False])
     np.testing.assert_array_equal(fast.valid, slow.valid)
 
@@ -221,7 +226,7 @@ def _reference_run(mod: Any, shape: tuple[int, ...], measured: bool) -> list[Any
 @pytest.mark.parametrize("measured", [False, True])
 def test_reference_matches_numpy(shape: tuple[int, ...], measured: bool) -> None:
     fast_run = _reference_run(reference, shape, measured)
-    slow_run = _reference_run(reference_oracle, shape, measured)
+    slow_run = _reference_run(reference_previous, shape, measured)
     # The rate is a filtered difference of q_hat samples (gain 50/s, a T = 2): round-off of E
     # (1e-16) enters it amplified, so it is compared against its own scale.
     rate_scale = max(np.max(np.abs(s.orientation_rate)) for s in slow_run)
@@ -279,7 +284,7 @@ def _attitude_run(mod: Any, shape: tuple[int, ...], config: dict[str, Any], extr
 @pytest.mark.parametrize(
     "config",
     [
-        {"reference_feedforward": False},  # the oracle is the paper's law (no feedforward)
+        {"reference_feedforward": False},  # the previous code is the paper's law (no feedforward)
         {
             "torque_limit_n_m": (300.0, 80.0, 120.0),
             "epsilon": 0.005,
@@ -292,7 +297,7 @@ def test_attitude_control_matches_numpy(
     shape: tuple[int, ...], config: dict[str, Any], extra: bool
 ) -> None:
     fast_run = _attitude_run(attitude_control, shape, config, extra)
-    slow_run = _attitude_run(attitude_oracle, shape, config, extra)
+    slow_run = _attitude_run(attitude_previous, shape, config, extra)
     for fast, slow in zip(fast_run, slow_run, strict=True):
         # s is a sum of O(1) terms that cancel near the manifold: compare at the scale of its
         # terms (H2 w ~ 100 x 0.1), u = s / eps and u* at theirs (the gyro/inertia terms).
@@ -329,7 +334,7 @@ def _modulator_run(mod: Any, shape: tuple[int, ...], config: dict[str, Any]) -> 
 )
 def test_modulator_matches_numpy(shape: tuple[int, ...], config: dict[str, Any]) -> None:
     fast_run = _modulator_run(modulator, shape, config)
-    slow_run = _modulator_run(modulator_oracle, shape, config)
+    slow_run = _modulator_run(modulator_previous, shape, config)
     assert np.sum(slow_run[-1].firing_count) > 10 * max(1, int(np.prod(shape)))
     for fast, slow in zip(fast_run, slow_run, strict=True):
         _compare_outputs(fast, slow)

@@ -1,5 +1,5 @@
-"""The quaternion helpers the oracles use: the product module itself (it was not rewritten for
-speed, so it is the reference; the compiled kernels elsewhere are what the oracles check)."""
+"""The quaternion helpers the regression copies use: the product module itself (it was not rewritten for
+speed, so it is the reference; the compiled kernels elsewhere are what the regression copies check)."""
 
 from acrv_gnc.quaternion import (  # noqa: F401
     Omega,

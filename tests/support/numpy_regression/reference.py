@@ -29,8 +29,12 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from support.oracle.frames import body_from_eci_matrix, flight_path_state
-from support.oracle.quaternion import omega_transpose_times, quaternion_from_E, same_hemisphere
+from support.numpy_regression.frames import body_from_eci_matrix, flight_path_state
+from support.numpy_regression.quaternion import (
+    omega_transpose_times,
+    quaternion_from_E,
+    same_hemisphere,
+)
 
 FloatArray = NDArray[np.float64]
 

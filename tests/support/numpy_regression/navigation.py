@@ -28,13 +28,13 @@ from dataclasses import fields, replace
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from support.oracle.frames import (
+from support.numpy_regression.frames import (
     ecef_to_geodetic,
     eci_to_ecef,
     flight_path_state,
     geocentric_latitude,
 )
-from support.oracle.quaternion import (
+from support.numpy_regression.quaternion import (
     normalize,
     quaternion_from_rotation_vector,
     quaternion_multiply,

@@ -22,7 +22,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from support.oracle.quaternion import (
+from support.numpy_regression.quaternion import (
     cross,
     normalize,
     omega_transpose_times,
@@ -42,7 +42,7 @@ __all__ = [
 ]
 
 # The configuration, the Theorem 2 check and the output record were not rewritten for speed:
-# the oracle shares them with the product; only the control law below is the old numpy code.
+# the regression copy shares them with the product; only the control law below is the old numpy code.
 from acrv_gnc.attitude_control import (  # noqa: E402
     AttitudeControlConfig,
     AttitudeControlOutput,

@@ -31,6 +31,8 @@ S_NEAR_ZERO = 0.05 * np.abs(np.diag([100.0, 50.0, 50.0]) @ (W_HAT0 - W0)).max()
 # 2 % inertia error (paper), with mixed signs and a small product of inertia.
 J_TRUE = J0 @ np.diag([1.02, 0.98, 1.02]) + 0.02 * 8889.0 * (np.ones((3, 3)) - np.eye(3)) / 4.0
 
+#: RCS torque per axis (paper Eq. 53-55), N m
+RCS_AUTHORITY_N_M = np.array([800.0, 200.0, 400.0])
 #: The paper's law, Eq. 38 (no reference feedforward).
 PAPER = AttitudeControlConfig(reference_feedforward=False)
 
@@ -134,7 +136,9 @@ def test_continuous_control_recovers_mismatch(continuous_run: dict[str, np.ndarr
     # Theorem 1: s stays near 0 and u is continuous (no jumps between 10 ms samples).
     assert np.abs(log["s"]).max() < S_NEAR_ZERO
     assert np.abs(np.diff(log["u"], axis=0)).max() < 0.5  # N m per 20 ms step
-    assert np.abs(log["u"]).max() < 200.0  # no peaking (f-term keeps u near u*)
+    # no peaking: the continuous command stays within what the thrusters can give on each
+    # axis (E_x, E_y, E_z = 800, 200, 400 N m, Eq. 53-55), so the modulator can follow it
+    assert np.all(np.abs(log["u"]).max(axis=0) <= RCS_AUTHORITY_N_M)
     # Control close to the equivalent control after the initial layer.
     late = log["t"] > 5.0
     np.testing.assert_allclose(

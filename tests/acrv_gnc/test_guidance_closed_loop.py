@@ -1,7 +1,9 @@
 """Closed loop: guidance core + ITAE filter (50 Hz) + 3-DOF point mass, all dispersions in ONE batch.
 
-Both vertical-plane laws fly the same cases: the predictor-corrector (default) against the 4 g
-mission limit, the paper's Ref. 3 LQ against the regression band it has always had (4.25 g).
+Both vertical-plane laws fly the same cases against the mission requirements (README: miss
+7.6 km, 4 g, 500 kW/m^2, 15 kPa), except the load factor of the paper's Ref. 3 LQ law: it exceeds
+4 g on the shallow entry (4.16 g), which is why the predictor-corrector is the default, and is
+held to a regression band instead. Regression bands name their worst case and margin.
 """
 
 from __future__ import annotations
@@ -15,11 +17,17 @@ from acrv_gnc.guidance import GuidanceConfig, GuidanceCore, ReferenceTrajectory
 from acrv_gnc.itae_filter import ItaeFilter
 from acrv_sim.point_mass import GUIDANCE_DISPERSION_CASES, GuidedFlight, fly_guidance_cases
 
+# mission requirements
 MISS_REQUIREMENT_M = 7.6e3
-NOMINAL_MISS_M = 1.0e3  # goal; achieved 0.65 km (3.5 g design-limit reference)
-HEAT_FLUX_LIMIT_W_M2 = 550e3
+HEAT_FLUX_LIMIT_W_M2 = 500e3
+DYNAMIC_PRESSURE_LIMIT_PA = 15e3
 MISSION_LOAD_LIMIT_G = 4.0
-LQ_LOAD_LIMIT_G = 4.25  # LQ: worst one-at-a-time case 4.16 g (was 4.38 g on the 4 g reference)
+# regression bands (worst case today, margin)
+NOMINAL_MISS_M = 1.0e3  # goal; achieved 0.65 km (3.5 g design-limit reference)
+LQ_LOAD_BAND_G = 4.25  # LQ: worst case 4.16 g (shallow entry, gamma +0.15 deg), margin 0.09 g
+#: miss at 7 km with the final phase: predictor-corrector worst 0.48 km (margin 0.52 km), LQ worst
+#: 1.82 km (density -20 %, margin 0.18 km)
+FINAL_PHASE_MISS_BAND_M = {"predictor_corrector": 1.0e3, "lq": 2.0e3}
 # The paper's Ref. 3 trajectory control, as config/paper_gnc.yaml selects it.
 LQ_CONFIG = GuidanceConfig(
     vertical_guidance="lq",
@@ -65,9 +73,11 @@ def test_all_cases_reach_7_km_inside_requirements(
     assert np.all(np.isfinite(tr.terminal_time_s))
     assert np.all(result.terminal_range_to_go_m < MISS_REQUIREMENT_M)
     assert np.all(tr.peak_heat_flux_w_m2 < HEAT_FLUX_LIMIT_W_M2)
-    # LQ: the shallow entry (gamma +0.15 deg) is the worst, 4.16 g with the predictive g guard
-    limit = LQ_LOAD_LIMIT_G if cfg.vertical_guidance == "lq" else MISSION_LOAD_LIMIT_G
-    assert np.all(tr.peak_load_factor < limit)
+    assert np.all(tr.peak_dynamic_pressure_pa < DYNAMIC_PRESSURE_LIMIT_PA)
+    if cfg.vertical_guidance == "lq":
+        assert np.all(tr.peak_load_factor < LQ_LOAD_BAND_G)  # a regression band, see above
+    else:
+        assert np.all(tr.peak_load_factor < MISSION_LOAD_LIMIT_G)
 
 
 def test_nominal(flight: tuple[GuidedFlight, ReferenceTrajectory, GuidanceConfig]) -> None:
@@ -160,6 +170,6 @@ def test_final_phase_steers_to_the_target(
     # rate-limited: no step of the raw command larger than the rate limit allows
     step = np.abs(np.diff(raw, axis=0))[in_final[1:] & in_final[:-1]]
     assert np.all(step <= cfg.final_phase_max_bank_rate_rad_s / cfg.guidance_rate_hz + 1e-9)
-    # every case within 3 km at 7 km altitude (requirement 7.6 km; worst: density -20 %, 2.84 km
-    # on the 3.5 g design-limit reference, 1.60 km on the 4 g one: a regression of this one case)
-    assert np.all(result.terminal_range_to_go_m < 3.0e3)
+    # every case within its regression band at 7 km altitude (the requirement, 7.6 km, is
+    # asserted in test_all_cases_reach_7_km_inside_requirements)
+    assert np.all(result.terminal_range_to_go_m < FINAL_PHASE_MISS_BAND_M[cfg.vertical_guidance])

@@ -93,9 +93,15 @@ def test_sign_continuous_when_q4_crosses_zero() -> None:
 
 @pytest.fixture(scope="module")
 def bank_reversal() -> dict[str, np.ndarray]:
+    return fly_bank_reversal()
+
+
+def fly_bank_reversal(corner_rad_s: float = 100.0) -> dict[str, np.ndarray]:
+    """An ITAE-smoothed 180 deg bank reversal (90 -> -90 deg at t = 5 s) through the reference
+    generator at 50 Hz, with the body rate it implies computed analytically."""
     rate = 50.0
     itae = ItaeFilter()
-    gen = ReferenceGenerator(ReferenceConfig(rate_hz=rate))
+    gen = ReferenceGenerator(ReferenceConfig(rate_hz=rate, high_pass_corner_rad_s=corner_rad_s))
     sigma0, sigma1 = np.deg2rad(90.0), np.deg2rad(-90.0)
     itae.step(sigma0)
     logs: dict[str, list] = {"t": [], "q": [], "w_hat": [], "w_true": [], "sigma": []}
@@ -137,7 +143,16 @@ def test_bank_reversal_rate_matches_analytic(bank_reversal: dict[str, np.ndarray
     assert peak > 0.1  # ~0.14 rad/s roll rate at the peak of the reversal
     settled = t >= 0.2  # ten steps: the filter transient decays as exp(-2 k)
     err = np.linalg.norm(w_hat - w_true, axis=-1)[settled].max()
-    assert err < 0.02 * peak
+    # The ramp-invariant H(s) = a s/(s + a) lags a smooth signal by L = T/2 + p T/(1 - p),
+    # p = exp(-a T): with Eq. 47's a = 100 rad/s at T = 20 ms, 13.1 ms. So the rate error is
+    # at most L x the largest angular acceleration (+5 % for the acceleration's own change over
+    # L); a slower filter (50 rad/s: L = 21.6 ms) fails this.
+    T, a = 0.02, 100.0
+    p = np.exp(-a * T)
+    lag_s = T / 2 + p * T / (1 - p)
+    acceleration = np.linalg.norm(np.diff(w_true, axis=0), axis=-1).max() / T
+    assert err < 1.05 * lag_s * acceleration
+    assert err < 0.005 * peak  # the README's "within 0.47 % of its peak"
     # Before the reversal only the local frame turns (orbit rate ~1.2e-3 rad/s).
     quiet = settled & (t < 5.0)
     np.testing.assert_allclose(w_hat[quiet], w_true[quiet], atol=1e-6)

@@ -85,16 +85,18 @@ def test_us76_against_published_tables(altitude_m: float) -> None:
     assert state.density_kg_m3[0] == pytest.approx(density, rel=tol_rho)
 
 
-@pytest.mark.parametrize("altitude_m", np.linspace(0.0, 80000.0, 33))
-def test_us76_against_defining_equations(altitude_m: float) -> None:
-    t_m, p, rho = _us76_lower(float(altitude_m))
-    state = atmosphere.us76(altitude_m)
-    assert float(state.pressure_pa) == pytest.approx(p, rel=1e-3)
-    assert float(state.density_kg_m3) == pytest.approx(rho, rel=1e-3)
-    assert float(state.temperature_k) == pytest.approx(t_m, rel=1e-3)  # T = T_M below 80 km
-    assert float(state.speed_of_sound_m_s) == pytest.approx(
-        math.sqrt(1.4 * R_STAR * t_m / M0), rel=1e-3
-    )
+def test_us76_against_defining_equations() -> None:
+    """Every 50 m from 0 to 80 km (between the table's nodes too): the table's interpolation is
+    within 0.05 % of the defining equations, as the README states."""
+    for altitude_m in np.linspace(0.0, 80000.0, 1601):
+        t_m, p, rho = _us76_lower(float(altitude_m))
+        state = atmosphere.us76(altitude_m)
+        assert float(state.pressure_pa) == pytest.approx(p, rel=5e-4)
+        assert float(state.density_kg_m3) == pytest.approx(rho, rel=5e-4)
+        assert float(state.temperature_k) == pytest.approx(t_m, rel=5e-4)  # T = T_M below 80 km
+        assert float(state.speed_of_sound_m_s) == pytest.approx(
+            math.sqrt(1.4 * R_STAR * t_m / M0), rel=5e-4
+        )
 
 
 def test_exponential_and_perturbation_hook() -> None:

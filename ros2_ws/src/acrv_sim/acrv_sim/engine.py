@@ -36,9 +36,9 @@ from acrv_gnc.thrusters import NUMBER_OF_THRUSTERS
 from acrv_sim.plant import PlantCore
 from acrv_sim.run_config import RunConfig
 from acrv_sim.summary import (
-    ATTITUDE_ERROR_START_S,
     FlightRecord,
     FlightStatistics,
+    StatisticsAccumulator,
     firing_axes,
     summary_from_statistics,
 )
@@ -156,140 +156,44 @@ class _HistoryObserver:
 
 
 class _StreamingObserver:
-    """Running per-vehicle statistics, the same values `flight_statistics` takes from a record.
-
-    Updated only for vehicles still flying (`active`: not finished before this step), so each
-    vehicle's statistics cover exactly the steps its FlightRecord would hold (0..final step).
-    Landing crossing: the first step j > 0 with altitude <= end altitude, interpolated linearly
-    against step j - 1 exactly as `summary.landing_point` does; a vehicle already at or below
-    the end altitude at step 0 never "crosses" (as there).
-    """
+    """Feeds each step of the batch to the summary's StatisticsAccumulator (O(N) memory), so a
+    campaign's statistics are computed by the same code as a recorded flight's."""
 
     def __init__(self, n: int, end_altitude_m: float, torque_amplitude_n_m: FloatArray) -> None:
-        self.end = end_altitude_m
-        self.amplitude = np.asarray(torque_amplitude_n_m, dtype=np.float64)
-        self.command_ticks = np.zeros(n, dtype=np.int64)
-        self.command_over = np.zeros((n, 3), dtype=np.int64)
-        self.command_peak = np.zeros((n, 3))
-        self.peak_load = np.full(n, -np.inf)
-        self.peak_flux = np.full(n, -np.inf)
-        self.peak_qbar = np.full(n, -np.inf)
-        self.heat_load = np.zeros(n)
-        self.time = np.zeros(n)
-        self.lat = np.zeros(n)
-        self.lon = np.zeros(n)
-        self.heading = np.zeros(n)
-        self.alt = np.zeros(n)
-        self.decided = np.zeros(n, dtype=bool)  # first step at/below the end altitude seen
-        self.crossed = np.zeros(n, dtype=bool)
-        self.land = np.zeros((n, 4))  # time, latitude, longitude, heading at the crossing
-        self.att_err = np.full(n, np.nan)
-        self.att_seen = np.zeros(n, dtype=bool)
+        self.accumulator = StatisticsAccumulator(n, end_altitude_m, torque_amplitude_n_m)
 
     def state(self, k: int, t: float, outputs: Values, active: NDArray[np.bool_]) -> None:
-        alt = np.asarray(outputs["altitude_m"], dtype=np.float64)
-        lat = np.asarray(outputs["latitude_rad"], dtype=np.float64)
-        lon = np.asarray(outputs["longitude_rad"], dtype=np.float64)
-        heading = np.asarray(outputs["heading_rad"], dtype=np.float64)
-        first_below = active & ~self.decided & (alt <= self.end)
-        cross = first_below & (k > 0)
-        if np.any(cross):
-            h0, h1 = self.alt[cross], alt[cross]
-            same = h0 == h1
-            w = np.where(same, 1.0, (h0 - self.end) / np.where(same, 1.0, h0 - h1))
-
-            def lerp(before: FloatArray, after: FloatArray) -> FloatArray:
-                return before + w * (after - before)
-
-            t0 = np.full(h0.shape, t)
-            self.land[cross, 0] = lerp(self.time[cross], t0)
-            self.land[cross, 1] = lerp(self.lat[cross], lat[cross])
-            self.land[cross, 2] = lerp(self.lon[cross], lon[cross])
-            self.land[cross, 3] = np.arctan2(
-                lerp(np.sin(self.heading[cross]), np.sin(heading[cross])),
-                lerp(np.cos(self.heading[cross]), np.cos(heading[cross])),
-            )
-            self.crossed |= cross
-        self.decided |= first_below
-        self.peak_load = np.where(
-            active, np.maximum(self.peak_load, outputs["load_factor_g"]), self.peak_load
-        )
-        self.peak_flux = np.where(
-            active, np.maximum(self.peak_flux, outputs["heat_flux_w_m2"]), self.peak_flux
-        )
-        self.peak_qbar = np.where(
-            active, np.maximum(self.peak_qbar, outputs["dynamic_pressure_pa"]), self.peak_qbar
-        )
-        self.heat_load = np.where(active, outputs["heat_load_j_m2"], self.heat_load)
-        self.time = np.where(active, t, self.time)
-        self.lat = np.where(active, lat, self.lat)
-        self.lon = np.where(active, lon, self.lon)
-        self.heading = np.where(active, heading, self.heading)
-        self.alt = np.where(active, alt, self.alt)
+        self.accumulator.add_states(
+            np.array([t]), {key: outputs[key][np.newaxis] for key in _STATISTICS_FIELDS},
+            active[np.newaxis],
+        )  # fmt: skip
 
     def reference(
         self, k: int, t: float, q_ref: FloatArray, outputs: Values, active: NDArray[np.bool_]
     ) -> None:
-        if t < ATTITUDE_ERROR_START_S:
-            return
-        q = np.asarray(outputs["orientation"], dtype=np.float64)
-        dots = np.abs(np.sum(q * q_ref, axis=1))
-        angle = 2.0 * np.arccos(np.clip(dots, -1.0, 1.0))
-        first = active & ~self.att_seen
-        later = active & self.att_seen
-        self.att_err = np.where(
-            first, angle, np.where(later, np.maximum(self.att_err, angle), self.att_err)
-        )
-        self.att_seen |= active
+        self.accumulator.add_references(
+            np.array([t]), q_ref[np.newaxis], np.asarray(outputs["orientation"])[np.newaxis],
+            active[np.newaxis],
+        )  # fmt: skip
 
     def command(self, torque: FloatArray, active: NDArray[np.bool_]) -> None:
-        """As summary.torque_command_statistics over the ticks of each vehicle's flight."""
-        u = np.abs(torque)
-        self.command_ticks += active
-        self.command_over += active[:, None] & (u > self.amplitude)
-        self.command_peak = np.where(
-            active[:, None], np.maximum(self.command_peak, u), self.command_peak
-        )
+        self.accumulator.add_commands(torque[np.newaxis], active[np.newaxis])
 
     def statistics(self, finals: _Finals) -> list[FlightStatistics]:
-        out = []
-        share = self.command_over / np.maximum(self.command_ticks, 1)[:, None]
-        for i in range(finals.step.size):
-            crossed = bool(self.crossed[i])
-            if crossed:
-                t_land, lat, lon, heading = (float(x) for x in self.land[i])
-            else:
-                t_land, lat, lon = float(self.time[i]), float(self.lat[i]), float(self.lon[i])
-                heading = float(self.heading[i])
-            out.append(
-                FlightStatistics(
-                    crossed=crossed,
-                    landing_time_s=t_land,
-                    landing_latitude_rad=lat,
-                    landing_longitude_rad=lon,
-                    landing_heading_rad=heading,
-                    sim_time_s=float(self.time[i]),
-                    peak_load_factor_g=float(self.peak_load[i]),
-                    peak_heat_flux_w_m2=float(self.peak_flux[i]),
-                    heat_load_j_m2=float(self.heat_load[i]),
-                    peak_dynamic_pressure_pa=float(self.peak_qbar[i]),
-                    propellant_used_kg=float(finals.propellant[i]),
-                    thruster_firings=int(finals.firings[i]),
-                    bank_reversals=int(finals.reversals[i]),
-                    max_attitude_error_rad=float(self.att_err[i]),
-                    torque_command_saturation_fraction=(
-                        float(share[i, 0]),
-                        float(share[i, 1]),
-                        float(share[i, 2]),
-                    ),
-                    max_torque_command_n_m=(
-                        float(self.command_peak[i, 0]),
-                        float(self.command_peak[i, 1]),
-                        float(self.command_peak[i, 2]),
-                    ),
-                )
-            )
-        return out
+        return self.accumulator.statistics(finals.propellant, finals.firings, finals.reversals)
+
+
+#: the plant outputs the statistics read from each state
+_STATISTICS_FIELDS = (
+    "latitude_rad",
+    "longitude_rad",
+    "altitude_m",
+    "heading_rad",
+    "load_factor_g",
+    "heat_flux_w_m2",
+    "dynamic_pressure_pa",
+    "heat_load_j_m2",
+)
 
 
 def _row(values: Values, i: int) -> Values:

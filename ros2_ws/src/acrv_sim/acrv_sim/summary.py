@@ -15,7 +15,7 @@ from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from acrv_gnc.frames import geodetic_to_ecef, ned_from_ecef_matrix
 from acrv_gnc.thrusters import THRUSTER_TORQUE_BODY_N_M
@@ -73,31 +73,6 @@ class FlightRecord:
     extra: dict[str, Any] = field(default_factory=dict)
 
 
-def landing_point(
-    record: FlightRecord, end_altitude_m: float
-) -> tuple[bool, float, float, float, float]:
-    """(crossed, time_s, latitude, longitude, heading) at the end-altitude crossing (or last state)."""
-    below = np.nonzero(record.altitude_m <= end_altitude_m)[0]
-    if below.size == 0 or below[0] == 0:
-        i = len(record.time_s) - 1
-        return (
-            False,
-            float(record.time_s[i]),
-            float(record.latitude_rad[i]),
-            float(record.longitude_rad[i]),
-            float(record.heading_rad[i]),
-        )
-    j = int(below[0])
-    h0, h1 = record.altitude_m[j - 1], record.altitude_m[j]
-    w = float((h0 - end_altitude_m) / (h0 - h1)) if h0 != h1 else 1.0
-
-    def lerp(values: FloatArray) -> float:
-        return float(values[j - 1] + w * (values[j] - values[j - 1]))
-
-    heading = float(np.arctan2(lerp(np.sin(record.heading_rad)), lerp(np.cos(record.heading_rad))))
-    return True, lerp(record.time_s), lerp(record.latitude_rad), lerp(record.longitude_rad), heading
-
-
 def miss_components(
     latitude_rad: float,
     longitude_rad: float,
@@ -133,44 +108,6 @@ def count_firings(thrust_torque_body_n_m: FloatArray) -> int:
     return int(np.sum(on[0]) + np.sum(on[1:] & ~on[:-1]))
 
 
-def torque_command_statistics(
-    commands: FloatArray, amplitude_n_m: Sequence[float] | None
-) -> tuple[tuple[float, float, float], tuple[float, float, float]]:
-    """(share of control ticks with abs(u_i) > E_i, largest abs(u_i) in N m) per body axis of the
-    attitude law's continuous command u (before the modulator); nan where undefined."""
-    u = np.abs(np.asarray(commands, dtype=np.float64).reshape(-1, 3))
-    if u.shape[0] == 0:
-        nan3 = (math.nan, math.nan, math.nan)
-        return nan3, nan3
-    peak = u.max(axis=0)
-    if amplitude_n_m is None:
-        share = np.full(3, math.nan)
-    else:
-        share = (u > np.asarray(amplitude_n_m, dtype=np.float64)).mean(axis=0)
-    return (float(share[0]), float(share[1]), float(share[2])), (
-        float(peak[0]),
-        float(peak[1]),
-        float(peak[2]),
-    )
-
-
-def max_attitude_error_rad(record: FlightRecord, start_s: float = ATTITUDE_ERROR_START_S) -> float:
-    """Largest rotation angle between the attitude and the reference after `start_s`."""
-    index = {int(s): i for i, s in enumerate(record.state_step)}
-    rows = [
-        (index[int(s)], k)
-        for k, s in enumerate(record.reference_step)
-        if int(s) in index and record.time_s[index[int(s)]] >= start_s
-    ]
-    if not rows:
-        return float("nan")
-    state_rows, ref_rows = (np.array(c) for c in zip(*rows, strict=True))
-    dots = np.abs(
-        np.sum(record.orientation[state_rows] * record.reference_orientation[ref_rows], axis=1)
-    )
-    return float(np.max(2.0 * np.arccos(np.clip(dots, -1.0, 1.0))))
-
-
 @dataclass(frozen=True)
 class FlightStatistics:
     """What the summary needs of one flight (SI units), from a full record or streamed per step.
@@ -198,32 +135,219 @@ class FlightStatistics:
     max_torque_command_n_m: tuple[float, float, float] = (math.nan,) * 3
 
 
+class StatisticsAccumulator:
+    """The FlightStatistics of N flights, accumulated from their states, reference attitudes and
+    torque commands in time order: a whole record at once (`flight_statistics`) or one step at a
+    time (the in-process engine's campaigns, O(N) memory). The one implementation of the
+    summary's statistics; every value comes out the same whichever way it was fed.
+
+    Each `add_*` takes a block of T rows (steps) for the N vehicles and `active` (T, N): the rows
+    that belong to each vehicle's flight (a vehicle that has ended has no active rows after its
+    end; the statistics cover exactly its active rows).
+
+    Landing: the first active state at or below the end altitude, interpolated linearly against
+    the state before it (time, latitude, longitude, and the heading through its sine and cosine);
+    a flight whose first state is already below never crosses, and one that never crosses lands
+    at its last state. Peaks over the states, heat load at the last state; attitude error: the
+    largest rotation angle between the attitude and the reference from `attitude_error_start_s`
+    on (nan if none); torque commands: the share of control ticks with abs(u_i) > E_i and the
+    largest abs(u_i) per body axis (nan without commands, shares nan without E).
+    """
+
+    def __init__(
+        self,
+        n: int,
+        end_altitude_m: float,
+        torque_amplitude_n_m: Sequence[float] | None = None,
+        attitude_error_start_s: float = ATTITUDE_ERROR_START_S,
+    ) -> None:
+        self.end_altitude_m = float(end_altitude_m)
+        self.amplitude = (
+            None if torque_amplitude_n_m is None else np.asarray(torque_amplitude_n_m, float)
+        )
+        self.attitude_error_start_s = attitude_error_start_s
+        self.states = np.zeros(n, dtype=np.int64)  # active states seen
+        self.last = np.zeros((n, 6))  # time, latitude, longitude, heading, altitude, heat load
+        self.peaks = np.full((n, 3), -np.inf)  # load factor, heat flux, dynamic pressure
+        self.decided = np.zeros(n, dtype=bool)  # first state at/below the end altitude seen
+        self.crossed = np.zeros(n, dtype=bool)
+        self.landing = np.zeros((n, 4))  # time, latitude, longitude, heading at the crossing
+        self.attitude_error = np.full(n, np.nan)
+        self.ticks = np.zeros(n, dtype=np.int64)
+        self.ticks_over = np.zeros((n, 3), dtype=np.int64)
+        self.command_peak = np.full((n, 3), -np.inf)
+
+    def add_states(self, time_s: ArrayLike, outputs: Mapping[str, Any], active: ArrayLike) -> None:
+        """time_s (T,); outputs: latitude_rad, longitude_rad, altitude_m, heading_rad,
+        load_factor_g, heat_flux_w_m2, dynamic_pressure_pa, heat_load_j_m2, each (T, N)."""
+        on = np.asarray(active, dtype=bool)
+        rows, n = on.shape
+        t = np.broadcast_to(np.asarray(time_s, dtype=np.float64)[:, None], (rows, n))
+        track = np.stack(
+            [t]
+            + [
+                np.broadcast_to(np.asarray(outputs[key], dtype=np.float64), (rows, n))
+                for key in ("latitude_rad", "longitude_rad", "heading_rad", "altitude_m")
+            ],
+            axis=-1,
+        )  # (T, N, 5): time, latitude, longitude, heading, altitude
+        altitude = track[..., 4]
+        below = on & (altitude <= self.end_altitude_m) & ~self.decided
+        first = np.argmax(below, axis=0)
+        vehicles = np.nonzero(below.any(axis=0))[0]
+        rows_at = first[vehicles]
+        has_before = (rows_at > 0) | (self.states[vehicles] > 0)
+        crossing, row = vehicles[has_before], rows_at[has_before]
+        if crossing.size:
+            after = track[row, crossing]
+            before = np.where(
+                (row > 0)[:, None],
+                track[np.maximum(row - 1, 0), crossing],
+                self.last[crossing, :5],
+            )
+            h0, h1 = before[:, 4], after[:, 4]
+            same = h0 == h1
+            w = np.where(same, 1.0, (h0 - self.end_altitude_m) / np.where(same, 1.0, h0 - h1))
+
+            def lerp(a: FloatArray, b: FloatArray) -> FloatArray:
+                return a + w * (b - a)
+
+            self.landing[crossing, 0] = lerp(before[:, 0], after[:, 0])
+            self.landing[crossing, 1] = lerp(before[:, 1], after[:, 1])
+            self.landing[crossing, 2] = lerp(before[:, 2], after[:, 2])
+            self.landing[crossing, 3] = np.arctan2(
+                lerp(np.sin(before[:, 3]), np.sin(after[:, 3])),
+                lerp(np.cos(before[:, 3]), np.cos(after[:, 3])),
+            )
+            self.crossed[crossing] = True
+        self.decided[vehicles] = True
+        for column, key in enumerate(("load_factor_g", "heat_flux_w_m2", "dynamic_pressure_pa")):
+            values = np.broadcast_to(np.asarray(outputs[key], dtype=np.float64), (rows, n))
+            block_peak = np.max(np.where(on, values, -np.inf), axis=0, initial=-np.inf)
+            self.peaks[:, column] = np.maximum(self.peaks[:, column], block_peak)
+        count = on.sum(axis=0)
+        seen = np.nonzero(count)[0]
+        last_row = count[seen] - 1  # active rows come first: a flight ends, never restarts
+        heat_load = np.broadcast_to(np.asarray(outputs["heat_load_j_m2"], float), (rows, n))
+        self.last[seen, :5] = track[last_row, seen]
+        self.last[seen, 5] = heat_load[last_row, seen]
+        self.states += count
+
+    def add_references(
+        self,
+        time_s: ArrayLike,
+        reference_orientation: ArrayLike,
+        orientation: ArrayLike,
+        active: ArrayLike,
+    ) -> None:
+        """The reference attitude q_hat and the attitude q (T, N, 4) at the same T steps."""
+        t = np.asarray(time_s, dtype=np.float64)
+        on = np.asarray(active, dtype=bool) & (t >= self.attitude_error_start_s)[:, None]
+        dots = np.abs(np.sum(np.asarray(orientation) * np.asarray(reference_orientation), axis=-1))
+        angle = 2.0 * np.arccos(np.clip(dots, -1.0, 1.0))
+        block = np.max(np.where(on, angle, -np.inf), axis=0, initial=-np.inf)
+        self.attitude_error = np.where(
+            on.any(axis=0), np.fmax(self.attitude_error, block), self.attitude_error
+        )
+
+    def add_commands(self, torque_n_m: ArrayLike, active: ArrayLike) -> None:
+        """The attitude law's continuous command u (T, N, 3), N m."""
+        on = np.asarray(active, dtype=bool)
+        u = np.abs(np.asarray(torque_n_m, dtype=np.float64))
+        self.ticks += on.sum(axis=0)
+        if self.amplitude is not None:
+            self.ticks_over += (on[..., None] & (u > self.amplitude)).sum(axis=0)
+        block = np.max(np.where(on[..., None], u, -np.inf), axis=0, initial=-np.inf)
+        self.command_peak = np.maximum(self.command_peak, block)
+
+    def statistics(
+        self, propellant_used_kg: ArrayLike, thruster_firings: ArrayLike, bank_reversals: ArrayLike
+    ) -> list[FlightStatistics]:
+        """One FlightStatistics per vehicle (with its propellant, firings and reversals)."""
+        n = self.states.size
+        propellant = np.broadcast_to(np.asarray(propellant_used_kg, dtype=np.float64), (n,))
+        firings = np.broadcast_to(np.asarray(thruster_firings), (n,))
+        reversals = np.broadcast_to(np.asarray(bank_reversals), (n,))
+        ticks = np.maximum(self.ticks, 1)[:, None]
+        share = self.ticks_over / ticks if self.amplitude is not None else np.full((n, 3), np.nan)
+        share = np.where(self.ticks[:, None] > 0, share, np.nan)
+        peak = np.where(self.ticks[:, None] > 0, self.command_peak, np.nan)
+        out = []
+        for i in range(n):
+            landing = self.landing[i] if self.crossed[i] else self.last[i, :4]
+            out.append(
+                FlightStatistics(
+                    crossed=bool(self.crossed[i]),
+                    landing_time_s=float(landing[0]),
+                    landing_latitude_rad=float(landing[1]),
+                    landing_longitude_rad=float(landing[2]),
+                    landing_heading_rad=float(landing[3]),
+                    sim_time_s=float(self.last[i, 0]),
+                    peak_load_factor_g=float(self.peaks[i, 0]),
+                    peak_heat_flux_w_m2=float(self.peaks[i, 1]),
+                    heat_load_j_m2=float(self.last[i, 5]),
+                    peak_dynamic_pressure_pa=float(self.peaks[i, 2]),
+                    propellant_used_kg=float(propellant[i]),
+                    thruster_firings=int(firings[i]),
+                    bank_reversals=int(reversals[i]),
+                    max_attitude_error_rad=float(self.attitude_error[i]),
+                    torque_command_saturation_fraction=(
+                        float(share[i, 0]),
+                        float(share[i, 1]),
+                        float(share[i, 2]),
+                    ),
+                    max_torque_command_n_m=(
+                        float(peak[i, 0]),
+                        float(peak[i, 1]),
+                        float(peak[i, 2]),
+                    ),
+                )
+            )
+        return out
+
+
 def flight_statistics(
     record: FlightRecord,
     end_altitude_m: float,
     torque_amplitude_n_m: Sequence[float] | None = None,
 ) -> FlightStatistics:
     """The FlightStatistics of a full flight record (E per axis for the saturation shares)."""
-    crossed, t_land, lat, lon, heading = landing_point(record, end_altitude_m)
-    share, peak = torque_command_statistics(record.torque_command, torque_amplitude_n_m)
-    return FlightStatistics(
-        crossed=crossed,
-        landing_time_s=t_land,
-        landing_latitude_rad=lat,
-        landing_longitude_rad=lon,
-        landing_heading_rad=heading,
-        sim_time_s=float(record.time_s[-1]),
-        peak_load_factor_g=float(np.max(record.load_factor_g)),
-        peak_heat_flux_w_m2=float(np.max(record.heat_flux_w_m2)),
-        heat_load_j_m2=float(record.heat_load_j_m2[-1]),
-        peak_dynamic_pressure_pa=float(np.max(record.dynamic_pressure_pa)),
-        propellant_used_kg=float(record.propellant_used_kg),
-        thruster_firings=int(record.thruster_firings),
-        bank_reversals=int(record.bank_reversals),
-        max_attitude_error_rad=max_attitude_error_rad(record),
-        torque_command_saturation_fraction=share,
-        max_torque_command_n_m=peak,
+    accumulator = StatisticsAccumulator(1, end_altitude_m, torque_amplitude_n_m)
+    steps = record.time_s.shape[0]
+    accumulator.add_states(
+        record.time_s,
+        {
+            key: np.asarray(getattr(record, key))[:, None]
+            for key in (
+                "latitude_rad",
+                "longitude_rad",
+                "altitude_m",
+                "heading_rad",
+                "load_factor_g",
+                "heat_flux_w_m2",
+                "dynamic_pressure_pa",
+                "heat_load_j_m2",
+            )
+        },
+        np.ones((steps, 1), dtype=bool),
     )
+    # the reference attitudes at the steps that have a state
+    index = {int(s): i for i, s in enumerate(record.state_step)}
+    pairs = [(index[int(s)], k) for k, s in enumerate(record.reference_step) if int(s) in index]
+    state_rows = np.array([i for i, _ in pairs], dtype=np.int64)
+    reference_rows = np.array([k for _, k in pairs], dtype=np.int64)
+    accumulator.add_references(
+        record.time_s[state_rows],
+        np.asarray(record.reference_orientation).reshape(-1, 4)[reference_rows][:, None],
+        np.asarray(record.orientation).reshape(-1, 4)[state_rows][:, None],
+        np.ones((state_rows.size, 1), dtype=bool),
+    )
+    commands = np.asarray(record.torque_command, dtype=np.float64).reshape(-1, 3)
+    accumulator.add_commands(commands[:, None], np.ones((commands.shape[0], 1), dtype=bool))
+    (statistics,) = accumulator.statistics(
+        record.propellant_used_kg, record.thruster_firings, record.bank_reversals
+    )
+    return statistics
 
 
 def summary_from_statistics(

@@ -135,6 +135,10 @@ class FlightStatistics:
     max_torque_command_n_m: tuple[float, float, float] = (math.nan,) * 3
 
 
+#: the state columns kept for the landing point, in `StatisticsAccumulator.last`'s order
+_TRACK = ("time_s", "latitude_rad", "longitude_rad", "heading_rad", "altitude_m")
+
+
 class StatisticsAccumulator:
     """The FlightStatistics of N flights, accumulated from their states, reference attitudes and
     torque commands in time order: a whole record at once (`flight_statistics`) or one step at a
@@ -182,56 +186,73 @@ class StatisticsAccumulator:
         load_factor_g, heat_flux_w_m2, dynamic_pressure_pa, heat_load_j_m2, each (T, N)."""
         on = np.asarray(active, dtype=bool)
         rows, n = on.shape
-        t = np.broadcast_to(np.asarray(time_s, dtype=np.float64)[:, None], (rows, n))
-        track = np.stack(
-            [t]
-            + [
-                np.broadcast_to(np.asarray(outputs[key], dtype=np.float64), (rows, n))
-                for key in ("latitude_rad", "longitude_rad", "heading_rad", "altitude_m")
-            ],
-            axis=-1,
-        )  # (T, N, 5): time, latitude, longitude, heading, altitude
-        altitude = track[..., 4]
-        below = on & (altitude <= self.end_altitude_m) & ~self.decided
+
+        def column(values: Any) -> FloatArray:
+            a = np.asarray(values, dtype=np.float64)
+            return a if a.shape == (rows, n) else np.broadcast_to(a, (rows, n))
+
+        t = column(np.asarray(time_s, dtype=np.float64)[:, None])
+        # the track kept for the landing: time, latitude, longitude, heading, altitude
+        track = [t] + [column(outputs[key]) for key in _TRACK[1:]]
+        below = on & (track[4] <= self.end_altitude_m) & ~self.decided
+        if below.any():
+            self._cross(below, track)
+        count = on.sum(axis=0)
+        seen = count > 0
+        if rows == 1:
+
+            def last(values: FloatArray) -> FloatArray:
+                return values[0]
+        else:
+            last_row = np.maximum(count - 1, 0)  # active rows come first: a flight never restarts
+            vehicles = np.arange(n)
+
+            def last(values: FloatArray) -> FloatArray:
+                return values[last_row, vehicles]
+
+        everyone = bool(seen.all())  # (no masking needed: the common case while all fly)
+        for i, key in enumerate(("load_factor_g", "heat_flux_w_m2", "dynamic_pressure_pa")):
+            values = column(outputs[key])
+            peak = values[0] if rows == 1 else np.max(np.where(on, values, -np.inf), axis=0)
+            if everyone:
+                np.fmax(self.peaks[:, i], peak, out=self.peaks[:, i])
+            else:
+                self.peaks[:, i] = np.where(seen, np.fmax(self.peaks[:, i], peak), self.peaks[:, i])
+        for i, values in enumerate((*track, column(outputs["heat_load_j_m2"]))):
+            if everyone:
+                self.last[:, i] = last(values)
+            else:
+                self.last[:, i] = np.where(seen, last(values), self.last[:, i])
+        self.states += count
+
+    def _cross(self, below: NDArray[np.bool_], track: list[FloatArray]) -> None:
+        """Record the landing of the vehicles with a first state at/below the end altitude."""
         first = np.argmax(below, axis=0)
         vehicles = np.nonzero(below.any(axis=0))[0]
-        rows_at = first[vehicles]
-        has_before = (rows_at > 0) | (self.states[vehicles] > 0)
-        crossing, row = vehicles[has_before], rows_at[has_before]
-        if crossing.size:
-            after = track[row, crossing]
-            before = np.where(
-                (row > 0)[:, None],
-                track[np.maximum(row - 1, 0), crossing],
-                self.last[crossing, :5],
-            )
-            h0, h1 = before[:, 4], after[:, 4]
-            same = h0 == h1
-            w = np.where(same, 1.0, (h0 - self.end_altitude_m) / np.where(same, 1.0, h0 - h1))
-
-            def lerp(a: FloatArray, b: FloatArray) -> FloatArray:
-                return a + w * (b - a)
-
-            self.landing[crossing, 0] = lerp(before[:, 0], after[:, 0])
-            self.landing[crossing, 1] = lerp(before[:, 1], after[:, 1])
-            self.landing[crossing, 2] = lerp(before[:, 2], after[:, 2])
-            self.landing[crossing, 3] = np.arctan2(
-                lerp(np.sin(before[:, 3]), np.sin(after[:, 3])),
-                lerp(np.cos(before[:, 3]), np.cos(after[:, 3])),
-            )
-            self.crossed[crossing] = True
+        row = first[vehicles]
+        has_before = (row > 0) | (self.states[vehicles] > 0)
+        crossing, row = vehicles[has_before], row[has_before]
         self.decided[vehicles] = True
-        for column, key in enumerate(("load_factor_g", "heat_flux_w_m2", "dynamic_pressure_pa")):
-            values = np.broadcast_to(np.asarray(outputs[key], dtype=np.float64), (rows, n))
-            block_peak = np.max(np.where(on, values, -np.inf), axis=0, initial=-np.inf)
-            self.peaks[:, column] = np.maximum(self.peaks[:, column], block_peak)
-        count = on.sum(axis=0)
-        seen = np.nonzero(count)[0]
-        last_row = count[seen] - 1  # active rows come first: a flight ends, never restarts
-        heat_load = np.broadcast_to(np.asarray(outputs["heat_load_j_m2"], float), (rows, n))
-        self.last[seen, :5] = track[last_row, seen]
-        self.last[seen, 5] = heat_load[last_row, seen]
-        self.states += count
+        if not crossing.size:
+            return
+        after = np.stack([values[row, crossing] for values in track], axis=-1)
+        previous = np.stack([values[np.maximum(row - 1, 0), crossing] for values in track], -1)
+        before = np.where((row > 0)[:, None], previous, self.last[crossing, :5])
+        h0, h1 = before[:, 4], after[:, 4]
+        same = h0 == h1
+        w = np.where(same, 1.0, (h0 - self.end_altitude_m) / np.where(same, 1.0, h0 - h1))
+
+        def lerp(a: FloatArray, b: FloatArray) -> FloatArray:
+            return a + w * (b - a)
+
+        self.landing[crossing, 0] = lerp(before[:, 0], after[:, 0])
+        self.landing[crossing, 1] = lerp(before[:, 1], after[:, 1])
+        self.landing[crossing, 2] = lerp(before[:, 2], after[:, 2])
+        self.landing[crossing, 3] = np.arctan2(
+            lerp(np.sin(before[:, 3]), np.sin(after[:, 3])),
+            lerp(np.cos(before[:, 3]), np.cos(after[:, 3])),
+        )
+        self.crossed[crossing] = True
 
     def add_references(
         self,
@@ -242,7 +263,10 @@ class StatisticsAccumulator:
     ) -> None:
         """The reference attitude q_hat and the attitude q (T, N, 4) at the same T steps."""
         t = np.asarray(time_s, dtype=np.float64)
-        on = np.asarray(active, dtype=bool) & (t >= self.attitude_error_start_s)[:, None]
+        late = t >= self.attitude_error_start_s
+        if not late.any():
+            return
+        on = np.asarray(active, dtype=bool) & late[:, None]
         dots = np.abs(np.sum(np.asarray(orientation) * np.asarray(reference_orientation), axis=-1))
         angle = 2.0 * np.arccos(np.clip(dots, -1.0, 1.0))
         block = np.max(np.where(on, angle, -np.inf), axis=0, initial=-np.inf)

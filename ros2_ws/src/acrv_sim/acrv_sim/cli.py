@@ -19,15 +19,16 @@ def build_parser() -> tuple[argparse.ArgumentParser, dict[str, Command]]:
     handlers: dict[str, Command] = {}
     for register in _REGISTRARS:
         register(sub, handlers)
+    handlers["replay"] = _replay
     return parser, handlers
 
 
 def _registrars() -> list[Callable[[Any, dict[str, Command]], None]]:
-    from acrv_sim import bag_repair, montecarlo, replay, report, runner, trajectory_design
+    from acrv_sim import bag_repair, montecarlo, replay, report, run_command, trajectory_design
 
     return [
-        runner.register,
-        runner.register_params,
+        run_command.register,
+        run_command.register_params,
         trajectory_design.register,
         replay.register,
         report.register,
@@ -37,6 +38,18 @@ def _registrars() -> list[Callable[[Any, dict[str, Command]], None]]:
 
 
 _REGISTRARS = _registrars()
+
+
+def _replay(args: argparse.Namespace) -> int:
+    """`./acrv replay`: publish a recorded run, or with --fsw regression-replay the flight
+    software against it (a run of its own: it sits above the runner, the plain replay does not)."""
+    if args.fsw:
+        from acrv_sim.fsw_replay import fsw_replay_command
+
+        return fsw_replay_command(args)
+    from acrv_sim.replay import replay_command
+
+    return replay_command(args)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -606,13 +606,10 @@ def play_bag(
 
 
 def replay_command(args: Any) -> int:
-    """`./acrv replay`: plain replay, or the flight-software regression replay with --fsw."""
+    """`./acrv replay` without --fsw: publish a recorded run (with --fsw the command is
+    `acrv_sim.fsw_replay.fsw_replay_command`, chosen by the CLI)."""
     from acrv_sim.bag import find_bag_dir
 
-    if args.fsw:
-        from acrv_sim.fsw_replay import fsw_replay_command
-
-        return fsw_replay_command(args)
     if args.set or args.out is not None:
         print_error("--set/--out: belong to --fsw (a regression replay)")
         return EXIT_USAGE

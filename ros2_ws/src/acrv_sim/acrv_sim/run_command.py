@@ -1,0 +1,392 @@
+"""The `./acrv run` and `./acrv params` commands: arguments, configuration (or a campaign case),
+the engine, the summary. The ROS engine's process supervision is `acrv_sim.runner`; the
+in-process engine is `acrv_sim.engine`.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import signal
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from acrv_sim.errors import print_error
+from acrv_sim.runner import (
+    RosRun,
+    RunError,
+    RunInterrupted,
+    SignalGuard,
+    exit_status_for,
+    format_progress,
+    prepare_run,
+)
+
+
+def _print_inprocess_progress(
+    step: int, outputs: dict[str, Any], started: float, plant_hz: float
+) -> None:
+    if step % 1000:
+        return
+    t = step / plant_hz
+    wall = time.monotonic() - started
+    print(
+        format_progress(
+            {
+                "sim_time_s": t,
+                "altitude_km": float(outputs["altitude_m"][0]) / 1000.0,
+                "speed_km_s": float(outputs["speed_relative_m_s"][0]) / 1000.0,
+                "load_factor_g": float(outputs["load_factor_g"][0]),
+                "real_time_factor": round(t / wall, 1) if wall > 0 else None,
+            }
+        ),
+        file=sys.stderr,
+        flush=True,
+    )
+
+
+class UsageError(ValueError):
+    """A command-line value that is not allowed: `acrv: error: --opt: value: what is allowed`."""
+
+
+def _number(option: str, value: Any, allowed: str) -> float:
+    try:
+        number = float(value)
+    except (TypeError, ValueError):
+        number = math.nan
+    if not math.isfinite(number):
+        raise UsageError(f"{option}: {value}: {allowed}")
+    return number
+
+
+def validate_run_args(args: Any) -> None:
+    """--domain, --realtime, --input-timeout and --out, before anything is written."""
+    from acrv_sim.domain_lock import MAX_DOMAIN_ID
+
+    domain = getattr(args, "domain", None)
+    if domain is not None:
+        allowed = f"must be an integer 0..{MAX_DOMAIN_ID} (ROS 2 limit with the default ports)"
+        try:
+            number = int(str(domain), 10)
+        except ValueError:
+            raise UsageError(f"--domain: {domain}: {allowed}") from None
+        if not 0 <= number <= MAX_DOMAIN_ID:
+            raise UsageError(f"--domain: {domain}: {allowed}")
+        args.domain = number
+    realtime = _number("--realtime", args.realtime, "must be a finite number >= 0 (0 = unpaced)")
+    if realtime < 0:
+        raise UsageError(f"--realtime: {args.realtime}: must be a finite number >= 0 (0 = unpaced)")
+    args.realtime = realtime
+    allowed_timeout = "must be a finite number of seconds > 0"
+    timeout = _number("--input-timeout", args.input_timeout, allowed_timeout)
+    if timeout <= 0:
+        raise UsageError(f"--input-timeout: {args.input_timeout}: {allowed_timeout}")
+    args.input_timeout = timeout
+    out = getattr(args, "out", None)
+    if out is not None:
+        out = Path(out)
+        allowed_out = "must be a new or empty directory in a writable place"
+        if out.exists() and not out.is_dir():
+            raise UsageError(f"--out: {out}: is an existing file; {allowed_out}")
+        if out.is_dir() and any(out.iterdir()):
+            raise UsageError(f"--out: {out}: exists and is not empty; {allowed_out}")
+        existing = out
+        while not existing.exists() and existing != existing.parent:
+            existing = existing.parent
+        if not existing.is_dir() or not os.access(existing, os.W_OK | os.X_OK):
+            raise UsageError(f"--out: {out}: {existing} is not writable; {allowed_out}")
+        args.out = out
+
+
+def run_command(args: Any) -> int:
+    """`./acrv run`: the exit status (0 complete, 1 failed, 2 bad config or arguments,
+    130 SIGINT / 143 SIGTERM / 129 SIGHUP)."""
+    guard = SignalGuard().install()
+    try:
+        return _run_command(args, guard)
+    except RunInterrupted as stopped:  # before or after the flight: nothing to stop
+        print(f"acrv run: interrupted ({stopped})", file=sys.stderr)
+        return exit_status_for(stopped.signum)
+    finally:
+        guard.restore()
+
+
+def _run_command(args: Any, guard: SignalGuard) -> int:
+    from acrv_sim.run_config import ConfigError, load_run_config
+
+    case = None
+    try:
+        validate_run_args(args)
+    except UsageError as error:
+        print_error(str(error))
+        return 2
+    try:
+        if getattr(args, "case", None):
+            from acrv_sim.montecarlo import CampaignError, case_inputs
+
+            if args.config is not None or args.set or args.seed is not None:
+                msg = "--case flies the campaign's own configuration; drop --config/--set/--seed"
+                raise RunError(msg)
+            try:
+                config, case = case_inputs(args.case)
+            except CampaignError as error:
+                raise RunError(str(error)) from error
+        else:
+            config = load_run_config(args.config, args.set, args.seed)
+    except (ConfigError, RunError) as error:
+        print_error(str(error))
+        return 2
+    domain_lock = None
+    if args.engine != "inprocess":
+        from acrv_sim.domain_lock import DomainBusyError, acquire_domain
+
+        try:
+            domain_lock = acquire_domain(args.domain)
+        except DomainBusyError as error:
+            print_error(str(error))
+            return 2
+    try:
+        return _fly(args, guard, config, case, domain_lock)
+    finally:
+        if domain_lock is not None:
+            domain_lock.release()
+
+
+@dataclass
+class _Flown:
+    """What a run's flight left: the record (None if no state), why it failed, if it did."""
+
+    record: Any = None
+    failure: str | None = None
+    interrupted: bool = False
+    signum: int | None = None
+    wall_time_s: float = 0.0
+
+
+def _fly(args: Any, guard: SignalGuard, config: Any, case: Any, domain_lock: Any) -> int:
+    try:
+        params_file = prepare_run(
+            args.out,
+            config,
+            input_timeout_s=args.input_timeout,
+            realtime=args.realtime,
+            case=case,
+        )
+    except (RunError, OSError) as error:
+        print_error(str(error))
+        return 2
+    run_dir = params_file.parent
+    print(f"acrv run: {args.engine} engine, output in {run_dir}", file=sys.stderr, flush=True)
+    if args.engine == "inprocess":
+        flown = _fly_inprocess(args, guard, config, case)
+    else:
+        flown = _fly_ros(args, guard, run_dir, params_file, domain_lock)
+    summary = _write_summary(run_dir, flown, config, args.engine)
+    return _exit_status(flown, summary, guard, run_dir)
+
+
+def _fly_inprocess(args: Any, guard: SignalGuard, config: Any, case: Any) -> _Flown:
+    from acrv_sim.engine import InProcessFlight
+
+    flown = _Flown()
+    started = time.monotonic()
+    try:
+        if case is not None:
+            from acrv_sim.dispersions import BatchDispersion
+
+            applied = BatchDispersion([case])
+            flight = InProcessFlight(
+                config, plant_setup=applied.plant_setup, navigation_input=applied.navigation_input
+            )
+        else:
+            flight = InProcessFlight(config)
+        plant_hz = flight.rates.plant_hz
+        result = flight.fly(
+            None if args.quiet else lambda k, o: _print_inprocess_progress(k, o, started, plant_hz)
+        )
+        flown.record = result.records[0]
+    except (RunInterrupted, KeyboardInterrupt) as error:
+        flown.signum = getattr(error, "signum", signal.SIGINT)
+        flown.interrupted = True
+        flown.failure = f"interrupted ({signal.Signals(flown.signum).name})"
+    guard.disarm()
+    flown.wall_time_s = time.monotonic() - started
+    return flown
+
+
+def _fly_ros(
+    args: Any, guard: SignalGuard, run_dir: Path, params_file: Path, domain_lock: Any
+) -> _Flown:
+    from acrv_sim.flight_log import flight_record, load_flight_log
+
+    domain = domain_lock.domain_id
+    where = (
+        "(network: discovery on the subnet)"
+        if args.network
+        else f"(loopback only: {run_dir / 'fastdds_loopback.xml'}; a ros2 CLI on this "
+        "machine sees it with ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST)"
+    )
+    print(f"acrv run: ROS_DOMAIN_ID={domain} {where}", file=sys.stderr, flush=True)
+    ros_run = RosRun(
+        run_dir,
+        params_file,
+        domain_id=domain,
+        network=args.network,
+        show_progress=not args.quiet,
+        inherit_fds=(domain_lock.fd,),
+        guard=guard,
+    )
+    outcome = ros_run.fly()
+    flown = _Flown(
+        failure=outcome.failure,
+        interrupted=outcome.interrupted,
+        signum=outcome.signal if outcome.interrupted else None,
+        wall_time_s=outcome.wall_time_s,
+    )
+    if outcome.bag_repair:
+        print(f"acrv run: {outcome.bag_repair}", file=sys.stderr)
+    try:
+        log = load_flight_log(run_dir)
+        if log[next(iter(log.topics))]:
+            flown.record = flight_record(log)
+    except Exception as error:  # an unreadable bag must not cost the summary line
+        flown.failure = flown.failure or f"bag unreadable: {type(error).__name__}: {error}"
+    return flown
+
+
+def _write_summary(run_dir: Path, flown: _Flown, config: Any, engine: str) -> dict[str, Any]:
+    """DIR/summary.json (and the table on stdout) of what was flown, a partial one on failure."""
+    from acrv_sim.summary import format_summary, summarise
+
+    summary: dict[str, Any] = {}
+    if flown.record is not None and len(flown.record.time_s):
+        summary = summarise(flown.record, config, wall_time_s=flown.wall_time_s, engine=engine)
+    elif flown.failure:
+        summary = {"engine": engine, "seed": config.seed, "config_hash": config.hash()}
+    if flown.failure:
+        summary["completed"] = False
+        summary["end_condition"] = "interrupted" if flown.interrupted else "failed"
+        summary["failure"] = flown.failure
+    if summary:
+        (run_dir / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+        if "sim_time_s" in summary:
+            print(format_summary(summary))
+    return summary
+
+
+def _exit_status(flown: _Flown, summary: dict[str, Any], guard: SignalGuard, run_dir: Path) -> int:
+    if flown.interrupted:
+        name = signal.Signals(flown.signum or signal.SIGINT).name
+        print(
+            f"acrv run: interrupted ({name}); partial summary and bag kept in {run_dir}",
+            file=sys.stderr,
+        )
+        return exit_status_for(flown.signum or signal.SIGINT)
+    if flown.failure:
+        print(f"acrv run: failed: {flown.failure}", file=sys.stderr)
+        return 1
+    if not summary:
+        print("acrv run: failed: no plant state was recorded", file=sys.stderr)
+        return 1
+    if guard.signum is not None:  # a signal after the flight: the run is complete, say so
+        return exit_status_for(guard.signum)
+    return 0
+
+
+def register(subparsers: Any, handlers: dict[str, Any]) -> None:
+    parser = subparsers.add_parser(
+        "run",
+        help="fly the nominal entry (six ROS 2 nodes + recorder), record a bag, print the summary",
+        description="Fly an entry with the six ACRV nodes in lockstep and record it.",
+    )
+    parser.add_argument(
+        "--config", type=Path, help="run configuration YAML (scenario + flight_software)"
+    )
+    parser.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override one setting (repeatable)",
+    )
+    parser.add_argument("--out", type=Path, help="run directory (default runs/<UTC time>/)")
+    parser.add_argument("--seed", type=int, help="random seed (navigation errors; dispersions)")
+    parser.add_argument(
+        "--realtime",
+        default=0.0,
+        metavar="FACTOR",
+        help=(
+            "pace sim time against the wall clock, a finite number >= 0 (1.0 = real time; "
+            "0 = as fast as possible)"
+        ),
+    )
+    parser.add_argument("--engine", choices=("ros", "inprocess"), default="ros")
+    parser.add_argument(
+        "--domain",
+        metavar="ID",
+        help=(
+            "ROS_DOMAIN_ID, an integer 0..101 (the ROS 2 limit with the default port mapping); "
+            "locked for the whole run, refused if another run holds it (default: a free one "
+            "of 10..99)"
+        ),
+    )
+    parser.add_argument(
+        "--network", action="store_true", help="allow DDS discovery beyond localhost"
+    )
+    parser.add_argument(
+        "--input-timeout",
+        default=10.0,
+        metavar="S",
+        help="seconds (finite, > 0) a node waits for an input before the run fails",
+    )
+    parser.add_argument("--quiet", action="store_true", help="no progress lines")
+    parser.add_argument(
+        "--case",
+        metavar="DIR:INDEX",
+        help="re-fly case INDEX of the Monte Carlo campaign in DIR (its config and dispersions)",
+    )
+    handlers["run"] = run_command
+
+
+def params_command(args: Any) -> int:
+    """`./acrv params`: print or write the ROS 2 parameter file of a configuration."""
+    from acrv_sim.run_config import (
+        ConfigError,
+        dump_ros_parameters,
+        load_run_config,
+        ros_parameters,
+    )
+
+    try:
+        config = load_run_config(args.config, args.set, args.seed)
+    except ConfigError as error:
+        print_error(str(error))
+        return 2
+    params = ros_parameters(config, scenario_file=Path(""), bag_path=Path("acrv_bag"))
+    params["/acrv/plant"]["ros__parameters"]["scenario_file"] = ""
+    header = (
+        "# ROS 2 parameters of the ACRV nodes for the nominal entry (generated by\n"
+        "# `./acrv params --out ros2_ws/src/acrv_sim/config/entry_params.yaml`; do not edit by hand).\n"
+        "# Use: ros2 launch acrv_sim entry.launch.py, or ros2 run ... --ros-args --params-file FILE\n"
+    )
+    text = header + dump_ros_parameters(params)
+    if args.out is None:
+        print(text, end="")
+    else:
+        args.out.write_text(text)
+    return 0
+
+
+def register_params(subparsers: Any, handlers: dict[str, Any]) -> None:
+    parser = subparsers.add_parser(
+        "params", help="write the ROS 2 parameter file of a configuration"
+    )
+    parser.add_argument("--config", type=Path)
+    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
+    parser.add_argument("--seed", type=int)
+    parser.add_argument("--out", type=Path)
+    handlers["params"] = params_command

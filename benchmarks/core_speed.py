@@ -30,8 +30,8 @@ from acrv_gnc.modulator import ThrusterModulator  # noqa: E402
 from acrv_gnc.navigation import NavigationCore  # noqa: E402
 from acrv_gnc.quaternion import dcm_from_quaternion  # noqa: E402
 from acrv_gnc.reference import ReferenceGenerator  # noqa: E402
-from acrv_sim.plant import PlantCore  # noqa: E402
-from acrv_sim.scenario import load_scenario  # noqa: E402
+from acrv_sim.config.scenario import load_scenario  # noqa: E402
+from acrv_sim.models.plant import PlantCore  # noqa: E402
 
 
 def per_call_us(fn: Callable[[], object], calls: int, repeat: int) -> tuple[float, float]:

@@ -214,7 +214,7 @@ def main() -> None:
     if args.role:
         role_reader(args.messages, args.role)
         return
-    from acrv_sim.dds import dds_environment
+    from acrv_sim.engines.dds import dds_environment
 
     with tempfile.TemporaryDirectory() as tmp:
         env = dds_environment(args.domain, network=False, profile_dir=Path(tmp))

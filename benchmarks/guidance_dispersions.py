@@ -19,7 +19,7 @@ for pkg in ("acrv_gnc", "acrv_sim"):
 
 from acrv_gnc.guidance import GuidanceConfig, GuidanceCore, ReferenceTrajectory  # noqa: E402
 from acrv_gnc.itae_filter import ItaeFilter  # noqa: E402
-from acrv_sim.point_mass import GUIDANCE_DISPERSION_CASES, fly_guidance_cases  # noqa: E402
+from acrv_sim.models.point_mass import GUIDANCE_DISPERSION_CASES, fly_guidance_cases  # noqa: E402
 
 
 def entry_from_reference(reference: ReferenceTrajectory) -> dict[str, float]:

@@ -16,9 +16,9 @@ from typing import Any
 
 import numpy as np
 
-from acrv_sim.engine import InProcessFlight
-from acrv_sim.run_config import load_run_config
-from acrv_sim.summary import summarise
+from acrv_sim.analysis.summary import summarise
+from acrv_sim.config.run_config import load_run_config
+from acrv_sim.engines.inprocess import InProcessFlight
 
 CONFIG = Path(__file__).resolve().parents[1] / "ros2_ws" / "src" / "acrv_sim" / "config"
 SCENARIOS = ("paper_continuous", "paper_modulated")

@@ -20,8 +20,8 @@ for package in ("acrv_gnc", "acrv_sim"):
 
 import numpy as np  # noqa: E402
 
-from acrv_sim.plant import PlantCore  # noqa: E402
-from acrv_sim.scenario import load_scenario  # noqa: E402
+from acrv_sim.config.scenario import load_scenario  # noqa: E402
+from acrv_sim.models.plant import PlantCore  # noqa: E402
 
 TERMINAL_ALTITUDE_M = 7000.0
 

@@ -24,8 +24,8 @@ from typing import Any
 
 import numpy as np
 
-from acrv_sim.engine import InProcessFlight
-from acrv_sim.run_config import load_run_config
+from acrv_sim.config.run_config import load_run_config
+from acrv_sim.engines.inprocess import InProcessFlight
 
 Values = dict[str, Any]
 AXES = ("roll x", "pitch y", "yaw z")

@@ -12,7 +12,7 @@ from mcap_ros2.decoder import DecoderFactory
 from rclpy.serialization import deserialize_message, serialize_message
 
 from acrv_gnc.topics import ACRV_MESSAGE_TYPES
-from acrv_sim.bag import BagWriter, TopicSpec, bag_qos, make_typestore, read_messages
+from acrv_sim.recording.bag import BagWriter, TopicSpec, bag_qos, make_typestore, read_messages
 from support.messages import filled_message, message_class, message_fields
 from support.ros import fresh_domain_id, ros_env, start_python
 

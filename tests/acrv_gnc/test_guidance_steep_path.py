@@ -17,7 +17,7 @@ import pytest
 
 from acrv_gnc.guidance import GuidanceConfig, GuidanceCore, ReferenceTrajectory
 from acrv_gnc.itae_filter import ItaeFilter
-from acrv_sim.point_mass import fly_guidance_cases
+from acrv_sim.models.point_mass import fly_guidance_cases
 
 #: the heading rate the attitude loop can follow (raw-command bound 3 deg/s, plus the ITAE lag)
 MAX_HEADING_RATE_DEG_S = 8.0

@@ -15,7 +15,7 @@ import pytest
 
 from acrv_gnc.guidance import GuidanceConfig, GuidanceCore, ReferenceTrajectory
 from acrv_gnc.itae_filter import ItaeFilter
-from acrv_sim.point_mass import DispersionCase, fly_guidance_cases
+from acrv_sim.models.point_mass import DispersionCase, fly_guidance_cases
 
 
 class _RolledLift:

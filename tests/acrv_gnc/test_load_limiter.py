@@ -1,6 +1,6 @@
 """The guidance's onboard load predictor against the 3-DOF simulator and the US76 table.
 
-Independent truths: acrv_sim.point_mass (J2 gravity, rotating US76 atmosphere from the
+Independent truths: acrv_sim.models.point_mass (J2 gravity, rotating US76 atmosphere from the
 ussa1976-generated table, trim aerodynamics, RK4) flies the same constant bank from the same
 state; the predictor must find the same peak load factor within a stated band. The band,
 -1 % to +3 % (the predictor may err on the safe side; measured +0.6 to +2 %), is what the onboard model leaves out
@@ -21,7 +21,7 @@ from acrv_gnc.constants import STANDARD_GRAVITY_M_S2
 from acrv_gnc.frames import flight_path_state
 from acrv_gnc.guidance.load_limiter import SensedState, minimum_lift_up, standard_log_density
 from acrv_sim.models.atmosphere import us76
-from acrv_sim.point_mass import PointMassModel, entry_state_eci, simulate
+from acrv_sim.models.point_mass import PointMassModel, entry_state_eci, simulate
 from support.entry import fly_constant_bank
 
 

@@ -1,6 +1,6 @@
 """The guidance's range predictor and corrector against the 3-DOF simulator.
 
-Independent truth: acrv_sim.point_mass (J2 gravity, rotating US76 atmosphere, trim aerodynamics,
+Independent truth: acrv_sim.models.point_mass (J2 gravity, rotating US76 atmosphere, trim aerodynamics,
 RK4 at 0.5 s) flies a constant bank from the state where the load factor first reaches 1 g,
 down to 30 km. Its ground range (the arc between the Earth-fixed start and end points) is what
 the onboard prediction must reproduce, and the corrector, asked for that range from another
@@ -30,7 +30,7 @@ from acrv_gnc.guidance.predictor_corrector import (
     load_barrier_cos_bank,
     solve_bank_offset,
 )
-from acrv_sim.point_mass import PointMassModel, simulate
+from acrv_sim.models.point_mass import PointMassModel, simulate
 from support.entry import fly_constant_bank
 
 LIFT_TO_DRAG = 0.4154 / 1.3697  # the trim CL / CD of the point-mass vehicle

@@ -174,7 +174,7 @@ def test_bad_run_input_is_one_line_and_nothing_is_written(
 
 @pytest.mark.parametrize("text", ["1e30", "1E-3", "-2.5e+3", ".5", "5.9e3"])
 def test_float_spellings_are_numbers_in_set(text: str) -> None:
-    from acrv_sim.run_config import load_run_config
+    from acrv_sim.config.run_config import load_run_config
 
     value = float(text)
     if value > 0:
@@ -188,7 +188,7 @@ def test_float_spellings_are_numbers_in_set(text: str) -> None:
 
 
 def test_float_spelling_in_a_config_file(tmp_path: Path) -> None:
-    from acrv_sim.run_config import load_run_config
+    from acrv_sim.config.run_config import load_run_config
 
     path = tmp_path / "c.yaml"
     path.write_text(
@@ -228,7 +228,7 @@ def _write_bag(path: Path, topic: str, msgtype: str, payloads: list[bytes]) -> P
     """A rosbag2 v9 MCAP bag with one topic whose messages are the given CDR bytes."""
     from rosbags.rosbag2 import StoragePlugin, Writer
 
-    from acrv_sim.bag import make_typestore
+    from acrv_sim.recording.bag import make_typestore
 
     store = make_typestore()
     if msgtype not in store.types:
@@ -373,7 +373,7 @@ def test_replay_never_imports_a_package_named_by_the_bag(tmp_path: Path) -> None
 
 def test_replay_allow_list_names_only_types_we_record() -> None:
     from acrv_gnc.topics import TOPIC_TYPES
-    from acrv_sim.replay import KNOWN_MESSAGE_TYPES, ReplayError, resolve_message_class
+    from acrv_sim.recording.replay import KNOWN_MESSAGE_TYPES, ReplayError, resolve_message_class
 
     assert set(TOPIC_TYPES.values()) <= set(KNOWN_MESSAGE_TYPES)
     assert all(
@@ -390,7 +390,7 @@ def test_replay_allow_list_names_only_types_we_record() -> None:
 
 @pytest.fixture(scope="module")
 def flown_campaign(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, list[dict]]:
-    from acrv_sim.montecarlo import load_campaign, run_campaign
+    from acrv_sim.campaigns.montecarlo import load_campaign, run_campaign
 
     out = tmp_path_factory.mktemp("mc") / "campaign"
     campaign = load_campaign(None, ["termination.max_time_s=2"], runs=4, seed=3, batch_size=2)
@@ -403,7 +403,7 @@ def _rewrite(path: Path, edit: Any, *, checksum: str = "keep") -> None:
     import pyarrow as pa
     import pyarrow.parquet as pq
 
-    from acrv_sim.montecarlo import BATCH_CHECKSUM_KEY, batch_checksum
+    from acrv_sim.campaigns.montecarlo import BATCH_CHECKSUM_KEY, batch_checksum
 
     table = pq.read_table(path)
     metadata = table.schema.metadata or {}
@@ -458,7 +458,7 @@ def test_resume_reflies_a_corrupted_batch_and_says_so(
     import math
     import shutil
 
-    from acrv_sim.montecarlo import batch_path, load_campaign_dir, run_campaign
+    from acrv_sim.campaigns.montecarlo import batch_path, load_campaign_dir, run_campaign
 
     source, original = flown_campaign
     out = tmp_path / "campaign"
@@ -488,7 +488,7 @@ def test_resume_keeps_intact_batches(
 ) -> None:
     import shutil
 
-    from acrv_sim.montecarlo import load_campaign_dir, run_campaign
+    from acrv_sim.campaigns.montecarlo import load_campaign_dir, run_campaign
 
     source, _ = flown_campaign
     out = tmp_path / "campaign"
@@ -503,7 +503,7 @@ def test_resume_keeps_intact_batches(
 
 @pytest.mark.parametrize("case", sorted(BAGS))
 def test_cheap_bag_check_refuses_every_bad_bag(case: str, tmp_path: Path) -> None:
-    from acrv_sim.flight_log import BagReadError, check_flight_bag
+    from acrv_sim.recording.flight_log import BagReadError, check_flight_bag
 
     make, _ = BAGS[case]
     with pytest.raises(BagReadError, match="bag "):

@@ -1,4 +1,4 @@
-"""The DDS environment of a run's processes: loopback only unless --network (acrv_sim.dds).
+"""The DDS environment of a run's processes: loopback only unless --network (acrv_sim.engines.dds).
 
 That no socket of a live run binds beyond 127.0.0.1 is checked on a real run in
 `test_run_e2e.py::test_live_graph_has_six_nodes_with_their_topics`.
@@ -9,7 +9,7 @@ from __future__ import annotations
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
-from acrv_sim.dds import dds_environment
+from acrv_sim.engines.dds import dds_environment
 
 NS = {"dds": "http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles"}
 

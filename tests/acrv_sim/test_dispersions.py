@@ -12,7 +12,8 @@ import yaml
 
 from acrv_gnc import thrusters
 from acrv_gnc.constants import RCS_ISP_S, STANDARD_GRAVITY_M_S2
-from acrv_sim.dispersions import (
+from acrv_sim.analysis.summary import summarise
+from acrv_sim.campaigns.dispersions import (
     APPENDED_NAMES,
     DEFAULT_CAMPAIGN_PATH,
     DISPERSION_NAMES,
@@ -30,10 +31,9 @@ from acrv_sim.dispersions import (
     load_case_file,
     write_case_file,
 )
-from acrv_sim.engine import InProcessFlight
+from acrv_sim.config.run_config import load_run_config
+from acrv_sim.engines.inprocess import InProcessFlight
 from acrv_sim.models import kernel
-from acrv_sim.run_config import load_run_config
-from acrv_sim.summary import summarise
 
 #: summary fields that depend on the wall clock or the engine label, not on the flight
 CLOCK_KEYS = ("wall_time_s", "real_time_factor", "engine")

@@ -25,9 +25,9 @@ import pytest
 from rosbags.highlevel import AnyReader
 
 from acrv_gnc.topics import NODES
-from acrv_sim import shm
-from acrv_sim.domain_lock import try_lock
-from acrv_sim.flight_log import load_flight_log
+from acrv_sim.engines import shm
+from acrv_sim.engines.domain_lock import try_lock
+from acrv_sim.recording.flight_log import load_flight_log
 from support.ros import REPO_ROOT
 
 pytestmark = pytest.mark.slow
@@ -325,7 +325,7 @@ def _cli_run_here(capsys: pytest.CaptureFixture[str], *args: str) -> tuple[int, 
 def test_a_domain_held_by_another_run_is_refused(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    # The domain locks live in $XDG_RUNTIME_DIR/acrv-domains (acrv_sim.domain_lock.lock_dir). A
+    # The domain locks live in $XDG_RUNTIME_DIR/acrv-domains (acrv_sim.engines.domain_lock.lock_dir). A
     # private one for this test and the run it starts: domain 100 is free there whatever else runs
     # on this machine, so the test holds it itself and never has to skip.
     runtime_dir = tmp_path / "xdg-runtime"

@@ -15,9 +15,9 @@ from typing import Any
 import numpy as np
 import pytest
 
-from acrv_sim.engine import InProcessFlight
-from acrv_sim.run_config import load_run_config
-from acrv_sim.summary import flight_summary
+from acrv_sim.analysis.summary import flight_summary
+from acrv_sim.config.run_config import load_run_config
+from acrv_sim.engines.inprocess import InProcessFlight
 
 E_N_M = np.array([800.0, 200.0, 400.0])  # paper Eq. 53-55
 

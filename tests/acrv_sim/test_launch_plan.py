@@ -1,4 +1,4 @@
-"""`ros2 launch acrv_sim entry.launch.py`: what it starts, from its arguments (acrv_sim.launch_plan).
+"""`ros2 launch acrv_sim entry.launch.py`: what it starts, from its arguments (acrv_sim.engines.launch_plan).
 
 ros2launch is not on PyPI, so the plan is checked here as data, and the launch file's use of it
 (the plant's exit shuts the launch down) by reading the file. Flown by hand with launch and
@@ -14,7 +14,12 @@ from pathlib import Path
 import pytest
 
 from acrv_gnc.topics import NODES
-from acrv_sim.launch_plan import LaunchArgumentError, LaunchPlan, PlannedNode, entry_launch_plan
+from acrv_sim.engines.launch_plan import (
+    LaunchArgumentError,
+    LaunchPlan,
+    PlannedNode,
+    entry_launch_plan,
+)
 
 LAUNCH_FILE = Path(__file__).resolve().parents[2] / "ros2_ws/src/acrv_sim/launch/entry.launch.py"
 

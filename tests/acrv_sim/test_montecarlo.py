@@ -16,8 +16,8 @@ from typing import Any
 import pyarrow.parquet as pq
 import pytest
 
-from acrv_sim.dispersions import DISPERSION_NAMES
-from acrv_sim.montecarlo import (
+from acrv_sim.campaigns.dispersions import DISPERSION_NAMES
+from acrv_sim.campaigns.montecarlo import (
     CASE_COLUMNS,
     CampaignError,
     batch_path,

@@ -25,8 +25,8 @@ import pytest
 
 from acrv_gnc import frames
 from acrv_gnc.quaternion import dcm_from_quaternion, quaternion_from_dcm
-from acrv_sim.plant import PlantCore
-from acrv_sim.scenario import resolve
+from acrv_sim.config.scenario import resolve
+from acrv_sim.models.plant import PlantCore
 
 NESC_DIR = Path(__file__).resolve().parents[1] / "data" / "nesc"
 SPHERE_MASS_KG = 14.5939029372

@@ -13,7 +13,7 @@ from typing import Any
 
 import pytest
 
-from acrv_sim.runner import executable_path
+from acrv_sim.engines.runner import executable_path
 from support.ros import fresh_domain_id, ros_env
 
 EXECUTABLES = [

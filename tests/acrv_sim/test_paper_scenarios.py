@@ -15,9 +15,9 @@ import numpy as np
 import pytest
 import yaml
 
-from acrv_sim.engine import InProcessFlight
-from acrv_sim.plant import initial_state_from_scenario
-from acrv_sim.run_config import load_run_config
+from acrv_sim.config.run_config import load_run_config
+from acrv_sim.engines.inprocess import InProcessFlight
+from acrv_sim.models.plant import initial_state_from_scenario
 
 CONFIG = Path(__file__).resolve().parents[2] / "ros2_ws" / "src" / "acrv_sim" / "config"
 CONTINUOUS = CONFIG / "paper_continuous.yaml"
@@ -96,7 +96,7 @@ def test_continuous_case_recovers_the_initial_mismatch_in_50_s() -> None:
 
 
 def test_continuous_actuator_applies_the_commanded_torque() -> None:
-    from acrv_sim.plant import PlantCore
+    from acrv_sim.models.plant import PlantCore
 
     config = load_run_config(
         None,
@@ -116,7 +116,7 @@ def test_continuous_actuator_applies_the_commanded_torque() -> None:
 
 
 def test_continuous_plant_needs_the_continuous_modulator() -> None:
-    from acrv_sim.run_config import ConfigError
+    from acrv_sim.config.run_config import ConfigError
 
     with pytest.raises(ConfigError, match=r"modulator\.continuous"):
         load_run_config(None, ["vehicle.rcs.actuator=continuous"])

@@ -8,9 +8,9 @@ import pytest
 from acrv_gnc import frames, thrusters
 from acrv_gnc.constants import EARTH_EQUATORIAL_RADIUS_M, EARTH_GM_M3_S2, EARTH_J2
 from acrv_gnc.quaternion import dcm_from_quaternion
+from acrv_sim.config.scenario import resolve
 from acrv_sim.models import aerodynamics, atmosphere, gravity, kernel, rcs, rigid_body
-from acrv_sim.plant import VEHICLE_STATE_FIELDS, PlantCore
-from acrv_sim.scenario import resolve
+from acrv_sim.models.plant import VEHICLE_STATE_FIELDS, PlantCore
 
 RNG = np.random.default_rng(7)
 

@@ -17,8 +17,8 @@ import pytest
 import yaml
 
 from acrv_gnc.topics import PLANT_STATE, RCS_COMMAND
-from acrv_sim.runner import executable_path
-from acrv_sim.scenario import load_scenario, to_yaml
+from acrv_sim.config.scenario import load_scenario, to_yaml
+from acrv_sim.engines.runner import executable_path
 from support.ros import fresh_domain_id, ros_env
 
 

@@ -7,9 +7,9 @@ import numpy as np
 import pytest
 
 from acrv_gnc.constants import STANDARD_GRAVITY_M_S2
+from acrv_sim.config.scenario import load_scenario
 from acrv_sim.models import kernel
-from acrv_sim.plant import VEHICLE_STATE_FIELDS, PlantCore
-from acrv_sim.scenario import load_scenario
+from acrv_sim.models.plant import VEHICLE_STATE_FIELDS, PlantCore
 from support.numpy_regression import frames
 from support.numpy_regression.quaternion import dcm_from_quaternion
 

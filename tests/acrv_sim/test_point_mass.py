@@ -9,7 +9,7 @@ import pytest
 
 from acrv_gnc.frames import flight_path_state
 from acrv_sim.models.gravity import gravity_potential
-from acrv_sim.point_mass import (
+from acrv_sim.models.point_mass import (
     PointMassModel,
     PointMassVehicle,
     entry_state_eci,

@@ -25,9 +25,10 @@ from rosgraph_msgs.msg import Clock
 
 from acrv_gnc.nodes.lockstep import STEP_QOS
 from acrv_gnc.topics import CLOCK, NAV_STATE, PLANT_STATE, TOPIC_TYPES, TORQUE_COMMAND
-from acrv_sim.bag import BagWriter, TopicSpec, bag_qos, read_raw
-from acrv_sim.fsw_replay import compare_topic, first_field_difference, format_comparison
-from acrv_sim.replay import (
+from acrv_sim.engines.runner import executable_path
+from acrv_sim.recording.bag import BagWriter, TopicSpec, bag_qos, read_raw
+from acrv_sim.recording.fsw_replay import compare_topic, first_field_difference, format_comparison
+from acrv_sim.recording.replay import (
     AckThrottle,
     BagPlayer,
     BagTopic,
@@ -40,7 +41,6 @@ from acrv_sim.replay import (
     resolve_message_class,
     window_ns,
 )
-from acrv_sim.runner import executable_path
 from support.recorded_run import acrv, short_run
 from support.ros import fresh_domain_id, ros_env
 
@@ -413,8 +413,8 @@ def test_ack_throttle_waits_before_a_reliable_history_overflows() -> None:
 
 
 def test_fsw_replay_graph_is_the_run_graph_with_the_replay_plant_driving() -> None:
-    from acrv_sim.fsw_replay import REPLAY_GRAPH
-    from acrv_sim.runner import ENTRY_GRAPH
+    from acrv_sim.engines.runner import ENTRY_GRAPH
+    from acrv_sim.recording.fsw_replay import REPLAY_GRAPH
 
     assert REPLAY_GRAPH.recorder == "recorder" and REPLAY_GRAPH.driver == "replay_plant"
     assert set(REPLAY_GRAPH.nodes) == set(ENTRY_GRAPH.nodes) - {"plant"} | {"replay_plant"}

@@ -22,8 +22,8 @@ from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 
 from acrv_gnc.topics import CLOCK, NODES, PLANT_STATE, TOPIC_TYPES
-from acrv_sim.bag import read_raw
-from acrv_sim.flight_log import load_flight_log
+from acrv_sim.recording.bag import read_raw
+from acrv_sim.recording.flight_log import load_flight_log
 
 pytestmark = pytest.mark.slow
 
@@ -237,7 +237,7 @@ def test_live_graph_has_six_nodes_with_their_topics(
         assert not problems, problems
         pids = _node_pids(tmp_path / "live")
         assert len(set(pids.values())) >= 6
-        # loopback only (no --network): no node listens on another address (acrv_sim.dds)
+        # loopback only (no --network): no node listens on another address (acrv_sim.engines.dds)
         addresses = _udp_addresses(set(pids.values()))
         assert addresses and addresses <= {"127.0.0.1"}, addresses
         # a late `ros2 topic echo` (it adopts the publisher's QoS) starts at the current step
@@ -385,7 +385,7 @@ def test_bag_repair_of_a_cut_off_bag(nominal_ros: Path, tmp_path: Path) -> None:
     repaired bag opens in rosbags' AnyReader with consistent metadata.yaml."""
     from rosbags.highlevel import AnyReader
 
-    from acrv_sim.bag_repair import is_complete, repair_bag
+    from acrv_sim.recording.bag_repair import is_complete, repair_bag
 
     [original] = list((nominal_ros / "bag").glob("*.mcap"))
     bag = tmp_path / "bag"

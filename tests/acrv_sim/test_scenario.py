@@ -7,7 +7,7 @@ import math
 import pytest
 import yaml
 
-from acrv_sim.scenario import (
+from acrv_sim.config.scenario import (
     DEFAULT_SCENARIO_PATH,
     ScenarioError,
     inertia_problem,

@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from acrv_sim.summary import StatisticsAccumulator, count_firings
+from acrv_sim.analysis.summary import StatisticsAccumulator, count_firings
 
 
 def test_firings_count_off_to_on_transitions_of_the_applied_torque() -> None:

@@ -9,8 +9,8 @@ import pytest
 
 from acrv_gnc.guidance import ReferenceTrajectory
 from acrv_gnc.guidance.geometry import target_relations
-from acrv_sim.point_mass import PointMassModel, simulate
-from acrv_sim.trajectory_design import DesignSettings, _Problem, target_offset_from_entry
+from acrv_sim.models.point_mass import PointMassModel, simulate
+from acrv_sim.models.trajectory_design import DesignSettings, _Problem, target_offset_from_entry
 
 
 @pytest.fixture(scope="module")

@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 
-from acrv_sim.point_mass import PointMassModel, Trajectory, entry_state_eci, simulate
+from acrv_sim.models.point_mass import PointMassModel, Trajectory, entry_state_eci, simulate
 
 
 def fly_constant_bank(

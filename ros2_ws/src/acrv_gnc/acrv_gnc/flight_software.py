@@ -4,7 +4,7 @@ A task wraps one core and knows what the node does on its tick k: which inputs i
 outputs (dicts named like the message fields), and how rates relate (the guidance law at 1 Hz
 inside a 50 Hz ITAE filter; the modulator's 100 Hz substeps inside a 50 Hz control period).
 The ROS nodes (`acrv_gnc.nodes.*`) translate messages to these dicts and back; the in-process
-engine (`acrv_sim.engine`) passes the dicts directly. Same code, same order, same numbers.
+engine (`acrv_sim.engines.inprocess`) passes the dicts directly. Same code, same order, same numbers.
 
 When each task runs and which steps it consumes is `acrv_gnc.schedule`.
 """

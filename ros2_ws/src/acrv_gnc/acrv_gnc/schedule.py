@@ -1,5 +1,5 @@
 """The lockstep schedule, written once for the three that fly it: the lockstep nodes, the plant
-node and the in-process engine (`acrv_sim.engine`).
+node and the in-process engine (`acrv_sim.engines.inprocess`).
 
 Plant step k is at sim time t0 + k / plant_hz (stamped in integer nanoseconds). The control tasks
 (navigation, reference, attitude control) run on the control ticks, every `control_period_steps`

@@ -1,0 +1,21 @@
+"""acrv_sim: the ACRV capsule's simulator and everything around the flight software.
+
+The parts, from the bottom up; a part imports only parts below it (and acrv_gnc, the flight
+software, which never imports acrv_sim):
+
+    errors       one-line user errors (every part)
+    analysis     summary: the run summary and its statistics (pure numpy)
+    models       plant physics (gravity, atmosphere, aerodynamics, RCS, rigid body, the 6-DOF
+                 PlantCore), the 3-DOF point mass and the reference-trajectory design built on it
+    config       scenario files and run configurations (read, merge, --set, validate)
+    campaigns    dispersions: Monte Carlo draws and how they are applied
+    recording    rosbag2 bags (write, read, repair), the flight log read back from a bag
+    engines      how a run is flown: in-process (all tasks in one loop) or as ROS 2 processes
+                 (the runner, its DDS profile, domain locks, shared-memory cleanup)
+    nodes        the plant, recorder and replay-plant ROS 2 nodes (processes the runner starts)
+    commands     ./acrv's commands on top: cli, run_command, recording.replay and
+                 recording.fsw_replay, analysis.report, campaigns.montecarlo,
+                 models.trajectory_design (each module's `register` adds its subcommand)
+
+tests/acrv_sim/test_layout.py checks these directions on every module's imports.
+"""

@@ -24,7 +24,11 @@ def build_parser() -> tuple[argparse.ArgumentParser, dict[str, Command]]:
 
 
 def _registrars() -> list[Callable[[Any, dict[str, Command]], None]]:
-    from acrv_sim import bag_repair, montecarlo, replay, report, run_command, trajectory_design
+    from acrv_sim import run_command
+    from acrv_sim.analysis import report
+    from acrv_sim.campaigns import montecarlo
+    from acrv_sim.models import trajectory_design
+    from acrv_sim.recording import bag_repair, replay
 
     return [
         run_command.register,
@@ -44,10 +48,10 @@ def _replay(args: argparse.Namespace) -> int:
     """`./acrv replay`: publish a recorded run, or with --fsw regression-replay the flight
     software against it (a run of its own: it sits above the runner, the plain replay does not)."""
     if args.fsw:
-        from acrv_sim.fsw_replay import fsw_replay_command
+        from acrv_sim.recording.fsw_replay import fsw_replay_command
 
         return fsw_replay_command(args)
-    from acrv_sim.replay import replay_command
+    from acrv_sim.recording.replay import replay_command
 
     return replay_command(args)
 

@@ -1,6 +1,6 @@
 """The `./acrv run` and `./acrv params` commands: arguments, configuration (or a campaign case),
-the engine, the summary. The ROS engine's process supervision is `acrv_sim.runner`; the
-in-process engine is `acrv_sim.engine`.
+the engine, the summary. The ROS engine's process supervision is `acrv_sim.engines.runner`; the
+in-process engine is `acrv_sim.engines.inprocess`.
 """
 
 from __future__ import annotations
@@ -15,8 +15,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from acrv_sim.errors import print_error
-from acrv_sim.runner import (
+from acrv_sim.engines.runner import (
     RosRun,
     RunError,
     RunInterrupted,
@@ -25,6 +24,7 @@ from acrv_sim.runner import (
     format_progress,
     prepare_run,
 )
+from acrv_sim.errors import print_error
 
 
 def _print_inprocess_progress(
@@ -65,7 +65,7 @@ def _number(option: str, value: Any, allowed: str) -> float:
 
 def validate_run_args(args: Any) -> None:
     """--domain, --realtime, --input-timeout and --out, before anything is written."""
-    from acrv_sim.domain_lock import MAX_DOMAIN_ID
+    from acrv_sim.engines.domain_lock import MAX_DOMAIN_ID
 
     domain = getattr(args, "domain", None)
     if domain is not None:
@@ -116,7 +116,7 @@ def run_command(args: Any) -> int:
 
 
 def _run_command(args: Any, guard: SignalGuard) -> int:
-    from acrv_sim.run_config import ConfigError, load_run_config
+    from acrv_sim.config.run_config import ConfigError, load_run_config
 
     case = None
     try:
@@ -126,7 +126,7 @@ def _run_command(args: Any, guard: SignalGuard) -> int:
         return 2
     try:
         if getattr(args, "case", None):
-            from acrv_sim.montecarlo import CampaignError, case_inputs
+            from acrv_sim.campaigns.montecarlo import CampaignError, case_inputs
 
             if args.config is not None or args.set or args.seed is not None:
                 msg = "--case flies the campaign's own configuration; drop --config/--set/--seed"
@@ -142,7 +142,7 @@ def _run_command(args: Any, guard: SignalGuard) -> int:
         return 2
     domain_lock = None
     if args.engine != "inprocess":
-        from acrv_sim.domain_lock import DomainBusyError, acquire_domain
+        from acrv_sim.engines.domain_lock import DomainBusyError, acquire_domain
 
         try:
             domain_lock = acquire_domain(args.domain)
@@ -190,13 +190,13 @@ def _fly(args: Any, guard: SignalGuard, config: Any, case: Any, domain_lock: Any
 
 
 def _fly_inprocess(args: Any, guard: SignalGuard, config: Any, case: Any) -> _Flown:
-    from acrv_sim.engine import InProcessFlight
+    from acrv_sim.engines.inprocess import InProcessFlight
 
     flown = _Flown()
     started = time.monotonic()
     try:
         if case is not None:
-            from acrv_sim.dispersions import BatchDispersion
+            from acrv_sim.campaigns.dispersions import BatchDispersion
 
             applied = BatchDispersion([case])
             flight = InProcessFlight(
@@ -221,7 +221,7 @@ def _fly_inprocess(args: Any, guard: SignalGuard, config: Any, case: Any) -> _Fl
 def _fly_ros(
     args: Any, guard: SignalGuard, run_dir: Path, params_file: Path, domain_lock: Any
 ) -> _Flown:
-    from acrv_sim.flight_log import flight_record, load_flight_log
+    from acrv_sim.recording.flight_log import flight_record, load_flight_log
 
     domain = domain_lock.domain_id
     where = (
@@ -260,7 +260,7 @@ def _fly_ros(
 
 def _write_summary(run_dir: Path, flown: _Flown, config: Any, engine: str) -> dict[str, Any]:
     """DIR/summary.json (and the table on stdout) of what was flown, a partial one on failure."""
-    from acrv_sim.summary import format_summary, summarise
+    from acrv_sim.analysis.summary import format_summary, summarise
 
     summary: dict[str, Any] = {}
     if flown.record is not None and len(flown.record.time_s):
@@ -354,7 +354,7 @@ def register(subparsers: Any, handlers: dict[str, Any]) -> None:
 
 def params_command(args: Any) -> int:
     """`./acrv params`: print or write the ROS 2 parameter file of a configuration."""
-    from acrv_sim.run_config import (
+    from acrv_sim.config.run_config import (
         ConfigError,
         dump_ros_parameters,
         load_run_config,

@@ -1,5 +1,5 @@
 # ACRV nominal entry (paper vehicle; entry interface of docs/design.md, Entry interface).
-# Every key not given here takes the default of acrv_sim.scenario.SCHEMA.
+# Every key not given here takes the default of acrv_sim.config.scenario.SCHEMA.
 name: nominal_entry
 description: >-
   ACRV (paper) LEO return: 120 km, 7870 m/s inertial, -2 deg inertial flight-path angle,

@@ -7,7 +7,7 @@ parameters as `./acrv run`) and, unless record:=false, the recorder writing a ro
 (written by `./acrv run`) works too. The flight is paced at `realtime_factor` (default 1.0: real
 time; 0 = as fast as possible). The launch ends when the flight does: the plant's exit shuts it
 down (the other nodes get SIGINT). Which nodes start with which overrides is
-`acrv_sim.launch_plan`.
+`acrv_sim.engines.launch_plan`.
 """
 
 from __future__ import annotations
@@ -28,7 +28,7 @@ from launch.events import Shutdown
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 
-from acrv_sim.launch_plan import DEFAULT_REALTIME_FACTOR, entry_launch_plan
+from acrv_sim.engines.launch_plan import DEFAULT_REALTIME_FACTOR, entry_launch_plan
 
 
 def _nodes(context: LaunchContext) -> list:

@@ -194,7 +194,7 @@ class GuidanceConfig:
       entry at 4.5 g but missed by 14 km, 0.2 hits within 3.5 km at 4.9 g: see the benchmark).
     g_guard_load_factor = 3.7 g (no lift-down beyond the reference above it): set from the 4 g
       mission limit (limit - 0.3 g), not from the reference, which is designed to a 3.5 g design
-      limit (acrv_sim.trajectory_design): the closed-loop nominal peaks at ~3.55 g, so the guard
+      limit (acrv_sim.models.trajectory_design): the closed-loop nominal peaks at ~3.55 g, so the guard
       stays clear of the nominal (at 3.6 g it clipped the nominal's correction: 1.1 km miss) and
       catches the dispersed flights heading for the limit. 3.75 and 3.8 g gave the same
       dispersion spread.

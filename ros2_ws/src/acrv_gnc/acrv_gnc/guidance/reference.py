@@ -1,4 +1,4 @@
-"""The precomputed minimum-heat-load reference entry (data file made by acrv_sim.trajectory_design).
+"""The precomputed minimum-heat-load reference entry (data file made by acrv_sim.models.trajectory_design).
 
 File: ``acrv_gnc/guidance/data/reference_trajectory.npz`` (numpy only, ``allow_pickle=False``):
 

@@ -1,1 +1,5 @@
-"""Pure numpy plant models of the ACRV capsule: gravity, atmosphere, aerodynamics, RCS, rigid body."""
+"""Plant physics of the ACRV capsule, pure numpy/numba: gravity, atmosphere, aerodynamics, RCS,
+rigid body, the compiled 6-DOF kernel and `plant.PlantCore`; the 3-DOF `point_mass` and the
+reference-trajectory design on it (`trajectory_design`, also a command). Imports nothing of
+acrv_sim but errors.
+"""

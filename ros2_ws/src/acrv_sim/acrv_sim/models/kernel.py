@@ -1,4 +1,4 @@
-"""Numba kernels of the plant core (acrv_sim.plant): 6-DOF derivative and fixed-step RK4 for N vehicles.
+"""Numba kernels of the plant core (acrv_sim.models.plant): 6-DOF derivative and fixed-step RK4 for N vehicles.
 
 Scalar code, one vehicle per loop iteration (no numpy temporaries), so one vehicle costs a few
 microseconds per step and a batch runs at memory speed. The same models as ``acrv_sim.models``
@@ -394,7 +394,7 @@ def evaluate(
     return dy, aux
 
 
-# Output columns of :func:`vehicle_outputs`: vector blocks and scalar fields (acrv_sim.plant).
+# Output columns of :func:`vehicle_outputs`: vector blocks and scalar fields (acrv_sim.models.plant).
 VECTOR_OUTPUTS = (
     ("position_eci", 3),
     ("velocity_eci", 3),
@@ -429,7 +429,7 @@ def vehicle_outputs(
     state, params, on, time_s, initial_mass, vectors, scalars, aero_table, aero_step, atm_table,
     atm_start, atm_step, pert, pert_start, pert_step, wind_ned, thr_force, thr_torque, thr_mdot,
 ):  # fmt: skip
-    """Every VehicleState field of every vehicle at time_s [s], in one pass (acrv_sim.plant).
+    """Every VehicleState field of every vehicle at time_s [s], in one pass (acrv_sim.models.plant).
 
     vectors, scalars: preallocated outputs in the order of VECTOR_OUTPUTS / SCALAR_OUTPUTS. The
     derived quantities follow acrv_gnc.frames exactly (same compiled scalar kernels): WGS-84

@@ -4,7 +4,7 @@ For each step k: publish /clock and VehicleState k, wait for the ThrusterCommand
 modulator sends the commands of a whole control period at once, so most steps need no wait),
 integrate one RK4 step with those thrusters, k += 1. Stops after the first control tick at or
 below the termination altitude (that tick's commands are awaited too, so every topic is
-complete), or at the time limit. The physics is `acrv_sim.plant.PlantCore`.
+complete), or at the time limit. The physics is `acrv_sim.models.plant.PlantCore`.
 """
 
 from __future__ import annotations
@@ -33,9 +33,9 @@ from acrv_gnc.nodes.lockstep import (
 from acrv_gnc.params import ParamValue
 from acrv_gnc.schedule import EndCondition, Rates
 from acrv_gnc.topics import CLOCK, PLANT_STATE, RCS_COMMAND, RUN_GRAPH, USE_SIM_TIME
-from acrv_sim.dispersions import DispersionError, load_case_file
-from acrv_sim.plant import PlantCore
-from acrv_sim.scenario import ScenarioError, load_scenario
+from acrv_sim.campaigns.dispersions import DispersionError, load_case_file
+from acrv_sim.config.scenario import ScenarioError, load_scenario
+from acrv_sim.models.plant import PlantCore
 
 
 class PlantNode(Node):

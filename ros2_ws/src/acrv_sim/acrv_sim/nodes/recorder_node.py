@@ -39,7 +39,7 @@ from acrv_gnc.nodes.lockstep import (
 )
 from acrv_gnc.params import ParamValue
 from acrv_gnc.topics import CLOCK, PLANT_STATE, TOPIC_TYPES
-from acrv_sim.bag import BagWriter, TopicSpec, bag_qos
+from acrv_sim.recording.bag import BagWriter, TopicSpec, bag_qos
 
 _CLOCK_RECORD_QOS = QoSProfile(
     history=HistoryPolicy.KEEP_LAST,

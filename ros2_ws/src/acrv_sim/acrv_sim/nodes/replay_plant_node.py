@@ -32,8 +32,8 @@ from acrv_gnc.nodes.lockstep import (
 )
 from acrv_gnc.params import ParamValue
 from acrv_gnc.topics import CLOCK, PLANT_STATE, RCS_COMMAND, USE_SIM_TIME
-from acrv_sim.bag import find_bag_dir, read_raw
 from acrv_sim.nodes.recorder_node import sim_time_ns
+from acrv_sim.recording.bag import find_bag_dir, read_raw
 
 EXIT_INTERRUPTED = 130
 FSW_NODES = ("navigation", "guidance", "reference", "attitude_controller", "modulator")

@@ -1,4 +1,4 @@
-# Settings and results of the reference-trajectory design (acrv_sim.trajectory_design).
+# Settings and results of the reference-trajectory design (acrv_sim.models.trajectory_design).
 settings:
   entry_latitude_deg: -5.0
   entry_longitude_deg: -160.0

@@ -41,7 +41,7 @@ from acrv_gnc.constants import (
 )
 from acrv_sim.models.aerodynamics import DEFAULT_X_CG_FROM_VERTEX_M, DEFAULT_Z_CG_M
 
-DEFAULT_SCENARIO_PATH = Path(__file__).resolve().parents[1] / "config" / "nominal_entry.yaml"
+DEFAULT_SCENARIO_PATH = Path(__file__).resolve().parents[2] / "config" / "nominal_entry.yaml"
 
 
 #: longest echo of a user value in an error message

@@ -77,12 +77,12 @@ from acrv_gnc.navigation import biased_truth
 from acrv_sim.models import kernel, rcs
 from acrv_sim.models.aerodynamics import newtonian_table
 from acrv_sim.models.atmosphere import DensityPerturbation
-from acrv_sim.plant import PlantCore, initial_state_from_scenario, vehicle_parameter_row
+from acrv_sim.models.plant import PlantCore, initial_state_from_scenario, vehicle_parameter_row
 
 FloatArray = NDArray[np.float64]
 Values = dict[str, Any]
 
-CONFIG_DIR = Path(__file__).resolve().parents[1] / "config"
+CONFIG_DIR = Path(__file__).resolve().parents[2] / "config"
 DEFAULT_CAMPAIGN_PATH = CONFIG_DIR / "montecarlo.yaml"
 DENSITY_FACTOR_FLOOR = 0.05
 #: altitudes [km] at which the drawn density factor is reported as a table column

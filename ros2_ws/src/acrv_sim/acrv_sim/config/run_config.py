@@ -1,6 +1,6 @@
 """The configuration of a run: the plant scenario plus the flight-software parameters.
 
-A run configuration file is a scenario YAML (`acrv_sim.scenario`) with an optional
+A run configuration file is a scenario YAML (`acrv_sim.config.scenario`) with an optional
 `flight_software:` section, one sub-section per core (`navigation`, `guidance`, `itae`,
 `reference`, `attitude_controller`, `modulator`) holding that core's parameters. Defaults come from
 `config/nominal_entry.yaml` and `config/flight_software.yaml`; `--set key=value` overrides one
@@ -9,8 +9,8 @@ setting (`vehicle.mass_kg=5900`, `flight_software.attitude_controller.epsilon=0.
 Values the two halves share have one source, the scenario: the rates (`rates.*`) set every
 core's `rate_hz`; the seed sets the navigation error seed; the target is the guidance target.
 Everything is validated before any process starts, and errors name the key and the value, on
-one line with echoed values cut short (`acrv_sim.scenario.show`). User files and `--set` values
-are read with `acrv_sim.scenario.UserYamlLoader` (no anchors/aliases; `1e30` is a number); every
+one line with echoed values cut short (`acrv_sim.config.scenario.show`). User files and `--set` values
+are read with `acrv_sim.config.scenario.UserYamlLoader` (no anchors/aliases; `1e30` is a number); every
 number of the flight-software sections must be finite.
 """
 
@@ -45,7 +45,7 @@ from acrv_gnc.params import (
 from acrv_gnc.reference import ReferenceConfig
 from acrv_gnc.schedule import Rates
 from acrv_gnc.topics import RUN_GRAPH, USE_SIM_TIME
-from acrv_sim.scenario import (
+from acrv_sim.config.scenario import (
     DEFAULT_SCENARIO_PATH,
     ScenarioError,
     cut,
@@ -130,7 +130,7 @@ class RunConfig:
 
 
 def _read_yaml(path: Path, what: str) -> dict[str, Any]:
-    """A YAML file holding a mapping (see `acrv_sim.scenario.read_yaml_file`), or ConfigError."""
+    """A YAML file holding a mapping (see `acrv_sim.config.scenario.read_yaml_file`), or ConfigError."""
     try:
         return read_yaml_file(path, what)
     except ScenarioError as error:

@@ -27,9 +27,9 @@ from acrv_gnc.topics import (
     TOPIC_TYPES,
     TORQUE_COMMAND,
 )
-from acrv_sim.bag import find_bag_dir
-from acrv_sim.scenario import cut, one_line
-from acrv_sim.summary import FlightRecord, count_firings
+from acrv_sim.analysis.summary import FlightRecord, count_firings
+from acrv_sim.config.scenario import cut, one_line
+from acrv_sim.recording.bag import find_bag_dir
 
 FLIGHT_TOPICS = (
     PLANT_STATE,

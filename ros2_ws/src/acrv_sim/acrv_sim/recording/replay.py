@@ -20,7 +20,7 @@ functions; `PlayerNode` only holds the publishers.
 A bag is untrusted input: only the message types of `KNOWN_MESSAGE_TYPES` (acrv_msgs and
 rosgraph_msgs/msg/Clock, the types an ACRV run records) can be replayed, their classes imported
 from a fixed table, never by a name read from the bag; a truncated, empty or garbage bag is one
-error line (exit 2), see `acrv_sim.flight_log.BagReadError`.
+error line (exit 2), see `acrv_sim.recording.flight_log.BagReadError`.
 """
 
 from __future__ import annotations
@@ -50,9 +50,9 @@ from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, Qo
 from rosbags.rosbag2 import Reader
 
 from acrv_gnc.topics import ACRV_MESSAGE_TYPES, CLOCK, TOPIC_TYPES
+from acrv_sim.config.scenario import cut
 from acrv_sim.errors import print_error
-from acrv_sim.flight_log import BagReadError, bag_read_failure
-from acrv_sim.scenario import cut
+from acrv_sim.recording.flight_log import BagReadError, bag_read_failure
 
 EXIT_OK = 0
 EXIT_USAGE = 2
@@ -537,10 +537,10 @@ def format_progress(
 
 
 def replay_environment(domain_id: int, network: bool) -> dict[str, str]:
-    """The environment that places this process on the replay's DDS domain (acrv_sim.dds:
+    """The environment that places this process on the replay's DDS domain (acrv_sim.engines.dds:
     loopback only unless `network`; the profile lives in the user's lock directory)."""
-    from acrv_sim.dds import dds_environment
-    from acrv_sim.domain_lock import lock_dir
+    from acrv_sim.engines.dds import dds_environment
+    from acrv_sim.engines.domain_lock import lock_dir
 
     return dds_environment(domain_id, network, lock_dir())
 
@@ -607,8 +607,8 @@ def play_bag(
 
 def replay_command(args: Any) -> int:
     """`./acrv replay` without --fsw: publish a recorded run (with --fsw the command is
-    `acrv_sim.fsw_replay.fsw_replay_command`, chosen by the CLI)."""
-    from acrv_sim.bag import find_bag_dir
+    `acrv_sim.recording.fsw_replay.fsw_replay_command`, chosen by the CLI)."""
+    from acrv_sim.recording.bag import find_bag_dir
 
     if args.set or args.out is not None:
         print_error("--set/--out: belong to --fsw (a regression replay)")

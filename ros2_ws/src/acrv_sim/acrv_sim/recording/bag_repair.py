@@ -109,7 +109,7 @@ def _offered_qos(channel: Any) -> list[Any]:
 def _typestore_for(schemas: dict[int, Any]) -> Any:
     from rosbags.typesys import get_types_from_msg
 
-    from acrv_sim.bag import make_typestore
+    from acrv_sim.recording.bag import make_typestore
 
     store = make_typestore()
     for schema in schemas.values():

@@ -7,7 +7,7 @@
 
 A campaign = a run configuration (scenario + flight_software, as `./acrv run --config`) plus a
 ``montecarlo:`` section (runs, seed, batch_size) and a ``dispersions:`` section
-(`acrv_sim.dispersions`); defaults in config/montecarlo.yaml; ``--set`` overrides any of them
+(`acrv_sim.campaigns.dispersions`); defaults in config/montecarlo.yaml; ``--set`` overrides any of them
 (``--set dispersions.entry.speed_m_s=5``, ``--set termination.max_time_s=100``).
 
 One Dask task = one batch of consecutive case indices flown together by the in-process engine in
@@ -38,7 +38,8 @@ from typing import Any
 import numpy as np
 import yaml
 
-from acrv_sim.dispersions import (
+from acrv_sim.analysis.summary import SUMMARY_KEYS
+from acrv_sim.campaigns.dispersions import (
     DEFAULT_CAMPAIGN_PATH,
     DISPERSION_NAMES,
     BatchDispersion,
@@ -49,9 +50,8 @@ from acrv_sim.dispersions import (
     draw_case,
     draw_cases,
 )
+from acrv_sim.config.run_config import ConfigError, RunConfig, resolve_run_config
 from acrv_sim.errors import print_error
-from acrv_sim.run_config import ConfigError, RunConfig, resolve_run_config
-from acrv_sim.summary import SUMMARY_KEYS
 
 CAMPAIGN_FILE = "campaign.yaml"
 BATCH_DIR = "batches"
@@ -123,7 +123,7 @@ def _deep_merge(base: dict[str, Any], update: Mapping[str, Any]) -> dict[str, An
 
 def _read_yaml(path: Path) -> dict[str, Any]:
     """A campaign YAML file, read as every user configuration file is (no aliases, a mapping)."""
-    from acrv_sim.scenario import ScenarioError, read_yaml_file
+    from acrv_sim.config.scenario import ScenarioError, read_yaml_file
 
     try:
         return read_yaml_file(path, "campaign file")
@@ -273,8 +273,8 @@ def fly_batch(task: BatchTask) -> BatchOutput:
     serial_kernel: use the serial plant kernel (one thread per worker, as the Dask workers are
     set up); the numba-parallel kernel only pays off with idle cores.
     """
-    from acrv_sim import plant as plant_module
-    from acrv_sim.engine import InProcessFlight
+    from acrv_sim.engines.inprocess import InProcessFlight
+    from acrv_sim.models import plant as plant_module
 
     if task.serial_kernel:
         plant_module.PARALLEL_THRESHOLD = sys.maxsize

@@ -1,6 +1,6 @@
 """3-DOF point-mass entry model of the ACRV over the plant's Earth, atmosphere and trim aerodynamics.
 
-Used by the offline trajectory design (:mod:`acrv_sim.trajectory_design`) and by the closed-loop
+Used by the offline trajectory design (:mod:`acrv_sim.models.trajectory_design`) and by the closed-loop
 guidance tests and benchmarks. Same environment as the 6-DOF plant:
 
 * gravity: J2 in ECI (:func:`acrv_sim.models.gravity.gravity_acceleration_eci`);

@@ -26,7 +26,7 @@ from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
 from acrv_gnc.topics import ACRV_MESSAGE_TYPES
 
-_SOURCE_MSG_DIR = Path(__file__).resolve().parents[2] / "acrv_msgs" / "msg"
+_SOURCE_MSG_DIR = Path(__file__).resolve().parents[3] / "acrv_msgs" / "msg"
 _INFINITE = QosTime(sec=2147483647, nsec=4294967295)
 _ZERO = QosTime(sec=0, nsec=0)
 
@@ -91,7 +91,7 @@ class BagWriter:
 
     Crash tolerance: the schemas and channels go to disk at once, and the pending MCAP chunk is
     closed and flushed to the file every `flush_period_s` of wall time, so a writer killed with
-    SIGKILL loses at most that much; `acrv_sim.bag_repair` rebuilds the summary section and
+    SIGKILL loses at most that much; `acrv_sim.recording.bag_repair` rebuilds the summary section and
     `metadata.yaml` of such a file.
     """
 

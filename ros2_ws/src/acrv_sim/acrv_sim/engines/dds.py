@@ -38,7 +38,7 @@ MAX_PARTICIPANTS_PER_HOST = 32
 FAST_DDS_RMW = ("rmw_fastrtps_cpp", "rmw_fastrtps_dynamic_cpp")
 
 LOOPBACK_PROFILE = f"""<?xml version="1.0" encoding="UTF-8" ?>
-<!-- The Fast DDS participant profile of a loopback-only ACRV run (acrv_sim.dds). -->
+<!-- The Fast DDS participant profile of a loopback-only ACRV run (acrv_sim.engines.dds). -->
 <dds xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
   <profiles>
     <transport_descriptors>

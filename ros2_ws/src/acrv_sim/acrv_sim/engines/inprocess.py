@@ -33,15 +33,15 @@ from acrv_gnc.flight_software import (
 )
 from acrv_gnc.schedule import EndCondition, guidance_input_step, step_time_s
 from acrv_gnc.thrusters import NUMBER_OF_THRUSTERS
-from acrv_sim.plant import PlantCore
-from acrv_sim.run_config import RunConfig
-from acrv_sim.summary import (
+from acrv_sim.analysis.summary import (
     FlightRecord,
     FlightStatistics,
     StatisticsAccumulator,
     firing_axes,
     summary_from_statistics,
 )
+from acrv_sim.config.run_config import RunConfig
+from acrv_sim.models.plant import PlantCore
 
 FloatArray = NDArray[np.float64]
 Values = dict[str, Any]

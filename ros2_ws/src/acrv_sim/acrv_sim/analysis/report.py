@@ -41,7 +41,7 @@ from acrv_gnc.topics import (
     TORQUE_COMMAND,
 )
 from acrv_sim.errors import print_error
-from acrv_sim.flight_log import BagReadError, FlightLog, describe_topics
+from acrv_sim.recording.flight_log import BagReadError, FlightLog, describe_topics
 
 FloatArray = NDArray[np.float64]
 GROUND_TRACK_WINDOW_S = 340.0
@@ -482,9 +482,9 @@ def run_summary(run_dir: Path, log: FlightLog) -> tuple[dict[str, Any], str]:
     config_file = run_dir / "config.yaml"
     if not config_file.exists():
         return {}, "none (no summary.json or config.yaml in the run directory)"
-    from acrv_sim.flight_log import flight_record
-    from acrv_sim.run_config import load_run_config
-    from acrv_sim.summary import summarise
+    from acrv_sim.analysis.summary import summarise
+    from acrv_sim.config.run_config import load_run_config
+    from acrv_sim.recording.flight_log import flight_record
 
     config = load_run_config(config_file)
     summary = summarise(flight_record(log), config, wall_time_s=0.0, engine="bag")
@@ -493,7 +493,7 @@ def run_summary(run_dir: Path, log: FlightLog) -> tuple[dict[str, Any], str]:
 
 def target_of(run_dir: Path) -> tuple[float, float] | None:
     """(latitude, longitude) [deg] of the run's target, from config.yaml (None without one)."""
-    from acrv_sim.scenario import ScenarioError, read_yaml_file
+    from acrv_sim.config.scenario import ScenarioError, read_yaml_file
 
     path = run_dir / "config.yaml"
     if not path.exists():
@@ -513,8 +513,8 @@ def write_report(run_dir: Path, out_dir: Path | None = None) -> Path:
     import matplotlib
 
     matplotlib.use("Agg")
-    from acrv_sim.bag import find_bag_dir
-    from acrv_sim.flight_log import load_flight_log
+    from acrv_sim.recording.bag import find_bag_dir
+    from acrv_sim.recording.flight_log import load_flight_log
 
     bag_dir = find_bag_dir(run_dir)
     run_dir = bag_dir.parent if run_dir.resolve() == bag_dir.resolve() else run_dir
@@ -553,7 +553,7 @@ def write_report(run_dir: Path, out_dir: Path | None = None) -> Path:
 
 def report_command(args: Any) -> int:
     """`./acrv report DIR`: exit 0 written, 2 no bag / unreadable or foreign bag / missing topic."""
-    from acrv_sim.run_config import ConfigError
+    from acrv_sim.config.run_config import ConfigError
 
     try:
         report_dir = write_report(args.path, args.out)

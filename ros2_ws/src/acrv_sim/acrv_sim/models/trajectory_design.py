@@ -30,7 +30,7 @@ Parameterisation:
   a smooth roll through wings-level (tau = 5.5 s gives the ~12 s 10-90 % reversal of the ITAE
   filter F(s), paper Eq. 46) and the problem differentiable in t_k.
 
-The 3-DOF model is :mod:`acrv_sim.point_mass` (J2, US76, Newtonian trim aero, RK4). Every
+The 3-DOF model is :mod:`acrv_sim.models.point_mass` (J2, US76, Newtonian trim aero, RK4). Every
 objective/constraint evaluation flies a batch: the current point and its forward-difference
 perturbations in one vectorised simulation, which is what makes SLSQP affordable (about a minute).
 
@@ -63,7 +63,7 @@ from acrv_gnc.guidance.geometry import specific_energy, target_ecef, target_rela
 from acrv_gnc.guidance.lq import solve_riccati
 from acrv_gnc.guidance.reference import DEFAULT_REFERENCE_PATH, FORMAT_VERSION
 from acrv_sim.models.atmosphere import us76
-from acrv_sim.point_mass import (
+from acrv_sim.models.point_mass import (
     PointMassModel,
     PointMassVehicle,
     Trajectory,
@@ -73,7 +73,7 @@ from acrv_sim.point_mass import (
 
 FloatArray = NDArray[np.float64]
 
-SCENARIO_PATH = Path(__file__).resolve().parents[1] / "config" / "nominal_entry.yaml"
+SCENARIO_PATH = Path(__file__).resolve().parents[2] / "config" / "nominal_entry.yaml"
 
 
 @dataclass
@@ -678,7 +678,7 @@ def design_reference_trajectory(
             "flight_path_angle_rad",
             "range_to_go_m",
         ],
-        "generator": "acrv_sim.trajectory_design.design_reference_trajectory",
+        "generator": "acrv_sim.models.trajectory_design.design_reference_trajectory",
     }
     arrays: dict[str, Any] = dict(history)
     arrays["lq_a"] = a
@@ -705,7 +705,7 @@ def design_reference_trajectory(
     np.savez_compressed(out_path, metadata_json=np.array(json.dumps(metadata)), **arrays)
     yaml_path = out_path.with_suffix(".yaml")
     yaml_path.write_text(
-        "# Settings and results of the reference-trajectory design (acrv_sim.trajectory_design).\n"
+        "# Settings and results of the reference-trajectory design (acrv_sim.models.trajectory_design).\n"
         + yaml.safe_dump(
             {
                 "settings": metadata["settings"],

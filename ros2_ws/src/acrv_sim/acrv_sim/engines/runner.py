@@ -232,8 +232,8 @@ def executable_path(package: str, executable: str) -> Path:
 
 def ros_environment(domain_id: int, network: bool, log_dir: Path) -> dict[str, str]:
     """The nodes' environment: the run's domain, loopback-only DDS unless `network` (the Fast DDS
-    profile written in the run directory, acrv_sim.dds), logs under `log_dir`."""
-    from acrv_sim.dds import dds_environment
+    profile written in the run directory, acrv_sim.engines.dds), logs under `log_dir`."""
+    from acrv_sim.engines.dds import dds_environment
 
     env = dds_environment(domain_id, network, log_dir.parent)
     env["ROS_LOG_DIR"] = str(log_dir / "ros")
@@ -297,11 +297,11 @@ class RosRun:
         self._recorder_lines: queue.Queue[str] = queue.Queue()
         self.recorded_counts: dict[str, int] = {}
         self.last_progress: dict[str, Any] | None = None
-        #: Fast DDS shared-memory files the run's processes mapped (see acrv_sim.shm)
+        #: Fast DDS shared-memory files the run's processes mapped (see acrv_sim.engines.shm)
         self.shm_used: set[str] = set()
 
     def _note_shm_use(self) -> None:
-        from acrv_sim import shm
+        from acrv_sim.engines import shm
 
         live = [n.process.pid for n in self.processes.values() if n.process.poll() is None]
         self.shm_used |= shm.mapped_by(live)
@@ -459,7 +459,7 @@ class RosRun:
             node.log_file.close()
 
     def _repair_bag_if_needed(self) -> str | None:
-        from acrv_sim.bag_repair import BagRepairError, describe, is_complete, repair_bag
+        from acrv_sim.recording.bag_repair import BagRepairError, describe, is_complete, repair_bag
 
         bag_dir = self.run_dir / "bag"
         recorder = self.processes.get(self.graph.recorder)
@@ -492,7 +492,7 @@ class RosRun:
             time.sleep(0.05)
 
     def fly(self) -> RosRunResult:
-        from acrv_sim import shm
+        from acrv_sim.engines import shm
 
         self.log_dir.mkdir(parents=True, exist_ok=True)
         started = time.monotonic()
@@ -563,13 +563,13 @@ def prepare_run(
     dispersion.json.
 
     out: a new or empty directory (default runs/<UTC time>/). case: a campaign draw
-    (acrv_sim.dispersions.CaseDraw): the plant applies it (its `dispersion_file` parameter), the
+    (acrv_sim.campaigns.dispersions.CaseDraw): the plant applies it (its `dispersion_file` parameter), the
     navigation node gets its biases (`truth_bias`). node_parameters: node -> ROS parameters in
     place of the generated ones, None to leave the node out (the regression replay puts
     /acrv/replay_plant in /acrv/plant's place).
     """
-    from acrv_sim.run_config import dump_ros_parameters, ros_parameters
-    from acrv_sim.scenario import to_yaml
+    from acrv_sim.config.run_config import dump_ros_parameters, ros_parameters
+    from acrv_sim.config.scenario import to_yaml
 
     run_dir = prepare_run_dir(out)
     (run_dir / "config.yaml").write_text(config.to_yaml())
@@ -584,7 +584,11 @@ def prepare_run(
         graph=list((graph or ENTRY_GRAPH).nodes),
     )
     if case is not None:
-        from acrv_sim.dispersions import load_case_file, navigation_bias_vector, write_case_file
+        from acrv_sim.campaigns.dispersions import (
+            load_case_file,
+            navigation_bias_vector,
+            write_case_file,
+        )
 
         dispersion_file = write_case_file(run_dir / "dispersion.json", case)
         plant = params["/acrv/plant"]["ros__parameters"]

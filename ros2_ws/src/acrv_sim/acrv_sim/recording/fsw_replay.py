@@ -35,9 +35,7 @@ from acrv_gnc.topics import (
     TORQUE_COMMAND,
     USE_SIM_TIME,
 )
-from acrv_sim.bag import find_bag_dir, read_raw
-from acrv_sim.errors import print_error
-from acrv_sim.runner import (
+from acrv_sim.engines.runner import (
     ENTRY_GRAPH,
     RosRun,
     RosRunResult,
@@ -45,6 +43,8 @@ from acrv_sim.runner import (
     exit_status_for,
     prepare_run,
 )
+from acrv_sim.errors import print_error
+from acrv_sim.recording.bag import find_bag_dir, read_raw
 
 #: the flight-software outputs compared, in pipeline order
 COMPARED_TOPICS = (NAV_STATE, GUIDANCE_COMMAND, ATTITUDE_REFERENCE, TORQUE_COMMAND, RCS_COMMAND)
@@ -270,8 +270,8 @@ def prepare_fsw_replay(
     path: Path, overrides: Sequence[str], out: Path | None, input_timeout_s: float
 ) -> FswReplaySetup:
     """Re-resolve the run's configuration with the overrides and write OUT's run files."""
-    from acrv_sim.flight_log import BagReadError, check_flight_bag
-    from acrv_sim.run_config import ConfigError, load_run_config
+    from acrv_sim.config.run_config import ConfigError, load_run_config
+    from acrv_sim.recording.flight_log import BagReadError, check_flight_bag
 
     source_bag = find_bag_dir(path)
     try:  # before any process starts: a truncated or foreign bag is one line, exit 2
@@ -345,7 +345,7 @@ def fsw_replay_command(args: Any) -> int:
     except (FswReplayError, FileNotFoundError) as error:
         print_error(f"replay --fsw: {error}")
         return EXIT_USAGE
-    from acrv_sim.domain_lock import DomainBusyError, acquire_domain
+    from acrv_sim.engines.domain_lock import DomainBusyError, acquire_domain
 
     try:
         domain_lock = acquire_domain(args.domain)

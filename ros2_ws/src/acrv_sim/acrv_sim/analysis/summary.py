@@ -472,7 +472,7 @@ def format_summary(summary: Mapping[str, Any]) -> str:
 def summarise(
     record: FlightRecord, config: Any, *, wall_time_s: float, engine: str
 ) -> dict[str, Any]:
-    """The summary of a flight flown with a run configuration (acrv_sim.run_config.RunConfig): its
+    """The summary of a flight flown with a run configuration (acrv_sim.config.run_config.RunConfig): its
     target, end altitude and modulator amplitudes; an ideal (continuous) actuator fired nothing."""
     if config.scenario["vehicle"]["rcs"]["actuator"] == "continuous":
         record = replace(record, thruster_firings=0)  # an ideal actuator: no thrusters fired

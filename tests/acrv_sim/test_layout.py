@@ -14,6 +14,7 @@ PACKAGE = Path(__file__).resolve().parents[2] / "ros2_ws" / "src" / "acrv_sim" /
 #: part -> rank (a part may import the parts of lower rank)
 RANK = {
     "errors": 0,
+    "terminal": 0,
     "analysis": 1,
     "models": 1,
     "config": 2,

@@ -4,6 +4,7 @@ The parts, from the bottom up; a part imports only parts below it (and acrv_gnc,
 software, which never imports acrv_sim):
 
     errors       one-line user errors (every part)
+    terminal     the progress line of the long commands
     analysis     summary: the run summary and its statistics (pure numpy)
     models       plant physics (gravity, atmosphere, aerodynamics, RCS, rigid body, the 6-DOF
                  PlantCore), the 3-DOF point mass and the reference-trajectory design built on it

@@ -25,16 +25,15 @@ from acrv_sim.engines.runner import (
     prepare_run,
 )
 from acrv_sim.errors import print_error
+from acrv_sim.terminal import ProgressLine
 
 
-def _print_inprocess_progress(
-    step: int, outputs: dict[str, Any], started: float, plant_hz: float
+def _inprocess_progress(
+    line: ProgressLine, step: int, outputs: dict[str, Any], started: float, plant_hz: float
 ) -> None:
-    if step % 1000:
-        return
     t = step / plant_hz
     wall = time.monotonic() - started
-    print(
+    line.update(
         format_progress(
             {
                 "sim_time_s": t,
@@ -43,9 +42,7 @@ def _print_inprocess_progress(
                 "load_factor_g": float(outputs["load_factor_g"][0]),
                 "real_time_factor": round(t / wall, 1) if wall > 0 else None,
             }
-        ),
-        file=sys.stderr,
-        flush=True,
+        )
     )
 
 
@@ -205,9 +202,15 @@ def _fly_inprocess(args: Any, guard: SignalGuard, config: Any, case: Any) -> _Fl
         else:
             flight = InProcessFlight(config)
         plant_hz = flight.rates.plant_hz
-        result = flight.fly(
-            None if args.quiet else lambda k, o: _print_inprocess_progress(k, o, started, plant_hz)
-        )
+        line = ProgressLine(enabled=not args.quiet)
+        try:
+            result = flight.fly(
+                None
+                if args.quiet
+                else lambda k, o: _inprocess_progress(line, k, o, started, plant_hz)
+            )
+        finally:
+            line.close()
         flown.record = result.records[0]
     except (RunInterrupted, KeyboardInterrupt) as error:
         flown.signum = getattr(error, "signum", signal.SIGINT)

@@ -52,6 +52,7 @@ from acrv_sim.campaigns.dispersions import (
 )
 from acrv_sim.config.run_config import ConfigError, RunConfig, resolve_run_config
 from acrv_sim.errors import print_error
+from acrv_sim.terminal import ProgressLine
 
 CAMPAIGN_FILE = "campaign.yaml"
 BATCH_DIR = "batches"
@@ -431,20 +432,17 @@ def read_cases(out: Path, campaign: Campaign) -> Any:
 
 
 class Progress:
-    """Progress bar on stderr: cases done, rate, time left (one line per update if not a tty)."""
+    """The campaign's progress line: cases done, rate, time left (`acrv_sim.terminal`)."""
 
     def __init__(self, total: int, done: int = 0, enabled: bool = True) -> None:
         self.total = total
         self.done = done
         self.start_done = done
         self.started = time.monotonic()
-        self.enabled = enabled
-        self.tty = sys.stderr.isatty()
+        self.line = ProgressLine(enabled=enabled)
 
     def update(self, cases: int) -> None:
         self.done += cases
-        if not self.enabled:
-            return
         elapsed = time.monotonic() - self.started
         rate = (self.done - self.start_done) / elapsed if elapsed > 0 else 0.0
         left = (self.total - self.done) / rate if rate > 0 else float("nan")
@@ -452,12 +450,17 @@ class Progress:
         filled = int(width * self.done / self.total)
         bar = "#" * filled + "." * (width - filled)
         eta = time.strftime("%H:%M:%S", time.gmtime(left)) if math.isfinite(left) else "--:--:--"
-        line = (
+        text = (
             f"[{bar}] {self.done}/{self.total} cases  {rate:6.2f} cases/s  "
             f"elapsed {time.strftime('%H:%M:%S', time.gmtime(elapsed))}  left {eta}"
         )
-        end = "\n" if not self.tty or self.done >= self.total else ""
-        print(("\r" if self.tty else "") + line, end=end, file=sys.stderr, flush=True)
+        if self.done >= self.total:
+            self.line.close(text)
+        else:
+            self.line.update(text)
+
+    def close(self) -> None:
+        self.line.close()
 
 
 # --- execution ----------------------------------------------------------------------------------
@@ -581,7 +584,10 @@ def run_campaign(
         )
         progress.update(len(output.rows))
 
-    _execute(tasks, on_done, workers=workers, scheduler=scheduler)
+    try:
+        _execute(tasks, on_done, workers=workers, scheduler=scheduler)
+    finally:
+        progress.close()
     wall = time.monotonic() - started
     table = read_cases(out, campaign)
     vehicle_steps = sum(c["vehicle_steps"] for c in costs)

@@ -208,6 +208,18 @@ MAX_ALTITUDE_M = 1.0e8
 MIN_RADIUS_M = 6.0e6
 MAX_RATE_HZ = 1.0e4
 MAX_FLIGHT_TIME_S = 86400.0
+#: upper bounds of physical quantities, far beyond any entry vehicle or planet we model (they
+#: refuse typing slips such as a mass of 1e30 kg, not unusual vehicles): a 1000 t vehicle, 100 m,
+#: 1e4 m^2, aerodynamic coefficients of 10, Isp of an ion engine, 100 km/s, a density 1000 times
+#: sea level's, a year of sim time before entry
+MAX_MASS_KG = 1.0e6
+MAX_LENGTH_M = 100.0
+MAX_AREA_M2 = 1.0e4
+MAX_COEFFICIENT = 10.0
+MAX_ISP_S = 1.0e4
+MAX_SPEED_M_S = 1.0e5
+MAX_DENSITY_KG_M3 = 1.0e3
+MAX_EPOCH_S = 3.2e7
 
 _INERTIA = [[INERTIA_NOMINAL_KG_M2[i] if i == j else 0.0 for j in range(3)] for i in range(3)]
 
@@ -217,24 +229,24 @@ SCHEMA: dict[str, Any] = {
     "seed": Field("int", 0, minimum=0, maximum=2**63 - 1),
     "vehicle": {
         "name": Field("str", "acrv"),
-        "mass_kg": _f(VEHICLE_MASS_KG, 0.0, True, "initial mass"),
+        "mass_kg": _f(VEHICLE_MASS_KG, 0.0, True, "initial mass", MAX_MASS_KG),
         "inertia_kg_m2": Field("matrix3", _INERTIA, inertia=True, doc="J0, paper Eq. 45"),
         "delta_inertia_kg_m2": Field("matrix3", [[0.0] * 3 for _ in range(3)], doc="Delta J"),
-        "reference_area_m2": _f(VEHICLE_REFERENCE_AREA_M2, 0.0, True),
-        "reference_length_m": _f(VEHICLE_DIAMETER_M, 0.0, True),
-        "nose_radius_m": _f(HEAT_SHIELD_RADIUS_M, 0.0, True, "Sutton-Graves Rn"),
+        "reference_area_m2": _f(VEHICLE_REFERENCE_AREA_M2, 0.0, True, maximum=MAX_AREA_M2),
+        "reference_length_m": _f(VEHICLE_DIAMETER_M, 0.0, True, maximum=MAX_LENGTH_M),
+        "nose_radius_m": _f(HEAT_SHIELD_RADIUS_M, 0.0, True, "Sutton-Graves Rn", MAX_LENGTH_M),
         "aero": {
             "model": Field("str", "newtonian", choices=("newtonian", "constant")),
             "cg_from_vertex_m": _v([DEFAULT_X_CG_FROM_VERTEX_M, 0.0, round(DEFAULT_Z_CG_M, 5)]),
-            "force_scale": _f(1.0, 0.0, False, "multiplier on force and static moment"),
-            "drag_coefficient": _f(1.3697, 0.0),
-            "lift_coefficient": _f(0.0),
+            "force_scale": _f(1.0, 0.0, False, "multiplier on force and static moment", 100.0),
+            "drag_coefficient": _f(1.3697, 0.0, maximum=MAX_COEFFICIENT),
+            "lift_coefficient": _f(0.0, -MAX_COEFFICIENT, maximum=MAX_COEFFICIENT),
             "damping_lengths_m": _v([VEHICLE_DIAMETER_M] * 3),
             "damping_derivatives": _v([0.0, -0.1, -0.1], doc="Clp, Cmq, Cnr per rad"),
         },
         "rcs": {
             "enabled": Field("bool", True),
-            "isp_s": _f(RCS_ISP_S, 0.0, True),
+            "isp_s": _f(RCS_ISP_S, 0.0, True, maximum=MAX_ISP_S),
             "actuator": Field(
                 "str",
                 "thrusters",
@@ -247,17 +259,17 @@ SCHEMA: dict[str, Any] = {
     "environment": {
         "gravity": Field("str", "j2", choices=("j2", "point_mass", "none")),
         "atmosphere": Field("str", "us76", choices=("us76", "exponential")),
-        "sea_level_density_kg_m3": _f(1.225, 0.0, True),
-        "scale_height_m": _f(7200.0, 0.0, True),
+        "sea_level_density_kg_m3": _f(1.225, 0.0, True, maximum=MAX_DENSITY_KG_M3),
+        "scale_height_m": _f(7200.0, 0.0, True, maximum=MAX_ALTITUDE_M),
         "wind_ned_m_s": _v([0.0, 0.0, 0.0]),
     },
     "initial": {
         "state_frame": Field("str", "geodetic", choices=("geodetic", "eci")),
-        "time_s": _f(0.0, 0.0),
+        "time_s": _f(0.0, 0.0, maximum=MAX_EPOCH_S),
         "altitude_m": _f(120000.0, MIN_ALTITUDE_M, maximum=MAX_ALTITUDE_M),
         "latitude_deg": _angle(-5.0, 90.0),
         "longitude_deg": _angle(-160.0),
-        "speed_m_s": _f(7870.0, 0.0),
+        "speed_m_s": _f(7870.0, 0.0, maximum=MAX_SPEED_M_S),
         "flight_path_angle_deg": _angle(-2.0, 90.0),
         "heading_deg": _angle(60.0),
         "velocity_reference": Field("str", "inertial", choices=("inertial", "relative")),

@@ -31,6 +31,7 @@ from acrv_gnc.topics import (
     RCS_COMMAND,
     TORQUE_COMMAND,
 )
+from acrv_sim.terminal import ProgressLine
 
 #: exit status of a run stopped by a signal: 128 + the signal number, as a shell reports it
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
@@ -290,6 +291,7 @@ class RosRun:
         self.log_dir = run_dir / "logs"
         self.env = ros_environment(domain_id, network, self.log_dir)
         self.show_progress = show_progress
+        self.progress_line = ProgressLine(enabled=show_progress)
         self.completion_timeout_s = completion_timeout_s
         self.inherit_fds = inherit_fds
         self.guard = guard
@@ -348,8 +350,7 @@ class RosRun:
                 continue
             if "progress" in record:
                 self.last_progress = record["progress"]
-                if self.show_progress:
-                    print(format_progress(record["progress"]), file=sys.stderr, flush=True)
+                self.progress_line.update(format_progress(record["progress"]))
             if "recorded" in record:
                 self.recorded_counts = record["recorded"]
 
@@ -515,6 +516,8 @@ class RosRun:
                 failure = f"interrupted ({signal.Signals(signum).name})"
             finally:
                 guard.disarm()
+                if self.last_progress is not None:
+                    self.progress_line.close(format_progress(self.last_progress))
                 self.stop_all()
         finally:
             result.bag_repair = self._repair_bag_if_needed()

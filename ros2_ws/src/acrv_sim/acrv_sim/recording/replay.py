@@ -53,6 +53,7 @@ from acrv_gnc.topics import ACRV_MESSAGE_TYPES, CLOCK, TOPIC_TYPES
 from acrv_sim.config.scenario import cut
 from acrv_sim.errors import print_error
 from acrv_sim.recording.flight_log import BagReadError, bag_read_failure
+from acrv_sim.terminal import ProgressLine
 
 EXIT_OK = 0
 EXIT_USAGE = 2
@@ -586,7 +587,11 @@ def play_bag(
         executor.add_node(node)
         spinner = threading.Thread(target=_spin_quietly, args=(executor,), daemon=True)
         spinner.start()
-        stats = player.play(node, None if quiet else lambda line: print(line, file=sys.stderr))
+        line = ProgressLine(enabled=not quiet)
+        try:
+            stats = player.play(node, line.update)
+        finally:
+            line.close()
     finally:
         if executor is not None:
             executor.shutdown(timeout_sec=2.0)

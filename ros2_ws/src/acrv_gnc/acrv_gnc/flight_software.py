@@ -41,9 +41,6 @@ class FlightSoftwareConfig:
     reference: ReferenceConfig = field(default_factory=ReferenceConfig)
     attitude_controller: AttitudeControlConfig = field(default_factory=AttitudeControlConfig)
     modulator: ModulatorConfig = field(default_factory=ModulatorConfig)
-    target_latitude_rad: float = 0.0
-    target_longitude_rad: float = 0.0
-    seed: int = 0
 
 
 class NavigationTask:

@@ -476,11 +476,11 @@ def summarise(
     target, end altitude and modulator amplitudes; an ideal (continuous) actuator fired nothing."""
     if config.scenario["vehicle"]["rcs"]["actuator"] == "continuous":
         record = replace(record, thruster_firings=0)  # an ideal actuator: no thrusters fired
-    target = config.scenario["target"]
+    target_latitude_rad, target_longitude_rad = config.target_rad
     return flight_summary(
         record,
-        target_latitude_rad=float(np.radians(target["latitude_deg"])),
-        target_longitude_rad=float(np.radians(target["longitude_deg"])),
+        target_latitude_rad=target_latitude_rad,
+        target_longitude_rad=target_longitude_rad,
         end_altitude_m=float(config.scenario["termination"]["altitude_m"]),
         wall_time_s=wall_time_s,
         engine=engine,

@@ -17,7 +17,6 @@ number of the flight-software sections must be finite.
 from __future__ import annotations
 
 import copy
-import dataclasses
 import hashlib
 import json
 import math
@@ -101,19 +100,17 @@ class RunConfig:
     def rates(self) -> Rates:
         return Rates(**self.scenario["rates"])
 
+    @property
+    def target_rad(self) -> tuple[float, float]:
+        """(latitude, longitude) of the target, geodetic, rad (the scenario gives degrees)."""
+        return _target_rad(self.scenario)
+
     def fsw_config(self) -> FlightSoftwareConfig:
         sections = {
             name: config_from_params(cls, self.flight_software[name])
             for name, (cls, _) in SECTIONS.items()
         }
-        target = self.scenario["target"]
-        return FlightSoftwareConfig(
-            rates=self.rates,
-            target_latitude_rad=float(np.radians(target["latitude_deg"])),
-            target_longitude_rad=float(np.radians(target["longitude_deg"])),
-            seed=self.seed,
-            **sections,
-        )
+        return FlightSoftwareConfig(rates=self.rates, **sections)
 
     def document(self) -> dict[str, Any]:
         """The full configuration as one YAML-able document (what config.yaml holds)."""
@@ -155,18 +152,16 @@ def _check_finite(section: str, params: dict[str, Any]) -> None:
             raise ConfigError(msg)
 
 
-def _guidance_target_params(scenario: dict[str, Any]) -> dict[str, Any]:
-    names = {f.name for f in dataclasses.fields(GuidanceConfig) if f.init}
+def _target_rad(scenario: dict[str, Any]) -> tuple[float, float]:
+    """The scenario's target (degrees) in radians: the one place the conversion is made."""
     target = scenario["target"]
-    if {"target_latitude_deg", "target_longitude_deg"} <= names:
-        return {
-            "target_latitude_deg": float(target["latitude_deg"]),
-            "target_longitude_deg": float(target["longitude_deg"]),
-        }
-    return {
-        "target_latitude_rad": float(np.radians(target["latitude_deg"])),
-        "target_longitude_rad": float(np.radians(target["longitude_deg"])),
-    }
+    return float(np.radians(target["latitude_deg"])), float(np.radians(target["longitude_deg"]))
+
+
+def _guidance_target_params(scenario: dict[str, Any]) -> dict[str, Any]:
+    """The guidance's target parameters (rad), from the scenario's target."""
+    latitude_rad, longitude_rad = _target_rad(scenario)
+    return {"target_latitude_rad": latitude_rad, "target_longitude_rad": longitude_rad}
 
 
 def resolve_run_config(

@@ -285,13 +285,13 @@ class InProcessFlight:
         finals, steps = self._loop(observer, progress)
         wall = time.monotonic() - started
         stats = observer.statistics(finals)
-        target = self.config.scenario["target"]
+        target_latitude_rad, target_longitude_rad = self.config.target_rad
         config_hash = self.config.hash()
         summaries = [
             summary_from_statistics(
                 s,
-                target_latitude_rad=float(np.radians(target["latitude_deg"])),
-                target_longitude_rad=float(np.radians(target["longitude_deg"])),
+                target_latitude_rad=target_latitude_rad,
+                target_longitude_rad=target_longitude_rad,
                 end_altitude_m=self.end_altitude_m,
                 wall_time_s=wall / self.batch_size,
                 engine=engine,

@@ -29,7 +29,9 @@ ROOT = Path(__file__).resolve().parents[1]
 for pkg in ("acrv_gnc", "acrv_sim"):
     sys.path.insert(0, str(ROOT / "ros2_ws" / "src" / pkg))
 
-from acrv_sim.campaigns.montecarlo import format_statistics, load_campaign, run_campaign  # noqa: E402
+from acrv_sim.campaigns.campaign import load_campaign  # noqa: E402
+from acrv_sim.campaigns.campaign_report import format_statistics  # noqa: E402
+from acrv_sim.campaigns.montecarlo import run_campaign  # noqa: E402
 
 
 def _load() -> str:

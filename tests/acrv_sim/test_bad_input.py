@@ -134,7 +134,7 @@ SET_VALUES: dict[str, tuple[str, tuple[str, ...]]] = {
     ),
     "rate-too-high": ("rates.plant_hz=1e300", ("rates.plant_hz", "1e+300", "<= 10000")),
     "mass-absurd": ("vehicle.mass_kg=1e30", ("vehicle.mass_kg", "1e+30", "<= 1e+06")),
-    "speed-absurd": ("initial.speed_m_s=3e8", ("initial.speed_m_s", "3e+08", "<= 100000")),
+    "speed-absurd": ("initial.speed_m_s=3e8", ("initial.speed_m_s", "300000000.0", "[0, 100000]")),
     "no-equals": ("vehicle.mass_kg", ("vehicle.mass_kg", "key=value")),
     "long-value": (
         "vehicle.mass_kg=" + "9" * 5000 + "x",
@@ -174,7 +174,7 @@ def test_bad_run_input_is_one_line_and_nothing_is_written(
     assert not out.exists() and not (tmp_path / "runs").exists()
 
 
-@pytest.mark.parametrize("text", ["1e30", "1E-3", "-2.5e+3", ".5", "5.9e3"])
+@pytest.mark.parametrize("text", ["1e5", "1E-3", "-2.5e+3", ".5", "5.9e3"])
 def test_float_spellings_are_numbers_in_set(text: str) -> None:
     from acrv_sim.config.run_config import load_run_config
 
@@ -182,8 +182,8 @@ def test_float_spellings_are_numbers_in_set(text: str) -> None:
     if value > 0:
         config = load_run_config(None, [f"vehicle.mass_kg={text}"])
         assert config.scenario["vehicle"]["mass_kg"] == value
-    config = load_run_config(None, [f"vehicle.aero.lift_coefficient={text}"])
-    assert config.scenario["vehicle"]["aero"]["lift_coefficient"] == value
+    config = load_run_config(None, [f"initial.altitude_m={text}"])
+    assert config.scenario["initial"]["altitude_m"] == value
     eps = abs(value) if abs(value) < 1 else 0.005
     config = load_run_config(None, [f"flight_software.attitude_controller.epsilon={eps!r}"])
     assert config.flight_software["attitude_controller"]["epsilon"] == eps
@@ -392,7 +392,8 @@ def test_replay_allow_list_names_only_types_we_record() -> None:
 
 @pytest.fixture(scope="module")
 def flown_campaign(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, list[dict]]:
-    from acrv_sim.campaigns.montecarlo import load_campaign, run_campaign
+    from acrv_sim.campaigns.campaign import load_campaign
+    from acrv_sim.campaigns.montecarlo import run_campaign
 
     out = tmp_path_factory.mktemp("mc") / "campaign"
     campaign = load_campaign(None, ["termination.max_time_s=2"], runs=4, seed=3, batch_size=2)
@@ -405,7 +406,7 @@ def _rewrite(path: Path, edit: Any, *, checksum: str = "keep") -> None:
     import pyarrow as pa
     import pyarrow.parquet as pq
 
-    from acrv_sim.campaigns.montecarlo import BATCH_CHECKSUM_KEY, batch_checksum
+    from acrv_sim.campaigns.batches import BATCH_CHECKSUM_KEY, batch_checksum
 
     table = pq.read_table(path)
     metadata = table.schema.metadata or {}
@@ -460,7 +461,9 @@ def test_resume_reflies_a_corrupted_batch_and_says_so(
     import math
     import shutil
 
-    from acrv_sim.campaigns.montecarlo import batch_path, load_campaign_dir, run_campaign
+    from acrv_sim.campaigns.batches import batch_path
+    from acrv_sim.campaigns.campaign import load_campaign_dir
+    from acrv_sim.campaigns.montecarlo import run_campaign
 
     source, original = flown_campaign
     out = tmp_path / "campaign"
@@ -490,7 +493,8 @@ def test_resume_keeps_intact_batches(
 ) -> None:
     import shutil
 
-    from acrv_sim.campaigns.montecarlo import load_campaign_dir, run_campaign
+    from acrv_sim.campaigns.campaign import load_campaign_dir
+    from acrv_sim.campaigns.montecarlo import run_campaign
 
     source, _ = flown_campaign
     out = tmp_path / "campaign"

@@ -16,7 +16,8 @@ from typing import Any
 import numpy as np
 import pytest
 
-from acrv_sim.campaigns.montecarlo import load_campaign, run_campaign
+from acrv_sim.campaigns.campaign import load_campaign
+from acrv_sim.campaigns.montecarlo import run_campaign
 
 RUNS = 40
 

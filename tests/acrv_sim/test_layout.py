@@ -34,9 +34,6 @@ COMMANDS = {
     "campaigns.montecarlo",
     "models.trajectory_design",
 }
-#: commands that use another command's reading of its own files: ./acrv run --case reads a
-#: campaign directory as the campaign command wrote it
-COMMAND_USES = {("run_command", "campaigns.montecarlo")}
 
 
 def modules() -> dict[str, Path]:
@@ -90,7 +87,7 @@ def test_imports_run_down_the_parts(module: str) -> None:
         theirs = part_of(other)
         same_package = other.split(".")[0] == module.split(".")[0] and theirs != "commands"
         if mine == "commands" and theirs == "commands":
-            if module != "cli" and (module, other) not in COMMAND_USES:
+            if module != "cli":
                 wrong.append(other)
         elif not same_package and RANK[theirs] >= RANK[mine]:
             wrong.append(other)

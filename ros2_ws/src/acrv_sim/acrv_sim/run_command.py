@@ -123,7 +123,7 @@ def _run_command(args: Any, guard: SignalGuard) -> int:
         return 2
     try:
         if getattr(args, "case", None):
-            from acrv_sim.campaigns.montecarlo import CampaignError, case_inputs
+            from acrv_sim.campaigns.campaign import CampaignError, case_inputs
 
             if args.config is not None or args.set or args.seed is not None:
                 msg = "--case flies the campaign's own configuration; drop --config/--set/--seed"

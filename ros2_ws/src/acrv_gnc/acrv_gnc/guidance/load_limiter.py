@@ -391,7 +391,7 @@ def _peak(
 
 
 @njit(cache=True, error_model="numpy")
-def _minimum_lift_up(
+def _minimum_lift_up(  # type: ignore[no-untyped-def]  # numba kernel, typed by numba
     radius, altitude, speed, gamma, drag, lift_to_drag, latitude, heading, u_now, u_guidance,
     u_reference,
     active, schedule_x, schedule_u, u_min, u_max, limit_g, tau, dt, horizon, out,

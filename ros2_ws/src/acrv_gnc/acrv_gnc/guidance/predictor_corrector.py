@@ -420,7 +420,7 @@ def _predicted_range(
 
 
 @njit(cache=True, error_model="numpy")
-def _solve(
+def _solve(  # type: ignore[no-untyped-def]  # numba kernel, typed by numba
     radius, altitude, speed, gamma, drag, lift_to_drag, latitude, heading, bank_flown,
     bank_previous, bank_sign, heading_error, since_reversal, range_to_go, active, offset, slope,
     schedule_x, schedule_u, u_min, u_max, tau, target_radius, final_altitude, final_speed,

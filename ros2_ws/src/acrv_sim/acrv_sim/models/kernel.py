@@ -103,7 +103,7 @@ def geodetic_altitude(x: float, y: float, z: float) -> float:
 
 
 @njit(cache=True)
-def derivative(
+def derivative(  # type: ignore[no-untyped-def]  # numba kernel, typed by numba
     y, p, on, dy, aux, aero_table, aero_step, atm_table, atm_start, atm_step,
     pert_factors, pert_start, pert_step, wind_ned, thr_force, thr_torque, thr_mdot,
 ):  # fmt: skip
@@ -311,7 +311,7 @@ def derivative(
 
 
 @njit(cache=True, inline="always")
-def _rk4_one(
+def _rk4_one(  # type: ignore[no-untyped-def]  # numba kernel, typed by numba
     n, state, params, on, dt, aero_table, aero_step, atm_table, atm_start, atm_step,
     pert, pert_start, pert_step, wind_ned, thr_force, thr_torque, thr_mdot, scratch,
 ):  # fmt: skip
@@ -351,7 +351,7 @@ def _rk4_one(
 
 
 @njit(cache=True)
-def rk4_steps_serial(
+def rk4_steps_serial(  # type: ignore[no-untyped-def]  # numba kernel, typed by numba
     state, params, on, dt, n_steps, aero_table, aero_step, atm_table, atm_start, atm_step,
     pert, pert_start, pert_step, wind_ned, thr_force, thr_torque, thr_mdot,
 ):  # fmt: skip
@@ -365,7 +365,7 @@ def rk4_steps_serial(
 
 
 @njit(cache=True, parallel=True)
-def rk4_steps_parallel(
+def rk4_steps_parallel(  # type: ignore[no-untyped-def]  # numba kernel, typed by numba
     state, params, on, dt, n_steps, aero_table, aero_step, atm_table, atm_start, atm_step,
     pert, pert_start, pert_step, wind_ned, thr_force, thr_torque, thr_mdot,
 ):  # fmt: skip
@@ -379,7 +379,7 @@ def rk4_steps_parallel(
 
 
 @njit(cache=True)
-def evaluate(
+def evaluate(  # type: ignore[no-untyped-def]  # numba kernel, typed by numba
     state, params, on, aero_table, aero_step, atm_table, atm_start, atm_step,
     pert, pert_start, pert_step, wind_ned, thr_force, thr_torque, thr_mdot,
 ):  # fmt: skip
@@ -425,7 +425,7 @@ SCALAR_OUTPUTS = (
 
 
 @njit(cache=True, error_model="numpy")
-def vehicle_outputs(
+def vehicle_outputs(  # type: ignore[no-untyped-def]  # numba kernel, typed by numba
     state, params, on, time_s, initial_mass, vectors, scalars, aero_table, aero_step, atm_table,
     atm_start, atm_step, pert, pert_start, pert_step, wind_ned, thr_force, thr_torque, thr_mdot,
 ):  # fmt: skip

@@ -27,6 +27,7 @@ RANK = {
 #: the command modules (each adds a subcommand to ./acrv); the cli imports them all
 COMMANDS = {
     "cli",
+    "api",
     "run_command",
     "recording.replay",
     "recording.fsw_replay",

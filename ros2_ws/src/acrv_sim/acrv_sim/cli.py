@@ -24,7 +24,7 @@ def build_parser() -> tuple[argparse.ArgumentParser, dict[str, Command]]:
 
 
 def _registrars() -> list[Callable[[Any, dict[str, Command]], None]]:
-    from acrv_sim import run_command
+    from acrv_sim import api, run_command
     from acrv_sim.analysis import report
     from acrv_sim.campaigns import montecarlo
     from acrv_sim.models import trajectory_design
@@ -38,6 +38,7 @@ def _registrars() -> list[Callable[[Any, dict[str, Command]], None]]:
         report.register,
         montecarlo.register,
         bag_repair.register,
+        api.register,
     ]
 
 

@@ -95,3 +95,87 @@ def test_outputs_identical_vehicles_bit_identical_and_fresh() -> None:
     # Every call returns new arrays: editing one result does not touch the next.
     a["altitude_m"][0] = -1.0
     assert one.outputs()["altitude_m"][0] != -1.0
+
+
+# --- the derived outputs from their definitions (nothing of the plant's frames or kernel) ------
+
+WGS84_A_M = 6378137.0
+WGS84_F = 1.0 / 298.257223563
+EARTH_RATE_RAD_S = 7.292115e-5
+SUTTON_GRAVES_K = 1.7415e-4  # kg^0.5 / m (W/m^2 with rho in kg/m^3, v in m/s, Rn in m)
+
+
+def geodetic(ecef: np.ndarray) -> tuple[float, float, float]:
+    """WGS-84 latitude, longitude (rad) and height (m), by fixed-point iteration on latitude."""
+    x, y, z = ecef
+    e2 = WGS84_F * (2.0 - WGS84_F)
+    p = np.hypot(x, y)
+    lat = np.arctan2(z, p * (1.0 - e2))
+    for _ in range(20):
+        n = WGS84_A_M / np.sqrt(1.0 - e2 * np.sin(lat) ** 2)
+        h = p / np.cos(lat) - n
+        lat = np.arctan2(z, p * (1.0 - e2 * n / (n + h)))
+    n = WGS84_A_M / np.sqrt(1.0 - e2 * np.sin(lat) ** 2)
+    return float(lat), float(np.arctan2(y, x)), float(p / np.cos(lat) - n)
+
+
+@pytest.mark.parametrize(
+    ("altitude_km", "speed_m_s", "gamma_deg", "heading_deg", "t_s"),
+    [
+        (120.0, 7870.0, -2.0, 60.0, 0.0),
+        (62.0, 6900.0, -1.2, 75.0, 300.0),
+        (28.0, 1800.0, -9.0, 130.0, 520.0),
+    ],
+)
+def test_derived_outputs_follow_their_definitions(
+    altitude_km: float, speed_m_s: float, gamma_deg: float, heading_deg: float, t_s: float
+) -> None:
+    """Geodetic position, relative speed, flight-path angle, heading, Mach, dynamic pressure and
+    the Sutton-Graves heat flux of a state, recomputed here from their definitions (US76 density
+    and speed of sound as the atmosphere model gives them at the height found here)."""
+    from acrv_sim.models.atmosphere import us76
+
+    core = PlantCore(
+        load_scenario(
+            overrides={
+                "initial.altitude_m": altitude_km * 1e3,
+                "initial.speed_m_s": speed_m_s,
+                "initial.flight_path_angle_deg": gamma_deg,
+                "initial.heading_deg": heading_deg,
+                "initial.time_s": t_s,
+            }
+        ),
+        batch_size=1,
+    )
+    out = {key: np.asarray(value)[0] for key, value in core.outputs().items()}
+    r, v = core.state[0, 0:3], core.state[0, 3:6]
+    theta = EARTH_RATE_RAD_S * core.time_s
+    ecef = np.array(
+        [
+            np.cos(theta) * r[0] + np.sin(theta) * r[1],
+            -np.sin(theta) * r[0] + np.cos(theta) * r[1],
+            r[2],
+        ]
+    )
+    lat, lon, height = geodetic(ecef)
+    assert out["latitude_rad"] == pytest.approx(lat, abs=1e-12)
+    assert np.cos(out["longitude_rad"] - lon) == pytest.approx(1.0, abs=1e-15)
+    assert out["altitude_m"] == pytest.approx(height, abs=1e-6)
+    assert out["altitude_m"] == pytest.approx(altitude_km * 1e3, abs=1e-3)  # the scenario's
+    v_rel = v - np.cross([0.0, 0.0, EARTH_RATE_RAD_S], r)
+    speed = np.linalg.norm(v_rel)
+    up = r / np.linalg.norm(r)
+    east = np.cross([0.0, 0.0, 1.0], up)
+    east /= np.linalg.norm(east)
+    north = np.cross(up, east)
+    assert out["speed_relative_m_s"] == pytest.approx(speed, rel=1e-13)
+    assert out["flight_path_angle_rad"] == pytest.approx(np.arcsin(v_rel @ up / speed), abs=1e-13)
+    heading = np.arctan2(v_rel @ east, v_rel @ north)
+    assert np.cos(out["heading_rad"] - heading) == pytest.approx(1.0, abs=1e-14)
+    air = us76(np.array([height]))
+    rho, sound = float(air.density_kg_m3[0]), float(air.speed_of_sound_m_s[0])
+    assert out["mach"] == pytest.approx(speed / sound, rel=1e-9)
+    assert out["dynamic_pressure_pa"] == pytest.approx(0.5 * rho * speed**2, rel=1e-9)
+    nose_radius_m = 5.4  # the heat shield's sphere radius (scenario default)
+    flux = SUTTON_GRAVES_K * np.sqrt(rho / nose_radius_m) * speed**3
+    assert out["heat_flux_w_m2"] == pytest.approx(flux, rel=1e-9)

@@ -30,6 +30,25 @@ def run(commands: np.ndarray, config: ModulatorConfig | None = None) -> dict[str
     return result
 
 
+def mean_torque_error_bound(
+    cfg: ModulatorConfig,
+    window_s: float,
+    max_abs_command_n_m: np.ndarray,
+    limit_cycle: bool = False,
+) -> np.ndarray:
+    """|mean(u) - mean(y)| over a window of T seconds, per axis, from the modulator's bookkeeping:
+    the integral I = sum (u - y) dt of the window is I_end - I_start, and the trigger keeps I
+    inside the hysteresis band, +-(c + Delta), overshooting it by at most (E + |u|max) x the longest
+    a state is held (one tick, or the minimum on/off time). Inside the limit cycle of a
+    one-signed command I stays within the loop itself, [c - Delta, c + Delta] (width 2 Delta). So
+    the error is at most 2 (c + Delta + overshoot) / T, or 2 (Delta + overshoot) / T."""
+    c = np.asarray(cfg.hysteresis_shift_n_m_s, float)
+    delta = np.asarray(cfg.hysteresis_half_width_n_m_s, float)
+    hold = max(cfg.dt, cfg.min_on_time_s, cfg.min_off_time_s)
+    overshoot = (E + np.abs(max_abs_command_n_m)) * hold
+    return 2.0 * (delta + overshoot if limit_cycle else c + delta + overshoot) / window_s
+
+
 def pulse_lengths(state: np.ndarray) -> tuple[list[int], list[int]]:
     """Lengths (ticks) of the completed on-runs and off-runs of a 1-D state sequence.
 
@@ -56,11 +75,11 @@ def test_constant_command_mean_torque(fraction: float) -> None:
     k0 = round(20.0 / dt)
     window = (n - k0) * dt
     err = np.abs(log["torque"][k0:].mean(axis=0) - u)
-    bound = cfg.mean_torque_error_bound(window, np.abs(u), limit_cycle=True)
+    bound = mean_torque_error_bound(cfg, window, np.abs(u), limit_cycle=True)
     assert np.all(err <= bound), (err, bound)
     # And over the whole run with the general (dead-zone) bound.
     err_all = np.abs(log["torque"].mean(axis=0) - u)
-    assert np.all(err_all <= cfg.mean_torque_error_bound(n * dt, np.abs(u)))
+    assert np.all(err_all <= mean_torque_error_bound(cfg, n * dt, np.abs(u)))
     assert np.all(np.abs(log["torque"]) <= E + 1e-9)
 
 
@@ -82,7 +101,7 @@ def test_slowly_varying_command_mean_torque() -> None:
     u = 0.6 * E * np.sin(2 * np.pi * t / 200.0)[:, None]
     log = run(u, cfg)
     window = round(20.0 / dt)
-    bound = cfg.mean_torque_error_bound(window * dt, 0.6 * E)
+    bound = mean_torque_error_bound(cfg, window * dt, 0.6 * E)
     worst = np.zeros(3)
     for k in range(0, t.size - window + 1, window // 4):
         err = np.abs(log["torque"][k : k + window].mean(axis=0) - u[k : k + window].mean(axis=0))

@@ -183,22 +183,6 @@ class ModulatorConfig:
     def min_off_ticks(self) -> int:
         return int(np.ceil(self.min_off_time_s * self.rate_hz - 1e-9))
 
-    def mean_torque_error_bound(
-        self, window_s: float, max_abs_command_n_m: ArrayLike, limit_cycle: bool = False
-    ) -> FloatArray:
-        """Bound on |mean(u) - mean(y)| over a window of whole ticks (N m), per axis.
-
-        2 (c + Δ + δ)/T in general, 2 (Δ + δ)/T inside the limit cycle of a one-signed command,
-        δ = (E + |u|max) max(dt, t_min_on, t_min_off). See the module docstring.
-        """
-        E = np.asarray(self.torque_amplitude_n_m, float)
-        c = np.asarray(self.hysteresis_shift_n_m_s, float)
-        delta = np.asarray(self.hysteresis_half_width_n_m_s, float)
-        hold = max(self.dt, self.min_on_time_s, self.min_off_time_s)
-        overshoot = (E + np.abs(np.asarray(max_abs_command_n_m, float))) * hold
-        span = 2.0 * (delta + overshoot) if limit_cycle else 2.0 * (c + delta + overshoot)
-        return span / window_s
-
 
 @dataclass(frozen=True)
 class ModulatorOutput:

@@ -135,6 +135,17 @@ class FlightStatistics:
     max_torque_command_n_m: tuple[float, float, float] = (math.nan,) * 3
 
 
+#: the plant-state fields `StatisticsAccumulator.add_states` reads
+STATISTICS_STATE_FIELDS = (
+    "latitude_rad",
+    "longitude_rad",
+    "altitude_m",
+    "heading_rad",
+    "load_factor_g",
+    "heat_flux_w_m2",
+    "dynamic_pressure_pa",
+    "heat_load_j_m2",
+)
 #: the state columns kept for the landing point, in `StatisticsAccumulator.last`'s order
 _TRACK = ("time_s", "latitude_rad", "longitude_rad", "heading_rad", "altitude_m")
 
@@ -340,19 +351,7 @@ def flight_statistics(
     steps = record.time_s.shape[0]
     accumulator.add_states(
         record.time_s,
-        {
-            key: np.asarray(getattr(record, key))[:, None]
-            for key in (
-                "latitude_rad",
-                "longitude_rad",
-                "altitude_m",
-                "heading_rad",
-                "load_factor_g",
-                "heat_flux_w_m2",
-                "dynamic_pressure_pa",
-                "heat_load_j_m2",
-            )
-        },
+        {key: np.asarray(getattr(record, key))[:, None] for key in STATISTICS_STATE_FIELDS},
         np.ones((steps, 1), dtype=bool),
     )
     # the reference attitudes at the steps that have a state

@@ -22,7 +22,7 @@ from acrv_sim.campaigns.dispersions import (
     dispersion_config,
     draw_case,
 )
-from acrv_sim.config.run_config import ConfigError, RunConfig, resolve_run_config
+from acrv_sim.config.run_config import ConfigError, RunConfig, deep_merge, resolve_run_config
 
 CAMPAIGN_FILE = "campaign.yaml"
 
@@ -64,16 +64,6 @@ class Campaign:
             msg = f"case index {index}: the campaign has cases 0..{self.runs - 1}"
             raise CampaignError(msg)
         return draw_case(self.dispersions, self.seed, index)
-
-
-def _deep_merge(base: dict[str, Any], update: Mapping[str, Any]) -> dict[str, Any]:
-    out = copy.deepcopy(base)
-    for key, value in update.items():
-        if isinstance(value, Mapping) and isinstance(out.get(key), dict):
-            out[key] = _deep_merge(out[key], value)
-        else:
-            out[key] = copy.deepcopy(value)
-    return out
 
 
 def _read_yaml(path: Path) -> dict[str, Any]:
@@ -118,8 +108,8 @@ def resolve_campaign(
     """Defaults (config/montecarlo.yaml) <- document <- --set overrides <- CLI values."""
     defaults = _read_yaml(DEFAULT_CAMPAIGN_PATH)
     user = dict(copy.deepcopy(document or {}))
-    mc = _deep_merge(defaults.get("montecarlo", {}), user.pop("montecarlo", None) or {})
-    disp = _deep_merge(defaults.get("dispersions", {}), user.pop("dispersions", None) or {})
+    mc = deep_merge(defaults.get("montecarlo", {}), user.pop("montecarlo", None) or {})
+    disp = deep_merge(defaults.get("dispersions", {}), user.pop("dispersions", None) or {})
     run_overrides: list[str] = []
     for item in overrides:
         key, sep, text = item.partition("=")

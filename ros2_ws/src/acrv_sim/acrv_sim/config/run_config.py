@@ -20,7 +20,7 @@ import copy
 import hashlib
 import json
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -192,7 +192,7 @@ def resolve_run_config(
     }
     if seed is not None:
         scenario_overrides["seed"] = str(int(seed))
-    merged = _deep_merge(base, user)
+    merged = deep_merge(base, user)
     try:
         scenario = resolve(merged, scenario_overrides)
     except ScenarioError as error:
@@ -264,11 +264,13 @@ def load_run_config(
     return resolve_run_config(document, overrides, seed)
 
 
-def _deep_merge(base: dict[str, Any], update: dict[str, Any]) -> dict[str, Any]:
+def deep_merge(base: dict[str, Any], update: Mapping[str, Any]) -> dict[str, Any]:
+    """`base` with `update` merged into it key by key (sections recursively), both left alone:
+    how a configuration file overrides the defaults (the campaign sections too)."""
     out = copy.deepcopy(base)
     for key, value in update.items():
-        if isinstance(value, dict) and isinstance(out.get(key), dict):
-            out[key] = _deep_merge(out[key], value)
+        if isinstance(value, Mapping) and isinstance(out.get(key), dict):
+            out[key] = deep_merge(out[key], value)
         else:
             out[key] = copy.deepcopy(value)
     return out

@@ -34,6 +34,7 @@ from acrv_gnc.flight_software import (
 from acrv_gnc.schedule import EndCondition, guidance_input_step, step_time_s
 from acrv_gnc.thrusters import NUMBER_OF_THRUSTERS
 from acrv_sim.analysis.summary import (
+    STATISTICS_STATE_FIELDS,
     FlightRecord,
     FlightStatistics,
     StatisticsAccumulator,
@@ -164,7 +165,7 @@ class _StreamingObserver:
 
     def state(self, k: int, t: float, outputs: Values, active: NDArray[np.bool_]) -> None:
         self.accumulator.add_states(
-            np.array([t]), {key: outputs[key][np.newaxis] for key in _STATISTICS_FIELDS},
+            np.array([t]), {key: outputs[key][np.newaxis] for key in STATISTICS_STATE_FIELDS},
             active[np.newaxis],
         )  # fmt: skip
 
@@ -181,19 +182,6 @@ class _StreamingObserver:
 
     def statistics(self, finals: _Finals) -> list[FlightStatistics]:
         return self.accumulator.statistics(finals.propellant, finals.firings, finals.reversals)
-
-
-#: the plant outputs the statistics read from each state
-_STATISTICS_FIELDS = (
-    "latitude_rad",
-    "longitude_rad",
-    "altitude_m",
-    "heading_rad",
-    "load_factor_g",
-    "heat_flux_w_m2",
-    "dynamic_pressure_pa",
-    "heat_load_j_m2",
-)
 
 
 def _row(values: Values, i: int) -> Values:

@@ -7,6 +7,7 @@ the live graph and a crashed node. Real processes, real DDS, real bags.
 from __future__ import annotations
 
 import json
+import math
 import os
 import signal
 import subprocess
@@ -159,17 +160,14 @@ def test_inprocess_engine_flies_the_same_trajectory(
     assert inproc["engine"] == "inprocess" and inproc["completed"] is True
     assert ros["config_hash"] == inproc["config_hash"]
     skip = {"wall_time_s", "real_time_factor", "engine", "config_hash", "completed"}
-    worst = 0.0
+    # the same numbers to the last digit: the same cores in the same order, whichever engine
     for key, value in ros.items():
         if key in skip:
             continue
-        if isinstance(value, float):
-            scale = max(abs(value), 1e-9)
-            worst = max(worst, abs(value - inproc[key]) / scale)
-            assert inproc[key] == pytest.approx(value, rel=1e-6, abs=1e-9), key
+        if isinstance(value, float) and math.isnan(value):
+            assert math.isnan(inproc[key]), key
         else:
             assert inproc[key] == value, key
-    print(f"largest relative summary difference ros vs inprocess: {worst:.3e}")
 
 
 def _topic_payloads(run_dir: Path) -> dict[str, list[tuple[int, bytes]]]:

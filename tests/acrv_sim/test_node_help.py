@@ -25,6 +25,7 @@ EXECUTABLES = [
     ("acrv_sim", "plant_node"),
     ("acrv_sim", "recorder_node"),
     ("acrv_sim", "replay_plant_node"),
+    ("acrv_sim", "foxglove_bridge_node"),
 ]
 
 

@@ -26,6 +26,7 @@ setup(
             "plant_node = acrv_sim.nodes.plant_node:main",
             "recorder_node = acrv_sim.nodes.recorder_node:main",
             "replay_plant_node = acrv_sim.nodes.replay_plant_node:main",
+            "foxglove_bridge_node = acrv_sim.nodes.foxglove_bridge_node:main",
         ],
     },
 )

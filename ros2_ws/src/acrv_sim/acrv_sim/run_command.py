@@ -61,8 +61,16 @@ def _number(option: str, value: Any, allowed: str) -> float:
 
 
 def validate_run_args(args: Any) -> None:
-    """--domain, --realtime, --input-timeout and --out, before anything is written."""
+    """--domain, --realtime, --input-timeout, --foxglove-port and --out, before anything is
+    written."""
     from acrv_sim.engines.domain_lock import MAX_DOMAIN_ID
+
+    if getattr(args, "foxglove", False):
+        if getattr(args, "engine", "ros") != "ros":
+            raise UsageError("--foxglove: --engine inprocess: needs --engine ros (the live topics)")
+        port = args.foxglove_port
+        if not 0 <= port <= 65535:
+            raise UsageError(f"--foxglove-port: {port}: must be a TCP port 0..65535")
 
     domain = getattr(args, "domain", None)
     if domain is not None:
@@ -242,6 +250,7 @@ def _fly_ros(
         show_progress=not args.quiet,
         inherit_fds=(domain_lock.fd,),
         guard=guard,
+        foxglove_port=args.foxglove_port if args.foxglove else None,
     )
     outcome = ros_run.fly()
     flown = _Flown(
@@ -347,6 +356,17 @@ def register(subparsers: Any, handlers: dict[str, Any]) -> None:
         help="seconds (finite, > 0) a node waits for an input before the run fails",
     )
     parser.add_argument("--quiet", action="store_true", help="no progress lines")
+    parser.add_argument(
+        "--foxglove",
+        action="store_true",
+        help=(
+            "serve the run live to Foxglove (WebSocket, ws://127.0.0.1:PORT; --engine ros): every "
+            "topic with its ros2msg schema, off the lockstep (a slow viewer drops samples)"
+        ),
+    )
+    parser.add_argument(
+        "--foxglove-port", type=int, default=8765, metavar="PORT", help="its port (default 8765)"
+    )
     parser.add_argument(
         "--case",
         metavar="DIR:INDEX",

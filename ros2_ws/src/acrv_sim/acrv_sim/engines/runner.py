@@ -280,6 +280,7 @@ class RosRun:
         network: bool,
         graph: RunGraph = ENTRY_GRAPH,
         show_progress: bool = True,
+        foxglove_port: int | None = None,
         completion_timeout_s: float = 3600.0,
         inherit_fds: tuple[int, ...] = (),
         guard: SignalGuard | None = None,
@@ -291,6 +292,10 @@ class RosRun:
         self.log_dir = run_dir / "logs"
         self.env = ros_environment(domain_id, network, self.log_dir)
         self.show_progress = show_progress
+        #: the Foxglove bridge's port, if one runs beside the graph (not part of it: nothing
+        #: waits for it, its exit does not end the run)
+        self.foxglove_port = foxglove_port
+        self.viewer: NodeProcess | None = None
         self.progress_line = ProgressLine(enabled=show_progress)
         self.completion_timeout_s = completion_timeout_s
         self.inherit_fds = inherit_fds
@@ -305,7 +310,8 @@ class RosRun:
     def _note_shm_use(self) -> None:
         from acrv_sim.engines import shm
 
-        live = [n.process.pid for n in self.processes.values() if n.process.poll() is None]
+        nodes = [*self.processes.values(), *([self.viewer] if self.viewer else [])]
+        live = [n.process.pid for n in nodes if n.process.poll() is None]
         self.shm_used |= shm.mapped_by(live)
 
     # -- processes ------------------------------------------------------------------------
@@ -335,6 +341,15 @@ class RosRun:
             threading.Thread(
                 target=_reader_thread, args=(process.stdout, self._recorder_lines), daemon=True
             ).start()
+
+    def _start_viewer(self) -> None:
+        """The Foxglove bridge (acrv_sim/nodes/foxglove_bridge_node.py), logging to its own file."""
+        path = executable_path("acrv_sim", "foxglove_bridge_node")
+        log_path = self.log_dir / "foxglove_bridge.log"
+        log_file = log_path.open("w")
+        cmd = [sys.executable, str(path), "--ros-args", "-p", f"port:={self.foxglove_port}"]
+        process = self._popen(cmd, log_file, log_file)
+        self.viewer = NodeProcess("foxglove_bridge", process, log_path, log_file)
 
     def _drain_recorder_lines(self) -> None:
         while True:
@@ -454,6 +469,15 @@ class RosRun:
         self._wait_stopped(others, timeout_s=15.0)
         self._wait_stopped((recorder,), timeout_s=60.0)
         self._drain_recorder_lines()
+        if self.viewer is not None:
+            self.viewer.process.send_signal(signal.SIGINT)
+            try:
+                self.viewer.process.wait(timeout=10.0)
+            except subprocess.TimeoutExpired:
+                self.viewer.process.kill()
+                self.viewer.process.wait()
+            self.viewer.exit_code = self.viewer.process.returncode
+            self.viewer.log_file.close()
         for node in self.processes.values():
             if node.process.stdout is not None:
                 node.process.stdout.close()
@@ -476,6 +500,8 @@ class RosRun:
 
     def _supervise(self) -> tuple[bool, str | None]:
         """Start the graph and watch it: (completed, failure)."""
+        if self.foxglove_port is not None:
+            self._start_viewer()
         for name in self.graph.nodes:
             self._start(name)
         plant = self.processes[self.graph.driver].process

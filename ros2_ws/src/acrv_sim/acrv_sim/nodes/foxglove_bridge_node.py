@@ -1,0 +1,126 @@
+"""/acrv/foxglove_bridge: the run's topics, live, to Foxglove over its WebSocket protocol.
+
+Subscribes to every acrv topic and /clock (best effort, so a slow viewer drops samples instead
+of holding back the lockstep's reliable writers) and forwards each sample's CDR bytes unchanged on
+a `foxglove-sdk` WebSocket server (protocol foxglove.websocket.v1), one channel per topic with
+the ros2msg schema of its type: Foxglove's plot, raw-message and state panels decode them as
+they decode a ROS 2 bag. Each message's log time is its header stamp (sim time). The server
+listens on `host`:`port` (127.0.0.1:8765 by default; `./acrv run --foxglove [--foxglove-port N]`
+starts this node beside the graph, not in the lockstep: nothing waits for it).
+"""
+
+from __future__ import annotations
+
+import functools
+import struct
+import sys
+from typing import Any, ClassVar
+
+import rclpy
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+from acrv_gnc.message_types import message_class_for
+from acrv_gnc.nodes.lockstep import declare_parameter_table, make_executor, usage_requested
+from acrv_gnc.params import ParamValue
+from acrv_gnc.topics import TOPIC_TYPES, USE_SIM_TIME
+
+#: best effort, a short queue: a viewer is never a reason for the lockstep to wait
+VIEWER_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=100,
+    reliability=ReliabilityPolicy.BEST_EFFORT,
+    durability=DurabilityPolicy.VOLATILE,
+)
+#: every forwarded message (std_msgs/Header first, or rosgraph_msgs/Clock) starts, after the CDR
+#: encapsulation header, with a builtin_interfaces/Time: int32 sec, uint32 nanosec
+_STAMP = struct.Struct("<iI")
+
+
+def ros2msg_schemas() -> dict[str, str]:
+    """message type -> its ros2msg schema text (the definition with its dependencies, as the
+    rosbag2 MCAP storage embeds it)."""
+    from acrv_sim.recording.bag import make_typestore
+
+    store = make_typestore()
+    return {
+        msgtype: store.generate_msgdef(msgtype, ros_version=2)[0]
+        for msgtype in sorted(set(TOPIC_TYPES.values()))
+    }
+
+
+class FoxgloveBridgeNode(Node):
+    """Forwards every acrv topic and /clock to a Foxglove WebSocket server."""
+
+    PARAMETERS: ClassVar[dict[str, ParamValue]] = {
+        "host": "127.0.0.1",  # the address the WebSocket server listens on
+        "port": 8765,  # its TCP port (0: any free one, printed at start)
+    }
+
+    @classmethod
+    def parameter_defaults(cls) -> dict[str, ParamValue]:
+        """What --help lists: rclpy's use_sim_time (never read here) and the node's own."""
+        return {"use_sim_time": USE_SIM_TIME, **cls.PARAMETERS}
+
+    def __init__(self) -> None:
+        import foxglove
+
+        super().__init__("foxglove_bridge", namespace="/acrv")
+        values = declare_parameter_table(self, self.PARAMETERS)
+        schemas = ros2msg_schemas()
+        self.server = foxglove.start_server(
+            name="acrv", host=str(values["host"]), port=int(values["port"])
+        )
+        self.channels: dict[str, Any] = {}
+        for topic, msgtype in TOPIC_TYPES.items():
+            schema = foxglove.Schema(
+                name=msgtype, encoding="ros2msg", data=schemas[msgtype].encode()
+            )
+            self.channels[topic] = foxglove.Channel(topic, schema=schema, message_encoding="cdr")
+            self.create_subscription(
+                message_class_for(msgtype),
+                topic,
+                functools.partial(self._forward, self.channels[topic]),
+                VIEWER_QOS,
+                raw=True,
+            )
+        print(
+            f"foxglove bridge: ws://{values['host']}:{self.server.port} "
+            f"({len(self.channels)} channels)",
+            flush=True,
+        )
+
+    @staticmethod
+    def _forward(channel: Any, raw: bytes) -> None:
+        sec, nanosec = _STAMP.unpack_from(raw, 4)
+        channel.log(raw, log_time=sec * 1_000_000_000 + nanosec)
+
+    def close(self) -> None:
+        self.server.stop()
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = list(argv) if argv is not None else sys.argv
+    if usage_requested(args, __doc__, FoxgloveBridgeNode.parameter_defaults()):
+        return 0
+    rclpy.init(args=args)
+    node: FoxgloveBridgeNode | None = None
+    try:
+        node = FoxgloveBridgeNode()
+        executor = make_executor()
+        executor.add_node(node)
+        while rclpy.ok():
+            executor.spin_once(timeout_sec=0.1)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.close()
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,144 @@
+"""./acrv run --foxglove: a real WebSocket client (the `websockets` package, Foxglove's SDK
+protocol foxglove.sdk.v1) against a real run: every topic advertised with its ros2msg schema,
+the bytes it receives equal the bag's at the same step, and the viewer changes nothing: a run
+whose client never reads completes with the same bag as a run without --foxglove."""
+
+from __future__ import annotations
+
+import asyncio
+import json
+import socket
+import struct
+import subprocess
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+from acrv_gnc.topics import PLANT_STATE, TOPIC_TYPES
+from acrv_sim.recording.bag import read_raw
+from support.recorded_run import SHORT_RUN_S, short_run
+from support.ros import fresh_domain_id
+
+pytestmark = [pytest.mark.ros, pytest.mark.slow]
+SUBPROTOCOL = "foxglove.sdk.v1"
+MESSAGE_DATA = 0x01  # binary opcode: subscription id (u32), log time (u64), payload
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+def start_run(out: Path, port: int, *extra: str) -> subprocess.Popen[str]:
+    cmd = [sys.executable, "-m", "acrv_sim.cli", "run", "--out", str(out), "--quiet"]
+    cmd += ["--domain", str(fresh_domain_id()), "--set", f"termination.max_time_s={SHORT_RUN_S}"]
+    cmd += ["--foxglove", "--foxglove-port", str(port), *extra]
+    return subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+
+
+async def connect(port: int, timeout_s: float = 60.0) -> Any:
+    import websockets
+
+    deadline = time.monotonic() + timeout_s
+    while True:
+        try:
+            return await websockets.connect(
+                f"ws://127.0.0.1:{port}", subprotocols=[SUBPROTOCOL], max_size=None
+            )
+        except OSError:
+            if time.monotonic() > deadline:
+                raise
+            await asyncio.sleep(0.2)
+
+
+async def watch(port: int, process: subprocess.Popen[str]) -> tuple[dict[int, Any], list[Any]]:
+    """Subscribe to every advertised channel; (channels by id, [(topic, log time, payload)])."""
+    ws = await connect(port)
+    channels: dict[int, Any] = {}
+    received: list[tuple[str, int, bytes]] = []
+    try:
+        while process.poll() is None:
+            try:
+                message = await asyncio.wait_for(ws.recv(), timeout=0.5)
+            except TimeoutError:
+                continue
+            except Exception:  # the server went away with the run
+                break
+            if isinstance(message, str):
+                op = json.loads(message)
+                if op.get("op") == "advertise":
+                    new = {c["id"]: c for c in op["channels"]}
+                    channels.update(new)
+                    subscriptions = [{"id": cid, "channelId": cid} for cid in new]
+                    await ws.send(json.dumps({"op": "subscribe", "subscriptions": subscriptions}))
+            elif message[0] == MESSAGE_DATA:
+                subscription, log_time = struct.unpack_from("<IQ", message, 1)
+                received.append((channels[subscription]["topic"], log_time, bytes(message[13:])))
+    finally:
+        await ws.close()
+    return channels, received
+
+
+def test_a_client_sees_every_topic_as_the_bag_records_it(tmp_path: Path) -> None:
+    port = free_port()
+    process = start_run(tmp_path / "run", port, "--realtime", "2")
+    channels, received = asyncio.run(watch(port, process))
+    _, err = process.communicate(timeout=300)
+    assert process.returncode == 0, err[-3000:]
+    advertised = {c["topic"]: c for c in channels.values()}
+    assert set(advertised) == set(TOPIC_TYPES)
+    for topic, msgtype in TOPIC_TYPES.items():
+        channel = advertised[topic]
+        assert (channel["encoding"], channel["schemaName"]) == ("cdr", msgtype)
+        assert channel["schemaEncoding"] == "ros2msg" and channel["schema"].startswith(
+            "std_msgs/Header header" if topic != "/clock" else "builtin_interfaces/Time clock"
+        )
+    bag = read_raw(tmp_path / "run" / "bag", list(TOPIC_TYPES))
+    recorded = {topic: {data for _, data in messages} for topic, messages in bag.items()}
+    live = [(t, stamp, data) for t, stamp, data in received]
+    assert {t for t, _, _ in live} == set(TOPIC_TYPES), "no message on some topic"
+    # every forwarded message is, byte for byte, one the bag recorded (the same step: the step
+    # and stamp are in the bytes); its log time is the header stamp
+    for topic, stamp, data in live:
+        assert data in recorded[topic], topic
+        sec, nanosec = struct.unpack_from("<iI", data, 4)
+        assert stamp == sec * 1_000_000_000 + nanosec
+    plant = [data for t, _, data in live if t == PLANT_STATE]
+    assert len(plant) > 100  # seconds of the flight, live
+
+
+def test_a_client_that_never_reads_changes_nothing(
+    tmp_path: Path, tmp_path_factory: pytest.TempPathFactory
+) -> None:
+    port = free_port()
+    process = start_run(tmp_path / "run", port)
+
+    async def connect_and_sleep() -> None:
+        ws = await connect(port)
+        try:
+            while process.poll() is None:
+                await asyncio.sleep(0.5)
+        finally:
+            ws.transport.abort()
+
+    asyncio.run(connect_and_sleep())
+    _, err = process.communicate(timeout=300)
+    assert process.returncode == 0, err[-3000:]
+    plain = short_run(tmp_path_factory)  # the same configuration, without --foxglove
+    a = read_raw(tmp_path / "run" / "bag", list(TOPIC_TYPES))
+    b = read_raw(plain / "bag", list(TOPIC_TYPES))
+    for topic in TOPIC_TYPES:
+        assert len(a[topic]) > 0, topic
+        assert sorted(a[topic]) == sorted(b[topic]), topic
+
+
+def test_foxglove_needs_the_ros_engine(tmp_path: Path) -> None:
+    cmd = [sys.executable, "-m", "acrv_sim.cli", "run", "--engine", "inprocess", "--foxglove"]
+    result = subprocess.run([*cmd, "--out", str(tmp_path / "r")], capture_output=True, text=True)
+    assert result.returncode == 2
+    assert result.stderr.count("\n") == 1 and "--foxglove" in result.stderr
+    assert not (tmp_path / "r").exists()

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import asyncio
 import json
+import math
 import socket
 import struct
 import subprocess
@@ -24,6 +25,12 @@ from support.ros import fresh_domain_id
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 SUBPROTOCOL = "foxglove.sdk.v1"
+#: the derived pictures and their Foxglove well-known schemas
+VIZ_SCHEMAS = {
+    "/viz/location": "foxglove.LocationFix",
+    "/viz/transforms": "foxglove.FrameTransforms",
+    "/viz/capsule": "foxglove.SceneUpdate",
+}
 MESSAGE_DATA = 0x01  # binary opcode: subscription id (u32), log time (u64), payload
 
 
@@ -90,7 +97,12 @@ def test_a_client_sees_every_topic_as_the_bag_records_it(tmp_path: Path) -> None
     _, err = process.communicate(timeout=300)
     assert process.returncode == 0, err[-3000:]
     advertised = {c["topic"]: c for c in channels.values()}
-    assert set(advertised) == set(TOPIC_TYPES)
+    assert set(advertised) == set(TOPIC_TYPES) | set(VIZ_SCHEMAS)
+    for topic, schema in VIZ_SCHEMAS.items():
+        assert (advertised[topic]["schemaName"], advertised[topic]["encoding"]) == (
+            schema,
+            "protobuf",
+        )
     for topic, msgtype in TOPIC_TYPES.items():
         channel = advertised[topic]
         assert (channel["encoding"], channel["schemaName"]) == ("cdr", msgtype)
@@ -99,7 +111,7 @@ def test_a_client_sees_every_topic_as_the_bag_records_it(tmp_path: Path) -> None
         )
     bag = read_raw(tmp_path / "run" / "bag", list(TOPIC_TYPES))
     recorded = {topic: {data for _, data in messages} for topic, messages in bag.items()}
-    live = [(t, stamp, data) for t, stamp, data in received]
+    live = [(t, stamp, data) for t, stamp, data in received if t in TOPIC_TYPES]
     assert {t for t, _, _ in live} == set(TOPIC_TYPES), "no message on some topic"
     # every forwarded message is, byte for byte, one the bag recorded (the same step: the step
     # and stamp are in the bytes); its log time is the header stamp
@@ -109,6 +121,91 @@ def test_a_client_sees_every_topic_as_the_bag_records_it(tmp_path: Path) -> None
         assert stamp == sec * 1_000_000_000 + nanosec
     plant = [data for t, _, data in live if t == PLANT_STATE]
     assert len(plant) > 100  # seconds of the flight, live
+    # the derived map position is the plant state's, at the same sim time
+    states = {stamp: data for t, stamp, data in bag_states(tmp_path / "run")}
+    fixes = [(stamp, data) for t, stamp, data in received if t == "/viz/location"]
+    assert len(fixes) > 10
+    for stamp, data in fixes:
+        assert_fix_matches_state(protobuf_doubles(data), states[stamp])
+    # and after the run, DIR/viz.mcap holds the same pictures for the whole flight
+    check_viz_mcap(tmp_path / "run")
+
+
+def bag_states(run: Path) -> list[tuple[str, int, bytes]]:
+    """(topic, header stamp ns, CDR bytes) of every recorded plant state."""
+    out = []
+    for _, data in read_raw(run / "bag", [PLANT_STATE])[PLANT_STATE]:
+        sec, nanosec = struct.unpack_from("<iI", data, 4)
+        out.append((PLANT_STATE, sec * 1_000_000_000 + nanosec, data))
+    return out
+
+
+def protobuf_doubles(data: bytes) -> dict[int, float]:
+    """The 64-bit (double) fields of a protobuf message by field number, the rest skipped (a
+    wire-format reader of our own: the SDK is not the reference here)."""
+    out: dict[int, float] = {}
+    i = 0
+    while i < len(data):
+        key, i = _varint(data, i)
+        field, wire = key >> 3, key & 7
+        if wire == 1:
+            (out[field],) = struct.unpack_from("<d", data, i)
+            i += 8
+        elif wire == 0:
+            _, i = _varint(data, i)
+        elif wire == 2:
+            length, i = _varint(data, i)
+            i += length
+        elif wire == 5:
+            i += 4
+        else:
+            raise AssertionError(f"wire type {wire}")
+    return out
+
+
+def _varint(data: bytes, i: int) -> tuple[int, int]:
+    value = shift = 0
+    while True:
+        byte = data[i]
+        i += 1
+        value |= (byte & 0x7F) << shift
+        shift += 7
+        if byte < 0x80:
+            return value, i
+
+
+def assert_fix_matches_state(fix: dict[int, float], state_cdr: bytes) -> None:
+    """foxglove.LocationFix fields 1-3 (latitude, longitude deg, altitude m) vs the state."""
+    state = deserialize(state_cdr, TOPIC_TYPES[PLANT_STATE])
+    assert fix[1] == pytest.approx(math.degrees(state.latitude_rad), abs=1e-12)
+    assert fix[2] == pytest.approx(math.degrees(state.longitude_rad), abs=1e-12)
+    assert fix[3] == pytest.approx(state.altitude_m, abs=1e-9)
+
+
+def deserialize(data: bytes, msgtype: str) -> Any:
+    from acrv_sim.recording.bag import make_typestore
+
+    return make_typestore().deserialize_cdr(data, msgtype)
+
+
+def check_viz_mcap(run: Path) -> None:
+    from mcap.reader import make_reader
+
+    with (run / "viz.mcap").open("rb") as f:
+        reader = make_reader(f)
+        summary = reader.get_summary()
+        assert summary is not None
+        schemas = {c.topic: summary.schemas[c.schema_id].name for c in summary.channels.values()}
+        assert schemas == VIZ_SCHEMAS
+        states = {stamp: data for _, stamp, data in bag_states(run)}
+        fixes = [
+            (message.log_time, message.data)
+            for _, channel, message in reader.iter_messages(topics=["/viz/location"])
+        ]
+    # five frames a simulated second, from the first state to the last
+    assert len(fixes) == SHORT_RUN_S * 5 + 1
+    for stamp, data in fixes:
+        assert_fix_matches_state(protobuf_doubles(data), states[stamp])
 
 
 def test_a_client_that_never_reads_changes_nothing(

@@ -131,6 +131,7 @@ def _panels(node: object) -> list[str]:
 def test_foxglove_layout_names_existing_topics_and_fields() -> None:
     from acrv_gnc.message_types import message_class_for
     from acrv_gnc.topics import TOPIC_TYPES
+    from acrv_sim.recording.viz import VIZ_TOPICS
 
     layout = json.loads(LAYOUT.read_text())
     panels = layout["configById"]
@@ -139,6 +140,9 @@ def test_foxglove_layout_names_existing_topics_and_fields() -> None:
     for panel_id, config in panels.items():
         if panel_id.startswith("RawMessages!"):
             assert config["topicPath"] in TOPIC_TYPES
+            continue
+        if panel_id.startswith(("map!", "3D!")):  # the derived pictures (recording.viz)
+            assert set(config.get("topics", config.get("topicColors", {}))) <= set(VIZ_TOPICS)
             continue
         assert panel_id.startswith("Plot!")
         for entry in config["paths"]:

@@ -267,6 +267,13 @@ def _fly_ros(
             flown.record = flight_record(log)
     except Exception as error:  # an unreadable bag must not cost the summary line
         flown.failure = flown.failure or f"bag unreadable: {type(error).__name__}: {error}"
+    if flown.record is not None:
+        try:
+            from acrv_sim.recording.viz import write_viz_mcap
+
+            write_viz_mcap(run_dir)
+        except Exception as error:  # the pictures are extra: never a reason to fail the run
+            print(f"acrv run: warning: viz.mcap not written ({error})", file=sys.stderr)
     return flown
 
 

@@ -291,6 +291,7 @@ class RosRun:
         self.graph = graph
         self.log_dir = run_dir / "logs"
         self.env = ros_environment(domain_id, network, self.log_dir)
+        self.network = network
         self.show_progress = show_progress
         #: the Foxglove bridge's port, if one runs beside the graph (not part of it: nothing
         #: waits for it, its exit does not end the run)
@@ -347,7 +348,9 @@ class RosRun:
         path = executable_path("acrv_sim", "foxglove_bridge_node")
         log_path = self.log_dir / "foxglove_bridge.log"
         log_file = log_path.open("w")
+        host = "0.0.0.0" if self.network else "127.0.0.1"  # beyond loopback only with --network
         cmd = [sys.executable, str(path), "--ros-args", "-p", f"port:={self.foxglove_port}"]
+        cmd += ["-p", f"host:={host}"]
         process = self._popen(cmd, log_file, log_file)
         self.viewer = NodeProcess("foxglove_bridge", process, log_path, log_file)
 

@@ -4,7 +4,9 @@ Subscribes to every acrv topic and /clock (best effort, so a slow viewer drops s
 of holding back the lockstep's reliable writers) and forwards each sample's CDR bytes unchanged on
 a `foxglove-sdk` WebSocket server (protocol foxglove.websocket.v1), one channel per topic with
 the ros2msg schema of its type: Foxglove's plot, raw-message and state panels decode them as
-they decode a ROS 2 bag. Each message's log time is its header stamp (sim time). The server
+they decode a ROS 2 bag. Each message's log time is its header stamp (sim time). Besides, the
+derived pictures of `acrv_sim.recording.viz` (the Map panel's position, the 3-D panel's frames
+and capsule), 10 times a simulated second. The server
 listens on `host`:`port` (127.0.0.1:8765 by default; `./acrv run --foxglove [--foxglove-port N]`
 starts this node beside the graph, not in the lockstep: nothing waits for it).
 """
@@ -12,6 +14,7 @@ starts this node beside the graph, not in the lockstep: nothing waits for it).
 from __future__ import annotations
 
 import functools
+import math
 import struct
 import sys
 from typing import Any, ClassVar
@@ -21,10 +24,12 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
+from acrv_gnc.cdr import codec_for
 from acrv_gnc.message_types import message_class_for
 from acrv_gnc.nodes.lockstep import declare_parameter_table, make_executor, usage_requested
 from acrv_gnc.params import ParamValue
-from acrv_gnc.topics import TOPIC_TYPES, USE_SIM_TIME
+from acrv_gnc.topics import ATTITUDE_REFERENCE, PLANT_STATE, TOPIC_TYPES, USE_SIM_TIME
+from acrv_sim.recording.viz import VIZ_TOPICS, VizChannels
 
 #: best effort, a short queue: a viewer is never a reason for the lockstep to wait
 VIEWER_QOS = QoSProfile(
@@ -33,6 +38,8 @@ VIEWER_QOS = QoSProfile(
     reliability=ReliabilityPolicy.BEST_EFFORT,
     durability=DurabilityPolicy.VOLATILE,
 )
+#: sim-time rate of the derived pictures (a plant state decoded and drawn)
+VIZ_RATE_HZ = 10.0
 #: every forwarded message (std_msgs/Header first, or rosgraph_msgs/Clock) starts, after the CDR
 #: encapsulation header, with a builtin_interfaces/Time: int32 sec, uint32 nanosec
 _STAMP = struct.Struct("<iI")
@@ -81,20 +88,31 @@ class FoxgloveBridgeNode(Node):
             self.create_subscription(
                 message_class_for(msgtype),
                 topic,
-                functools.partial(self._forward, self.channels[topic]),
+                functools.partial(self._forward, topic, self.channels[topic]),
                 VIEWER_QOS,
                 raw=True,
             )
+        # the derived pictures (acrv_sim.recording.viz), at most VIZ_RATE_HZ of sim time
+        self.viz = VizChannels()
+        self._state_codec = codec_for(message_class_for(TOPIC_TYPES[PLANT_STATE]))
+        self._reference_codec = codec_for(message_class_for(TOPIC_TYPES[ATTITUDE_REFERENCE]))
+        self._reference_orientation: Any = None
+        self._next_viz_time_s = -math.inf
         print(
             f"foxglove bridge: ws://{values['host']}:{self.server.port} "
-            f"({len(self.channels)} channels)",
+            f"({len(self.channels)} channels and {len(VIZ_TOPICS)} derived)",
             flush=True,
         )
 
-    @staticmethod
-    def _forward(channel: Any, raw: bytes) -> None:
+    def _forward(self, topic: str, channel: Any, raw: bytes) -> None:
         sec, nanosec = _STAMP.unpack_from(raw, 4)
         channel.log(raw, log_time=sec * 1_000_000_000 + nanosec)
+        if topic == ATTITUDE_REFERENCE:
+            self._reference_orientation = self._reference_codec.decode(raw)["orientation"]
+        elif topic == PLANT_STATE and sec + nanosec * 1e-9 >= self._next_viz_time_s:
+            state = self._state_codec.decode(raw)
+            self._next_viz_time_s = float(state["time_s"]) + 1.0 / VIZ_RATE_HZ - 1e-9
+            self.viz.log(state, self._reference_orientation)
 
     def close(self) -> None:
         self.server.stop()

@@ -24,6 +24,8 @@ RANK = {
     "nodes": 6,
     "commands": 7,
 }
+#: the two entry points on top, which may use every command: ./acrv and the notebook API
+ENTRY_POINTS = {"cli", "api"}
 #: the command modules (each adds a subcommand to ./acrv); the cli imports them all
 COMMANDS = {
     "cli",
@@ -88,7 +90,7 @@ def test_imports_run_down_the_parts(module: str) -> None:
         theirs = part_of(other)
         same_package = other.split(".")[0] == module.split(".")[0] and theirs != "commands"
         if mine == "commands" and theirs == "commands":
-            if module != "cli":
+            if module not in ENTRY_POINTS:
                 wrong.append(other)
         elif not same_package and RANK[theirs] >= RANK[mine]:
             wrong.append(other)

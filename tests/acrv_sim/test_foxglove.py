@@ -239,3 +239,22 @@ def test_foxglove_needs_the_ros_engine(tmp_path: Path) -> None:
     assert result.returncode == 2
     assert result.stderr.count("\n") == 1 and "--foxglove" in result.stderr
     assert not (tmp_path / "r").exists()
+
+
+def test_replay_serves_the_recorded_bytes(tmp_path_factory: pytest.TempPathFactory) -> None:
+    run = short_run(tmp_path_factory)
+    port = free_port()
+    cmd = [sys.executable, "-m", "acrv_sim.cli", "replay", str(run), "--foxglove"]
+    cmd += ["--foxglove-port", str(port), "--domain", str(fresh_domain_id()), "--quiet"]
+    cmd += ["--rate", "4"]
+    process = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    channels, received = asyncio.run(watch(port, process))
+    _, err = process.communicate(timeout=300)
+    assert process.returncode == 0, err[-3000:]
+    assert {c["topic"] for c in channels.values()} == set(TOPIC_TYPES) | set(VIZ_SCHEMAS)
+    recorded = {
+        t: {data for _, data in m} for t, m in read_raw(run / "bag", list(TOPIC_TYPES)).items()
+    }
+    forwarded = [(t, data) for t, _, data in received if t in TOPIC_TYPES]
+    assert len(forwarded) > 1000
+    assert all(data in recorded[t] for t, data in forwarded)

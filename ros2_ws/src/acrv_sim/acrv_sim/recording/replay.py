@@ -28,6 +28,7 @@ from __future__ import annotations
 import contextlib
 import os
 import signal
+import subprocess
 import sys
 import threading
 import time
@@ -553,14 +554,54 @@ def _spin_quietly(executor: SingleThreadedExecutor) -> None:
 
 
 def play_bag(
-    bag_dir: Path, options: ReplayOptions, *, domain_id: int, network: bool, quiet: bool
+    bag_dir: Path,
+    options: ReplayOptions,
+    *,
+    domain_id: int,
+    network: bool,
+    quiet: bool,
+    foxglove_port: int | None = None,
 ) -> int:
-    """Replay a bag in this process on `domain_id`; returns the exit status (0, 2, 130)."""
-    import rclpy
-    from rclpy.signals import SignalHandlerOptions
+    """Replay a bag in this process on `domain_id`; returns the exit status (0, 2, 130). With
+    `foxglove_port`, a Foxglove bridge process serves the replayed topics (the player waits for
+    its subscriptions before the first message)."""
 
     player = BagPlayer(bag_dir, options)
     os.environ.update(replay_environment(domain_id, network))
+    bridge = _start_bridge(foxglove_port, network) if foxglove_port is not None else None
+    try:
+        return _play(player, bag_dir, options, domain_id=domain_id, network=network, quiet=quiet)
+    finally:
+        if bridge is not None:
+            bridge.send_signal(signal.SIGINT)
+            try:
+                bridge.wait(timeout=10.0)
+            except subprocess.TimeoutExpired:
+                bridge.kill()
+                bridge.wait()
+
+
+def _start_bridge(port: int, network: bool) -> subprocess.Popen[bytes]:
+    """The Foxglove bridge node (acrv_sim.nodes.foxglove_bridge_node) on this process's domain."""
+    from acrv_sim.engines.runner import executable_path
+
+    host = "0.0.0.0" if network else "127.0.0.1"
+    path = executable_path("acrv_sim", "foxglove_bridge_node")
+    cmd = [sys.executable, str(path), "--ros-args", "-p", f"port:={port}", "-p", f"host:={host}"]
+    return subprocess.Popen(cmd, stdout=sys.stderr, start_new_session=True)
+
+
+def _play(
+    player: BagPlayer,
+    bag_dir: Path,
+    options: ReplayOptions,
+    *,
+    domain_id: int,
+    network: bool,
+    quiet: bool,
+) -> int:
+    import rclpy
+    from rclpy.signals import SignalHandlerOptions
 
     def request_stop(signum: int, _frame: object) -> None:
         player.stop_requested = True
@@ -626,11 +667,18 @@ def replay_command(args: Any) -> int:
         end_s=args.end,
         loop=args.loop,
         clock=not args.no_clock,
-        wait_subscribers=args.wait_subscribers,
+        wait_subscribers=max(args.wait_subscribers, 1 if args.foxglove else 0),
     )
     try:
         bag_dir = find_bag_dir(args.path)
-        return play_bag(bag_dir, options, domain_id=domain, network=args.network, quiet=args.quiet)
+        return play_bag(
+            bag_dir,
+            options,
+            domain_id=domain,
+            network=args.network,
+            quiet=args.quiet,
+            foxglove_port=args.foxglove_port if args.foxglove else None,
+        )
     except (ReplayError, BagReadError, FileNotFoundError) as error:
         print_error(str(error))
         return EXIT_USAGE
@@ -678,6 +726,14 @@ def register(subparsers: Any, handlers: dict[str, Any]) -> None:
         "--network", action="store_true", help="allow DDS discovery beyond localhost"
     )
     parser.add_argument("--quiet", action="store_true", help="no progress lines")
+    parser.add_argument(
+        "--foxglove",
+        action="store_true",
+        help="serve the replay live to Foxglove (WebSocket ws://127.0.0.1:PORT), as run --foxglove",
+    )
+    parser.add_argument(
+        "--foxglove-port", type=int, default=8765, metavar="PORT", help="its port (default 8765)"
+    )
     parser.add_argument(
         "--fsw",
         action="store_true",

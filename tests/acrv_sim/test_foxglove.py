@@ -258,3 +258,36 @@ def test_replay_serves_the_recorded_bytes(tmp_path_factory: pytest.TempPathFacto
     forwarded = [(t, data) for t, _, data in received if t in TOPIC_TYPES]
     assert len(forwarded) > 1000
     assert all(data in recorded[t] for t, data in forwarded)
+
+
+@pytest.mark.parametrize(
+    ("bank_deg", "expected"),
+    [
+        (0.0, (0.0, 0.0, -1.0)),
+        (90.0, (0.0, 1.0, 0.0)),
+        (-90.0, (0.0, -1.0, 0.0)),
+        (180.0, (0, 0, 1)),
+    ],
+)
+def test_lift_arrow_turns_with_the_bank_angle(bank_deg: float, expected: tuple[float, ...]) -> None:
+    """Flying level toward north: lift up at zero bank, to the right (east) at +90 deg."""
+    import numpy as np
+
+    from acrv_sim.recording.viz import lift_direction_ned
+
+    got = lift_direction_ned(np.array([7000.0, 0.0, 0.0]), math.radians(bank_deg))
+    np.testing.assert_allclose(got, expected, atol=1e-12)
+    descending = np.array([7000.0, 0.0, 500.0])  # 4 deg down: lift stays perpendicular
+    assert abs(lift_direction_ned(descending, math.radians(bank_deg)) @ descending) < 1e-9
+
+
+def test_a_run_with_foxglove_and_no_client_records_the_same_bag(
+    tmp_path: Path, tmp_path_factory: pytest.TempPathFactory
+) -> None:
+    process = start_run(tmp_path / "run", free_port())
+    _, err = process.communicate(timeout=300)
+    assert process.returncode == 0, err[-3000:]
+    a = read_raw(tmp_path / "run" / "bag", list(TOPIC_TYPES))
+    b = read_raw(short_run(tmp_path_factory) / "bag", list(TOPIC_TYPES))
+    for topic in TOPIC_TYPES:
+        assert len(a[topic]) > 0 and sorted(a[topic]) == sorted(b[topic]), topic

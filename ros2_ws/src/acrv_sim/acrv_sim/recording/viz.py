@@ -6,7 +6,8 @@
   the vehicle) -> `body`, and `ned` -> `reference` (the attitude the controller chases, from
   /acrv/attitude/reference), for the 3-D panel;
 * /viz/capsule, foxglove.SceneUpdate: the capsule in `body` (heat shield and aft cone from
-  primitives, body x toward the apex) and its air-relative velocity as an arrow in `ned`.
+  primitives, body x toward the apex), its air-relative velocity and its lift direction
+  (perpendicular to it, turned by the bank angle from lift-up) as arrows in `ned`.
 
 Used live by the Foxglove bridge and after a run for DIR/viz.mcap (the rosbag2 bag stays pure
 ROS). Times are sim time (the header stamps).
@@ -54,6 +55,17 @@ def _ned_from_eci(state: dict[str, Any]) -> tuple[np.ndarray, np.ndarray, tuple[
     r_ecef = ecef_from_eci @ np.asarray(state["position_eci"], dtype=float)
     lat, lon, alt = (float(v) for v in ecef_to_geodetic(r_ecef))
     return ned_from_ecef_matrix(lat, lon) @ ecef_from_eci, r_ecef, (lat, lon, alt)
+
+
+def lift_direction_ned(velocity_ned: np.ndarray, bank_angle_rad: float) -> np.ndarray:
+    """Unit lift direction (NED) for an air-relative velocity direction and a bank angle:
+    perpendicular to the velocity, turned by the bank angle about it from the lift-up direction
+    (positive bank: lift to the right of the flight path, paper Eq. 1's sigma)."""
+    u = np.asarray(velocity_ned, dtype=float) / np.linalg.norm(velocity_ned)
+    up = np.array([0.0, 0.0, -1.0])
+    lift_up = up - (up @ u) * u
+    lift_up /= np.linalg.norm(lift_up)
+    return math.cos(bank_angle_rad) * lift_up + math.sin(bank_angle_rad) * np.cross(u, lift_up)
 
 
 def location(state: dict[str, Any]) -> Any:
@@ -131,28 +143,41 @@ def capsule(state: dict[str, Any]) -> Any:
     v_rel = relative_velocity_eci(
         np.asarray(state["position_eci"], float), np.asarray(state["velocity_eci"], float)
     )
-    direction = ned_from_eci @ (v_rel / np.linalg.norm(v_rel))
-    # the arrow's +x along the velocity: the rotation taking x to `direction`
-    x_axis = np.array([1.0, 0.0, 0.0])
-    axis = np.cross(x_axis, direction)
-    angle = math.atan2(float(np.linalg.norm(axis)), float(x_axis @ direction))
-    axis = axis / np.linalg.norm(axis) if np.linalg.norm(axis) > 0 else np.array([0.0, 0.0, 1.0])
-    half = math.sin(angle / 2)
-    arrow = ArrowPrimitive(
-        pose=Pose(
-            position=Vector3(x=0.0, y=0.0, z=0.0),
-            orientation=Quaternion(x=axis[0] * half, y=axis[1] * half, z=axis[2] * half,
-                                   w=math.cos(angle / 2)),
-        ),
-        shaft_length=6.0, shaft_diameter=0.15, head_length=1.0, head_diameter=0.5,
-        color=Color(r=0.1, g=0.5, b=1.0, a=1.0),
-    )  # fmt: skip
+    velocity = ned_from_eci @ (v_rel / np.linalg.norm(v_rel))
+    lift = lift_direction_ned(velocity, float(state["bank_angle_rad"]))
+
+    def arrow(direction: np.ndarray, color: Any) -> Any:
+        """An arrow from the centre of mass along `direction` (ned): +x of the arrow turned
+        onto it."""
+        x_axis = np.array([1.0, 0.0, 0.0])
+        axis = np.cross(x_axis, direction)
+        angle = math.atan2(float(np.linalg.norm(axis)), float(x_axis @ direction))
+        norm = float(np.linalg.norm(axis))
+        axis = axis / norm if norm > 0 else np.array([0.0, 0.0, 1.0])
+        half = math.sin(angle / 2)
+        return ArrowPrimitive(
+            pose=Pose(
+                position=Vector3(x=0.0, y=0.0, z=0.0),
+                orientation=Quaternion(x=axis[0] * half, y=axis[1] * half, z=axis[2] * half,
+                                       w=math.cos(angle / 2)),
+            ),
+            shaft_length=6.0, shaft_diameter=0.15, head_length=1.0, head_diameter=0.5,
+            color=color,
+        )  # fmt: skip
+
     return SceneUpdate(
         entities=[
             SceneEntity(timestamp=stamp, frame_id="body", id="capsule", cylinders=[shield, cone]),
-            SceneEntity(timestamp=stamp, frame_id="ned", id="air_velocity", arrows=[arrow]),
+            SceneEntity(
+                timestamp=stamp, frame_id="ned", id="air_velocity",
+                arrows=[arrow(velocity, Color(r=0.1, g=0.5, b=1.0, a=1.0))],
+            ),
+            SceneEntity(
+                timestamp=stamp, frame_id="ned", id="lift",
+                arrows=[arrow(lift, Color(r=0.1, g=0.8, b=0.2, a=1.0))],
+            ),
         ]
-    )
+    )  # fmt: skip
 
 
 class VizChannels:

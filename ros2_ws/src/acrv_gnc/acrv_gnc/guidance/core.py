@@ -512,6 +512,51 @@ def shaping_step_time_s(
     return np.interp(np.asarray(fraction, dtype=np.float64), response, time_s)
 
 
+@dataclass(frozen=True)
+class _Sensed:
+    """One cycle's navigation-derived state and sensed aerodynamics (arrays over vehicles)."""
+
+    speed: FloatArray
+    gamma: FloatArray
+    psi: FloatArray
+    altitude: FloatArray
+    range_to_go: FloatArray
+    crossrange: FloatArray
+    heading_error: FloatArray
+    heading: FloatArray
+    energy: FloatArray
+    a_aero: FloatArray
+    load_factor: FloatArray
+    v_rel: FloatArray
+    drag: FloatArray
+    a_window: FloatArray | None
+    drag_sensed: FloatArray
+    sensed: NDArray[np.bool_]
+    sensed_state: SensedState
+
+
+@dataclass(frozen=True)
+class _Vertical:
+    """The vertical plane's result: cos(bank) and what it was made of."""
+
+    cos_bank: FloatArray
+    cos_bank_reference: FloatArray
+    correction: FloatArray
+    state_error: FloatArray
+    reference_time_s: FloatArray
+
+
+@dataclass(frozen=True)
+class _Lateral:
+    """The lateral plane's result: the signed raw bank and the reversal logic's state."""
+
+    bank_raw: FloatArray
+    sign: FloatArray
+    inhibited: NDArray[np.bool_]
+    wanted: FloatArray
+    corridor: FloatArray
+
+
 class GuidanceCore:
     """Batch trajectory controller with explicit state (bank sign, reversal count, last sample).
 
@@ -741,7 +786,54 @@ class GuidanceCore:
             )
         c = self.config
         t = float(time_s)
+        s = self._sense(t, r, v)
+        vertical = self._vertical_plane(t, r, s)
+        u = vertical.cos_bank
+        bank_magnitude = np.arccos(u)
+        lateral = self._lateral_plane(t, s, bank_magnitude)
+        sign, inhibited, wanted, corridor = (
+            lateral.sign, lateral.inhibited, lateral.wanted, lateral.corridor,
+        )  # fmt: skip
+        bank_raw = self._final_phase(t, r, v, s, lateral.bank_raw)
+        self._history.append((t, r.copy(), v.copy()))
+        del self._history[:-_AERO_WINDOW]
 
+        n = self.batch_size
+        out = GuidanceOutput(
+            angle_of_attack_rad=np.full(n, c.angle_of_attack_rad),
+            sideslip_rad=np.full(n, c.sideslip_rad),
+            bank_angle_raw_rad=bank_raw,
+            range_to_go_m=s.range_to_go,
+            crossrange_m=s.crossrange,
+            heading_error_rad=s.heading_error,
+            reversal_count=self._count.copy(),
+            bank_sign=sign.copy(),
+            reversal_inhibited=inhibited & (wanted != sign),
+            corridor_rad=corridor,
+            energy_j_kg=s.energy,
+            cos_bank_reference=vertical.cos_bank_reference,
+            cos_bank_command=u,
+            lq_correction=vertical.correction,
+            lq_active=self._lq_active.copy(),
+            state_error=vertical.state_error,
+            reference_time_s=vertical.reference_time_s,
+            load_factor_estimate=s.load_factor,
+            drag_acceleration_estimate_m_s2=s.drag,
+            altitude_m=s.altitude,
+            speed_relative_m_s=s.speed,
+            flight_path_angle_rad=s.gamma,
+            heading_rad=s.heading,
+            lift_roll_offset_rad=self._lift_roll_offset.copy(),
+        )
+        if single:
+            for f in fields(out):
+                setattr(out, f.name, getattr(out, f.name)[0])
+        return out
+
+    def _sense(self, t: float, r: FloatArray, v: FloatArray) -> _Sensed:
+        """What the guidance knows this cycle: the navigation state and the aerodynamics sensed
+        from the velocity changes (load factor, drag, filtered L/D), as `_Sensed`."""
+        c = self.config
         # Navigation-derived state.
         speed, gamma, psi = flight_path_state(r, v)
         altitude = altitude_geodetic(r)
@@ -788,6 +880,17 @@ class GuidanceCore:
             radius, altitude, speed, gamma, drag_sensed, lift_to_drag, latitude, psi
         )
 
+        return _Sensed(
+            speed=speed, gamma=gamma, psi=psi, altitude=altitude, range_to_go=range_to_go, crossrange=crossrange, heading_error=heading_error, heading=heading, energy=energy, a_aero=a_aero, load_factor=load_factor, v_rel=v_rel, drag=drag, a_window=a_window, drag_sensed=drag_sensed, sensed=sensed, sensed_state=sensed_state,
+        )  # fmt: skip
+
+    def _vertical_plane(self, t: float, r: FloatArray, s: _Sensed) -> _Vertical:
+        """cos(bank) of this cycle: the reference schedule at the current energy plus the
+        vertical law's correction (predictor-corrector or LQ), then the load limiter."""
+        c = self.config
+        speed, gamma, altitude, range_to_go, heading_error, energy, load_factor, v_rel, drag, a_window, drag_sensed, sensed, sensed_state = (
+            s.speed, s.gamma, s.altitude, s.range_to_go, s.heading_error, s.energy, s.load_factor, s.v_rel, s.drag, s.a_window, s.drag_sensed, s.sensed, s.sensed_state
+        )  # fmt: skip
         # Vertical plane: cos(sigma) = reference schedule at the current energy + a correction.
         ref = self.reference.at_energy(energy)
         x = np.stack([altitude, speed, gamma, range_to_go], axis=-1)
@@ -860,8 +963,15 @@ class GuidanceCore:
                 load_limit_g=c.load_limit_g, response_time_s=c.load_limit_response_time_s,
             )  # fmt: skip
         self._prev_u = u
-        bank_magnitude = np.arccos(u)
+        return _Vertical(
+            cos_bank=u, cos_bank_reference=u_ref, correction=correction, state_error=dx,
+            reference_time_s=ref.time_s,
+        )  # fmt: skip
 
+    def _lateral_plane(self, t: float, s: _Sensed, bank_magnitude: FloatArray) -> _Lateral:
+        """The bank's side: the heading-error corridor with its reversal logic."""
+        c = self.config
+        speed, heading_error, load_factor = s.speed, s.heading_error, s.load_factor
         # Lateral plane: heading-error corridor with bank reversals.
         corridor = (
             c.corridor_bias_rad
@@ -898,6 +1008,19 @@ class GuidanceCore:
                 long_way, step - 2.0 * np.pi * np.sign(step), step
             )
 
+        return _Lateral(
+            bank_raw=bank_raw, sign=sign, inhibited=inhibited, wanted=wanted, corridor=corridor,
+        )  # fmt: skip
+
+    def _final_phase(
+        self, t: float, r: FloatArray, v: FloatArray, s: _Sensed, bank_raw: FloatArray
+    ) -> FloatArray:
+        """The command handed to the shaping: in the final phase the bank that points the
+        horizontal lift at the zero-effort miss, rate-limited; less the sensed lift-roll offset."""
+        c = self.config
+        speed, gamma, a_aero, v_rel, drag, sensed_state = (
+            s.speed, s.gamma, s.a_aero, s.v_rel, s.drag, s.sensed_state
+        )  # fmt: skip
         # Final phase: point the horizontal lift at the zero-effort miss (module docstring).
         lim = c.final_phase_max_bank_rad
         offset, v_h = horizontal_relations(t, r, v, self.target_position_ecef)
@@ -948,37 +1071,4 @@ class GuidanceCore:
         self._prev_bank = bank_raw
         # the lift flies at the command plus the sensed lift-roll offset: command that much less
         bank_raw = bank_raw - self._lift_roll_offset
-        self._history.append((t, r.copy(), v.copy()))
-        del self._history[:-_AERO_WINDOW]
-
-        n = self.batch_size
-        out = GuidanceOutput(
-            angle_of_attack_rad=np.full(n, c.angle_of_attack_rad),
-            sideslip_rad=np.full(n, c.sideslip_rad),
-            bank_angle_raw_rad=bank_raw,
-            range_to_go_m=range_to_go,
-            crossrange_m=crossrange,
-            heading_error_rad=heading_error,
-            reversal_count=self._count.copy(),
-            bank_sign=sign.copy(),
-            reversal_inhibited=inhibited & (wanted != sign),
-            corridor_rad=corridor,
-            energy_j_kg=energy,
-            cos_bank_reference=u_ref,
-            cos_bank_command=u,
-            lq_correction=correction,
-            lq_active=self._lq_active.copy(),
-            state_error=dx,
-            reference_time_s=ref.time_s,
-            load_factor_estimate=load_factor,
-            drag_acceleration_estimate_m_s2=drag,
-            altitude_m=altitude,
-            speed_relative_m_s=speed,
-            flight_path_angle_rad=gamma,
-            heading_rad=heading,
-            lift_roll_offset_rad=self._lift_roll_offset.copy(),
-        )
-        if single:
-            for f in fields(out):
-                setattr(out, f.name, getattr(out, f.name)[0])
-        return out
+        return bank_raw

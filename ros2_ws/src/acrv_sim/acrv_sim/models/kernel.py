@@ -102,23 +102,9 @@ def geodetic_altitude(x: float, y: float, z: float) -> float:
     return p * math.cos(lat) + z * sl - _A * _A / n
 
 
-@njit(cache=True)
-def derivative(  # type: ignore[no-untyped-def]  # numba kernel, typed by numba
-    y, p, on, dy, aux, aero_table, aero_step, atm_table, atm_start, atm_step,
-    pert_factors, pert_start, pert_step, wind_ned, thr_force, thr_torque, thr_mdot,
-):  # fmt: skip
-    """Time derivative dy of one vehicle's state y; diagnostics into aux (see A_* indices).
-
-    thr_force / thr_torque (12, 3), thr_mdot (12,): this vehicle's thruster tables."""
-    rx, ry, rz = y[0], y[1], y[2]
-    vx, vy, vz = y[3], y[4], y[5]
-    qx, qy, qz, qw = y[6], y[7], y[8], y[9]
-    wx, wy, wz = y[10], y[11], y[12]
-    mass = y[13]
-
-    # Gravity (point mass + J2).
-    r2 = rx * rx + ry * ry + rz * rz
-    rn = math.sqrt(r2)
+@njit(cache=True, inline="always")
+def _gravity(p, rx, ry, rz, r2, rn):  # type: ignore[no-untyped-def]  # numba kernel, typed by numba
+    """Gravitational acceleration in ECI [m/s^2]: none, point mass, or point mass + J2."""
     gx = gy = gz = 0.0
     gmodel = p[P_GRAVITY_MODEL]
     if gmodel > 0.5:
@@ -133,20 +119,13 @@ def derivative(  # type: ignore[no-untyped-def]  # numba kernel, typed by numba
         gx = hor * rx
         gy = hor * ry
         gz = ver * rz
+    return gx, gy, gz
 
-    # Rotation matrix R(q), body -> ECI.
-    r00 = 1.0 - 2.0 * (qy * qy + qz * qz)
-    r01 = 2.0 * (qx * qy - qz * qw)
-    r02 = 2.0 * (qx * qz + qy * qw)
-    r10 = 2.0 * (qx * qy + qz * qw)
-    r11 = 1.0 - 2.0 * (qx * qx + qz * qz)
-    r12 = 2.0 * (qy * qz - qx * qw)
-    r20 = 2.0 * (qx * qz - qy * qw)
-    r21 = 2.0 * (qy * qz + qx * qw)
-    r22 = 1.0 - 2.0 * (qx * qx + qy * qy)
 
-    # Atmosphere.
-    alt = geodetic_altitude(rx, ry, rz)
+@njit(cache=True, inline="always")
+def _atmosphere(p, alt, atm_table, atm_start, atm_step, pert_factors, pert_start, pert_step):  # type: ignore[no-untyped-def]  # numba kernel, typed by numba
+    """(density kg/m^3, speed of sound m/s) at geodetic height `alt`: US76 table (log-linear)
+    or exponential, times the vehicle's density-perturbation profile."""
     pos = (alt - atm_start) / atm_step
     n_atm = atm_table.shape[0]
     i = math.floor(pos)
@@ -170,8 +149,12 @@ def derivative(  # type: ignore[no-untyped-def]  # numba kernel, typed by numba
     if j > k_pert - 2:
         j = k_pert - 2
     rho *= pert_factors[j] + (pp - j) * (pert_factors[j + 1] - pert_factors[j])
+    return rho, sound
 
-    # Air-relative velocity in ECI: v - omega x r - wind.
+
+@njit(cache=True, inline="always")
+def _air_velocity_eci(rx, ry, rz, rn, vx, vy, vz, wind_ned):  # type: ignore[no-untyped-def]  # numba kernel, typed by numba
+    """Air-relative velocity in ECI [m/s]: v - omega x r - wind (wind given in local NED)."""
     ax_ = vx + _OMEGA * ry
     ay_ = vy - _OMEGA * rx
     az_ = vz
@@ -185,14 +168,14 @@ def derivative(  # type: ignore[no-untyped-def]  # numba kernel, typed by numba
         ax_ -= -sphi * clam * wn - slam * we - cphi * clam * wd
         ay_ -= -sphi * slam * wn + clam * we - cphi * slam * wd
         az_ -= cphi * wn - sphi * wd
-    # Body components: R^T v.
-    ub = r00 * ax_ + r10 * ay_ + r20 * az_
-    vb = r01 * ax_ + r11 * ay_ + r21 * az_
-    wb = r02 * ax_ + r12 * ay_ + r22 * az_
-    speed = math.sqrt(ub * ub + vb * vb + wb * wb)
-    qbar = 0.5 * rho * speed * speed
-    area = p[P_AREA]
-    qs = qbar * area * p[P_AERO_FORCE_SCALE]
+    return ax_, ay_, az_
+
+
+@njit(cache=True, inline="always")
+def _aerodynamics(p, ub, vb, wb, speed, qs, aero_table, aero_step):  # type: ignore[no-untyped-def]  # numba kernel, typed by numba
+    """Aerodynamic force and static moment about the centre of mass, body axes (N, N m), from
+    the body air velocity (ub, vb, wb), its speed and q S (times the force scale): Newtonian
+    table in the total angle of attack, or constant CD/CL; lift scaled by P_LIFT_SCALE."""
     fxb = fyb = fzb = 0.0
     mxb = myb = mzb = 0.0
     if speed > 0.0:
@@ -249,13 +232,13 @@ def derivative(  # type: ignore[no-untyped-def]  # numba kernel, typed by numba
             fxb = along * hx + k_lift * (fxb - along * hx)
             fyb = along * hy + k_lift * (fyb - along * hy)
             fzb = along * hz + k_lift * (fzb - along * hz)
-    # Damping moments 1/4 rho V S l^2 C w.
-    damp = 0.25 * rho * speed * area
-    mxb += damp * p[P_DAMP_LENGTH] ** 2 * p[P_DAMP_COEFF] * wx
-    myb += damp * p[P_DAMP_LENGTH + 1] ** 2 * p[P_DAMP_COEFF + 1] * wy
-    mzb += damp * p[P_DAMP_LENGTH + 2] ** 2 * p[P_DAMP_COEFF + 2] * wz
+    return fxb, fyb, fzb, mxb, myb, mzb
 
-    # Thrusters.
+
+@njit(cache=True, inline="always")
+def _thrusters(p, on, thr_force, thr_torque, thr_mdot):  # type: ignore[no-untyped-def]  # numba kernel, typed by numba
+    """RCS force and torque (body axes) and mass flow (kg/s) of the thrusters that are on, plus
+    the torque of the ideal continuous actuator (no force, no mass flow)."""
     tfx = tfy = tfz = 0.0
     tmx = tmy = tmz = 0.0
     mdot = 0.0
@@ -268,10 +251,60 @@ def derivative(  # type: ignore[no-untyped-def]  # numba kernel, typed by numba
             tmy += thr_torque[t, 1]
             tmz += thr_torque[t, 2]
             mdot += thr_mdot[t]
-    # Ideal continuous actuator (the paper's continuous-torque case): no force, no mass flow.
     tmx += p[P_IDEAL_TORQUE]
     tmy += p[P_IDEAL_TORQUE + 1]
     tmz += p[P_IDEAL_TORQUE + 2]
+    return tfx, tfy, tfz, tmx, tmy, tmz, mdot
+
+
+@njit(cache=True)
+def derivative(  # type: ignore[no-untyped-def]  # numba kernel, typed by numba
+    y, p, on, dy, aux, aero_table, aero_step, atm_table, atm_start, atm_step,
+    pert_factors, pert_start, pert_step, wind_ned, thr_force, thr_torque, thr_mdot,
+):  # fmt: skip
+    """Time derivative dy of one vehicle's state y; diagnostics into aux (see A_* indices).
+
+    thr_force / thr_torque (12, 3), thr_mdot (12,): this vehicle's thruster tables."""
+    rx, ry, rz = y[0], y[1], y[2]  # position, ECI, m
+    vx, vy, vz = y[3], y[4], y[5]  # velocity, ECI, m/s
+    qx, qy, qz, qw = y[6], y[7], y[8], y[9]  # attitude, body -> ECI
+    wx, wy, wz = y[10], y[11], y[12]  # body rates, rad/s
+    mass = y[13]
+    r2 = rx * rx + ry * ry + rz * rz
+    rn = math.sqrt(r2)
+    gx, gy, gz = _gravity(p, rx, ry, rz, r2, rn)
+
+    # Rotation matrix R(q), body -> ECI.
+    r00 = 1.0 - 2.0 * (qy * qy + qz * qz)
+    r01 = 2.0 * (qx * qy - qz * qw)
+    r02 = 2.0 * (qx * qz + qy * qw)
+    r10 = 2.0 * (qx * qy + qz * qw)
+    r11 = 1.0 - 2.0 * (qx * qx + qz * qz)
+    r12 = 2.0 * (qy * qz - qx * qw)
+    r20 = 2.0 * (qx * qz - qy * qw)
+    r21 = 2.0 * (qy * qz + qx * qw)
+    r22 = 1.0 - 2.0 * (qx * qx + qy * qy)
+
+    alt = geodetic_altitude(rx, ry, rz)
+    rho, sound = _atmosphere(
+        p, alt, atm_table, atm_start, atm_step, pert_factors, pert_start, pert_step
+    )
+    ax_, ay_, az_ = _air_velocity_eci(rx, ry, rz, rn, vx, vy, vz, wind_ned)
+    # Body components: R^T v.
+    ub = r00 * ax_ + r10 * ay_ + r20 * az_
+    vb = r01 * ax_ + r11 * ay_ + r21 * az_
+    wb = r02 * ax_ + r12 * ay_ + r22 * az_
+    speed = math.sqrt(ub * ub + vb * vb + wb * wb)
+    qbar = 0.5 * rho * speed * speed
+    area = p[P_AREA]
+    qs = qbar * area * p[P_AERO_FORCE_SCALE]
+    fxb, fyb, fzb, mxb, myb, mzb = _aerodynamics(p, ub, vb, wb, speed, qs, aero_table, aero_step)
+    # Damping moments 1/4 rho V S l^2 C w.
+    damp = 0.25 * rho * speed * area
+    mxb += damp * p[P_DAMP_LENGTH] ** 2 * p[P_DAMP_COEFF] * wx
+    myb += damp * p[P_DAMP_LENGTH + 1] ** 2 * p[P_DAMP_COEFF + 1] * wy
+    mzb += damp * p[P_DAMP_LENGTH + 2] ** 2 * p[P_DAMP_COEFF + 2] * wz
+    tfx, tfy, tfz, tmx, tmy, tmz, mdot = _thrusters(p, on, thr_force, thr_torque, thr_mdot)
 
     # Translation in ECI.
     fx, fy, fz = fxb + tfx, fyb + tfy, fzb + tfz

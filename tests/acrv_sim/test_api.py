@@ -113,3 +113,22 @@ def test_example_notebook_runs(tmp_path: Path) -> None:
     )
     assert result.returncode == 0, result.stderr[-3000:]
     assert "notebook ok time_limit" in result.stdout
+
+
+def test_readme_example_runs(tmp_path: Path) -> None:
+    """The README's notebook-API example, as printed there, in a fresh interpreter."""
+    readme = (Path(__file__).resolve().parents[2] / "README.md").read_text()
+    section = readme[readme.index("## From a notebook or pandas") :]
+    code = section[section.index("```python") + len("```python") : section.index("```\n", 10)]
+    script = tmp_path / "example.py"
+    script.write_text(code + "\nprint('example ok', len(cases))\n")
+    result = subprocess.run(
+        [sys.executable, str(script)],
+        capture_output=True,
+        text=True,
+        cwd=tmp_path,
+        env={**os.environ, "MPLBACKEND": "Agg"},
+        timeout=900,
+    )
+    assert result.returncode == 0, result.stderr[-3000:]
+    assert "example ok 4" in result.stdout

@@ -101,18 +101,26 @@ def test_example_notebook_runs(tmp_path: Path) -> None:
     code = "\n\n".join(
         "".join(cell["source"]) for cell in notebook["cells"] if cell["cell_type"] == "code"
     )
-    script = tmp_path / "notebook.py"
-    script.write_text(code + "\nprint('notebook ok', flight.summary['end_condition'])\n")
+    result = run_script(
+        tmp_path, code + "\nprint('notebook ok', flight.summary['end_condition'])\n"
+    )
+    assert "notebook ok time_limit" in result.stdout
+
+
+def run_script(directory: Path, code: str) -> subprocess.CompletedProcess[str]:
+    """`code` as a script in a fresh interpreter (matplotlib without a display); it must exit 0."""
+    script = directory / "script.py"
+    script.write_text(code)
     result = subprocess.run(
         [sys.executable, str(script)],
         capture_output=True,
         text=True,
-        cwd=tmp_path,
+        cwd=directory,
         env={**os.environ, "MPLBACKEND": "Agg"},
-        timeout=600,
+        timeout=900,
     )
     assert result.returncode == 0, result.stderr[-3000:]
-    assert "notebook ok time_limit" in result.stdout
+    return result
 
 
 def test_readme_example_runs(tmp_path: Path) -> None:
@@ -120,15 +128,5 @@ def test_readme_example_runs(tmp_path: Path) -> None:
     readme = (Path(__file__).resolve().parents[2] / "README.md").read_text()
     section = readme[readme.index("## From a notebook or pandas") :]
     code = section[section.index("```python") + len("```python") : section.index("```\n", 10)]
-    script = tmp_path / "example.py"
-    script.write_text(code + "\nprint('example ok', len(cases))\n")
-    result = subprocess.run(
-        [sys.executable, str(script)],
-        capture_output=True,
-        text=True,
-        cwd=tmp_path,
-        env={**os.environ, "MPLBACKEND": "Agg"},
-        timeout=900,
-    )
-    assert result.returncode == 0, result.stderr[-3000:]
+    result = run_script(tmp_path, code + "\nprint('example ok', len(cases))\n")
     assert "example ok 4" in result.stdout

@@ -49,18 +49,8 @@ Values = dict[str, Any]
 #: (plant step k, plant outputs, navigation, guidance command used, reference, attitude output)
 ControlTickObserver = Callable[[int, Values, Values, Values, Values, Values], None]
 
-#: VehicleState fields kept per step for the summary and reports
-RECORDED_STATE_FIELDS = (
-    "latitude_rad",
-    "longitude_rad",
-    "altitude_m",
-    "heading_rad",
-    "load_factor_g",
-    "heat_flux_w_m2",
-    "heat_load_j_m2",
-    "dynamic_pressure_pa",
-    "orientation",
-)
+#: VehicleState fields kept per step for the summary (its statistics and the attitude error)
+RECORDED_STATE_FIELDS = (*STATISTICS_STATE_FIELDS, "orientation")
 
 
 @dataclass

@@ -231,6 +231,14 @@ def executable_path(package: str, executable: str) -> Path:
     return path
 
 
+def foxglove_bridge_command(port: int, network: bool) -> list[str]:
+    """The command line of the Foxglove bridge node on `port`, listening on 127.0.0.1 (every
+    interface with `network`)."""
+    path = executable_path("acrv_sim", "foxglove_bridge_node")
+    host = "0.0.0.0" if network else "127.0.0.1"
+    return [sys.executable, str(path), "--ros-args", "-p", f"port:={port}", "-p", f"host:={host}"]
+
+
 def ros_environment(domain_id: int, network: bool, log_dir: Path) -> dict[str, str]:
     """The nodes' environment: the run's domain, loopback-only DDS unless `network` (the Fast DDS
     profile written in the run directory, acrv_sim.engines.dds), logs under `log_dir`."""
@@ -345,12 +353,10 @@ class RosRun:
 
     def _start_viewer(self) -> None:
         """The Foxglove bridge (acrv_sim/nodes/foxglove_bridge_node.py), logging to its own file."""
-        path = executable_path("acrv_sim", "foxglove_bridge_node")
+        assert self.foxglove_port is not None
         log_path = self.log_dir / "foxglove_bridge.log"
         log_file = log_path.open("w")
-        host = "0.0.0.0" if self.network else "127.0.0.1"  # beyond loopback only with --network
-        cmd = [sys.executable, str(path), "--ros-args", "-p", f"port:={self.foxglove_port}"]
-        cmd += ["-p", f"host:={host}"]
+        cmd = foxglove_bridge_command(self.foxglove_port, self.network)
         process = self._popen(cmd, log_file, log_file)
         self.viewer = NodeProcess("foxglove_bridge", process, log_path, log_file)
 

@@ -583,12 +583,11 @@ def play_bag(
 
 def _start_bridge(port: int, network: bool) -> subprocess.Popen[bytes]:
     """The Foxglove bridge node (acrv_sim.nodes.foxglove_bridge_node) on this process's domain."""
-    from acrv_sim.engines.runner import executable_path
+    from acrv_sim.engines.runner import foxglove_bridge_command
 
-    host = "0.0.0.0" if network else "127.0.0.1"
-    path = executable_path("acrv_sim", "foxglove_bridge_node")
-    cmd = [sys.executable, str(path), "--ros-args", "-p", f"port:={port}", "-p", f"host:={host}"]
-    return subprocess.Popen(cmd, stdout=sys.stderr, start_new_session=True)
+    return subprocess.Popen(
+        foxglove_bridge_command(port, network), stdout=sys.stderr, start_new_session=True
+    )
 
 
 def _play(

@@ -291,3 +291,10 @@ def test_a_run_with_foxglove_and_no_client_records_the_same_bag(
     b = read_raw(short_run(tmp_path_factory) / "bag", list(TOPIC_TYPES))
     for topic in TOPIC_TYPES:
         assert len(a[topic]) > 0 and sorted(a[topic]) == sorted(b[topic]), topic
+
+
+def test_foxglove_is_refused_with_the_regression_replay(tmp_path: Path) -> None:
+    cmd = [sys.executable, "-m", "acrv_sim.cli", "replay", str(tmp_path), "--fsw", "--foxglove"]
+    result = subprocess.run(cmd, capture_output=True, text=True)
+    assert result.returncode == 2
+    assert result.stderr.count("\n") == 1 and "--foxglove" in result.stderr

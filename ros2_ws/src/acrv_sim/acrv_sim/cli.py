@@ -51,6 +51,12 @@ def _replay(args: argparse.Namespace) -> int:
     if args.fsw:
         from acrv_sim.recording.fsw_replay import fsw_replay_command
 
+        if args.foxglove:
+            from acrv_sim.errors import print_error
+
+            print_error("--foxglove: with --fsw: serves a plain replay only (drop one of them)")
+            return 2
+
         return fsw_replay_command(args)
     from acrv_sim.recording.replay import replay_command
 

@@ -76,15 +76,24 @@ class FoxgloveBridgeNode(Node):
         super().__init__("foxglove_bridge", namespace="/acrv")
         values = declare_parameter_table(self, self.PARAMETERS)
         schemas = ros2msg_schemas()
-        self.server = foxglove.start_server(
-            name="acrv", host=str(values["host"]), port=int(values["port"])
-        )
+        # Every channel exists before the server starts, so a client's first advertisement lists
+        # them all (a channel created after a client connected raced its subscription).
         self.channels: dict[str, Any] = {}
         for topic, msgtype in TOPIC_TYPES.items():
             schema = foxglove.Schema(
                 name=msgtype, encoding="ros2msg", data=schemas[msgtype].encode()
             )
             self.channels[topic] = foxglove.Channel(topic, schema=schema, message_encoding="cdr")
+        # the derived pictures (acrv_sim.recording.viz), at most VIZ_RATE_HZ of sim time
+        self.viz = VizChannels()
+        self._state_codec = codec_for(message_class_for(TOPIC_TYPES[PLANT_STATE]))
+        self._reference_codec = codec_for(message_class_for(TOPIC_TYPES[ATTITUDE_REFERENCE]))
+        self._reference_orientation: Any = None
+        self._next_viz_time_s = -math.inf
+        self.server = foxglove.start_server(
+            name="acrv", host=str(values["host"]), port=int(values["port"])
+        )
+        for topic, msgtype in TOPIC_TYPES.items():
             self.create_subscription(
                 message_class_for(msgtype),
                 topic,
@@ -92,12 +101,6 @@ class FoxgloveBridgeNode(Node):
                 VIEWER_QOS,
                 raw=True,
             )
-        # the derived pictures (acrv_sim.recording.viz), at most VIZ_RATE_HZ of sim time
-        self.viz = VizChannels()
-        self._state_codec = codec_for(message_class_for(TOPIC_TYPES[PLANT_STATE]))
-        self._reference_codec = codec_for(message_class_for(TOPIC_TYPES[ATTITUDE_REFERENCE]))
-        self._reference_orientation: Any = None
-        self._next_viz_time_s = -math.inf
         print(
             f"foxglove bridge: ws://{values['host']}:{self.server.port} "
             f"({len(self.channels)} channels and {len(VIZ_TOPICS)} derived)",

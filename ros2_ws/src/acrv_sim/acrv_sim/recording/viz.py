@@ -21,8 +21,12 @@ from typing import Any
 
 import numpy as np
 
-from acrv_gnc.frames import ecef_to_geodetic, eci_to_ecef_matrix, ned_from_ecef_matrix
-from acrv_gnc.quaternion import dcm_from_quaternion, quaternion_from_dcm
+from acrv_gnc.frames import eci_to_ecef_matrix, ned_from_ecef_matrix
+from acrv_gnc.quaternion import (
+    dcm_from_quaternion,
+    quaternion_from_dcm,
+    quaternion_from_rotation_vector,
+)
 from acrv_gnc.topics import ATTITUDE_REFERENCE, PLANT_STATE
 
 LOCATION_TOPIC = "/viz/location"
@@ -49,12 +53,15 @@ def _timestamp(time_s: float) -> Any:
     return Timestamp(sec=ns // 1_000_000_000, nsec=ns % 1_000_000_000)
 
 
-def _ned_from_eci(state: dict[str, Any]) -> tuple[np.ndarray, np.ndarray, tuple[float, ...]]:
-    """(NED-from-ECI rotation, ECEF position, (lat, lon, alt)) of a plant state."""
+def _ned_from_eci(state: dict[str, Any]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(NED-from-ECI rotation, NED-from-ECEF rotation, ECEF position) of a plant state, at the
+    geodetic latitude and longitude the state carries."""
     ecef_from_eci = eci_to_ecef_matrix(float(state["time_s"]))
     r_ecef = ecef_from_eci @ np.asarray(state["position_eci"], dtype=float)
-    lat, lon, alt = (float(v) for v in ecef_to_geodetic(r_ecef))
-    return ned_from_ecef_matrix(lat, lon) @ ecef_from_eci, r_ecef, (lat, lon, alt)
+    ned_from_ecef = ned_from_ecef_matrix(
+        float(state["latitude_rad"]), float(state["longitude_rad"])
+    )
+    return ned_from_ecef @ ecef_from_eci, ned_from_ecef, r_ecef
 
 
 def lift_direction_ned(velocity_ned: np.ndarray, bank_angle_rad: float) -> np.ndarray:
@@ -85,8 +92,8 @@ def transforms(state: dict[str, Any], reference_orientation: Any = None) -> Any:
     """ECEF -> ned -> body (and ned -> reference) of a plant state, as foxglove.FrameTransforms."""
     from foxglove.messages import FrameTransform, FrameTransforms, Vector3
 
-    ned_from_eci, r_ecef, _ = _ned_from_eci(state)
-    ecef_from_ned = (ned_from_eci @ eci_to_ecef_matrix(float(state["time_s"])).T).T
+    ned_from_eci, ned_from_ecef, r_ecef = _ned_from_eci(state)
+    ecef_from_ned = ned_from_ecef.T
     stamp = _timestamp(float(state["time_s"]))
     out = [
         FrameTransform(
@@ -151,15 +158,14 @@ def capsule(state: dict[str, Any]) -> Any:
         onto it."""
         x_axis = np.array([1.0, 0.0, 0.0])
         axis = np.cross(x_axis, direction)
-        angle = math.atan2(float(np.linalg.norm(axis)), float(x_axis @ direction))
         norm = float(np.linalg.norm(axis))
-        axis = axis / norm if norm > 0 else np.array([0.0, 0.0, 1.0])
-        half = math.sin(angle / 2)
+        angle = math.atan2(norm, float(x_axis @ direction))
+        unit = axis / norm if norm > 0 else np.array([0.0, 0.0, 1.0])
+        qx, qy, qz, qw = (float(c) for c in quaternion_from_rotation_vector(angle * unit))
         return ArrowPrimitive(
             pose=Pose(
                 position=Vector3(x=0.0, y=0.0, z=0.0),
-                orientation=Quaternion(x=axis[0] * half, y=axis[1] * half, z=axis[2] * half,
-                                       w=math.cos(angle / 2)),
+                orientation=Quaternion(x=qx, y=qy, z=qz, w=qw),
             ),
             shaft_length=6.0, shaft_diameter=0.15, head_length=1.0, head_diameter=0.5,
             color=color,

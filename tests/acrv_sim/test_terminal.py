@@ -26,13 +26,11 @@ def test_terminal_line_is_redrawn_in_place_and_ended_once() -> None:
     out = io.StringIO()
     line = ProgressLine(stream=out, tty=True)
     line.update("one")
-    line.update("two", force=True)
-    line.write_line("a warning")
-    line.close("three")
+    line.update("two")  # within the redraw period: not drawn
+    line.update("three", force=True)
+    line.close("four")
     text = out.getvalue()
-    assert text.startswith("\rone\x1b[K\rtwo\x1b[K")
-    assert "\r\x1b[Ka warning\n\rtwo\x1b[K" in text  # the warning above, the line redrawn
-    assert text.endswith("\rthree\x1b[K\n") and text.count("\n") == 2
+    assert text == "\rone\x1b[K\rthree\x1b[K\rfour\x1b[K\n"
 
 
 def test_log_gets_a_line_per_period(monkeypatch: pytest.MonkeyPatch) -> None:

@@ -67,11 +67,3 @@ class ProgressLine:
             self.stream.write("\n")
             self.stream.flush()
         self._pending = None
-
-    def write_line(self, text: str) -> None:
-        """A message of its own (a warning): on a terminal it goes above the progress line."""
-        if self.tty and self._pending is not None:
-            self.stream.write("\r\x1b[K" + text + "\n\r" + self._pending + "\x1b[K")
-        else:
-            self.stream.write(text + "\n")
-        self.stream.flush()

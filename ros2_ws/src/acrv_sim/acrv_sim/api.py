@@ -191,6 +191,8 @@ def export_run(
     files written."""
     if fmt not in ("parquet", "csv"):
         raise ValueError(f"--format: {fmt}: expected parquet or csv")
+    if not Path(directory).is_dir():
+        raise FileNotFoundError(f"{directory}: not a directory (expected a ./acrv run directory)")
     flight = load_run(directory)
     if not flight.topics:
         raise FileNotFoundError(f"{directory}: no bag (an in-process run records none)")

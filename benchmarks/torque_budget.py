@@ -53,7 +53,7 @@ def fly_and_collect(config_path: Path | None, overrides: list[str]) -> dict[str,
     flight = InProcessFlight(config)
     flight.fly(control_tick=tick)
     data = {k: np.asarray(v) for k, v in rows.items()}
-    data["inertia"] = np.asarray(config.scenario["vehicle"]["inertia_kg_m2"], dtype=float)
+    data["inertia"] = np.asarray(config.scenario.vehicle.inertia_kg_m2, dtype=float)
     fsw = config.fsw_config()
     data["E"] = np.asarray(fsw.modulator.torque_amplitude_n_m, dtype=float)
     return data

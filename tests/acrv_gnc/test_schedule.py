@@ -9,7 +9,7 @@ import pytest
 from acrv_gnc.schedule import EndCondition, Rates, guidance_input_step, step_time_s
 
 RATES = Rates()  # 100 Hz plant, 50 Hz control, 100 Hz modulator
-END = EndCondition.of({"altitude_m": 7000.0, "max_time_s": 10.0}, RATES)
+END = EndCondition.of(altitude_m=7000.0, max_time_s=10.0, rates=RATES)
 
 
 def test_periods_of_the_nominal_rates() -> None:

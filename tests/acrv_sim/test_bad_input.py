@@ -181,9 +181,9 @@ def test_float_spellings_are_numbers_in_set(text: str) -> None:
     value = float(text)
     if value > 0:
         config = load_run_config(None, [f"vehicle.mass_kg={text}"])
-        assert config.scenario["vehicle"]["mass_kg"] == value
+        assert config.scenario.vehicle.mass_kg == value
     config = load_run_config(None, [f"initial.altitude_m={text}"])
-    assert config.scenario["initial"]["altitude_m"] == value
+    assert config.scenario.initial.altitude_m == value
     eps = abs(value) if abs(value) < 1 else 0.005
     config = load_run_config(None, [f"flight_software.attitude_controller.epsilon={eps!r}"])
     assert config.flight_software["attitude_controller"]["epsilon"] == eps
@@ -197,7 +197,7 @@ def test_float_spelling_in_a_config_file(tmp_path: Path) -> None:
         "vehicle:\n  mass_kg: 5.9e3\nflight_software:\n  attitude_controller:\n    epsilon: 5e-3\n"
     )
     config = load_run_config(path)
-    assert config.scenario["vehicle"]["mass_kg"] == 5900.0
+    assert config.scenario.vehicle.mass_kg == 5900.0
     assert config.flight_software["attitude_controller"]["epsilon"] == 0.005
 
 

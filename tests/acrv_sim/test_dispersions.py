@@ -118,9 +118,9 @@ def test_disabled_dispersions_fly_the_nominal_vehicle() -> None:
     assert all(v == 0.0 for v in draw.values.values())
     scenario = load_run_config().scenario
     dispersed = case_scenario(scenario, draw)
-    assert dispersed["initial"] == scenario["initial"]
-    assert dispersed["vehicle"]["aero"]["cg_from_vertex_m"] == pytest.approx(
-        scenario["vehicle"]["aero"]["cg_from_vertex_m"], abs=1e-15
+    assert dispersed.initial == scenario.initial
+    assert dispersed.vehicle.aero.cg_from_vertex_m == pytest.approx(
+        scenario.vehicle.aero.cg_from_vertex_m, abs=1e-15
     )
 
 
@@ -138,35 +138,35 @@ def test_case_scenario_applies_trim_inertia_and_entry_offsets() -> None:
     )
     draw = CaseDraw(**{**draw.__dict__, "values": v})
     out = case_scenario(scenario, draw)
-    x, _, z = out["vehicle"]["aero"]["cg_from_vertex_m"]
+    x, _, z = out.vehicle.aero.cg_from_vertex_m
     # the moment about the new centre of mass vanishes at 162 deg (up to the nominal residual)
-    length = scenario["vehicle"]["reference_length_m"]
+    length = scenario.vehicle.reference_length_m
 
     def moment(alpha_deg: float, x_cg: float, z_cg: float) -> float:
         fx, fz, my = _trim_coefficients(math.radians(alpha_deg))
         return my * length - (z_cg * fx - x_cg * fz)
 
-    x0, _, z0 = scenario["vehicle"]["aero"]["cg_from_vertex_m"]
+    x0, _, z0 = scenario.vehicle.aero.cg_from_vertex_m
     assert x == pytest.approx(x0 + 0.02)
     # the scenario's (tiny) offset from exact trim is kept: residual / cx is unchanged
     residual = moment(162.0, x, z) / _trim_coefficients(math.radians(162.0))[0]
     nominal = moment(160.0, x0, z0) / _trim_coefficients(math.radians(160.0))[0]
     assert residual == pytest.approx(nominal, abs=1e-12)
     assert abs(nominal) < 1e-5
-    j = np.asarray(out["vehicle"]["delta_inertia_kg_m2"])
-    assert j[1, 1] == pytest.approx(0.02 * scenario["vehicle"]["inertia_kg_m2"][1][1])
+    j = np.asarray(out.vehicle.delta_inertia_kg_m2)
+    assert j[1, 1] == pytest.approx(0.02 * scenario.vehicle.inertia_kg_m2[1][1])
     assert j[0, 0] == 0.0 and j[2, 2] == 0.0
-    init, init0 = out["initial"], scenario["initial"]
-    dn = math.radians(init["latitude_deg"] - init0["latitude_deg"]) * 6.498e6
+    init, init0 = out.initial, scenario.initial
+    dn = math.radians(init.latitude_deg - init0.latitude_deg) * 6.498e6
     de = (
-        math.radians(init["longitude_deg"] - init0["longitude_deg"])
+        math.radians(init.longitude_deg - init0.longitude_deg)
         * 6.498e6
-        * math.cos(math.radians(init0["latitude_deg"]))
+        * math.cos(math.radians(init0.latitude_deg))
     )
-    psi = math.radians(init0["heading_deg"])
+    psi = math.radians(init0.heading_deg)
     assert dn * math.cos(psi) + de * math.sin(psi) == pytest.approx(3000.0, rel=1e-3)
     assert -dn * math.sin(psi) + de * math.cos(psi) == pytest.approx(-1000.0, rel=1e-3)
-    assert init["speed_m_s"] == init0["speed_m_s"] + 9.0
+    assert init.speed_m_s == init0.speed_m_s + 9.0
 
 
 def test_case_file_round_trip(tmp_path: Any) -> None:
@@ -351,8 +351,8 @@ def test_new_draws_reach_the_table_the_case_file_and_the_plant(tmp_path: Any) ->
         force = plant.thruster_force_body[i, 0]
         np.testing.assert_allclose(force, 200.0 * scale[0] * direction, rtol=1e-12, atol=1e-12)
         # torque about the dispersed centre of mass (nozzle positions are about the nominal one)
-        dispersed = case_scenario(plant.scenario, draw)["vehicle"]["aero"]["cg_from_vertex_m"]
-        offset = np.subtract(dispersed, plant.scenario["vehicle"]["aero"]["cg_from_vertex_m"])
+        dispersed = case_scenario(plant.scenario, draw).vehicle.aero.cg_from_vertex_m
+        offset = np.subtract(dispersed, plant.scenario.vehicle.aero.cg_from_vertex_m)
         assert np.abs(offset).max() > 0.0
         np.testing.assert_allclose(
             plant.thruster_torque_body[i, 0],

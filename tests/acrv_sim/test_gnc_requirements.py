@@ -32,18 +32,18 @@ def nominal() -> dict[str, Any]:
 
     flight = InProcessFlight(config)
     result = flight.fly(control_tick=tick)
-    target = config.scenario["target"]
+    target_latitude_rad, target_longitude_rad = config.target_rad
     summary = flight_summary(
         result.records[0],
-        target_latitude_rad=float(np.radians(target["latitude_deg"])),
-        target_longitude_rad=float(np.radians(target["longitude_deg"])),
-        end_altitude_m=float(config.scenario["termination"]["altitude_m"]),
+        target_latitude_rad=target_latitude_rad,
+        target_longitude_rad=target_longitude_rad,
+        end_altitude_m=config.scenario.termination.altitude_m,
         wall_time_s=result.wall_time_s,
         engine="inprocess",
         seed=config.seed,
         config_hash=config.hash(),
     )
-    mass = float(config.scenario["vehicle"]["mass_kg"])
+    mass = float(config.scenario.vehicle.mass_kg)
     truth_propellant = mass - float(np.asarray(result.final_outputs[0]["mass_kg"]).reshape(-1)[0])
     return {"summary": summary, "commands": np.asarray(commands), "propellant": truth_propellant}
 

@@ -15,9 +15,9 @@ PACKAGE = Path(__file__).resolve().parents[2] / "ros2_ws" / "src" / "acrv_sim" /
 RANK = {
     "errors": 0,
     "terminal": 0,
-    "analysis": 1,
-    "models": 1,
-    "config": 2,
+    "config": 1,
+    "analysis": 2,
+    "models": 2,
     "campaigns": 3,
     "recording": 4,
     "engines": 5,

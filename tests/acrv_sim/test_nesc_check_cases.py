@@ -92,7 +92,7 @@ def _load_references(folder: str) -> list[dict[str, np.ndarray]]:
     return refs
 
 
-def _scenario(kind: str, cd: float | None, altitude: float, v_ned) -> dict:
+def _scenario_document(kind: str, cd: float | None, altitude: float, v_ned) -> dict:
     """Sphere/brick vehicle at (lat 0, lon 0) through the scenario API (attitude set later)."""
     v_ned = np.asarray(v_ned, dtype=float)
     speed = float(np.linalg.norm(v_ned))
@@ -138,7 +138,7 @@ def _scenario(kind: str, cd: float | None, altitude: float, v_ned) -> dict:
         },
         "rates": {"plant_hz": 100.0},
     }
-    return resolve(document)
+    return document
 
 
 def _euler_ned(out: dict[str, np.ndarray], t: float) -> np.ndarray:
@@ -224,11 +224,11 @@ def _compare(
 def _fly_case(case: str) -> tuple[dict[str, np.ndarray], list[dict[str, np.ndarray]]]:
     folder, kind, cd, altitude, v_ned, _ = CASES[case]
     refs = _load_references(folder)
-    scenario = _scenario(kind, cd, altitude, v_ned)
+    document = _scenario_document(kind, cd, altitude, v_ned)
     q0, w0 = _initial_attitude(refs[0])
-    scenario["initial"]["quaternion"] = q0
-    scenario["initial"]["angular_velocity_body_rad_s"] = w0
-    return _simulate(resolve(scenario)), refs
+    document["initial"]["quaternion"] = q0
+    document["initial"]["angular_velocity_body_rad_s"] = w0
+    return _simulate(resolve(document)), refs
 
 
 @pytest.mark.parametrize("case", sorted(CASES))

@@ -60,9 +60,9 @@ def test_initial_mismatch_is_the_papers_eq_51_52(path: Path) -> None:
     # Eq. 52: w_hat0 - w0 = (0.0008, 0.001, -0.002) with w_hat0 = 0 (first H(s) sample).
     np.testing.assert_allclose(-w_start, [0.0008, 0.001, -0.002])
     # 2 % inertia uncertainty: J = 1.02 J0 on the diagonal.
-    vehicle = config.scenario["vehicle"]
-    J = np.asarray(vehicle["inertia_kg_m2"]) + np.asarray(vehicle["delta_inertia_kg_m2"])
-    np.testing.assert_allclose(np.diag(J), 1.02 * np.diag(vehicle["inertia_kg_m2"]), rtol=1e-4)
+    vehicle = config.scenario.vehicle
+    J = np.asarray(vehicle.inertia_kg_m2) + np.asarray(vehicle.delta_inertia_kg_m2)
+    np.testing.assert_allclose(np.diag(J), 1.02 * np.diag(vehicle.inertia_kg_m2), rtol=1e-4)
 
 
 def _quaternion_error_history(config: Any) -> np.ndarray:

@@ -155,9 +155,9 @@ def test_kernel_derivative_matches_numpy_models() -> None:
         frames.local_from_eci_matrix(r), [10.0, -5.0, 1.0]
     )
     v_air_body = dcm_from_quaternion(q).T @ v_air
-    aero = aerodynamics.capsule_aero(v_air_body, rho, w, s["vehicle"]["aero"]["cg_from_vertex_m"])
+    aero = aerodynamics.capsule_aero(v_air_body, rho, w, s.vehicle.aero.cg_from_vertex_m)
     torque = aero.moment_body + thrusters.thrust_torque_body(on[0])
-    J = np.asarray(s["vehicle"]["inertia_kg_m2"])
+    J = np.asarray(s.vehicle.inertia_kg_m2)
     np.testing.assert_allclose(aux[0, kernel.A_ALTITUDE], alt, atol=1e-6)
     np.testing.assert_allclose(
         aux[0, kernel.A_FORCE : kernel.A_FORCE + 3], aero.force_body, rtol=1e-9
@@ -359,5 +359,5 @@ def test_lift_scale_changes_lift_not_drag_nor_trim() -> None:
     np.testing.assert_allclose(normal1, 0.9 * normal0, rtol=1e-9, atol=1e-9)
     rho = core.atmosphere_outputs()["density_kg_m3"][0]
     model = aerodynamics.capsule_aero(v_air_body, rho, core.state[0, 10:13],
-                                      s["vehicle"]["aero"]["cg_from_vertex_m"], lift_scale=0.9)  # fmt: skip
+                                      s.vehicle.aero.cg_from_vertex_m, lift_scale=0.9)  # fmt: skip
     np.testing.assert_allclose(force[1], model.force_body, rtol=1e-9)

@@ -2,13 +2,17 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import pytest
 import yaml
 
+from acrv_gnc.schedule import Rates
 from acrv_sim.config.scenario import (
     DEFAULT_SCENARIO_PATH,
+    SCHEMA,
+    Scenario,
     ScenarioError,
     inertia_problem,
     load_scenario,
@@ -19,14 +23,15 @@ from acrv_sim.config.scenario import (
     show,
     to_yaml,
 )
+from acrv_sim.models.aerodynamics import trim_cg_z
 
 
 def test_nominal_file_loads_with_entry_interface_and_target() -> None:
     s = load_scenario(DEFAULT_SCENARIO_PATH)
-    assert s["initial"]["altitude_m"] == 120000.0
-    assert s["initial"]["flight_path_angle_deg"] == -2.0
-    assert s["vehicle"]["inertia_kg_m2"][1][1] == 12015.0
-    assert "latitude_deg" in s["target"]
+    assert s.initial.altitude_m == 120000.0
+    assert s.initial.flight_path_angle_deg == -2.0
+    assert s.vehicle.inertia_kg_m2[1][1] == 12015.0
+    assert -90.0 <= s.target.latitude_deg <= 90.0
 
 
 def test_overrides_merge_and_hash_changes() -> None:
@@ -34,8 +39,8 @@ def test_overrides_merge_and_hash_changes() -> None:
     s = load_scenario(
         overrides=parse_overrides(["vehicle.mass_kg=5900", "vehicle.aero.model=constant"])
     )
-    assert s["vehicle"]["mass_kg"] == 5900.0 and s["vehicle"]["aero"]["model"] == "constant"
-    assert s["vehicle"]["inertia_kg_m2"] == base["vehicle"]["inertia_kg_m2"]  # deep merge
+    assert s.vehicle.mass_kg == 5900.0 and s.vehicle.aero.model == "constant"
+    assert s.vehicle.inertia_kg_m2 == base.vehicle.inertia_kg_m2  # deep merge
     assert scenario_hash(s) != scenario_hash(base)
     assert scenario_hash(resolve(yaml.safe_load(to_yaml(s)))) == scenario_hash(s)
 
@@ -86,7 +91,7 @@ def test_validation_messages(document, overrides, fragments) -> None:
 def test_unit_quaternion_is_accepted() -> None:
     h = math.sqrt(0.5)
     s = resolve({"initial": {"attitude": "quaternion", "quaternion": [0.0, 0.0, h, h]}})
-    assert s["initial"]["quaternion"] == [0.0, 0.0, h, h]
+    assert s.initial.quaternion == (0.0, 0.0, h, h)
 
 
 @pytest.mark.parametrize(
@@ -125,3 +130,44 @@ def test_echoed_values_are_bounded() -> None:
     for _ in range(30):  # a "billion laughs" structure (shared references, 9^30 leaves)
         nested = [nested] * 9
     assert len(show(nested)) <= 80
+
+
+def test_a_scenario_is_a_frozen_record_that_round_trips() -> None:
+    s = load_scenario(overrides={"vehicle.mass_kg": "5900"})
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        s.vehicle.mass_kg = 1.0  # type: ignore[misc]
+    with pytest.raises(TypeError):
+        s.vehicle.inertia_kg_m2[0][0] = 1.0  # type: ignore[index]  (tuples, not lists)
+    # record -> plain dict -> YAML -> record gives the same record, and the same hash
+    again = resolve(yaml.safe_load(to_yaml(s)))
+    assert again == s and scenario_hash(again) == scenario_hash(s)
+    # the rates section is the step protocol's own record
+    assert isinstance(s.rates, Rates) and s.rates.control_period_steps == 2
+
+
+def test_every_record_field_has_a_schema_rule_and_every_rule_a_field() -> None:
+    def leaves(schema: dict, prefix: str = "") -> set[str]:
+        out: set[str] = set()
+        for key, node in schema.items():
+            out |= leaves(node, f"{prefix}{key}.") if isinstance(node, dict) else {prefix + key}
+        return out
+
+    def record_leaves(value: object, prefix: str = "") -> set[str]:
+        out: set[str] = set()
+        for item in dataclasses.fields(value):  # type: ignore[arg-type]
+            child = getattr(value, item.name)
+            if dataclasses.is_dataclass(child):
+                out |= record_leaves(child, f"{prefix}{item.name}.")
+            else:
+                out.add(prefix + item.name)
+        return out
+
+    assert leaves(SCHEMA) == record_leaves(Scenario())
+    assert len(leaves(SCHEMA)) > 50
+
+
+def test_default_centre_of_mass_trims_the_capsule_at_160_deg() -> None:
+    """The scenario's default z_cg (typed in the config) is the Newtonian trim offset."""
+    x, y, z = Scenario().vehicle.aero.cg_from_vertex_m
+    assert y == 0.0
+    assert z == pytest.approx(trim_cg_z(x, math.radians(160.0)), abs=1e-5)

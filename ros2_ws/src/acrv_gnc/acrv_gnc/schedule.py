@@ -103,11 +103,11 @@ class EndCondition:
     control_period_steps: int
 
     @classmethod
-    def of(cls, termination: Any, rates: Rates) -> EndCondition:
-        """From a scenario's `termination` section (altitude_m, max_time_s)."""
+    def of(cls, altitude_m: float, max_time_s: float, rates: Rates) -> EndCondition:
+        """From the end altitude (m) and the time limit (s) of a flight."""
         return cls(
-            altitude_m=float(termination["altitude_m"]),
-            max_steps=round(float(termination["max_time_s"]) * rates.plant_hz),
+            altitude_m=float(altitude_m),
+            max_steps=round(float(max_time_s) * rates.plant_hz),
             control_period_steps=rates.control_period_steps,
         )
 

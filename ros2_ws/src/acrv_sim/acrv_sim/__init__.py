@@ -5,10 +5,12 @@ software, which never imports acrv_sim):
 
     errors       one-line user errors (every part)
     terminal     the progress line of the long commands
+    config       scenario files and run configurations (read, merge, --set, validate) and the
+                 frozen records they produce (config.scenario.Scenario, config.run_config.RunConfig)
     analysis     summary: the run summary and its statistics (pure numpy)
     models       plant physics (gravity, atmosphere, aerodynamics, RCS, rigid body, the 6-DOF
-                 PlantCore), the 3-DOF point mass and the reference-trajectory design built on it
-    config       scenario files and run configurations (read, merge, --set, validate)
+                 PlantCore built from a Scenario), the 3-DOF point mass and the
+                 reference-trajectory design built on it
     campaigns    dispersions: Monte Carlo draws and how they are applied
     recording    rosbag2 bags (write, read, repair), the flight log read back from a bag
     engines      how a run is flown: in-process (all tasks in one loop) or as ROS 2 processes

@@ -133,7 +133,7 @@ def fly(
         TORQUE_COMMAND: [],
     }
     plant_hz = run_config.rates.plant_hz
-    initial_time_s = float(run_config.scenario["initial"]["time_s"])
+    initial_time_s = run_config.scenario.initial.time_s
 
     def control_tick(
         k: int,

@@ -19,6 +19,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from acrv_gnc.frames import geodetic_to_ecef, ned_from_ecef_matrix
 from acrv_gnc.thrusters import THRUSTER_TORQUE_BODY_N_M
+from acrv_sim.config.run_config import RunConfig
 
 FloatArray = NDArray[np.float64]
 ATTITUDE_ERROR_START_S = 60.0
@@ -469,18 +470,18 @@ def format_summary(summary: Mapping[str, Any]) -> str:
 
 
 def summarise(
-    record: FlightRecord, config: Any, *, wall_time_s: float, engine: str
+    record: FlightRecord, config: RunConfig, *, wall_time_s: float, engine: str
 ) -> dict[str, Any]:
-    """The summary of a flight flown with a run configuration (acrv_sim.config.run_config.RunConfig): its
+    """The summary of a flight flown with a run configuration: its
     target, end altitude and modulator amplitudes; an ideal (continuous) actuator fired nothing."""
-    if config.scenario["vehicle"]["rcs"]["actuator"] == "continuous":
+    if config.scenario.vehicle.rcs.continuous:
         record = replace(record, thruster_firings=0)  # an ideal actuator: no thrusters fired
     target_latitude_rad, target_longitude_rad = config.target_rad
     return flight_summary(
         record,
         target_latitude_rad=target_latitude_rad,
         target_longitude_rad=target_longitude_rad,
-        end_altitude_m=float(config.scenario["termination"]["altitude_m"]),
+        end_altitude_m=config.scenario.termination.altitude_m,
         wall_time_s=wall_time_s,
         engine=engine,
         seed=config.seed,

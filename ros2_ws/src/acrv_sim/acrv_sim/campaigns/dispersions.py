@@ -60,12 +60,11 @@ case file (:func:`write_case_file`) with the same functions.
 
 from __future__ import annotations
 
-import copy
 import itertools
 import json
 import math
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -74,6 +73,7 @@ from numpy.typing import NDArray
 
 from acrv_gnc.constants import EARTH_EQUATORIAL_RADIUS_M
 from acrv_gnc.navigation import biased_truth
+from acrv_sim.config.scenario import Scenario
 from acrv_sim.models import kernel, rcs
 from acrv_sim.models.aerodynamics import newtonian_table
 from acrv_sim.models.atmosphere import DensityPerturbation
@@ -429,7 +429,7 @@ def _trim_z(x_cg_m: float, alpha_rad: float, diameter_m: float) -> float:
     return (my * diameter_m + x_cg_m * fz) / fx
 
 
-def case_scenario(scenario: Mapping[str, Any], draw: CaseDraw) -> dict[str, Any]:
+def case_scenario(scenario: Scenario, draw: CaseDraw) -> Scenario:
     """The scenario of one dispersed vehicle: entry state, aerodynamics and mass properties.
 
     Entry position: the down-range / cross-range offsets (m, along / right of the entry heading)
@@ -438,40 +438,43 @@ def case_scenario(scenario: Mapping[str, Any], draw: CaseDraw) -> dict[str, Any]
     at (x_cg, alpha0), alpha0 = the scenario's initial angle of attack (160 deg). The initial
     attitude is rebuilt from the dispersed flight-path angle and heading (aerodynamic attitude).
     """
-    out = copy.deepcopy(dict(scenario))
     v = draw.values
-    init = out["initial"]
-    if init["state_frame"] != "geodetic":
+    init = scenario.initial
+    if init.state_frame != "geodetic":
         msg = (
-            f"initial.state_frame = {init['state_frame']!r}: entry-state dispersions need "
+            f"initial.state_frame = {init.state_frame!r}: entry-state dispersions need "
             "'geodetic' (latitude/longitude/altitude, speed, flight-path angle, heading)"
         )
         raise DispersionError(msg)
-    psi = math.radians(init["heading_deg"])
+    psi = math.radians(init.heading_deg)
     north = v["entry_downrange_m"] * math.cos(psi) - v["entry_crossrange_m"] * math.sin(psi)
     east = v["entry_downrange_m"] * math.sin(psi) + v["entry_crossrange_m"] * math.cos(psi)
-    radius = EARTH_EQUATORIAL_RADIUS_M + init["altitude_m"]
-    lat = math.radians(init["latitude_deg"])
-    init["latitude_deg"] += math.degrees(north / radius)
-    init["longitude_deg"] += math.degrees(east / (radius * math.cos(lat)))
-    init["altitude_m"] += v["entry_altitude_m"]
-    init["speed_m_s"] += v["entry_speed_m_s"]
-    init["flight_path_angle_deg"] += v["entry_flight_path_angle_deg"]
-    init["heading_deg"] += v["entry_heading_deg"]
-
-    vehicle = out["vehicle"]
-    aero = vehicle["aero"]
-    x0, y0, z0 = aero["cg_from_vertex_m"]
-    x1 = x0 + v["mass_properties_cg_x_m"]
-    alpha0 = math.radians(init["angle_of_attack_deg"])
-    alpha1 = alpha0 + math.radians(v["aerodynamics_trim_alpha_deg"])
-    length = float(vehicle["reference_length_m"])
-    dz = _trim_z(x1, alpha1, length) - _trim_z(x0, alpha0, length)
-    aero["cg_from_vertex_m"] = [x1, y0 + v["mass_properties_cg_y_m"], z0 + dz]
-    aero["force_scale"] = aero["force_scale"] * (1.0 + v["aerodynamics_force_scale_fraction"])
-    inertia = np.asarray(vehicle["inertia_kg_m2"], dtype=float) + np.asarray(
-        vehicle["delta_inertia_kg_m2"], dtype=float
+    radius = EARTH_EQUATORIAL_RADIUS_M + init.altitude_m
+    lat = math.radians(init.latitude_deg)
+    dispersed_initial = replace(
+        init,
+        latitude_deg=init.latitude_deg + math.degrees(north / radius),
+        longitude_deg=init.longitude_deg + math.degrees(east / (radius * math.cos(lat))),
+        altitude_m=init.altitude_m + v["entry_altitude_m"],
+        speed_m_s=init.speed_m_s + v["entry_speed_m_s"],
+        flight_path_angle_deg=init.flight_path_angle_deg + v["entry_flight_path_angle_deg"],
+        heading_deg=init.heading_deg + v["entry_heading_deg"],
     )
+
+    vehicle = scenario.vehicle
+    aero = vehicle.aero
+    x0, y0, z0 = aero.cg_from_vertex_m
+    x1 = x0 + v["mass_properties_cg_x_m"]
+    alpha0 = math.radians(init.angle_of_attack_deg)
+    alpha1 = alpha0 + math.radians(v["aerodynamics_trim_alpha_deg"])
+    length = float(vehicle.reference_length_m)
+    dz = _trim_z(x1, alpha1, length) - _trim_z(x0, alpha0, length)
+    dispersed_aero = replace(
+        aero,
+        cg_from_vertex_m=(x1, y0 + v["mass_properties_cg_y_m"], z0 + dz),
+        force_scale=aero.force_scale * (1.0 + v["aerodynamics_force_scale_fraction"]),
+    )
+    inertia = vehicle.total_inertia_kg_m2
     scale = np.array(
         [
             v["mass_properties_inertia_xx_fraction"],
@@ -479,11 +482,13 @@ def case_scenario(scenario: Mapping[str, Any], draw: CaseDraw) -> dict[str, Any]
             v["mass_properties_inertia_zz_fraction"],
         ]
     )
-    delta = np.asarray(vehicle["delta_inertia_kg_m2"], dtype=float) + np.diag(
-        np.diag(inertia) * scale
+    delta = np.asarray(vehicle.delta_inertia_kg_m2, dtype=float) + np.diag(np.diag(inertia) * scale)
+    dispersed_vehicle = replace(
+        vehicle,
+        aero=dispersed_aero,
+        delta_inertia_kg_m2=tuple(tuple(row) for row in delta.tolist()),
     )
-    vehicle["delta_inertia_kg_m2"] = delta.tolist()
-    return out
+    return replace(scenario, initial=dispersed_initial, vehicle=dispersed_vehicle)
 
 
 def navigation_bias_vector(draw: CaseDraw) -> FloatArray:
@@ -552,8 +557,8 @@ class BatchDispersion:
             plant.state[i, 10:13] = w
             plant.params[i] = vehicle_parameter_row(scenario)
             plant.params[i, kernel.P_LIFT_SCALE] = lift_scale(draw)
-            cg = scenario["vehicle"]["aero"]["cg_from_vertex_m"]
-            cg_offsets[i] = np.subtract(cg, plant.scenario["vehicle"]["aero"]["cg_from_vertex_m"])
+            cg = scenario.vehicle.aero.cg_from_vertex_m
+            cg_offsets[i] = np.subtract(cg, plant.scenario.vehicle.aero.cg_from_vertex_m)
         plant.set_thruster_dispersion(
             np.stack([thrust_scale(d) for d in self.draws]),
             np.stack([misalignment_rad(d) for d in self.draws]),

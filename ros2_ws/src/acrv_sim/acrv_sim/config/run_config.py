@@ -25,7 +25,6 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-import numpy as np
 import yaml
 
 from acrv_gnc.attitude_control import AttitudeControlConfig
@@ -46,6 +45,7 @@ from acrv_gnc.schedule import Rates
 from acrv_gnc.topics import RUN_GRAPH, USE_SIM_TIME
 from acrv_sim.config.scenario import (
     DEFAULT_SCENARIO_PATH,
+    Scenario,
     ScenarioError,
     cut,
     one_line,
@@ -89,21 +89,21 @@ class ConfigError(ValueError):
 class RunConfig:
     """A resolved, validated run configuration."""
 
-    scenario: dict[str, Any]
+    scenario: Scenario
     flight_software: dict[str, dict[str, Any]]  # section -> flat params (complete)
 
     @property
     def seed(self) -> int:
-        return int(self.scenario["seed"])
+        return self.scenario.seed
 
     @property
     def rates(self) -> Rates:
-        return Rates(**self.scenario["rates"])
+        return self.scenario.rates
 
     @property
     def target_rad(self) -> tuple[float, float]:
         """(latitude, longitude) of the target, geodetic, rad (the scenario gives degrees)."""
-        return _target_rad(self.scenario)
+        return self.scenario.target.position_rad
 
     def fsw_config(self) -> FlightSoftwareConfig:
         sections = {
@@ -114,7 +114,7 @@ class RunConfig:
 
     def document(self) -> dict[str, Any]:
         """The full configuration as one YAML-able document (what config.yaml holds)."""
-        doc = copy.deepcopy(self.scenario)
+        doc = self.scenario.to_dict()
         doc["flight_software"] = {k: nest_params(v) for k, v in self.flight_software.items()}
         return doc
 
@@ -152,15 +152,9 @@ def _check_finite(section: str, params: dict[str, Any]) -> None:
             raise ConfigError(msg)
 
 
-def _target_rad(scenario: dict[str, Any]) -> tuple[float, float]:
-    """The scenario's target (degrees) in radians: the one place the conversion is made."""
-    target = scenario["target"]
-    return float(np.radians(target["latitude_deg"])), float(np.radians(target["longitude_deg"]))
-
-
-def _guidance_target_params(scenario: dict[str, Any]) -> dict[str, Any]:
+def _guidance_target_params(scenario: Scenario) -> dict[str, Any]:
     """The guidance's target parameters (rad), from the scenario's target."""
-    latitude_rad, longitude_rad = _target_rad(scenario)
+    latitude_rad, longitude_rad = scenario.target.position_rad
     return {"target_latitude_rad": latitude_rad, "target_longitude_rad": longitude_rad}
 
 
@@ -225,11 +219,11 @@ def resolve_run_config(
     for section, values in flat.items():
         _check_finite(section, values)
 
-    rates = scenario["rates"]
+    rates = scenario.rates
     for section, (_, rate_key) in SECTIONS.items():
         if rate_key is not None:
-            flat[section]["rate_hz"] = float(rates[rate_key])
-    flat["navigation"]["seed"] = int(scenario["seed"])
+            flat[section]["rate_hz"] = float(getattr(rates, rate_key))
+    flat["navigation"]["seed"] = scenario.seed
     flat["guidance"].update(_guidance_target_params(scenario))
 
     complete: dict[str, dict[str, Any]] = {}
@@ -241,16 +235,16 @@ def resolve_run_config(
             raise ConfigError(msg) from error
         complete[section] = config_to_params(config)
         _check_finite(section, complete[section])
-    continuous_plant = scenario["vehicle"]["rcs"]["actuator"] == "continuous"
+    continuous_plant = scenario.vehicle.rcs.continuous
     if continuous_plant != bool(complete["modulator"]["continuous"]):
         msg = (
-            f"vehicle.rcs.actuator: {scenario['vehicle']['rcs']['actuator']}: needs "
+            f"vehicle.rcs.actuator: {scenario.vehicle.rcs.actuator}: needs "
             f"flight_software.modulator.continuous: {str(continuous_plant).lower()} (the "
             "continuous actuator applies the commanded torque, the thrusters need pulses)"
         )
         raise ConfigError(msg)
     try:
-        Rates(**rates).control_period_steps  # noqa: B018 (validates the rate ratios)
+        rates.control_period_steps  # noqa: B018 (validates the rate ratios)
     except ValueError as error:
         raise ConfigError(str(error)) from error
     return RunConfig(scenario=scenario, flight_software=complete)
@@ -304,7 +298,7 @@ def ros_parameters(
     common = {
         "use_sim_time": USE_SIM_TIME,
         "rates": rates,
-        "initial_time_s": float(config.scenario["initial"]["time_s"]),
+        "initial_time_s": config.scenario.initial.time_s,
         "input_timeout_s": float(input_timeout_s),
         "wait_for_nodes": list(graph),
     }

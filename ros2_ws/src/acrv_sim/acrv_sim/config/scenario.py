@@ -2,10 +2,13 @@
 deep-merged with a file and with dotted ``key=value`` overrides, validated against an explicit schema.
 
     scenario = load_scenario("config/nominal_entry.yaml", overrides={"vehicle.mass_kg": "5900"})
-    scenario["vehicle"]["mass_kg"]  -> 5900.0
-    scenario_hash(scenario), to_yaml(scenario)
+    scenario.vehicle.mass_kg  -> 5900.0
+    scenario_hash(scenario), to_yaml(scenario), scenario.to_dict()
 
-A scenario is a plain nested dict of validated values (degrees only where a key ends in ``_deg``).
+A scenario is a frozen :class:`Scenario` record of sections (:class:`Vehicle`,
+:class:`Environment`, :class:`InitialState`, the step protocol's `Rates`, :class:`Termination`,
+:class:`Target`); each leaf field carries its schema rule (type, default, range, doc), so keys,
+defaults and rules are written once. Degrees only where a key ends in ``_deg``.
 Errors raise :class:`ScenarioError` naming the key, the value and what is allowed, on one line
 (``key: value: expected ...``; echoed values are cut to ``MAX_ECHO`` characters).
 
@@ -18,15 +21,14 @@ spellings PyYAML's YAML 1.1 resolver leaves as strings (``1e30``, ``1E-3``, ``-2
 
 from __future__ import annotations
 
-import copy
 import hashlib
 import json
 import math
 import re
 import reprlib
-from dataclasses import dataclass
+from dataclasses import dataclass, field, fields, is_dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, get_type_hints
 
 import numpy as np
 import yaml
@@ -39,7 +41,7 @@ from acrv_gnc.constants import (
     VEHICLE_MASS_KG,
     VEHICLE_REFERENCE_AREA_M2,
 )
-from acrv_sim.models.aerodynamics import DEFAULT_X_CG_FROM_VERTEX_M, DEFAULT_Z_CG_M
+from acrv_gnc.schedule import Rates
 
 DEFAULT_SCENARIO_PATH = Path(__file__).resolve().parents[2] / "config" / "nominal_entry.yaml"
 
@@ -221,104 +223,262 @@ MAX_SPEED_M_S = 1.0e5
 MAX_DENSITY_KG_M3 = 1.0e3
 MAX_EPOCH_S = 3.2e7
 
-_INERTIA = [[INERTIA_NOMINAL_KG_M2[i] if i == j else 0.0 for j in range(3)] for i in range(3)]
+_INERTIA = tuple(
+    tuple(INERTIA_NOMINAL_KG_M2[i] if i == j else 0.0 for j in range(3)) for i in range(3)
+)
+_ZERO3 = (0.0, 0.0, 0.0)
+#: the default centre of mass (m, from the heat-shield vertex along body x; body z): x = 0.265 D,
+#: z the offset that trims the Newtonian capsule at alpha = 160 deg (acrv_sim.models.aerodynamics
+#: .trim_cg_z gives 0.144905; tests/acrv_sim/test_scenario.py checks the two agree to 1e-5 m)
+DEFAULT_CG_X_FROM_VERTEX_M = 0.265 * VEHICLE_DIAMETER_M
+DEFAULT_CG_Z_M = 0.1449
 
-SCHEMA: dict[str, Any] = {
-    "name": Field("str", "nominal_entry"),
-    "description": Field("str", "ACRV nominal entry (paper vehicle, docs/design.md)"),
-    "seed": Field("int", 0, minimum=0, maximum=2**63 - 1),
-    "vehicle": {
-        "name": Field("str", "acrv"),
-        "mass_kg": _f(VEHICLE_MASS_KG, 0.0, True, "initial mass", MAX_MASS_KG),
-        "inertia_kg_m2": Field("matrix3", _INERTIA, inertia=True, doc="J0, paper Eq. 45"),
-        "delta_inertia_kg_m2": Field("matrix3", [[0.0] * 3 for _ in range(3)], doc="Delta J"),
-        "reference_area_m2": _f(VEHICLE_REFERENCE_AREA_M2, 0.0, True, maximum=MAX_AREA_M2),
-        "reference_length_m": _f(VEHICLE_DIAMETER_M, 0.0, True, maximum=MAX_LENGTH_M),
-        "nose_radius_m": _f(HEAT_SHIELD_RADIUS_M, 0.0, True, "Sutton-Graves Rn", MAX_LENGTH_M),
-        "aero": {
-            "model": Field("str", "newtonian", choices=("newtonian", "constant")),
-            "cg_from_vertex_m": _v([DEFAULT_X_CG_FROM_VERTEX_M, 0.0, round(DEFAULT_Z_CG_M, 5)]),
-            "force_scale": _f(1.0, 0.0, False, "multiplier on force and static moment", 100.0),
-            "drag_coefficient": _f(1.3697, 0.0, maximum=MAX_COEFFICIENT),
-            "lift_coefficient": _f(0.0, -MAX_COEFFICIENT, maximum=MAX_COEFFICIENT),
-            "damping_lengths_m": _v([VEHICLE_DIAMETER_M] * 3),
-            "damping_derivatives": _v([0.0, -0.1, -0.1], doc="Clp, Cmq, Cnr per rad"),
-        },
-        "rcs": {
-            "enabled": Field("bool", True),
-            "isp_s": _f(RCS_ISP_S, 0.0, True, maximum=MAX_ISP_S),
-            "actuator": Field(
-                "str",
-                "thrusters",
-                choices=("thrusters", "continuous"),
-                doc="continuous: an ideal torque actuator (paper Figs. 2-4); needs "
-                "flight_software.modulator.continuous",
-            ),
-        },
-    },
-    "environment": {
-        "gravity": Field("str", "j2", choices=("j2", "point_mass", "none")),
-        "atmosphere": Field("str", "us76", choices=("us76", "exponential")),
-        "sea_level_density_kg_m3": _f(1.225, 0.0, True, maximum=MAX_DENSITY_KG_M3),
-        "scale_height_m": _f(7200.0, 0.0, True, maximum=MAX_ALTITUDE_M),
-        "wind_ned_m_s": _v([0.0, 0.0, 0.0]),
-    },
-    "initial": {
-        "state_frame": Field("str", "geodetic", choices=("geodetic", "eci")),
-        "time_s": _f(0.0, 0.0, maximum=MAX_EPOCH_S),
-        "altitude_m": _f(120000.0, MIN_ALTITUDE_M, maximum=MAX_ALTITUDE_M),
-        "latitude_deg": _angle(-5.0, 90.0),
-        "longitude_deg": _angle(-160.0),
-        "speed_m_s": _f(7870.0, 0.0, maximum=MAX_SPEED_M_S),
-        "flight_path_angle_deg": _angle(-2.0, 90.0),
-        "heading_deg": _angle(60.0),
-        "velocity_reference": Field("str", "inertial", choices=("inertial", "relative")),
-        "position_eci_m": _v(None, nullable=True, min_norm=MIN_RADIUS_M),
-        "velocity_eci_m_s": _v(None, nullable=True),
-        "attitude": Field("str", "aerodynamic", choices=("aerodynamic", "quaternion")),
-        "angle_of_attack_deg": _angle(160.0),
-        "sideslip_deg": _angle(0.0, 90.0),
-        "bank_angle_deg": _angle(0.0),
-        "quaternion": _v(None, length=4, nullable=True, unit_norm=True, doc="x, y, z, w"),
-        "angular_velocity_body_rad_s": _v([0.0, 0.0, 0.0]),
-        "attitude_offset_quaternion": _v(
+#: a 3-vector, a quaternion (x, y, z, w) and a 3x3 matrix as a record holds them (frozen)
+Vector = tuple[float, ...]
+Matrix3 = tuple[tuple[float, ...], ...]
+
+
+def _frozen(value: Any) -> Any:
+    """Lists (vectors, matrices) as tuples, recursively, so a record cannot be edited."""
+    return tuple(_frozen(v) for v in value) if isinstance(value, list | tuple) else value
+
+
+def _plain(value: Any) -> Any:
+    """A record as nested dicts and lists (the YAML / JSON form)."""
+    if is_dataclass(value) and not isinstance(value, type):
+        return {f.name: _plain(getattr(value, f.name)) for f in fields(value)}
+    if isinstance(value, list | tuple):
+        return [_plain(v) for v in value]
+    return value
+
+
+def _leaf_field(spec: Field) -> Any:
+    """A record field whose value, default and validation rule are the schema leaf `spec`."""
+    return field(default=_frozen(spec.default), metadata={"schema": spec})
+
+
+def _section_field(record: type, schema: dict[str, Field] | None = None) -> Any:
+    """A record field holding a nested section (its own record type); `schema` gives the rules
+    when the record type carries none (the step protocol's Rates, from acrv_gnc)."""
+    return field(default_factory=record, metadata={"section": schema} if schema else {})
+
+
+@dataclass(frozen=True)
+class Aerodynamics:
+    """The capsule's aerodynamic model (`vehicle.aero`)."""
+
+    model: str = _leaf_field(Field("str", "newtonian", choices=("newtonian", "constant")))
+    cg_from_vertex_m: Vector = _leaf_field(_v([DEFAULT_CG_X_FROM_VERTEX_M, 0.0, DEFAULT_CG_Z_M]))
+    force_scale: float = _leaf_field(
+        _f(1.0, 0.0, False, "multiplier on force and static moment", 100.0)
+    )
+    drag_coefficient: float = _leaf_field(_f(1.3697, 0.0, maximum=MAX_COEFFICIENT))
+    lift_coefficient: float = _leaf_field(_f(0.0, -MAX_COEFFICIENT, maximum=MAX_COEFFICIENT))
+    damping_lengths_m: Vector = _leaf_field(_v([VEHICLE_DIAMETER_M] * 3))
+    damping_derivatives: Vector = _leaf_field(_v([0.0, -0.1, -0.1], doc="Clp, Cmq, Cnr per rad"))
+
+
+@dataclass(frozen=True)
+class ReactionControl:
+    """The reaction control system (`vehicle.rcs`)."""
+
+    enabled: bool = _leaf_field(Field("bool", True))
+    isp_s: float = _leaf_field(_f(RCS_ISP_S, 0.0, True, maximum=MAX_ISP_S))
+    actuator: str = _leaf_field(
+        Field(
+            "str",
+            "thrusters",
+            choices=("thrusters", "continuous"),
+            doc="continuous: an ideal torque actuator (paper Figs. 2-4); needs "
+            "flight_software.modulator.continuous",
+        )
+    )
+
+    @property
+    def continuous(self) -> bool:
+        """True for the ideal torque actuator (the commanded torque applied as it is)."""
+        return self.actuator == "continuous"
+
+
+@dataclass(frozen=True)
+class Vehicle:
+    """Mass properties, geometry, aerodynamics and RCS of the vehicle (`vehicle`)."""
+
+    name: str = _leaf_field(Field("str", "acrv"))
+    mass_kg: float = _leaf_field(_f(VEHICLE_MASS_KG, 0.0, True, "initial mass", MAX_MASS_KG))
+    inertia_kg_m2: Matrix3 = _leaf_field(
+        Field("matrix3", _INERTIA, inertia=True, doc="J0, paper Eq. 45")
+    )
+    delta_inertia_kg_m2: Matrix3 = _leaf_field(
+        Field("matrix3", (_ZERO3, _ZERO3, _ZERO3), doc="Delta J")
+    )
+    reference_area_m2: float = _leaf_field(
+        _f(VEHICLE_REFERENCE_AREA_M2, 0.0, True, maximum=MAX_AREA_M2)
+    )
+    reference_length_m: float = _leaf_field(_f(VEHICLE_DIAMETER_M, 0.0, True, maximum=MAX_LENGTH_M))
+    nose_radius_m: float = _leaf_field(
+        _f(HEAT_SHIELD_RADIUS_M, 0.0, True, "Sutton-Graves Rn", MAX_LENGTH_M)
+    )
+    aero: Aerodynamics = _section_field(Aerodynamics)
+    rcs: ReactionControl = _section_field(ReactionControl)
+
+    @property
+    def total_inertia_kg_m2(self) -> np.ndarray:
+        """J0 + Delta J (kg m^2), the inertia the plant flies (paper Eq. 45)."""
+        return np.asarray(self.inertia_kg_m2, dtype=float) + np.asarray(
+            self.delta_inertia_kg_m2, dtype=float
+        )
+
+
+@dataclass(frozen=True)
+class Environment:
+    """Gravity, atmosphere and wind models (`environment`)."""
+
+    gravity: str = _leaf_field(Field("str", "j2", choices=("j2", "point_mass", "none")))
+    atmosphere: str = _leaf_field(Field("str", "us76", choices=("us76", "exponential")))
+    sea_level_density_kg_m3: float = _leaf_field(_f(1.225, 0.0, True, maximum=MAX_DENSITY_KG_M3))
+    scale_height_m: float = _leaf_field(_f(7200.0, 0.0, True, maximum=MAX_ALTITUDE_M))
+    wind_ned_m_s: Vector = _leaf_field(_v([0.0, 0.0, 0.0]))
+
+
+@dataclass(frozen=True)
+class InitialState:
+    """The entry state (`initial`): geodetic (degrees, metres, m/s) or ECI, and the attitude,
+    aerodynamic (angle of attack, sideslip, bank) or a quaternion (x, y, z, w)."""
+
+    state_frame: str = _leaf_field(Field("str", "geodetic", choices=("geodetic", "eci")))
+    time_s: float = _leaf_field(_f(0.0, 0.0, maximum=MAX_EPOCH_S))
+    altitude_m: float = _leaf_field(_f(120000.0, MIN_ALTITUDE_M, maximum=MAX_ALTITUDE_M))
+    latitude_deg: float = _leaf_field(_angle(-5.0, 90.0))
+    longitude_deg: float = _leaf_field(_angle(-160.0))
+    speed_m_s: float = _leaf_field(_f(7870.0, 0.0, maximum=MAX_SPEED_M_S))
+    flight_path_angle_deg: float = _leaf_field(_angle(-2.0, 90.0))
+    heading_deg: float = _leaf_field(_angle(60.0))
+    velocity_reference: str = _leaf_field(
+        Field("str", "inertial", choices=("inertial", "relative"))
+    )
+    position_eci_m: Vector | None = _leaf_field(_v(None, nullable=True, min_norm=MIN_RADIUS_M))
+    velocity_eci_m_s: Vector | None = _leaf_field(_v(None, nullable=True))
+    attitude: str = _leaf_field(Field("str", "aerodynamic", choices=("aerodynamic", "quaternion")))
+    angle_of_attack_deg: float = _leaf_field(_angle(160.0))
+    sideslip_deg: float = _leaf_field(_angle(0.0, 90.0))
+    bank_angle_deg: float = _leaf_field(_angle(0.0))
+    quaternion: Vector | None = _leaf_field(
+        _v(None, length=4, nullable=True, unit_norm=True, doc="x, y, z, w")
+    )
+    angular_velocity_body_rad_s: Vector = _leaf_field(_v([0.0, 0.0, 0.0]))
+    attitude_offset_quaternion: Vector | None = _leaf_field(
+        _v(
             None,
             length=4,
             nullable=True,
             unit_norm=True,
             doc="x, y, z, w: body-axis rotation applied to the initial attitude, q0 = q (x) "
             "offset (an initial attitude mismatch, e.g. paper Eq. 51)",
-        ),
-    },
-    "rates": {
-        "plant_hz": _rate(100.0, 0.0, True),
-        "navigation_hz": _rate(50.0, 0.0, True),
-        "reference_hz": _rate(50.0, 0.0, True),
-        "attitude_hz": _rate(50.0, 0.0, True),
-        "modulator_hz": _rate(100.0, 0.0, True),
-        "guidance_hz": _rate(1.0, 0.0, True),
-    },
-    "termination": {
-        "altitude_m": _f(7000.0, MIN_ALTITUDE_M, doc="drogue opening", maximum=MAX_ALTITUDE_M),
-        "max_time_s": _f(2000.0, 0.0, True, maximum=MAX_FLIGHT_TIME_S),
-    },
-    "target": {
-        "latitude_deg": _angle(0.0, 90.0),
-        "longitude_deg": _angle(0.0),
-    },
+        )
+    )
+
+
+@dataclass(frozen=True)
+class Termination:
+    """When the flight ends (`termination`): drogue altitude or a time limit."""
+
+    altitude_m: float = _leaf_field(
+        _f(7000.0, MIN_ALTITUDE_M, doc="drogue opening", maximum=MAX_ALTITUDE_M)
+    )
+    max_time_s: float = _leaf_field(_f(2000.0, 0.0, True, maximum=MAX_FLIGHT_TIME_S))
+
+
+@dataclass(frozen=True)
+class Target:
+    """The landing target (`target`), geodetic degrees."""
+
+    latitude_deg: float = _leaf_field(_angle(0.0, 90.0))
+    longitude_deg: float = _leaf_field(_angle(0.0))
+
+    @property
+    def position_rad(self) -> tuple[float, float]:
+        """(latitude, longitude) of the target, rad: the one place the degrees are converted."""
+        return math.radians(self.latitude_deg), math.radians(self.longitude_deg)
+
+
+#: the rules of the `rates` section (its record is the step protocol's `acrv_gnc.schedule.Rates`)
+RATES_SCHEMA: dict[str, Field] = {
+    name: _rate(getattr(Rates(), name), 0.0, True)
+    for name in (
+        "plant_hz",
+        "navigation_hz",
+        "reference_hz",
+        "attitude_hz",
+        "modulator_hz",
+        "guidance_hz",
+    )
 }
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A resolved, validated scenario: what the plant flies and where to. Frozen; build one with
+    :func:`resolve` / :func:`load_scenario`, derive one with `dataclasses.replace`, serialise it
+    with :meth:`to_dict` (plain lists and dicts, what YAML and the hash see)."""
+
+    name: str = _leaf_field(Field("str", "nominal_entry"))
+    description: str = _leaf_field(
+        Field("str", "ACRV nominal entry (paper vehicle, docs/design.md)")
+    )
+    seed: int = _leaf_field(Field("int", 0, minimum=0, maximum=2**63 - 1))
+    vehicle: Vehicle = _section_field(Vehicle)
+    environment: Environment = _section_field(Environment)
+    initial: InitialState = _section_field(InitialState)
+    rates: Rates = _section_field(Rates, RATES_SCHEMA)
+    termination: Termination = _section_field(Termination)
+    target: Target = _section_field(Target)
+
+    def to_dict(self) -> dict[str, Any]:
+        """The scenario as nested dicts of plain values (lists for vectors and matrices)."""
+        plain = _plain(self)
+        assert isinstance(plain, dict)
+        return plain
+
+
+def _schema_of(record: type) -> dict[str, Any]:
+    """The validation schema of a record type: key -> Field, or a nested dict for a section."""
+    hints = get_type_hints(record)
+    out: dict[str, Any] = {}
+    for item in fields(record):
+        if "schema" in item.metadata:
+            out[item.name] = item.metadata["schema"]
+        elif "section" in item.metadata:
+            out[item.name] = item.metadata["section"]
+        else:
+            out[item.name] = _schema_of(hints[item.name])
+    return out
+
+
+def _record(record: type, values: dict[str, Any]) -> Any:
+    """`record` built from validated nested dicts (sections recursively, vectors as tuples)."""
+    hints = get_type_hints(record)
+    kwargs: dict[str, Any] = {}
+    for item in fields(record):
+        kind, value = hints[item.name], values[item.name]
+        section = isinstance(kind, type) and is_dataclass(kind)
+        kwargs[item.name] = _record(kind, value) if section else _frozen(value)
+    return record(**kwargs)
+
+
+#: the scenario's validation schema, read off the records (one place for keys, defaults, rules)
+SCHEMA: dict[str, Any] = _schema_of(Scenario)
 
 
 def _defaults(schema: dict[str, Any]) -> dict[str, Any]:
     return {
-        k: _defaults(v) if isinstance(v, dict) else copy.deepcopy(v.default)
-        for k, v in schema.items()
+        k: _defaults(v) if isinstance(v, dict) else _plain(v.default) for k, v in schema.items()
     }
 
 
-def default_scenario() -> dict[str, Any]:
-    """The built-in defaults as a resolved scenario dict (not merged with any file)."""
-    return _defaults(SCHEMA)
+def default_scenario() -> Scenario:
+    """The built-in defaults (not merged with any file)."""
+    return Scenario()
 
 
 def _allowed(field: Field) -> str:
@@ -488,28 +648,25 @@ def _nest(dotted: str, value: Any) -> dict[str, Any]:
     return out
 
 
-def _check_consistency(s: dict[str, Any]) -> None:
-    init = s["initial"]
-    if init["state_frame"] == "eci":
+def _check_consistency(scenario: Scenario) -> None:
+    init = scenario.initial
+    if init.state_frame == "eci":
         for key in ("position_eci_m", "velocity_eci_m_s"):
-            if init[key] is None:
+            if getattr(init, key) is None:
                 raise ScenarioError(
                     f"initial.{key}: None: required (a list of 3 numbers) when "
                     "initial.state_frame = 'eci'"
                 )
-    if init["attitude"] == "quaternion" and init["quaternion"] is None:
+    if init.attitude == "quaternion" and init.quaternion is None:
         raise ScenarioError(
             "initial.quaternion: None: required (4 numbers x, y, z, w with unit norm) when "
             "initial.attitude = 'quaternion'"
         )
-    vehicle = s["vehicle"]
-    total = (
-        np.asarray(vehicle["inertia_kg_m2"]) + np.asarray(vehicle["delta_inertia_kg_m2"])
-    ).tolist()
-    problem = inertia_problem(total)
+    vehicle = scenario.vehicle
+    problem = inertia_problem(vehicle.total_inertia_kg_m2)
     if problem is not None:
         raise ScenarioError(
-            f"vehicle.delta_inertia_kg_m2: {show(vehicle['delta_inertia_kg_m2'])}: expected "
+            f"vehicle.delta_inertia_kg_m2: {show(_plain(vehicle.delta_inertia_kg_m2))}: expected "
             f"J0 + Delta J (vehicle.inertia_kg_m2 + vehicle.delta_inertia_kg_m2) to be an "
             f"inertia matrix; it is {problem}"
         )
@@ -531,21 +688,23 @@ def parse_value(dotted: str, text: Any) -> Any:
 
 def resolve(
     document: dict[str, Any] | None = None, overrides: dict[str, str] | None = None
-) -> dict[str, Any]:
-    """Defaults deep-merged with ``document`` and then with dotted string overrides (YAML-parsed)."""
-    scenario = default_scenario()
+) -> Scenario:
+    """Defaults deep-merged with ``document`` and then with dotted string overrides (YAML-parsed),
+    validated, as a frozen :class:`Scenario`."""
+    values = _defaults(SCHEMA)
     if document is not None:
-        _merge(SCHEMA, scenario, document, "")
+        _merge(SCHEMA, values, document, "")
     for dotted, text in (overrides or {}).items():
         _leaf(dotted)
-        _merge(SCHEMA, scenario, _nest(dotted, parse_value(dotted, text)), "")
+        _merge(SCHEMA, values, _nest(dotted, parse_value(dotted, text)), "")
+    scenario: Scenario = _record(Scenario, values)
     _check_consistency(scenario)
     return scenario
 
 
 def load_scenario(
     path: str | Path | None = None, overrides: dict[str, str] | None = None
-) -> dict[str, Any]:
+) -> Scenario:
     """Load a YAML scenario file (default config/nominal_entry.yaml) and resolve it."""
     file_path = Path(path) if path is not None else DEFAULT_SCENARIO_PATH
     return resolve(read_yaml_file(file_path, "scenario file"), overrides)
@@ -565,12 +724,12 @@ def parse_overrides(items: list[str]) -> dict[str, str]:
     return out
 
 
-def to_yaml(scenario: dict[str, Any]) -> str:
+def to_yaml(scenario: Scenario) -> str:
     """Canonical YAML of a resolved scenario (sorted keys)."""
-    return yaml.safe_dump(scenario, sort_keys=True, default_flow_style=None)
+    return yaml.safe_dump(scenario.to_dict(), sort_keys=True, default_flow_style=None)
 
 
-def scenario_hash(scenario: dict[str, Any]) -> str:
+def scenario_hash(scenario: Scenario) -> str:
     """sha256 (hex) of the canonical JSON of the resolved scenario."""
-    canonical = json.dumps(scenario, sort_keys=True, separators=(",", ":"))
+    canonical = json.dumps(scenario.to_dict(), sort_keys=True, separators=(",", ":"))
     return hashlib.sha256(canonical.encode("utf-8")).hexdigest()

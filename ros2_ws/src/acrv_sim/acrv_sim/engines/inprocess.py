@@ -215,8 +215,9 @@ class InProcessFlight:
         self.modulator = ModulatorTask(fsw)
         self.control_period = self.rates.control_period_steps
         self.command_period = self.rates.command_period_steps
-        self.initial_time_s = float(config.scenario["initial"]["time_s"])
-        self.end = EndCondition.of(config.scenario["termination"], self.rates)
+        self.initial_time_s = config.scenario.initial.time_s
+        termination = config.scenario.termination
+        self.end = EndCondition.of(termination.altitude_m, termination.max_time_s, self.rates)
         self.end_altitude_m = self.end.altitude_m
 
     def _squeeze(self, values: Values) -> Values:

@@ -15,13 +15,12 @@ built on the scalar kernels of ``acrv_gnc.frames``.
 
 from __future__ import annotations
 
-from typing import Any
-
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from acrv_gnc import frames
 from acrv_gnc.quaternion import quaternion_from_dcm, quaternion_multiply
+from acrv_sim.config.scenario import Scenario
 from acrv_sim.models import kernel, rcs
 from acrv_sim.models.aerodynamics import newtonian_table
 from acrv_sim.models.atmosphere import DensityPerturbation, us76_table
@@ -63,68 +62,68 @@ _FIELD_ORDER = tuple((name, _KERNEL_NAMES.index(name)) for name in VEHICLE_STATE
 _SCALAR_RANGE = range(len(kernel.SCALAR_OUTPUTS))
 
 
-def initial_state_from_scenario(scenario: dict[str, Any]) -> tuple[FloatArray, ...]:
+def initial_state_from_scenario(scenario: Scenario) -> tuple[FloatArray, ...]:
     """(r_eci, v_eci, q, w_body) of one vehicle from the ``initial`` section of a scenario."""
-    init = scenario["initial"]
-    t0 = init["time_s"]
-    if init["state_frame"] == "geodetic":
+    init = scenario.initial
+    t0 = init.time_s
+    if init.state_frame == "geodetic":
         r_ecef = frames.geodetic_to_ecef(
-            np.radians(init["latitude_deg"]), np.radians(init["longitude_deg"]), init["altitude_m"]
+            np.radians(init.latitude_deg), np.radians(init.longitude_deg), init.altitude_m
         )
         r_eci = frames.ecef_to_eci(r_ecef, t0)
-        gamma = np.radians(init["flight_path_angle_deg"])
-        psi = np.radians(init["heading_deg"])
-        v_local = init["speed_m_s"] * np.array(
+        gamma = np.radians(init.flight_path_angle_deg)
+        psi = np.radians(init.heading_deg)
+        v_local = init.speed_m_s * np.array(
             [np.cos(gamma) * np.cos(psi), np.cos(gamma) * np.sin(psi), -np.sin(gamma)]
         )
         v_eci = frames.local_from_eci_matrix(r_eci).T @ v_local
-        if init["velocity_reference"] == "relative":
+        if init.velocity_reference == "relative":
             v_eci = v_eci + np.cross(frames.EARTH_RATE_VECTOR_ECI, r_eci)
     else:
-        r_eci = np.asarray(init["position_eci_m"], dtype=float)
-        v_eci = np.asarray(init["velocity_eci_m_s"], dtype=float)
-    if init["attitude"] == "quaternion":
-        q = np.asarray(init["quaternion"], dtype=float)
+        r_eci = np.asarray(init.position_eci_m, dtype=float)
+        v_eci = np.asarray(init.velocity_eci_m_s, dtype=float)
+    if init.attitude == "quaternion":
+        q = np.asarray(init.quaternion, dtype=float)
     else:
         _, gamma_rel, psi_rel = frames.flight_path_state(r_eci, v_eci, t0)
         body_from_eci = frames.body_from_eci_matrix(
-            np.radians(init["angle_of_attack_deg"]),
-            np.radians(init["sideslip_deg"]),
-            np.radians(init["bank_angle_deg"]),
+            np.radians(init.angle_of_attack_deg),
+            np.radians(init.sideslip_deg),
+            np.radians(init.bank_angle_deg),
             gamma_rel,
             psi_rel,
             r_eci,
             t0,
         )
         q = quaternion_from_dcm(body_from_eci.T)
-    if init["attitude_offset_quaternion"] is not None:
-        q = quaternion_multiply(q, np.asarray(init["attitude_offset_quaternion"], dtype=float))
-    w = np.asarray(init["angular_velocity_body_rad_s"], dtype=float)
+    if init.attitude_offset_quaternion is not None:
+        q = quaternion_multiply(q, np.asarray(init.attitude_offset_quaternion, dtype=float))
+    w = np.asarray(init.angular_velocity_body_rad_s, dtype=float)
     return r_eci, v_eci, q / np.linalg.norm(q), w
 
 
-def vehicle_parameter_row(scenario: dict[str, Any]) -> FloatArray:
+def vehicle_parameter_row(scenario: Scenario) -> FloatArray:
     """Kernel parameter row (models.kernel.P_*) for the scenario's vehicle and environment."""
-    veh, env = scenario["vehicle"], scenario["environment"]
-    aero = veh["aero"]
+    veh, env = scenario.vehicle, scenario.environment
+    aero = veh.aero
     p = np.zeros(kernel.PARAM_SIZE)
-    p[kernel.P_AERO_MODEL] = 0.0 if aero["model"] == "newtonian" else 1.0
-    p[kernel.P_AREA] = veh["reference_area_m2"]
-    p[kernel.P_LENGTH] = veh["reference_length_m"]
-    p[kernel.P_CG : kernel.P_CG + 3] = aero["cg_from_vertex_m"]
-    p[kernel.P_CD] = aero["drag_coefficient"]
-    p[kernel.P_CL] = aero["lift_coefficient"]
-    p[kernel.P_DAMP_LENGTH : kernel.P_DAMP_LENGTH + 3] = aero["damping_lengths_m"]
-    p[kernel.P_DAMP_COEFF : kernel.P_DAMP_COEFF + 3] = aero["damping_derivatives"]
-    p[kernel.P_NOSE_RADIUS] = veh["nose_radius_m"]
-    inertia = np.asarray(veh["inertia_kg_m2"]) + np.asarray(veh["delta_inertia_kg_m2"])
+    p[kernel.P_AERO_MODEL] = 0.0 if aero.model == "newtonian" else 1.0
+    p[kernel.P_AREA] = veh.reference_area_m2
+    p[kernel.P_LENGTH] = veh.reference_length_m
+    p[kernel.P_CG : kernel.P_CG + 3] = aero.cg_from_vertex_m
+    p[kernel.P_CD] = aero.drag_coefficient
+    p[kernel.P_CL] = aero.lift_coefficient
+    p[kernel.P_DAMP_LENGTH : kernel.P_DAMP_LENGTH + 3] = aero.damping_lengths_m
+    p[kernel.P_DAMP_COEFF : kernel.P_DAMP_COEFF + 3] = aero.damping_derivatives
+    p[kernel.P_NOSE_RADIUS] = veh.nose_radius_m
+    inertia = veh.total_inertia_kg_m2
     p[kernel.P_J : kernel.P_J + 9] = inertia.ravel()
     p[kernel.P_JINV : kernel.P_JINV + 9] = np.linalg.inv(inertia).ravel()
-    p[kernel.P_GRAVITY_MODEL] = {"none": 0.0, "point_mass": 1.0, "j2": 2.0}[env["gravity"]]
-    p[kernel.P_ATMOSPHERE_MODEL] = 0.0 if env["atmosphere"] == "us76" else 1.0
-    p[kernel.P_RHO0] = env["sea_level_density_kg_m3"]
-    p[kernel.P_SCALE_HEIGHT] = env["scale_height_m"]
-    p[kernel.P_AERO_FORCE_SCALE] = aero["force_scale"]
+    p[kernel.P_GRAVITY_MODEL] = {"none": 0.0, "point_mass": 1.0, "j2": 2.0}[env.gravity]
+    p[kernel.P_ATMOSPHERE_MODEL] = 0.0 if env.atmosphere == "us76" else 1.0
+    p[kernel.P_RHO0] = env.sea_level_density_kg_m3
+    p[kernel.P_SCALE_HEIGHT] = env.scale_height_m
+    p[kernel.P_AERO_FORCE_SCALE] = aero.force_scale
     p[kernel.P_LIFT_SCALE] = 1.0  # dispersions set it per vehicle (PlantCore.params)
     p[kernel.P_IDEAL_TORQUE : kernel.P_IDEAL_TORQUE + 3] = 0.0  # set per step (continuous)
     return p
@@ -140,13 +139,13 @@ class PlantCore:
     centre of mass, ``thruster_mass_flow_kg_s`` (N, 12); by default every row is the nominal
     layout of ``models.rcs`` with the scenario's Isp."""
 
-    def __init__(self, scenario: dict[str, Any], batch_size: int = 1) -> None:
+    def __init__(self, scenario: Scenario, batch_size: int = 1) -> None:
         if batch_size < 1:
             raise ValueError(f"batch_size must be >= 1, got {batch_size}")
         self.scenario = scenario
         self.batch_size = batch_size
-        self.dt = 1.0 / scenario["rates"]["plant_hz"]
-        self.initial_time_s = scenario["initial"]["time_s"]
+        self.dt = 1.0 / scenario.rates.plant_hz
+        self.initial_time_s = scenario.initial.time_s
         self.step_index = 0
         r, v, q, w = initial_state_from_scenario(scenario)
         self.state = np.zeros((batch_size, kernel.STATE_SIZE))
@@ -154,14 +153,14 @@ class PlantCore:
         self.state[:, 3:6] = v
         self.state[:, 6:10] = q
         self.state[:, 10:13] = w
-        self.state[:, 13] = scenario["vehicle"]["mass_kg"]
+        self.state[:, 13] = scenario.vehicle.mass_kg
         self.initial_mass_kg = self.state[:, 13].copy()
         self.params = np.tile(vehicle_parameter_row(scenario), (batch_size, 1))
-        self.rcs_enabled = scenario["vehicle"]["rcs"]["enabled"]
+        self.rcs_enabled = scenario.vehicle.rcs.enabled
         # "thrusters": the 12 RCS thrusters (on-masks); "continuous": an ideal torque actuator
         # that applies the commanded torque as it is (the paper's continuous case, Figs. 2-4).
-        self.continuous_actuator = scenario["vehicle"]["rcs"]["actuator"] == "continuous"
-        self.isp_s = float(scenario["vehicle"]["rcs"]["isp_s"])
+        self.continuous_actuator = scenario.vehicle.rcs.continuous
+        self.isp_s = float(scenario.vehicle.rcs.isp_s)
         self._install_thrusters(rcs.thruster_tables(isp_s=self.isp_s, batch_size=batch_size))
         self._off = np.zeros((batch_size, rcs.NUMBER_OF_THRUSTERS), dtype=np.bool_)
         self.thruster_on = self._off.copy()
@@ -173,7 +172,7 @@ class PlantCore:
         self._atm_table = np.ascontiguousarray(
             np.column_stack([atm.log_density, atm.speed_of_sound_m_s])
         )
-        self._wind = np.asarray(scenario["environment"]["wind_ned_m_s"], dtype=float)
+        self._wind = np.asarray(scenario.environment.wind_ned_m_s, dtype=float)
         self._vector_shapes = tuple((batch_size, width) for _, width in kernel.VECTOR_OUTPUTS)
         self.set_density_perturbation(DensityPerturbation.none(batch_size))
 

@@ -62,6 +62,7 @@ from acrv_gnc.guidance.core import GuidanceConfig
 from acrv_gnc.guidance.geometry import specific_energy, target_ecef, target_relations
 from acrv_gnc.guidance.lq import solve_riccati
 from acrv_gnc.guidance.reference import DEFAULT_REFERENCE_PATH, FORMAT_VERSION
+from acrv_sim.config.scenario import DEFAULT_SCENARIO_PATH, load_scenario
 from acrv_sim.models.atmosphere import us76
 from acrv_sim.models.point_mass import (
     PointMassModel,
@@ -72,8 +73,6 @@ from acrv_sim.models.point_mass import (
 )
 
 FloatArray = NDArray[np.float64]
-
-SCENARIO_PATH = Path(__file__).resolve().parents[2] / "config" / "nominal_entry.yaml"
 
 
 @dataclass
@@ -161,35 +160,27 @@ class DesignSettings:
             )
 
     @classmethod
-    def from_scenario(cls, path: Path = SCENARIO_PATH, **overrides: Any) -> DesignSettings:
-        """Entry state and target from a scenario YAML (``initial``/``initial_state`` and ``target``).
-
-        Only geodetic entry states are understood (the design flies from lat/lon/alt, speed,
-        gamma, psi); other keys keep the defaults.
-        """
-        data = yaml.safe_load(Path(path).read_text()) or {}
-        initial = data.get("initial", data.get("initial_state", {})) or {}
-        if initial.get("state_frame", "geodetic") != "geodetic":
+    def from_scenario(cls, path: Path = DEFAULT_SCENARIO_PATH, **overrides: Any) -> DesignSettings:
+        """Entry state, target and end altitude of a scenario YAML (read and validated as
+        `./acrv run` reads it). Only geodetic entry states are understood (the design flies
+        from lat/lon/alt, speed, gamma, psi)."""
+        scenario = load_scenario(path)
+        initial = scenario.initial
+        if initial.state_frame != "geodetic":
             raise ValueError(f"{path}: the design needs a geodetic initial state")
-        target = data.get("target", {}) or {}
-        mapping = {
-            "latitude_deg": "entry_latitude_deg",
-            "longitude_deg": "entry_longitude_deg",
-            "altitude_m": "entry_altitude_m",
-            "speed_m_s": "entry_speed_m_s",
-            "flight_path_angle_deg": "entry_flight_path_angle_deg",
-            "heading_deg": "entry_heading_deg",
-            "velocity_reference": "entry_velocity_reference",
+        values: dict[str, Any] = {
+            "entry_latitude_deg": initial.latitude_deg,
+            "entry_longitude_deg": initial.longitude_deg,
+            "entry_altitude_m": initial.altitude_m,
+            "entry_speed_m_s": initial.speed_m_s,
+            "entry_flight_path_angle_deg": initial.flight_path_angle_deg,
+            "entry_heading_deg": initial.heading_deg,
+            "entry_velocity_reference": initial.velocity_reference,
+            "target_latitude_deg": scenario.target.latitude_deg,
+            "target_longitude_deg": scenario.target.longitude_deg,
+            "terminal_altitude_m": scenario.termination.altitude_m,
         }
-        values: dict[str, Any] = {mapping[k]: v for k, v in initial.items() if k in mapping}
-        for key in ("latitude_deg", "longitude_deg"):
-            if key in target:
-                values[f"target_{key}"] = float(target[key])
-        termination = data.get("termination", {}) or {}
-        if "altitude_m" in termination:
-            values["terminal_altitude_m"] = float(termination["altitude_m"])
-        values.update(overrides)
-        return cls(**values)
+        return cls(**(values | overrides))
 
     def entry_state(self) -> tuple[FloatArray, FloatArray]:
         """ECI (r, v) at t = 0 of the entry interface."""

@@ -31,7 +31,7 @@ from acrv_gnc.nodes.lockstep import (
     spin_until,
 )
 from acrv_gnc.params import ParamValue
-from acrv_gnc.schedule import EndCondition, Rates
+from acrv_gnc.schedule import EndCondition
 from acrv_gnc.topics import CLOCK, PLANT_STATE, RCS_COMMAND, RUN_GRAPH, USE_SIM_TIME
 from acrv_sim.campaigns.dispersions import DispersionError, load_case_file
 from acrv_sim.config.scenario import ScenarioError, load_scenario
@@ -81,11 +81,12 @@ class PlantNode(Node):
         dispersion_file = str(values["dispersion_file"])
         if dispersion_file:
             load_case_file(dispersion_file).plant_setup(self.core)
-        rates = Rates(**self.scenario["rates"])
+        rates = self.scenario.rates
         self.plant_rate_hz = rates.plant_hz
-        self.initial_time_s = float(self.scenario["initial"]["time_s"])
+        self.initial_time_s = self.scenario.initial.time_s
         self.command_period_steps = rates.command_period_steps
-        self.end = EndCondition.of(self.scenario["termination"], rates)
+        termination = self.scenario.termination
+        self.end = EndCondition.of(termination.altitude_m, termination.max_time_s, rates)
         self.state_pub = self.create_publisher(VehicleState, PLANT_STATE, STEP_QOS)
         self.clock_pub = self.create_publisher(ClockMsg, CLOCK, CLOCK_PUBLISH_QOS)
         self.commands: dict[int, Any] = {}

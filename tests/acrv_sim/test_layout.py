@@ -31,6 +31,7 @@ COMMANDS = {
     "cli",
     "api",
     "run_command",
+    "node_command",
     "recording.replay",
     "recording.fsw_replay",
     "analysis.report",

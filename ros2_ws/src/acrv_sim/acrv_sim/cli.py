@@ -24,7 +24,7 @@ def build_parser() -> tuple[argparse.ArgumentParser, dict[str, Command]]:
 
 
 def _registrars() -> list[Callable[[Any, dict[str, Command]], None]]:
-    from acrv_sim import api, run_command
+    from acrv_sim import api, node_command, run_command
     from acrv_sim.analysis import report
     from acrv_sim.campaigns import montecarlo
     from acrv_sim.models import trajectory_design
@@ -33,6 +33,7 @@ def _registrars() -> list[Callable[[Any, dict[str, Command]], None]]:
     return [
         run_command.register,
         run_command.register_params,
+        node_command.register,
         trajectory_design.register,
         replay.register,
         report.register,

@@ -15,7 +15,9 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from acrv_sim.engines.dds import NetworkSettings
 from acrv_sim.engines.runner import (
+    ENTRY_GRAPH,
     RosRun,
     RunError,
     RunInterrupted,
@@ -91,6 +93,20 @@ def validate_run_args(args: Any) -> None:
     if timeout <= 0:
         raise UsageError(f"--input-timeout: {args.input_timeout}: {allowed_timeout}")
     args.input_timeout = timeout
+    if getattr(args, "engine", "ros") == "ros":
+        args.network_settings = validate_network_args(args)
+        args.local_nodes = _local_nodes(args)
+        join = args.join_timeout
+        if join is None:
+            join = 120.0 if args.local_nodes is None else 600.0
+        join_timeout = _number("--join-timeout", join, allowed_timeout)
+        if join_timeout <= 0:
+            raise UsageError(f"--join-timeout: {args.join_timeout}: {allowed_timeout}")
+        args.join_timeout = join_timeout
+    elif getattr(args, "only", None) is not None:
+        raise UsageError(
+            f"--only: {args.only}: needs --engine ros (the in-process engine has no nodes)"
+        )
     out = getattr(args, "out", None)
     if out is not None:
         out = Path(out)
@@ -105,6 +121,72 @@ def validate_run_args(args: Any) -> None:
         if not existing.is_dir() or not os.access(existing, os.W_OK | os.X_OK):
             raise UsageError(f"--out: {out}: {existing} is not writable; {allowed_out}")
         args.out = out
+
+
+def add_network_arguments(parser: Any) -> None:
+    """--network, --interface and --peers (./acrv run and ./acrv node)."""
+    parser.add_argument(
+        "--network", action="store_true", help="allow DDS discovery beyond localhost"
+    )
+    parser.add_argument(
+        "--interface",
+        metavar="ADDR",
+        help=(
+            "with --network: the IPv4 address of the interface DDS uses (UDPv4 on it only, no "
+            "shared memory), written into the run's Fast DDS profile"
+        ),
+    )
+    parser.add_argument(
+        "--peers",
+        metavar="HOST,...",
+        help="with --network: hosts for unicast discovery (where multicast is blocked)",
+    )
+
+
+def validate_network_args(args: Any) -> NetworkSettings:
+    """--interface and --peers, which need --network; their settings (UsageError if bad)."""
+    from acrv_sim.engines.dds import NetworkSettings, parse_interface, parse_peers
+
+    for option in ("interface", "peers"):
+        value = getattr(args, option, None)
+        if value is not None and not args.network:
+            msg = f"--{option}: {value}: needs --network (without it DDS stays on loopback)"
+            raise UsageError(msg)
+    interface = peers = None
+    try:
+        if args.interface is not None:
+            interface = parse_interface(args.interface)
+    except ValueError as error:
+        raise UsageError(f"--interface: {args.interface}: {error}") from None
+    try:
+        if args.peers is not None:
+            peers = parse_peers(args.peers)
+    except ValueError as error:
+        raise UsageError(f"--peers: {args.peers}: {error}") from None
+    return NetworkSettings(interface=interface, peers=peers or ())
+
+
+def _local_nodes(args: Any) -> tuple[str, ...] | None:
+    """--only: the parts this runner starts (it must hold the plant and the recorder, which
+    own the run directory); None: all of them."""
+    text = getattr(args, "only", None)
+    if text is None:
+        return None
+    names = tuple(dict.fromkeys(n.strip() for n in str(text).split(",") if n.strip()))
+    allowed = ", ".join(ENTRY_GRAPH.nodes)
+    for name in names:
+        if name not in ENTRY_GRAPH.nodes:
+            raise UsageError(f"--only: {name}: not a part of the run; expected some of {allowed}")
+    for needed in (ENTRY_GRAPH.driver, ENTRY_GRAPH.recorder):
+        if needed not in names:
+            msg = (
+                f"--only: {text}: must include {needed} (the plant and the recorder run where "
+                "the run directory is; the flight-software nodes join from elsewhere)"
+            )
+            raise UsageError(msg)
+    if not args.network:
+        raise UsageError(f"--only: {text}: needs --network (the other nodes join over it)")
+    return names
 
 
 def run_command(args: Any) -> int:
@@ -178,6 +260,7 @@ def _fly(args: Any, guard: SignalGuard, config: Any, case: Any, domain_lock: Any
             args.out,
             config,
             input_timeout_s=args.input_timeout,
+            startup_timeout_s=getattr(args, "join_timeout", None),
             realtime=args.realtime,
             case=case,
         )
@@ -235,13 +318,19 @@ def _fly_ros(
     from acrv_sim.recording.flight_log import flight_record, load_flight_log
 
     domain = domain_lock.domain_id
-    where = (
-        "(network: discovery on the subnet)"
-        if args.network
-        else f"(loopback only: {run_dir / 'fastdds_loopback.xml'}; a ros2 CLI on this "
-        "machine sees it with ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST)"
-    )
+    settings: NetworkSettings = args.network_settings
+    if args.network and settings.needs_profile:
+        where = f"(network: {settings.describe()}; {run_dir / 'fastdds_network.xml'})"
+    elif args.network:
+        where = "(network: discovery on the subnet)"
+    else:
+        where = (
+            f"(loopback only: {run_dir / 'fastdds_loopback.xml'}; a ros2 CLI on this "
+            "machine sees it with ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST)"
+        )
     print(f"acrv run: ROS_DOMAIN_ID={domain} {where}", file=sys.stderr, flush=True)
+    if args.local_nodes is not None:
+        _print_join_commands(args, run_dir, domain, settings)
     ros_run = RosRun(
         run_dir,
         params_file,
@@ -251,6 +340,8 @@ def _fly_ros(
         inherit_fds=(domain_lock.fd,),
         guard=guard,
         foxglove_port=args.foxglove_port if args.foxglove else None,
+        local_nodes=args.local_nodes,
+        network_settings=settings,
     )
     outcome = ros_run.fly()
     flown = _Flown(
@@ -275,6 +366,27 @@ def _fly_ros(
         except Exception as error:  # the pictures are extra: never a reason to fail the run
             print(f"acrv run: warning: viz.mcap not written ({error})", file=sys.stderr)
     return flown
+
+
+def _print_join_commands(args: Any, run_dir: Path, domain: int, settings: NetworkSettings) -> None:
+    """The command that starts each node this runner leaves to another computer (copy
+    DIR/params.yaml there; add --interface ADDR to pin that computer's interface)."""
+    import shlex
+    import socket
+
+    remote = [n for n in ENTRY_GRAPH.nodes if n not in args.local_nodes]
+    here = settings.interface or socket.gethostname()
+    params = run_dir.resolve() / "params.yaml"
+    print(
+        f"acrv run: waiting up to {args.join_timeout:.0f} s for {', '.join(remote)} to join on "
+        f"ROS_DOMAIN_ID={domain}; start each on its computer (with a copy of {params}):",
+        file=sys.stderr,
+    )
+    for name in remote:
+        words = ["./acrv", "node", name, "--params", str(params), "--domain", str(domain)]
+        words += ["--network", "--peers", here]
+        print("  " + shlex.join(words), file=sys.stderr)
+    sys.stderr.flush()
 
 
 def _write_summary(run_dir: Path, flown: _Flown, config: Any, engine: str) -> dict[str, Any]:
@@ -353,8 +465,24 @@ def register(subparsers: Any, handlers: dict[str, Any]) -> None:
             "of 10..99)"
         ),
     )
+    add_network_arguments(parser)
     parser.add_argument(
-        "--network", action="store_true", help="allow DDS discovery beyond localhost"
+        "--only",
+        metavar="NODE,...",
+        help=(
+            "with --network: start only these parts (they must include plant and recorder) and "
+            "wait for the others to join from anywhere on the domain (`./acrv node NAME`; the "
+            "runner prints each command): processor-in-the-loop"
+        ),
+    )
+    parser.add_argument(
+        "--join-timeout",
+        default=None,
+        metavar="S",
+        help=(
+            "seconds (finite, > 0) the plant waits for every node before step 0 (default 120; "
+            "600 with --only)"
+        ),
     )
     parser.add_argument(
         "--input-timeout",

@@ -40,7 +40,7 @@ from rclpy.signals import SignalHandlerOptions
 from acrv_gnc.cdr import MessageCodec, codec_for
 from acrv_gnc.params import ConfigT, ParamValue, config_from_params, config_to_params
 from acrv_gnc.schedule import Rates, stamp_ns
-from acrv_gnc.topics import NAMESPACE, READERS, RUN_GRAPH, USE_SIM_TIME
+from acrv_gnc.topics import NAMESPACE, PLANT_STATE, READERS, RUN_GRAPH, USE_SIM_TIME
 
 #: Step-chain topics: nothing may be lost (a lost step breaks determinism), so reliable, and a
 #: deep history so the recorder may lag the chain without losing samples. Volatile: a late
@@ -110,6 +110,22 @@ def readers_matched(
         if matched < len(readers):
             waiting.append(f"{len(readers) - matched} reader(s) of {topic} to match")
     return waiting
+
+
+def gone_from_graph(node: Node, graph: Sequence[str]) -> str:
+    """'; gone from the graph: a, b' for the nodes of `graph` this node no longer sees (a node
+    that ended, or one across a link that is down, once its discovery lease ran out), or ''."""
+    names = {n for n, ns in node.get_node_names_and_namespaces() if ns == NAMESPACE}
+    gone = [name for name in graph if name not in names and name != node.get_name()]
+    return f"; gone from the graph: {', '.join(gone)}" if gone else ""
+
+
+#: a node whose driver (the publisher of the plant state) leaves the graph between these many
+#: seconds after the last step stops with exit 0: the driver ended and said goodbye (how a node
+#: on another computer learns that the flight is over). A driver that vanishes later was lost
+#: (killed, link down: its discovery lease ran out, >= 8 s on a networked run) and the node
+#: times out instead, naming what is gone.
+DRIVER_ENDED_WINDOW_S = (1.0, 4.0)
 
 
 def driver_waits_for(
@@ -289,12 +305,22 @@ class LockstepNode(Node, ABC):
             self._advance()
         limit = self.startup_timeout_s if self.next_step == 0 else self.input_timeout_s
         waited = time.monotonic() - self._last_progress
-        if self.done or waited <= limit:
+        if self.done:
+            return
+        first, last = DRIVER_ENDED_WINDOW_S
+        if self.next_step > 0 and first < waited < last and self.count_publishers(PLANT_STATE) == 0:
+            self.get_logger().info(
+                f"no publisher of {PLANT_STATE} is left after step {self.next_step - 1}: the "
+                "flight is over"
+            )
+            self.done = True
+            return
+        if waited <= limit:
             return
         missing = ", ".join(self._waiting or self.missing_inputs()) or "nothing (node stalled)"
         self.failure = (
             f"{self.get_fully_qualified_name()}: timed out after {waited:.1f} s waiting for "
-            f"{missing} at step {self.next_step}"
+            f"{missing} at step {self.next_step}{gone_from_graph(self, self.wait_for_nodes)}"
         )
         self.get_logger().error(self.failure)
         self.done = True

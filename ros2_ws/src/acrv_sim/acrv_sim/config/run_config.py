@@ -289,11 +289,13 @@ def ros_parameters(
     bag_path: Path,
     realtime_factor: float = 0.0,
     input_timeout_s: float = 10.0,
+    startup_timeout_s: float | None = None,
     graph: Sequence[str] = RUN_GRAPH,
 ) -> dict[str, Any]:
     """The ROS 2 parameter file of a run (`--params-file`; `ros2 launch` takes it too).
 
-    graph: the nodes of the run (what each lockstep node waits for before step 0)."""
+    graph: the nodes of the run (what each lockstep node waits for before step 0);
+    startup_timeout_s: how long each waits for step 0 (None: the nodes' default)."""
     rates = config_to_params(config.rates)
     common = {
         "use_sim_time": USE_SIM_TIME,
@@ -302,6 +304,8 @@ def ros_parameters(
         "input_timeout_s": float(input_timeout_s),
         "wait_for_nodes": list(graph),
     }
+    if startup_timeout_s is not None:
+        common["startup_timeout_s"] = float(startup_timeout_s)
     params: dict[str, Any] = {
         "/acrv/plant": {
             "ros__parameters": {
@@ -310,6 +314,11 @@ def ros_parameters(
                 "realtime_factor": float(realtime_factor),
                 "input_timeout_s": float(input_timeout_s),
                 "wait_for_nodes": list(graph),
+                **(
+                    {}
+                    if startup_timeout_s is None
+                    else {"startup_timeout_s": common["startup_timeout_s"]}
+                ),
             }
         },
         "/acrv/recorder": {"ros__parameters": {"bag_path": str(bag_path)}},

@@ -21,18 +21,36 @@ Fast DDS participant profile of its own (written next to the run's files):
   as it is (with LOCALHOST it would add its own all-interface transport).
 
 A `ros2` CLI on the same machine sees the graph with `ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`
-(its initial peers are the loopback ports the run listens on). With `--network` the default
-Fast DDS transports and multicast discovery on the subnet are used, and a user's own
-`FASTRTPS_DEFAULT_PROFILES_FILE` is left alone. With another RMW implementation than
-rmw_fastrtps the profile does not apply, and its localhost mode is used.
+(its initial peers are the loopback ports the run listens on). With `--network` alone the
+default Fast DDS transports and multicast discovery on the subnet are used, and a user's own
+`FASTRTPS_DEFAULT_PROFILES_FILE` is left alone. With `--network` and `--interface ADDR` and/or
+`--peers HOST,...` (processor-in-the-loop across hosts) the run writes `fastdds_network.xml`
+(:func:`network_profile`):
+
+- `--interface ADDR`: one UDPv4 transport on that address only (an interface allow-list, the
+  discovery traffic on it too) and no shared memory, so every sample crosses the interface
+  that was chosen, between hosts and on one host alike;
+- `--peers HOST,...`: unicast discovery to those hosts (initial peers, participant ids 0..31
+  on each), where multicast is blocked or absent;
+- a participant that stops announcing itself (killed, link down) leaves the graph after
+  NETWORK_LEASE_DURATION_S instead of Fast DDS's 20 s, so the plant can name who is gone.
+
+With another RMW implementation than rmw_fastrtps the profiles do not apply, and its
+localhost (or subnet) mode is used.
 """
 
 from __future__ import annotations
 
+import ipaddress
 import os
+import socket
+from dataclasses import dataclass
 from pathlib import Path
 
 PROFILE_NAME = "fastdds_loopback.xml"
+NETWORK_PROFILE_NAME = "fastdds_network.xml"
+#: seconds a participant that stopped announcing itself stays in the graph (network profile)
+NETWORK_LEASE_DURATION_S = 8
 #: participant ids reachable through the initial peer (rmw_fastrtps's localhost mode uses 32)
 MAX_PARTICIPANTS_PER_HOST = 32
 FAST_DDS_RMW = ("rmw_fastrtps_cpp", "rmw_fastrtps_dynamic_cpp")
@@ -99,32 +117,198 @@ LOOPBACK_PROFILE = f"""<?xml version="1.0" encoding="UTF-8" ?>
 """
 
 
-def write_loopback_profile(directory: Path) -> Path:
-    """`directory/fastdds_loopback.xml` (the loopback profile above), written if it differs."""
-    path = directory / PROFILE_NAME
-    if not path.exists() or path.read_text() != LOOPBACK_PROFILE:
-        directory.mkdir(mode=0o700, parents=True, exist_ok=True)
+def _write_profile(path: Path, text: str) -> Path:
+    """`path` holding `text`, written (atomically) if it differs."""
+    if not path.exists() or path.read_text() != text:
+        path.parent.mkdir(mode=0o700, parents=True, exist_ok=True)
         partial = path.with_suffix(f".{os.getpid()}.tmp")
-        partial.write_text(LOOPBACK_PROFILE)
+        partial.write_text(text)
         partial.replace(path)
     return path
 
 
+def write_loopback_profile(directory: Path) -> Path:
+    """`directory/fastdds_loopback.xml` (the loopback profile above), written if it differs."""
+    return _write_profile(directory / PROFILE_NAME, LOOPBACK_PROFILE)
+
+
+def _locators(addresses: tuple[str, ...], indent: str) -> str:
+    return "\n".join(
+        f"{indent}<locator><udpv4><address>{a}</address></udpv4></locator>" for a in addresses
+    )
+
+
+@dataclass(frozen=True)
+class NetworkSettings:
+    """Where a `--network` run's DDS traffic goes: `interface` (an IPv4 address of this host,
+    or None: every interface) and `peers` (IPv4 addresses for unicast discovery)."""
+
+    interface: str | None = None
+    peers: tuple[str, ...] = ()
+
+    @property
+    def needs_profile(self) -> bool:
+        return self.interface is not None or bool(self.peers)
+
+    def describe(self) -> str:
+        """One line for the logs: what the run's DDS listens on and whom it asks."""
+        where = f"interface {self.interface} (UDPv4 only)" if self.interface else "every interface"
+        peers = (
+            f"unicast discovery to {', '.join(self.peers)}" if self.peers else "multicast discovery"
+        )
+        return f"{where}, {peers}"
+
+
+def network_profile(settings: NetworkSettings) -> str:
+    """The Fast DDS participant profile of a `--network` run with --interface / --peers."""
+    peers = settings.peers + (
+        (settings.interface,) if settings.interface and settings.peers else ()
+    )
+    transports = []
+    if settings.interface is None:
+        transports.append("acrv_shm")
+        shm = """      <transport_descriptor>
+        <transport_id>acrv_shm</transport_id>
+        <type>SHM</type>
+      </transport_descriptor>
+"""
+    else:
+        shm = ""
+    allow = (
+        f"""        <interfaceWhiteList>
+          <address>{settings.interface}</address>
+        </interfaceWhiteList>
+"""
+        if settings.interface
+        else ""
+    )
+    transports.append("acrv_udp")
+    metatraffic = (
+        f"""          <metatrafficUnicastLocatorList>
+{_locators((settings.interface,), "            ")}
+          </metatrafficUnicastLocatorList>
+"""
+        if settings.interface
+        else ""
+    )
+    initial = (
+        f"""          <initialPeersList>
+{_locators(peers, "            ")}
+          </initialPeersList>
+"""
+        if peers
+        else ""
+    )
+    user = "\n".join(f"          <transport_id>{t}</transport_id>" for t in transports)
+    return f"""<?xml version="1.0" encoding="UTF-8" ?>
+<!-- The Fast DDS participant profile of a networked ACRV run (acrv_sim.engines.dds):
+     {settings.describe()}. -->
+<dds xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
+  <profiles>
+    <transport_descriptors>
+{shm}      <transport_descriptor>
+        <transport_id>acrv_udp</transport_id>
+        <type>UDPv4</type>
+        <maxInitialPeersRange>{MAX_PARTICIPANTS_PER_HOST}</maxInitialPeersRange>
+{allow}      </transport_descriptor>
+    </transport_descriptors>
+    <participant profile_name="acrv_network" is_default_profile="true">
+      <rtps>
+        <builtin>
+          <discovery_config>
+            <leaseDuration>
+              <sec>{NETWORK_LEASE_DURATION_S}</sec>
+              <nanosec>0</nanosec>
+            </leaseDuration>
+            <leaseAnnouncement>
+              <sec>0</sec>
+              <nanosec>500000000</nanosec>
+            </leaseAnnouncement>
+          </discovery_config>
+{metatraffic}{initial}        </builtin>
+        <userTransports>
+{user}
+        </userTransports>
+        <useBuiltinTransports>false</useBuiltinTransports>
+      </rtps>
+    </participant>
+    <data_writer profile_name="acrv_writer" is_default_profile="true">
+      <times>
+        <heartbeatPeriod>
+          <sec>0</sec>
+          <nanosec>100000000</nanosec>
+        </heartbeatPeriod>
+      </times>
+    </data_writer>
+  </profiles>
+</dds>
+"""
+
+
 def dds_environment(
-    domain_id: int, network: bool, profile_dir: Path, base: dict[str, str] | None = None
+    domain_id: int,
+    network: bool,
+    profile_dir: Path,
+    base: dict[str, str] | None = None,
+    settings: NetworkSettings = NetworkSettings(),
 ) -> dict[str, str]:
     """The environment of a process on the run's domain: `base` (default os.environ) with
     ROS_DOMAIN_ID, RMW_IMPLEMENTATION (default rmw_fastrtps_cpp) and the discovery settings
-    above (the loopback profile written to `profile_dir` unless `network`)."""
+    above (the loopback profile written to `profile_dir` unless `network`; the network profile
+    there if `network` with an interface or peers)."""
     env = dict(os.environ if base is None else base)
     env["ROS_DOMAIN_ID"] = str(domain_id)
     env.setdefault("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp")
-    if network:
+    fast_dds = env["RMW_IMPLEMENTATION"] in FAST_DDS_RMW
+    if network and settings.needs_profile and fast_dds:
+        env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "SYSTEM_DEFAULT"
+        path = _write_profile(profile_dir / NETWORK_PROFILE_NAME, network_profile(settings))
+        env["FASTRTPS_DEFAULT_PROFILES_FILE"] = str(path.resolve())
+        env.pop("ROS_STATIC_PEERS", None)
+    elif network:
         env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "SUBNET"
-    elif env["RMW_IMPLEMENTATION"] in FAST_DDS_RMW:
+        if settings.peers:
+            env["ROS_STATIC_PEERS"] = ";".join(settings.peers)
+    elif fast_dds:
         env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "SYSTEM_DEFAULT"
         env["FASTRTPS_DEFAULT_PROFILES_FILE"] = str(write_loopback_profile(profile_dir).resolve())
         env.pop("ROS_STATIC_PEERS", None)  # ignored with SYSTEM_DEFAULT; the profile has the peer
     else:
         env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
     return env
+
+
+def parse_interface(text: str) -> str:
+    """--interface: an IPv4 address assigned to this host (ValueError: why not)."""
+    try:
+        address = str(ipaddress.IPv4Address(text.strip()))
+    except ValueError:
+        raise ValueError("not an IPv4 address; expected one of this host's (ip -4 addr)") from None
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as probe:
+        try:
+            probe.bind((address, 0))
+        except OSError:
+            raise ValueError(
+                "not an address of this host; expected one of its interfaces' (ip -4 addr)"
+            ) from None
+    return address
+
+
+def parse_peers(text: str) -> tuple[str, ...]:
+    """--peers: comma-separated host names or IPv4 addresses, resolved to addresses."""
+    names = [name.strip() for name in text.split(",") if name.strip()]
+    if not names:
+        raise ValueError("empty; expected HOST[,HOST...] (names or IPv4 addresses)")
+    out = []
+    for name in names:
+        try:
+            out.append(str(ipaddress.IPv4Address(name)))
+            continue
+        except ValueError:
+            pass
+        try:
+            out.append(socket.gethostbyname(name))
+        except OSError:
+            where = f"{name}: " if len(names) > 1 else ""
+            raise ValueError(f"{where}no IPv4 address for this host name") from None
+    return tuple(dict.fromkeys(out))

@@ -31,6 +31,7 @@ from acrv_gnc.topics import (
     RCS_COMMAND,
     TORQUE_COMMAND,
 )
+from acrv_sim.engines.dds import NetworkSettings
 from acrv_sim.terminal import ProgressLine
 
 #: exit status of a run stopped by a signal: 128 + the signal number, as a shell reports it
@@ -96,6 +97,7 @@ ENTRY_GRAPH = RunGraph(
     PUBLISHER_OF,
 )
 _WAITING_FOR = re.compile(r"waiting for (/[\w/]+)")
+_GONE = re.compile(r"gone from the graph: ([\w, ]+)")
 
 
 class RunError(RuntimeError):
@@ -239,12 +241,16 @@ def foxglove_bridge_command(port: int, network: bool) -> list[str]:
     return [sys.executable, str(path), "--ros-args", "-p", f"port:={port}", "-p", f"host:={host}"]
 
 
-def ros_environment(domain_id: int, network: bool, log_dir: Path) -> dict[str, str]:
+def ros_environment(
+    domain_id: int, network: bool, log_dir: Path, settings: NetworkSettings | None = None
+) -> dict[str, str]:
     """The nodes' environment: the run's domain, loopback-only DDS unless `network` (the Fast DDS
     profile written in the run directory, acrv_sim.engines.dds), logs under `log_dir`."""
     from acrv_sim.engines.dds import dds_environment
 
-    env = dds_environment(domain_id, network, log_dir.parent)
+    env = dds_environment(
+        domain_id, network, log_dir.parent, settings=settings or NetworkSettings()
+    )
     env["ROS_LOG_DIR"] = str(log_dir / "ros")
     env["PYTHONUNBUFFERED"] = "1"
     env["ACRV_RUN_DIR"] = str(log_dir.parent.resolve())
@@ -292,13 +298,19 @@ class RosRun:
         completion_timeout_s: float = 3600.0,
         inherit_fds: tuple[int, ...] = (),
         guard: SignalGuard | None = None,
+        local_nodes: tuple[str, ...] | None = None,
+        network_settings: NetworkSettings | None = None,
     ) -> None:
         self.run_dir = run_dir
         self.params_file = params_file
         self.domain_id = domain_id
         self.graph = graph
         self.log_dir = run_dir / "logs"
-        self.env = ros_environment(domain_id, network, self.log_dir)
+        self.network_settings = network_settings or NetworkSettings()
+        self.env = ros_environment(domain_id, network, self.log_dir, self.network_settings)
+        #: the nodes this runner starts (None: the whole graph); the others join from elsewhere
+        #: on the domain (processor-in-the-loop), each with `./acrv node NAME`
+        self.local_nodes = tuple(graph.nodes) if local_nodes is None else local_nodes
         self.network = network
         self.show_progress = show_progress
         #: the Foxglove bridge's port, if one runs beside the graph (not part of it: nothing
@@ -417,7 +429,17 @@ class RosRun:
                 f"node {stopped[0]} is not responding (process stopped, SIGSTOP): {name} {detail}"
             )
         waited = _WAITING_FOR.search(detail)
+        gone = _GONE.search(detail)
+        remote_gone = [n.strip() for n in (gone.group(1).split(",") if gone else []) if n.strip()]
+        remote_gone = [n for n in remote_gone if n not in self.processes]
+        if remote_gone:
+            return (
+                f"remote node {', '.join(remote_gone)} left the graph (process ended or link "
+                f"down): {name} {detail}"
+            )
         culprit = self.graph.publisher_of.get(waited.group(1)) if waited else None
+        if culprit is not None and culprit != name and culprit not in self.processes:
+            return f"remote node {culprit} stopped publishing {waited.group(1)}: {name} {detail}"  # type: ignore[union-attr]
         if culprit is not None and culprit != name and culprit in self.processes:
             code_of_culprit = self.processes[culprit].process.poll()
             if code_of_culprit is not None and code_of_culprit != EXIT_TIMEOUT:
@@ -512,7 +534,8 @@ class RosRun:
         if self.foxglove_port is not None:
             self._start_viewer()
         for name in self.graph.nodes:
-            self._start(name)
+            if name in self.local_nodes:
+                self._start(name)
         plant = self.processes[self.graph.driver].process
         deadline = time.monotonic() + self.completion_timeout_s
         while True:
@@ -591,6 +614,7 @@ def prepare_run(
     config: Any,
     *,
     input_timeout_s: float,
+    startup_timeout_s: float | None = None,
     realtime: float = 0.0,
     case: Any = None,
     graph: RunGraph | None = None,
@@ -619,6 +643,7 @@ def prepare_run(
         bag_path=(run_dir / "bag").resolve(),
         realtime_factor=realtime,
         input_timeout_s=input_timeout_s,
+        startup_timeout_s=startup_timeout_s,
         graph=list((graph or ENTRY_GRAPH).nodes),
     )
     if case is not None:

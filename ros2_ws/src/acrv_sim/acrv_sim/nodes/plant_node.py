@@ -27,6 +27,7 @@ from acrv_gnc.nodes.lockstep import (
     STEP_QOS,
     declare_parameter_table,
     driver_waits_for,
+    gone_from_graph,
     run_driver_node,
     spin_until,
 )
@@ -141,8 +142,10 @@ def fly(node: PlantNode, executor: Any, stop: dict[str, bool]) -> int:
             if not spin_until(executor, lambda k=k: k in node.commands, timeout, stop):
                 if stop["requested"]:
                     return 130
+                gone = gone_from_graph(node, node.wait_for_nodes)
                 log.error(
-                    f"/acrv/plant: timed out after {timeout:.1f} s waiting for {RCS_COMMAND} (step {k})"
+                    f"/acrv/plant: timed out after {timeout:.1f} s waiting for {RCS_COMMAND} "
+                    f"(step {k}){gone}"
                 )
                 return EXIT_TIMEOUT
             command = node.commands.pop(k)

@@ -1,0 +1,103 @@
+"""`./acrv node NAME`: one node of a run by itself, the way a target board runs it.
+
+Processor-in-the-loop: `./acrv run --network --only plant,recorder` flies the plant and records
+on one machine and waits for the other nodes to join on its domain; on the target computer each
+of them starts with
+
+    ./acrv node navigation --params params.yaml --domain 42 --network --interface 10.0.0.2 \\
+        --peers 10.0.0.1
+
+(the runner prints the exact commands). `--params FILE` is the run's params.yaml (copied from
+the run directory) or `--run-dir DIR` a copy of the run directory; the node reads only its own
+section. The process becomes the node (exec): its log goes to the terminal, a Ctrl-C reaches it
+as it would reach `ros2 run`, its exit status is the node's (0 done, 3 an input timed out).
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+import tempfile
+from pathlib import Path
+from typing import Any
+
+from acrv_gnc.topics import NODES
+from acrv_sim.errors import print_error
+from acrv_sim.run_command import UsageError, add_network_arguments, validate_network_args
+
+#: the nodes `./acrv node` starts: the flight software (the plant and the recorder run where the
+#: run directory is, under `./acrv run --only plant,recorder`)
+NODE_NAMES = tuple(name for name in NODES if name != "plant")
+
+
+def node_command(args: Any) -> int:
+    from acrv_sim.engines.dds import dds_environment
+    from acrv_sim.engines.runner import RunError, executable_path
+
+    try:
+        if args.name not in NODE_NAMES:
+            raise UsageError(f"NAME: {args.name}: expected one of {', '.join(NODE_NAMES)}")
+        params = _params_file(args)
+        settings = validate_network_args(args)
+        domain = _domain(args.domain)
+        path = executable_path(*NODES[args.name])
+    except (UsageError, RunError) as error:
+        print_error(str(error))
+        return 2
+    state_dir = Path(args.run_dir) if args.run_dir else _own_dir()
+    env = dds_environment(domain, args.network, state_dir, settings=settings)
+    env.setdefault("ROS_LOG_DIR", str(state_dir / "logs" / "ros"))
+    env["PYTHONUNBUFFERED"] = "1"
+    where = settings.describe() if args.network else "loopback only"
+    print(
+        f"acrv node: /acrv/{args.name} on ROS_DOMAIN_ID={domain} ({where}), parameters {params}",
+        file=sys.stderr,
+        flush=True,
+    )
+    cmd = [sys.executable, str(path), "--ros-args", "--params-file", str(params)]
+    os.execve(sys.executable, cmd, env)
+    return 0  # not reached
+
+
+def _params_file(args: Any) -> Path:
+    if (args.params is None) == (args.run_dir is None):
+        raise UsageError("--params/--run-dir: give one (the run's params.yaml, or its directory)")
+    path = Path(args.params) if args.params is not None else Path(args.run_dir) / "params.yaml"
+    what = "--params" if args.params is not None else "--run-dir"
+    if not path.is_file():
+        raise UsageError(f"{what}: {path}: not found; expected a run's params.yaml")
+    return path.resolve()
+
+
+def _domain(text: Any) -> int:
+    from acrv_sim.engines.domain_lock import MAX_DOMAIN_ID
+
+    allowed = f"must be an integer 0..{MAX_DOMAIN_ID} (the run's ROS_DOMAIN_ID)"
+    try:
+        number = int(str(text), 10)
+    except ValueError:
+        raise UsageError(f"--domain: {text}: {allowed}") from None
+    if not 0 <= number <= MAX_DOMAIN_ID:
+        raise UsageError(f"--domain: {text}: {allowed}")
+    return number
+
+
+def _own_dir() -> Path:
+    """A per-user directory for the node's DDS profile and ROS logs (no run directory given)."""
+    path = Path(tempfile.gettempdir()) / f"acrv-node-{os.getuid()}"
+    path.mkdir(mode=0o700, exist_ok=True)
+    return path
+
+
+def register(subparsers: Any, handlers: dict[str, Any]) -> None:
+    parser = subparsers.add_parser(
+        "node",
+        help="start one node of a run by itself (processor-in-the-loop, on another computer)",
+        description=__doc__.split("\n\n")[0] if __doc__ else None,
+    )
+    parser.add_argument("name", metavar="NAME", help=f"one of {', '.join(NODE_NAMES)}")
+    parser.add_argument("--params", type=Path, help="the run's params.yaml")
+    parser.add_argument("--run-dir", type=Path, help="a copy of the run directory")
+    parser.add_argument("--domain", required=True, metavar="ID", help="the run's ROS_DOMAIN_ID")
+    add_network_arguments(parser)
+    handlers["node"] = node_command

@@ -1,0 +1,245 @@
+"""Processor-in-the-loop: one run split across two hosts, still in lockstep.
+
+The two hosts are network namespaces joined by a veth pair, made and removed by the tests
+(addresses on that private link only). The plant and the recorder run in one (`./acrv run
+--network --only plant,recorder`), the five flight-software nodes in the other, each started
+with the command the runner prints (`./acrv node NAME ...`) plus `--interface`, so every sample
+crosses the link over UDP (no shared memory). Needs root and iproute2 (`ip netns`).
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import shlex
+import shutil
+import subprocess
+import sys
+import threading
+import time
+from collections.abc import Iterator
+from contextlib import contextmanager
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import pytest
+
+from acrv_gnc.topics import TOPIC_TYPES
+from acrv_sim.recording.bag import read_raw
+from acrv_sim.recording.flight_log import load_flight_log
+
+FLIGHT_SOFTWARE = ("navigation", "guidance", "reference", "attitude_controller", "modulator")
+SHORT_FLIGHT = ["--set", "termination.max_time_s=30", "--seed", "7"]
+PROGRESS = re.compile(r"t = +([0-9.]+) s ")
+
+pytestmark = [
+    pytest.mark.slow,
+    pytest.mark.ros,
+    pytest.mark.skipif(
+        os.geteuid() != 0 or shutil.which("ip") is None,
+        reason="needs root and iproute2 to make network namespaces",
+    ),
+]
+
+
+@dataclass
+class Hosts:
+    """Two network namespaces and their addresses on the veth link between them."""
+
+    desktop: str
+    target: str
+    desktop_address: str
+    target_address: str
+    desktop_link: str
+    processes: list[subprocess.Popen[str]] = field(default_factory=list)
+
+    def popen(
+        self, host: str, cmd: list[str], log: Path | None = None, env: dict[str, str] | None = None
+    ) -> subprocess.Popen[str]:
+        """`cmd` in namespace `host`: stderr piped (read it with Lines), or both streams to
+        `log` (a node's terminal)."""
+        output = log.open("w") if log is not None else None
+        process = subprocess.Popen(
+            ["ip", "netns", "exec", host, *cmd],
+            stdout=output or subprocess.DEVNULL,
+            stderr=output or subprocess.PIPE,
+            text=True,
+            env=env,
+        )
+        self.processes.append(process)
+        return process
+
+
+def _ip(*args: str) -> None:
+    subprocess.run(["ip", *args], check=True, capture_output=True, text=True)
+
+
+def _pids(namespace: str) -> list[int]:
+    out = subprocess.run(["ip", "netns", "pids", namespace], capture_output=True, text=True)
+    return [int(p) for p in out.stdout.split()]
+
+
+@contextmanager
+def two_hosts() -> Iterator[Hosts]:
+    tag = f"{os.getpid() % 100000}"
+    octet = os.getpid() % 250 + 1
+    hosts = Hosts(
+        desktop=f"acrv_desk{tag}",
+        target=f"acrv_tgt{tag}",
+        desktop_address=f"10.231.{octet}.1",
+        target_address=f"10.231.{octet}.2",
+        desktop_link=f"acrvd{tag}",
+    )
+    target_link = f"acrvt{tag}"
+    try:
+        _ip("netns", "add", hosts.desktop)
+        _ip("netns", "add", hosts.target)
+        _ip("link", "add", hosts.desktop_link, "type", "veth", "peer", "name", target_link)
+        _ip("link", "set", hosts.desktop_link, "netns", hosts.desktop)
+        _ip("link", "set", target_link, "netns", hosts.target)
+        for ns, link, address in (
+            (hosts.desktop, hosts.desktop_link, hosts.desktop_address),
+            (hosts.target, target_link, hosts.target_address),
+        ):
+            _ip("-n", ns, "addr", "add", f"{address}/24", "dev", link)
+            _ip("-n", ns, "link", "set", link, "up")
+            _ip("-n", ns, "link", "set", "lo", "up")
+        yield hosts
+    finally:
+        for process in hosts.processes:
+            if process.poll() is None:
+                process.kill()
+            process.communicate()
+        for ns in (hosts.desktop, hosts.target):
+            for pid in _pids(ns):
+                try:
+                    os.kill(pid, 9)
+                except ProcessLookupError:
+                    pass
+            subprocess.run(["ip", "netns", "del", ns], capture_output=True)
+
+
+class Lines:
+    """The stderr lines of a process, collected by a thread as they come."""
+
+    def __init__(self, process: subprocess.Popen[str]) -> None:
+        self.lines: list[str] = []
+        assert process.stderr is not None
+        self._thread = threading.Thread(target=self._read, args=(process.stderr,), daemon=True)
+        self._thread.start()
+
+    def _read(self, stream: object) -> None:
+        for line in stream:  # type: ignore[attr-defined]
+            self.lines.append(line.rstrip("\n"))
+
+    def wait_for(self, predicate: object, timeout_s: float) -> list[str]:
+        deadline = time.monotonic() + timeout_s
+        while time.monotonic() < deadline:
+            found = [ln for ln in list(self.lines) if predicate(ln)]  # type: ignore[operator]
+            if found:
+                return found
+            time.sleep(0.1)
+        raise AssertionError("not printed within the time: " + "\n".join(self.lines[-20:]))
+
+    def text(self) -> str:
+        self._thread.join(timeout=10)
+        return "\n".join(self.lines)
+
+
+def _start_split_run(
+    hosts: Hosts, out: Path, *args: str, progress: bool = False
+) -> tuple[subprocess.Popen[str], Lines, list[subprocess.Popen[str]]]:
+    """The runner on the desktop, and each flight-software node on the target with the command
+    the runner printed for it (plus --interface: the target's end of the link)."""
+    runner = hosts.popen(
+        hosts.desktop,
+        [sys.executable, "-m", "acrv_sim.cli", "run", "--out", str(out),
+         *([] if progress else ["--quiet"]),
+         "--network", "--interface", hosts.desktop_address, "--peers", hosts.target_address,
+         "--only", "plant,recorder", *args],
+        env={**os.environ, "ACRV_PROGRESS_PERIOD_S": "0.5"},
+    )  # fmt: skip
+    lines = Lines(runner)
+    printed = lines.wait_for(lambda ln: ln.strip().startswith("./acrv node modulator"), 60)
+    commands = {}
+    for line in lines.lines:
+        words = shlex.split(line.strip())
+        if words[:2] == ["./acrv", "node"]:
+            commands[words[2]] = words
+    assert printed and set(commands) == set(FLIGHT_SOFTWARE), lines.lines
+    nodes = []
+    for name in FLIGHT_SOFTWARE:
+        cmd = [sys.executable, "-m", "acrv_sim.cli", *commands[name][1:]]
+        log = out.parent / f"{out.name}_{name}.log"
+        nodes.append(hosts.popen(hosts.target, [*cmd, "--interface", hosts.target_address], log))
+    return runner, lines, nodes
+
+
+def _payloads(run_dir: Path) -> dict[str, list[tuple[int, bytes]]]:
+    return read_raw(run_dir / "bag", list(TOPIC_TYPES))
+
+
+def test_split_run_flies_in_lockstep_and_records_the_single_host_bag(tmp_path: Path) -> None:
+    local = tmp_path / "local"
+    result = subprocess.run(
+        [sys.executable, "-m", "acrv_sim.cli", "run", "--out", str(local), "--quiet",
+         *SHORT_FLIGHT],
+        capture_output=True, text=True, timeout=900,
+    )  # fmt: skip
+    assert result.returncode == 0, result.stderr[-3000:]
+    split = tmp_path / "split"
+    with two_hosts() as hosts:
+        runner, lines, nodes = _start_split_run(hosts, split, *SHORT_FLIGHT)
+        runner.wait(timeout=900)
+        stderr = lines.text()
+        assert runner.returncode == 0, stderr[-3000:]
+        for node in nodes:
+            node.wait(timeout=60)
+        codes = [node.returncode for node in nodes]
+        logs = [(split.parent / f"split_{n}.log").read_text()[-500:] for n in FLIGHT_SOFTWARE]
+        assert codes == [0] * len(nodes), logs
+        assert "interface 10.231." in stderr and "unicast discovery to" in stderr
+        profile = (split / "fastdds_network.xml").read_text()
+        assert hosts.desktop_address in profile and "SHM" not in profile
+        assert not _pids(hosts.desktop) and not _pids(hosts.target)
+    a, b = _payloads(local), _payloads(split)
+    for topic in TOPIC_TYPES:
+        assert len(a[topic]) > 0, topic
+        assert sorted(a[topic]) == sorted(b[topic]), topic
+
+
+def test_cutting_the_link_ends_the_run_naming_the_remote_nodes(tmp_path: Path) -> None:
+    out = tmp_path / "cut"
+    input_timeout_s = 10.0
+    with two_hosts() as hosts:
+        runner, lines, nodes = _start_split_run(
+            hosts, out, "--set", "termination.max_time_s=400", "--realtime", "4.0",
+            "--input-timeout", str(input_timeout_s), progress=True,
+        )  # fmt: skip
+        # flying across the link: past step 0 (whose wait is the join timeout, not the input
+        # timeout) and a few seconds of sim time
+        lines.wait_for(lambda ln: (m := PROGRESS.search(ln)) and float(m.group(1)) >= 4.0, 180)
+        _ip("-n", hosts.desktop, "link", "set", hosts.desktop_link, "down")
+        cut = time.monotonic()
+        try:
+            runner.wait(timeout=input_timeout_s + 60)
+        except subprocess.TimeoutExpired:
+            raise AssertionError((out / "logs" / "plant.log").read_text()[-2000:]) from None
+        ended_after_s = time.monotonic() - cut
+        stderr = lines.text()
+        assert runner.returncode == 1, stderr[-3000:]
+        failure = next(ln for ln in stderr.splitlines() if "failed:" in ln)
+        assert "remote node" in failure and "(step " in failure, failure
+        assert any(name in failure for name in FLIGHT_SOFTWARE), failure
+        # the plant waits input_timeout_s for its command, then the runner stops the rest
+        assert ended_after_s < input_timeout_s + 20, ended_after_s
+        for node in nodes:
+            node.wait(timeout=input_timeout_s + 30)  # each times out on its own side
+        # on the target the plant is lost, not ended: each node says so and exits 3
+        for name, node in zip(FLIGHT_SOFTWARE, nodes, strict=True):
+            log = (out.parent / f"cut_{name}.log").read_text()
+            gone = re.search(r"gone from the graph: ([\w, ]+)", log)
+            assert node.returncode == 3 and gone and "plant" in gone.group(1), log[-800:]
+        assert not _pids(hosts.desktop) and not _pids(hosts.target)
+    log = load_flight_log(out)
+    assert len(log["/acrv/plant/state"]["step"]) > 100

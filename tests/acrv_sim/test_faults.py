@@ -360,6 +360,15 @@ def test_bad_run_arguments_are_refused_with_one_line(
         (["--input-timeout", "0"], "--input-timeout: 0: must be a finite number of seconds > 0"),
         (["--input-timeout", "inf"], "--input-timeout: inf: must be a finite number"),
         (["--out", str(a_file)], f"--out: {a_file}: is an existing file"),
+        (["--interface", "127.0.0.1"], "--interface: 127.0.0.1: needs --network"),
+        (["--network", "--interface", "eth0"], "--interface: eth0: not an IPv4 address"),
+        (["--network", "--interface", "192.0.2.1"], "--interface: 192.0.2.1: not an address of"),
+        (["--peers", "10.0.0.2"], "--peers: 10.0.0.2: needs --network"),
+        (["--only", "plant,recorder"], "--only: plant,recorder: needs --network"),
+        (["--network", "--only", "plant"], "--only: plant: must include recorder"),
+        (["--network", "--only", "plant,recorder,gps"], "--only: gps: not a part of the run"),
+        (["--engine", "inprocess", "--only", "plant"], "--only: plant: needs --engine ros"),
+        (["--join-timeout", "-3"], "--join-timeout: -3: must be a finite number of seconds > 0"),
     ]
     if os.geteuid() != 0:  # root writes anywhere
         cases.append((["--out", str(locked / "run")], f"--out: {locked / 'run'}: {locked}"))
@@ -370,3 +379,30 @@ def test_bad_run_arguments_are_refused_with_one_line(
         [line] = err.strip().splitlines()
         assert line.startswith(f"acrv: error: {expected}"), (args, line)
     assert not (tmp_path / "never").exists()
+
+
+def test_bad_node_arguments_are_refused_with_one_line(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """`./acrv node`: checked before the node is started (it execs the node only when valid)."""
+    from acrv_sim.cli import main
+
+    params = tmp_path / "params.yaml"
+    params.write_text("{}\n")
+    cases = [
+        (["plant", "--params", str(params)], "NAME: plant: expected one of navigation,"),
+        (["navigation"], "--params/--run-dir: give one"),
+        (["navigation", "--params", str(params), "--run-dir", str(tmp_path)], "--params/--run-dir"),
+        (["navigation", "--params", str(tmp_path / "no.yaml")], "--params: "),
+        (["navigation", "--run-dir", str(tmp_path / "none")], "--run-dir: "),
+        (["navigation", "--params", str(params), "--domain", "300"], "--domain: 300: must be"),
+        (["navigation", "--params", str(params), "--peers", "h"], "--peers: h: needs --network"),
+    ]
+    for args, expected in cases:
+        if "--domain" not in args:
+            args = [*args, "--domain", "5"]
+        code = main(["node", *args])
+        err = capsys.readouterr().err
+        assert code == 2, (args, err)
+        [line] = err.strip().splitlines()
+        assert line.startswith(f"acrv: error: {expected}"), (args, line)

@@ -13,6 +13,7 @@ import os
 import re
 import shlex
 import shutil
+import signal
 import subprocess
 import sys
 import threading
@@ -243,3 +244,27 @@ def test_cutting_the_link_ends_the_run_naming_the_remote_nodes(tmp_path: Path) -
         assert not _pids(hosts.desktop) and not _pids(hosts.target)
     log = load_flight_log(out)
     assert len(log["/acrv/plant/state"]["step"]) > 100
+
+
+def test_a_remote_node_that_is_killed_is_named(tmp_path: Path) -> None:
+    """SIGKILL on the target (no goodbye to the graph): the plant times out on its command and
+    names the node whose discovery lease ran out, not the one it was waiting on."""
+    out = tmp_path / "killed"
+    with two_hosts() as hosts:
+        runner, lines, nodes = _start_split_run(
+            hosts, out, "--set", "termination.max_time_s=400", "--realtime", "4.0",
+            progress=True,
+        )  # fmt: skip
+        lines.wait_for(lambda ln: (m := PROGRESS.search(ln)) and float(m.group(1)) >= 4.0, 180)
+        navigation = nodes[FLIGHT_SOFTWARE.index("navigation")]
+        # `ip netns exec` execs the command, so this is the node's own process
+        os.kill(navigation.pid, signal.SIGKILL)
+        runner.wait(timeout=90)
+        stderr = lines.text()
+        assert runner.returncode == 1, stderr[-3000:]
+        failure = next(ln for ln in stderr.splitlines() if "failed:" in ln)
+        assert "remote node navigation left the graph" in failure, failure
+        for node in nodes:
+            node.wait(timeout=60)
+        assert not _pids(hosts.desktop) and not _pids(hosts.target)
+    assert len(load_flight_log(out)["/acrv/plant/state"]["step"]) > 100

@@ -12,15 +12,11 @@ from __future__ import annotations
 import os
 import re
 import shlex
-import shutil
 import signal
 import subprocess
 import sys
 import threading
 import time
-from collections.abc import Iterator
-from contextlib import contextmanager
-from dataclasses import dataclass, field
 from pathlib import Path
 
 import pytest
@@ -28,6 +24,7 @@ import pytest
 from acrv_gnc.topics import TOPIC_TYPES
 from acrv_sim.recording.bag import read_raw
 from acrv_sim.recording.flight_log import load_flight_log
+from support.netns import Hosts, available, ip, pids, two_hosts
 
 FLIGHT_SOFTWARE = ("navigation", "guidance", "reference", "attitude_controller", "modulator")
 SHORT_FLIGHT = ["--set", "termination.max_time_s=30", "--seed", "7"]
@@ -36,88 +33,8 @@ PROGRESS = re.compile(r"t = +([0-9.]+) s ")
 pytestmark = [
     pytest.mark.slow,
     pytest.mark.ros,
-    pytest.mark.skipif(
-        os.geteuid() != 0 or shutil.which("ip") is None,
-        reason="needs root and iproute2 to make network namespaces",
-    ),
+    pytest.mark.skipif(not available(), reason="needs root and iproute2 (network namespaces)"),
 ]
-
-
-@dataclass
-class Hosts:
-    """Two network namespaces and their addresses on the veth link between them."""
-
-    desktop: str
-    target: str
-    desktop_address: str
-    target_address: str
-    desktop_link: str
-    processes: list[subprocess.Popen[str]] = field(default_factory=list)
-
-    def popen(
-        self, host: str, cmd: list[str], log: Path | None = None, env: dict[str, str] | None = None
-    ) -> subprocess.Popen[str]:
-        """`cmd` in namespace `host`: stderr piped (read it with Lines), or both streams to
-        `log` (a node's terminal)."""
-        output = log.open("w") if log is not None else None
-        process = subprocess.Popen(
-            ["ip", "netns", "exec", host, *cmd],
-            stdout=output or subprocess.DEVNULL,
-            stderr=output or subprocess.PIPE,
-            text=True,
-            env=env,
-        )
-        self.processes.append(process)
-        return process
-
-
-def _ip(*args: str) -> None:
-    subprocess.run(["ip", *args], check=True, capture_output=True, text=True)
-
-
-def _pids(namespace: str) -> list[int]:
-    out = subprocess.run(["ip", "netns", "pids", namespace], capture_output=True, text=True)
-    return [int(p) for p in out.stdout.split()]
-
-
-@contextmanager
-def two_hosts() -> Iterator[Hosts]:
-    tag = f"{os.getpid() % 100000}"
-    octet = os.getpid() % 250 + 1
-    hosts = Hosts(
-        desktop=f"acrv_desk{tag}",
-        target=f"acrv_tgt{tag}",
-        desktop_address=f"10.231.{octet}.1",
-        target_address=f"10.231.{octet}.2",
-        desktop_link=f"acrvd{tag}",
-    )
-    target_link = f"acrvt{tag}"
-    try:
-        _ip("netns", "add", hosts.desktop)
-        _ip("netns", "add", hosts.target)
-        _ip("link", "add", hosts.desktop_link, "type", "veth", "peer", "name", target_link)
-        _ip("link", "set", hosts.desktop_link, "netns", hosts.desktop)
-        _ip("link", "set", target_link, "netns", hosts.target)
-        for ns, link, address in (
-            (hosts.desktop, hosts.desktop_link, hosts.desktop_address),
-            (hosts.target, target_link, hosts.target_address),
-        ):
-            _ip("-n", ns, "addr", "add", f"{address}/24", "dev", link)
-            _ip("-n", ns, "link", "set", link, "up")
-            _ip("-n", ns, "link", "set", "lo", "up")
-        yield hosts
-    finally:
-        for process in hosts.processes:
-            if process.poll() is None:
-                process.kill()
-            process.communicate()
-        for ns in (hosts.desktop, hosts.target):
-            for pid in _pids(ns):
-                try:
-                    os.kill(pid, 9)
-                except ProcessLookupError:
-                    pass
-            subprocess.run(["ip", "netns", "del", ns], capture_output=True)
 
 
 class Lines:
@@ -202,7 +119,7 @@ def test_split_run_flies_in_lockstep_and_records_the_single_host_bag(tmp_path: P
         assert "interface 10.231." in stderr and "unicast discovery to" in stderr
         profile = (split / "fastdds_network.xml").read_text()
         assert hosts.desktop_address in profile and "SHM" not in profile
-        assert not _pids(hosts.desktop) and not _pids(hosts.target)
+        assert not pids(hosts.desktop) and not pids(hosts.target)
     a, b = _payloads(local), _payloads(split)
     for topic in TOPIC_TYPES:
         assert len(a[topic]) > 0, topic
@@ -220,7 +137,7 @@ def test_cutting_the_link_ends_the_run_naming_the_remote_nodes(tmp_path: Path) -
         # flying across the link: past step 0 (whose wait is the join timeout, not the input
         # timeout) and a few seconds of sim time
         lines.wait_for(lambda ln: (m := PROGRESS.search(ln)) and float(m.group(1)) >= 4.0, 180)
-        _ip("-n", hosts.desktop, "link", "set", hosts.desktop_link, "down")
+        ip("-n", hosts.desktop, "link", "set", hosts.desktop_link, "down")
         cut = time.monotonic()
         try:
             runner.wait(timeout=input_timeout_s + 60)
@@ -241,7 +158,7 @@ def test_cutting_the_link_ends_the_run_naming_the_remote_nodes(tmp_path: Path) -
             log = (out.parent / f"cut_{name}.log").read_text()
             gone = re.search(r"gone from the graph: ([\w, ]+)", log)
             assert node.returncode == 3 and gone and "plant" in gone.group(1), log[-800:]
-        assert not _pids(hosts.desktop) and not _pids(hosts.target)
+        assert not pids(hosts.desktop) and not pids(hosts.target)
     log = load_flight_log(out)
     assert len(log["/acrv/plant/state"]["step"]) > 100
 
@@ -266,5 +183,5 @@ def test_a_remote_node_that_is_killed_is_named(tmp_path: Path) -> None:
         assert "remote node navigation left the graph" in failure, failure
         for node in nodes:
             node.wait(timeout=60)
-        assert not _pids(hosts.desktop) and not _pids(hosts.target)
+        assert not pids(hosts.desktop) and not pids(hosts.target)
     assert len(load_flight_log(out)["/acrv/plant/state"]["step"]) > 100

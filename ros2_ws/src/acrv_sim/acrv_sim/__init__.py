@@ -16,7 +16,8 @@ software, which never imports acrv_sim):
     engines      how a run is flown: in-process (all tasks in one loop) or as ROS 2 processes
                  (the runner, its DDS profile, domain locks, shared-memory cleanup)
     nodes        the plant, recorder and replay-plant ROS 2 nodes (processes the runner starts)
-    commands     ./acrv's commands on top, and the notebook API (api): cli, run_command, recording.replay and
+    commands     ./acrv's commands on top, and the notebook API (api): cli, run_command,
+                 node_command (one node by itself, processor-in-the-loop), recording.replay and
                  recording.fsw_replay, analysis.report, campaigns.montecarlo,
                  models.trajectory_design (each module's `register` adds its subcommand)
 

@@ -22,8 +22,8 @@ from pathlib import Path
 from typing import Any
 
 from acrv_gnc.topics import NODES
-from acrv_sim.errors import print_error
-from acrv_sim.run_command import UsageError, add_network_arguments, validate_network_args
+from acrv_sim.engines.dds import add_network_arguments, validate_network_args
+from acrv_sim.errors import UsageError, print_error
 
 #: the nodes `./acrv node` starts: the flight software (the plant and the recorder run where the
 #: run directory is, under `./acrv run --only plant,recorder`)

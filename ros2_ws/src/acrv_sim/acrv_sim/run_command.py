@@ -15,7 +15,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from acrv_sim.engines.dds import NetworkSettings
+from acrv_sim.engines.dds import NetworkSettings, add_network_arguments, validate_network_args
 from acrv_sim.engines.runner import (
     ENTRY_GRAPH,
     RosRun,
@@ -26,7 +26,7 @@ from acrv_sim.engines.runner import (
     format_progress,
     prepare_run,
 )
-from acrv_sim.errors import print_error
+from acrv_sim.errors import UsageError, print_error
 from acrv_sim.terminal import ProgressLine
 
 
@@ -46,10 +46,6 @@ def _inprocess_progress(
             }
         )
     )
-
-
-class UsageError(ValueError):
-    """A command-line value that is not allowed: `acrv: error: --opt: value: what is allowed`."""
 
 
 def _number(option: str, value: Any, allowed: str) -> float:
@@ -121,49 +117,6 @@ def validate_run_args(args: Any) -> None:
         if not existing.is_dir() or not os.access(existing, os.W_OK | os.X_OK):
             raise UsageError(f"--out: {out}: {existing} is not writable; {allowed_out}")
         args.out = out
-
-
-def add_network_arguments(parser: Any) -> None:
-    """--network, --interface and --peers (./acrv run and ./acrv node)."""
-    parser.add_argument(
-        "--network", action="store_true", help="allow DDS discovery beyond localhost"
-    )
-    parser.add_argument(
-        "--interface",
-        metavar="ADDR",
-        help=(
-            "with --network: the IPv4 address of the interface DDS uses (UDPv4 on it only, no "
-            "shared memory), written into the run's Fast DDS profile"
-        ),
-    )
-    parser.add_argument(
-        "--peers",
-        metavar="HOST,...",
-        help="with --network: hosts for unicast discovery (where multicast is blocked)",
-    )
-
-
-def validate_network_args(args: Any) -> NetworkSettings:
-    """--interface and --peers, which need --network; their settings (UsageError if bad)."""
-    from acrv_sim.engines.dds import NetworkSettings, parse_interface, parse_peers
-
-    for option in ("interface", "peers"):
-        value = getattr(args, option, None)
-        if value is not None and not args.network:
-            msg = f"--{option}: {value}: needs --network (without it DDS stays on loopback)"
-            raise UsageError(msg)
-    interface = peers = None
-    try:
-        if args.interface is not None:
-            interface = parse_interface(args.interface)
-    except ValueError as error:
-        raise UsageError(f"--interface: {args.interface}: {error}") from None
-    try:
-        if args.peers is not None:
-            peers = parse_peers(args.peers)
-    except ValueError as error:
-        raise UsageError(f"--peers: {args.peers}: {error}") from None
-    return NetworkSettings(interface=interface, peers=peers or ())
 
 
 def _local_nodes(args: Any) -> tuple[str, ...] | None:

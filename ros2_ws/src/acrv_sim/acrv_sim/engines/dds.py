@@ -46,6 +46,9 @@ import os
 import socket
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
+
+from acrv_sim.errors import UsageError
 
 PROFILE_NAME = "fastdds_loopback.xml"
 NETWORK_PROFILE_NAME = "fastdds_network.xml"
@@ -312,3 +315,47 @@ def parse_peers(text: str) -> tuple[str, ...]:
             where = f"{name}: " if len(names) > 1 else ""
             raise ValueError(f"{where}no IPv4 address for this host name") from None
     return tuple(dict.fromkeys(out))
+
+
+# -- the command-line options (./acrv run and ./acrv node) ------------------------------------
+
+
+def add_network_arguments(parser: Any) -> None:
+    """--network, --interface and --peers (./acrv run and ./acrv node)."""
+    parser.add_argument(
+        "--network", action="store_true", help="allow DDS discovery beyond localhost"
+    )
+    parser.add_argument(
+        "--interface",
+        metavar="ADDR",
+        help=(
+            "with --network: the IPv4 address of the interface DDS uses (UDPv4 on it only, no "
+            "shared memory), written into the run's Fast DDS profile"
+        ),
+    )
+    parser.add_argument(
+        "--peers",
+        metavar="HOST,...",
+        help="with --network: hosts for unicast discovery (where multicast is blocked)",
+    )
+
+
+def validate_network_args(args: Any) -> NetworkSettings:
+    """--interface and --peers, which need --network; their settings (UsageError if bad)."""
+    for option in ("interface", "peers"):
+        value = getattr(args, option, None)
+        if value is not None and not args.network:
+            msg = f"--{option}: {value}: needs --network (without it DDS stays on loopback)"
+            raise UsageError(msg)
+    interface = peers = None
+    try:
+        if args.interface is not None:
+            interface = parse_interface(args.interface)
+    except ValueError as error:
+        raise UsageError(f"--interface: {args.interface}: {error}") from None
+    try:
+        if args.peers is not None:
+            peers = parse_peers(args.peers)
+    except ValueError as error:
+        raise UsageError(f"--peers: {args.peers}: {error}") from None
+    return NetworkSettings(interface=interface, peers=peers or ())

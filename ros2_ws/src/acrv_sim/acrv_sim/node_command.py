@@ -70,16 +70,12 @@ def _params_file(args: Any) -> Path:
 
 
 def _domain(text: Any) -> int:
-    from acrv_sim.engines.domain_lock import MAX_DOMAIN_ID
+    from acrv_sim.engines.domain_lock import parse_domain
 
-    allowed = f"must be an integer 0..{MAX_DOMAIN_ID} (the run's ROS_DOMAIN_ID)"
     try:
-        number = int(str(text), 10)
-    except ValueError:
-        raise UsageError(f"--domain: {text}: {allowed}") from None
-    if not 0 <= number <= MAX_DOMAIN_ID:
-        raise UsageError(f"--domain: {text}: {allowed}")
-    return number
+        return parse_domain(text)
+    except ValueError as error:
+        raise UsageError(f"--domain: {text}: {error} (the run's ROS_DOMAIN_ID)") from None
 
 
 def _own_dir() -> Path:

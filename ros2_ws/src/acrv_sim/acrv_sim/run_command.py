@@ -61,7 +61,7 @@ def _number(option: str, value: Any, allowed: str) -> float:
 def validate_run_args(args: Any) -> None:
     """--domain, --realtime, --input-timeout, --foxglove-port and --out, before anything is
     written."""
-    from acrv_sim.engines.domain_lock import MAX_DOMAIN_ID
+    from acrv_sim.engines.domain_lock import parse_domain
 
     if getattr(args, "foxglove", False):
         if getattr(args, "engine", "ros") != "ros":
@@ -72,14 +72,10 @@ def validate_run_args(args: Any) -> None:
 
     domain = getattr(args, "domain", None)
     if domain is not None:
-        allowed = f"must be an integer 0..{MAX_DOMAIN_ID} (ROS 2 limit with the default ports)"
         try:
-            number = int(str(domain), 10)
-        except ValueError:
-            raise UsageError(f"--domain: {domain}: {allowed}") from None
-        if not 0 <= number <= MAX_DOMAIN_ID:
-            raise UsageError(f"--domain: {domain}: {allowed}")
-        args.domain = number
+            args.domain = parse_domain(domain)
+        except ValueError as error:
+            raise UsageError(f"--domain: {domain}: {error}") from None
     realtime = _number("--realtime", args.realtime, "must be a finite number >= 0 (0 = unpaced)")
     if realtime < 0:
         raise UsageError(f"--realtime: {args.realtime}: must be a finite number >= 0 (0 = unpaced)")

@@ -58,6 +58,17 @@ NETWORK_LEASE_DURATION_S = 8
 MAX_PARTICIPANTS_PER_HOST = 32
 FAST_DDS_RMW = ("rmw_fastrtps_cpp", "rmw_fastrtps_dynamic_cpp")
 
+#: the writers of every profile: a heartbeat every 0.1 s instead of 3 s (see above)
+WRITER_PROFILE = """    <data_writer profile_name="acrv_writer" is_default_profile="true">
+      <times>
+        <heartbeatPeriod>
+          <sec>0</sec>
+          <nanosec>100000000</nanosec>
+        </heartbeatPeriod>
+      </times>
+    </data_writer>
+"""
+
 LOOPBACK_PROFILE = f"""<?xml version="1.0" encoding="UTF-8" ?>
 <!-- The Fast DDS participant profile of a loopback-only ACRV run (acrv_sim.engines.dds). -->
 <dds xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
@@ -107,15 +118,7 @@ LOOPBACK_PROFILE = f"""<?xml version="1.0" encoding="UTF-8" ?>
         <useBuiltinTransports>false</useBuiltinTransports>
       </rtps>
     </participant>
-    <data_writer profile_name="acrv_writer" is_default_profile="true">
-      <times>
-        <heartbeatPeriod>
-          <sec>0</sec>
-          <nanosec>100000000</nanosec>
-        </heartbeatPeriod>
-      </times>
-    </data_writer>
-  </profiles>
+{WRITER_PROFILE}  </profiles>
 </dds>
 """
 
@@ -235,15 +238,7 @@ def network_profile(settings: NetworkSettings) -> str:
         <useBuiltinTransports>false</useBuiltinTransports>
       </rtps>
     </participant>
-    <data_writer profile_name="acrv_writer" is_default_profile="true">
-      <times>
-        <heartbeatPeriod>
-          <sec>0</sec>
-          <nanosec>100000000</nanosec>
-        </heartbeatPeriod>
-      </times>
-    </data_writer>
-  </profiles>
+{WRITER_PROFILE}  </profiles>
 </dds>
 """
 

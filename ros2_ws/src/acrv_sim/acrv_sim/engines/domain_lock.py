@@ -18,6 +18,20 @@ from pathlib import Path
 #: ROS 2 domain ids usable with the default port mapping of Fast DDS (0..101 on every OS; up to
 #: 232 is possible on Linux at the cost of the ephemeral port range).
 MAX_DOMAIN_ID = 101
+
+
+def parse_domain(text: object) -> int:
+    """A --domain value: an integer 0..MAX_DOMAIN_ID (ValueError: what is allowed)."""
+    allowed = f"must be an integer 0..{MAX_DOMAIN_ID} (ROS 2 limit with the default ports)"
+    try:
+        number = int(str(text), 10)
+    except ValueError:
+        raise ValueError(allowed) from None
+    if not 0 <= number <= MAX_DOMAIN_ID:
+        raise ValueError(allowed)
+    return number
+
+
 #: automatically picked domains (explicit --domain may use 0..MAX_DOMAIN_ID)
 AUTO_DOMAINS = range(10, 100)
 

@@ -13,7 +13,7 @@ import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from acrv_sim.engines.dds import NetworkSettings, add_network_arguments, validate_network_args
 from acrv_sim.engines.runner import (
@@ -28,6 +28,10 @@ from acrv_sim.engines.runner import (
 )
 from acrv_sim.errors import UsageError, print_error
 from acrv_sim.terminal import ProgressLine
+
+if TYPE_CHECKING:
+    from acrv_sim.campaigns.dispersions import CaseDraw
+    from acrv_sim.config.run_config import RunConfig
 
 
 def _inprocess_progress(
@@ -203,7 +207,9 @@ class _Flown:
     wall_time_s: float = 0.0
 
 
-def _fly(args: Any, guard: SignalGuard, config: Any, case: Any, domain_lock: Any) -> int:
+def _fly(
+    args: Any, guard: SignalGuard, config: RunConfig, case: CaseDraw | None, domain_lock: Any
+) -> int:
     try:
         params_file = prepare_run(
             args.out,
@@ -226,7 +232,9 @@ def _fly(args: Any, guard: SignalGuard, config: Any, case: Any, domain_lock: Any
     return _exit_status(flown, summary, guard, run_dir)
 
 
-def _fly_inprocess(args: Any, guard: SignalGuard, config: Any, case: Any) -> _Flown:
+def _fly_inprocess(
+    args: Any, guard: SignalGuard, config: RunConfig, case: CaseDraw | None
+) -> _Flown:
     from acrv_sim.engines.inprocess import InProcessFlight
 
     flown = _Flown()
@@ -338,7 +346,7 @@ def _print_join_commands(args: Any, run_dir: Path, domain: int, settings: Networ
     sys.stderr.flush()
 
 
-def _write_summary(run_dir: Path, flown: _Flown, config: Any, engine: str) -> dict[str, Any]:
+def _write_summary(run_dir: Path, flown: _Flown, config: RunConfig, engine: str) -> dict[str, Any]:
     """DIR/summary.json (and the table on stdout) of what was flown, a partial one on failure."""
     from acrv_sim.analysis.summary import format_summary, summarise
 

@@ -19,7 +19,7 @@ import threading
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import IO, Any
+from typing import IO, TYPE_CHECKING, Any
 
 from acrv_gnc.topics import (
     ATTITUDE_REFERENCE,
@@ -33,6 +33,10 @@ from acrv_gnc.topics import (
 )
 from acrv_sim.engines.dds import NetworkSettings
 from acrv_sim.terminal import ProgressLine
+
+if TYPE_CHECKING:
+    from acrv_sim.campaigns.dispersions import CaseDraw
+    from acrv_sim.config.run_config import RunConfig
 
 #: exit status of a run stopped by a signal: 128 + the signal number, as a shell reports it
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
@@ -611,12 +615,12 @@ def prepare_run_dir(out: Path | None) -> Path:
 
 def prepare_run(
     out: Path | None,
-    config: Any,
+    config: RunConfig,
     *,
     input_timeout_s: float,
     startup_timeout_s: float | None = None,
     realtime: float = 0.0,
-    case: Any = None,
+    case: CaseDraw | None = None,
     graph: RunGraph | None = None,
     node_parameters: dict[str, dict[str, Any] | None] | None = None,
 ) -> Path:

@@ -332,7 +332,9 @@ def _print_join_commands(args: Any, run_dir: Path, domain: int, settings: Networ
     import socket
 
     remote = [n for n in ENTRY_GRAPH.nodes if n not in args.local_nodes]
-    here = settings.interface or socket.gethostname()
+    # the target asks this host by the address it listens on (--interface), else by name; with
+    # multicast discovery on both sides (no --peers here) it needs no peer
+    here = settings.interface or (socket.gethostname() if settings.peers else None)
     params = run_dir.resolve() / "params.yaml"
     print(
         f"acrv run: waiting up to {args.join_timeout:.0f} s for {', '.join(remote)} to join on "
@@ -341,7 +343,7 @@ def _print_join_commands(args: Any, run_dir: Path, domain: int, settings: Networ
     )
     for name in remote:
         words = ["./acrv", "node", name, "--params", str(params), "--domain", str(domain)]
-        words += ["--network", "--peers", here]
+        words += ["--network", *(["--peers", here] if here else [])]
         print("  " + shlex.join(words), file=sys.stderr)
     sys.stderr.flush()
 

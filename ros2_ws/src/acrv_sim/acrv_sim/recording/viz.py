@@ -28,14 +28,21 @@ from acrv_gnc.quaternion import (
     quaternion_from_rotation_vector,
 )
 from acrv_gnc.topics import ATTITUDE_REFERENCE, PLANT_STATE
+from acrv_sim.models.aerodynamics import CapsuleGeometry
 
 LOCATION_TOPIC = "/viz/location"
 TRANSFORMS_TOPIC = "/viz/transforms"
 CAPSULE_TOPIC = "/viz/capsule"
 VIZ_TOPICS = (LOCATION_TOPIC, TRANSFORMS_TOPIC, CAPSULE_TOPIC)
 VIZ_FILE = "viz.mcap"
-#: the capsule's outline (m): heat-shield diameter, aft-cone length and its top diameter
-_SHIELD_DIAMETER_M, _CONE_LENGTH_M, _CONE_TOP_M = 3.91, 2.6, 1.0
+#: the capsule's outline (m), the simulated vehicle's (models.aerodynamics.CapsuleGeometry):
+#: heat-shield diameter, aft-cone top diameter (the apex) and cone length from the shoulder
+_GEOMETRY = CapsuleGeometry()
+_SHIELD_DIAMETER_M = _GEOMETRY.diameter_m
+_CONE_TOP_M = 2.0 * _GEOMETRY.apex_radius_m
+_CONE_LENGTH_M = (0.5 * _GEOMETRY.diameter_m - _GEOMETRY.apex_radius_m) / math.tan(
+    _GEOMETRY.cone_half_angle_rad
+)
 
 
 def _quaternion(rotation: np.ndarray) -> Any:

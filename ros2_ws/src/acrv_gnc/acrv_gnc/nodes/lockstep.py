@@ -86,10 +86,18 @@ class InputSpec:
 LOCKSTEP_PARAMETERS: dict[str, ParamValue] = {
     "initial_time_s": 0.0,  # sim time of step 0, s
     "input_timeout_s": 10.0,  # longest wait for an input once flying, s
-    "startup_timeout_s": 120.0,  # longest wait for step 0, s
+    "startup_timeout_s": 120.0,  # longest wait for step 0 and the first tick after it, s
     # the nodes (namespace /acrv) of the run's graph: the readers its outputs wait for
     "wait_for_nodes": list(RUN_GRAPH),
 }
+
+
+def step_timeout_s(step: int, period_steps: int, startup_s: float, input_s: float) -> float:
+    """Longest wait (s) for the inputs of `step`: the start-up timeout for step 0 and the first
+    control tick after it (`period_steps`), the input timeout from then on. The first round trip
+    of the chain is where every process calls its compiled kernels for the first time, and on a
+    cold numba cache each compiles them then (seconds per process on two shared cores)."""
+    return startup_s if step <= period_steps else input_s
 
 
 def readers_matched(
@@ -303,7 +311,9 @@ class LockstepNode(Node, ABC):
     def _check_timeout(self) -> None:
         if self._waiting != [] and not self.done:
             self._advance()
-        limit = self.startup_timeout_s if self.next_step == 0 else self.input_timeout_s
+        limit = step_timeout_s(
+            self.next_step, self.period_steps, self.startup_timeout_s, self.input_timeout_s
+        )
         waited = time.monotonic() - self._last_progress
         if self.done:
             return

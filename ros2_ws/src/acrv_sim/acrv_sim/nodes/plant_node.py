@@ -30,6 +30,7 @@ from acrv_gnc.nodes.lockstep import (
     gone_from_graph,
     run_driver_node,
     spin_until,
+    step_timeout_s,
 )
 from acrv_gnc.params import ParamValue
 from acrv_gnc.schedule import EndCondition
@@ -138,7 +139,9 @@ def fly(node: PlantNode, executor: Any, stop: dict[str, bool]) -> int:
         altitude_m = node.publish_state()
         finished = node.end.reached(k, altitude_m)
         if k % node.command_period_steps == 0:
-            timeout = node.startup_timeout_s if k == 0 else node.input_timeout_s
+            timeout = step_timeout_s(
+                k, node.end.control_period_steps, node.startup_timeout_s, node.input_timeout_s
+            )
             if not spin_until(executor, lambda k=k: k in node.commands, timeout, stop):
                 if stop["requested"]:
                     return 130

@@ -2,8 +2,10 @@
 `--engine inprocess`, median of N runs each, and the machine's calibration.
 
     ./acrv env -- python benchmarks/run_speed.py [--runs 3] [--engines ros inprocess]
+        [--set rates.actuation_delay_ticks=1]
 
-Prints a Markdown table (the README quotes it). Each run is a full `./acrv run` of the nominal
+Prints a Markdown table (the README quotes it); `--set KEY=VALUE` (repeatable) is passed to
+every `./acrv run`, e.g. the flight computer's one-frame actuation delay. Each run is a full `./acrv run` of the nominal
 entry to 7 km; the real-time factor is sim time / wall time of the whole command's flight
 (process start-up, the start-up handshake and shutdown included for ros). With the ros engine
 the same session also runs `step_protocol_calibration.py` (six bare rclpy processes in the naive
@@ -24,9 +26,11 @@ from pathlib import Path
 from step_protocol_calibration import calibrate
 
 
-def one_run(engine: str, out: Path, domain: int) -> dict[str, float]:
+def one_run(engine: str, out: Path, domain: int, overrides: list[str]) -> dict[str, float]:
     cmd = [sys.executable, "-m", "acrv_sim.cli", "run", "--engine", engine, "--out", str(out)]
     cmd += ["--quiet", "--domain", str(domain)]
+    for override in overrides:
+        cmd += ["--set", override]
     result = subprocess.run(cmd, capture_output=True, text=True)
     if result.returncode != 0:
         raise SystemExit(f"{engine} run failed: {result.stderr[-2000:]}")
@@ -37,12 +41,14 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--runs", type=int, default=3)
     parser.add_argument("--engines", nargs="+", default=["ros", "inprocess"])
+    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
     args = parser.parse_args()
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
         for engine in args.engines:
             summaries = [
-                one_run(engine, Path(tmp) / f"{engine}-{i}", 60 + i) for i in range(args.runs)
+                one_run(engine, Path(tmp) / f"{engine}-{i}", 60 + i, args.set)
+                for i in range(args.runs)
             ]
             rtf = [s["real_time_factor"] for s in summaries]
             wall = [s["wall_time_s"] for s in summaries]
@@ -62,6 +68,8 @@ def main() -> None:
             ("calibration", sim_time_s, sim_time_s / statistics.median(factors),
              statistics.median(factors), factors)
         )  # fmt: skip
+    if args.set:
+        print(f"with --set {' --set '.join(args.set)}\n")
     print("| engine | sim time (s) | wall time, median (s) | real-time factor, median | all runs |")
     print("|---|---|---|---|---|")
     for engine, sim, wall, rtf, all_rtf in rows:

@@ -6,7 +6,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from acrv_gnc.schedule import EndCondition, Rates, guidance_input_step, step_time_s
+from acrv_gnc.schedule import (
+    EndCondition,
+    Rates,
+    applied_command_step,
+    guidance_input_step,
+    step_time_s,
+)
 
 RATES = Rates()  # 100 Hz plant, 50 Hz control, 100 Hz modulator
 END = EndCondition.of(altitude_m=7000.0, max_time_s=10.0, rates=RATES)
@@ -35,3 +41,13 @@ def test_the_end_rule_per_vehicle() -> None:
 
 def test_the_reference_uses_the_previous_control_ticks_guidance() -> None:
     assert [guidance_input_step(k, 2) for k in (0, 2, 4, 10)] == [0, 0, 2, 8]
+
+
+def test_the_thrusters_act_on_their_own_step_or_one_frame_later() -> None:
+    # the paper's chain: the command of step k acts at step k
+    assert [applied_command_step(k, RATES) for k in range(5)] == [0, 1, 2, 3, 4]
+    # a flight computer's frame (20 ms at 50 Hz control): two plant steps later, nothing before
+    frame = Rates(actuation_delay_ticks=1)
+    assert [applied_command_step(k, frame) for k in range(6)] == [None, None, 0, 1, 2, 3]
+    slow = Rates(plant_hz=200.0, actuation_delay_ticks=1)  # 4 plant steps per control tick
+    assert applied_command_step(3, slow) is None and applied_command_step(9, slow) == 5

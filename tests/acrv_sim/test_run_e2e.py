@@ -22,7 +22,7 @@ import yaml
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 
-from acrv_gnc.topics import CLOCK, NODES, PLANT_STATE, TOPIC_TYPES
+from acrv_gnc.topics import CLOCK, NODES, PLANT_STATE, RCS_COMMAND, TOPIC_TYPES
 from acrv_sim.recording.bag import read_raw
 from acrv_sim.recording.flight_log import load_flight_log
 
@@ -168,6 +168,45 @@ def test_inprocess_engine_flies_the_same_trajectory(
             assert math.isnan(inproc[key]), key
         else:
             assert inproc[key] == value, key
+
+
+def burning_steps(run_dir: Path) -> dict[int, bool]:
+    """{plant step k: the RCS burned propellant over k -> k + 1}, from the plant's own count."""
+    state = load_flight_log(run_dir).topics[PLANT_STATE]
+    used = np.diff(np.asarray(state["propellant_used_kg"]))
+    return dict(zip(np.asarray(state["step"])[:-1].tolist(), (used > 0).tolist(), strict=True))
+
+
+def firing_commands(run_dir: Path) -> dict[int, bool]:
+    """{step: some thruster on} of the modulator's recorded commands."""
+    command = load_flight_log(run_dir).topics[RCS_COMMAND]
+    on = np.asarray(command["thruster_on"]).any(axis=1)
+    return dict(zip(np.asarray(command["step"]).tolist(), on.tolist(), strict=True))
+
+
+def test_the_plant_burns_what_the_modulator_commanded_for_that_step(nominal_ros: Path) -> None:
+    burned, commanded = burning_steps(nominal_ros), firing_commands(nominal_ros)
+    assert sum(burned.values()) > 100  # the flight fires
+    assert all(burned[k] == commanded[k] for k in burned)
+
+
+def test_frame_delay_flies_the_same_in_both_engines_one_frame_late(tmp_path: Path) -> None:
+    """`rates.actuation_delay_ticks = 1`: what the flight software computes at tick k burns from
+    step k + 2 on (one 20 ms frame; nothing burns in the first frame), in both engines alike."""
+    flight = ["--set", "termination.max_time_s=40", "--set", "rates.actuation_delay_ticks=1"]
+    ros, inproc = tmp_path / "ros", tmp_path / "inprocess"
+    for out, engine in ((ros, "ros"), (inproc, "inprocess")):
+        result = acrv_run(out, *flight, "--engine", engine)
+        assert result.returncode == 0, result.stderr[-3000:]
+    burned, commanded = burning_steps(ros), firing_commands(ros)
+    assert sum(burned.values()) > 10
+    assert not burned[0] and not burned[1]
+    assert all(burned[k] == commanded[k - 2] for k in burned if k >= 2)
+    a, b = summary_of(ros), summary_of(inproc)
+    skip = {"wall_time_s", "real_time_factor", "engine"}
+    assert {k: v for k, v in a.items() if k not in skip} == {
+        k: v for k, v in b.items() if k not in skip
+    }
 
 
 def _topic_payloads(run_dir: Path) -> dict[str, list[tuple[int, bytes]]]:

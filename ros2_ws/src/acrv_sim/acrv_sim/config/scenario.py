@@ -413,6 +413,14 @@ RATES_SCHEMA: dict[str, Field] = {
         "modulator_hz",
         "guidance_hz",
     )
+} | {
+    "actuation_delay_ticks": Field(
+        "int",
+        0,
+        minimum=0,
+        maximum=1,
+        doc="0: the paper's zero-latency chain; 1: a flight computer's one-frame output delay",
+    )
 }
 
 

@@ -11,7 +11,8 @@ Order within control tick k (plant step k, a multiple of the control period):
     reference(k)  <- navigation(k), guidance(k - period)   (one-cycle pipelining)
     attitude(k)   <- navigation(k), reference(k)
     modulator     -> thruster commands for steps k .. k + period - 1
-and the plant integrates each step with its command.
+and the plant integrates each step with the command that acts at it
+(`acrv_gnc.schedule.applied_command_step`: its own, or one control tick earlier's).
 """
 
 from __future__ import annotations
@@ -31,7 +32,12 @@ from acrv_gnc.flight_software import (
     NavigationTask,
     ReferenceTask,
 )
-from acrv_gnc.schedule import EndCondition, guidance_input_step, step_time_s
+from acrv_gnc.schedule import (
+    EndCondition,
+    applied_command_step,
+    guidance_input_step,
+    step_time_s,
+)
 from acrv_gnc.thrusters import NUMBER_OF_THRUSTERS
 from acrv_sim.analysis.summary import (
     STATISTICS_STATE_FIELDS,
@@ -296,7 +302,6 @@ class InProcessFlight:
         n = self.batch_size
         commands: dict[int, Values] = {}
         guidance_by_step: dict[int, Values] = {}
-        last_thrusters: Values | None = None
         reversals = np.zeros(n, dtype=np.int64)
         finished = np.zeros(n, dtype=bool)
         finals = _Finals(
@@ -343,14 +348,14 @@ class InProcessFlight:
                     control_tick(k, outputs, nav, command, reference, torque)
                 for step, values in self.modulator.tick(k, torque):
                     commands[step] = values
-            if k % self.command_period == 0:
-                last_thrusters = commands.pop(k)
+            applied = applied_command_step(k, self.rates) if k % self.command_period == 0 else None
+            if applied is not None:  # None between commands, or in a delayed first frame
+                acting = commands.pop(applied)
                 thruster_on = np.broadcast_to(
-                    np.asarray(last_thrusters["thruster_on"], dtype=bool), (n, NUMBER_OF_THRUSTERS)
+                    np.asarray(acting["thruster_on"], dtype=bool), (n, NUMBER_OF_THRUSTERS)
                 )
-                commanded_torque = np.broadcast_to(np.asarray(last_thrusters["torque"]), (n, 3))
+                commanded_torque = np.broadcast_to(np.asarray(acting["torque"]), (n, 3))
             if at_control:
-                assert last_thrusters is not None
                 done_now = ~finished & self.end.reached(k, np.asarray(outputs["altitude_m"]))
                 # The propellant the plant lost (truth), not the modulator's own count.
                 propellant = np.broadcast_to(np.asarray(outputs["propellant_used_kg"]), (n,))

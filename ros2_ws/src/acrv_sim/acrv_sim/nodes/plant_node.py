@@ -1,8 +1,9 @@
 """/acrv/plant: the 6-DOF vehicle; owns sim time and drives the step protocol.
 
-For each step k: publish /clock and VehicleState k, wait for the ThrusterCommand of k (the
-modulator sends the commands of a whole control period at once, so most steps need no wait),
-integrate one RK4 step with those thrusters, k += 1. Stops after the first control tick at or
+For each step k: publish /clock and VehicleState k, wait for the ThrusterCommand that acts at k
+(that of k itself, or with `rates.actuation_delay_ticks` = 1 that of the previous control tick:
+`acrv_gnc.schedule.applied_command_step`; the modulator sends the commands of a whole control
+period at once, so most steps need no wait), integrate one RK4 step with those thrusters, k += 1. Stops after the first control tick at or
 below the termination altitude (that tick's commands are awaited too, so every topic is
 complete), or at the time limit. The physics is `acrv_sim.models.plant.PlantCore`.
 """
@@ -33,7 +34,7 @@ from acrv_gnc.nodes.lockstep import (
     step_timeout_s,
 )
 from acrv_gnc.params import ParamValue
-from acrv_gnc.schedule import EndCondition
+from acrv_gnc.schedule import EndCondition, applied_command_step
 from acrv_gnc.topics import CLOCK, PLANT_STATE, RCS_COMMAND, RUN_GRAPH, USE_SIM_TIME
 from acrv_sim.campaigns.dispersions import DispersionError, load_case_file
 from acrv_sim.config.scenario import ScenarioError, load_scenario
@@ -83,7 +84,7 @@ class PlantNode(Node):
         dispersion_file = str(values["dispersion_file"])
         if dispersion_file:
             load_case_file(dispersion_file).plant_setup(self.core)
-        rates = self.scenario.rates
+        rates = self.rates = self.scenario.rates
         self.plant_rate_hz = rates.plant_hz
         self.initial_time_s = self.scenario.initial.time_s
         self.command_period_steps = rates.command_period_steps
@@ -139,21 +140,27 @@ def fly(node: PlantNode, executor: Any, stop: dict[str, bool]) -> int:
         altitude_m = node.publish_state()
         finished = node.end.reached(k, altitude_m)
         if k % node.command_period_steps == 0:
+            applied = applied_command_step(k, node.rates)
+            # The last tick's own commands are awaited too, so every topic of the flight is complete.
+            awaited = k if finished else applied
             timeout = step_timeout_s(
                 k, node.end.control_period_steps, node.startup_timeout_s, node.input_timeout_s
             )
-            if not spin_until(executor, lambda k=k: k in node.commands, timeout, stop):
+            if awaited is not None and not spin_until(
+                executor, lambda s=awaited: s in node.commands, timeout, stop
+            ):
                 if stop["requested"]:
                     return 130
                 gone = gone_from_graph(node, node.wait_for_nodes)
                 log.error(
                     f"/acrv/plant: timed out after {timeout:.1f} s waiting for {RCS_COMMAND} "
-                    f"(step {k}){gone}"
+                    f"(step {awaited}){gone}"
                 )
                 return EXIT_TIMEOUT
-            command = node.commands.pop(k)
-            node.thruster_on = np.asarray(command["thruster_on"], dtype=bool)
-            node.torque_n_m = np.asarray(command["torque"], dtype=np.float64)
+            if applied is not None:  # None: the first frame of a delayed actuation, thrusters off
+                command = node.commands.pop(applied)
+                node.thruster_on = np.asarray(command["thruster_on"], dtype=bool)
+                node.torque_n_m = np.asarray(command["torque"], dtype=np.float64)
         if finished:
             log.info(
                 f"end condition at step {k} (t = {node.core.time_s:.2f} s, h = {altitude_m:.1f} m)"

@@ -133,6 +133,10 @@ SET_VALUES: dict[str, tuple[str, tuple[str, ...]]] = {
         ("vehicle.inertia_kg_m2", "nan"),
     ),
     "rate-too-high": ("rates.plant_hz=1e300", ("rates.plant_hz", "1e+300", "<= 10000")),
+    "delay-of-two-frames": (
+        "rates.actuation_delay_ticks=2",
+        ("rates.actuation_delay_ticks", "2", "an integer in [0, 1]"),
+    ),
     "mass-absurd": ("vehicle.mass_kg=1e30", ("vehicle.mass_kg", "1e+30", "<= 1e+06")),
     "speed-absurd": ("initial.speed_m_s=3e8", ("initial.speed_m_s", "300000000.0", "[0, 100000]")),
     "no-equals": ("vehicle.mass_kg", ("vehicle.mass_kg", "key=value")),

@@ -5,8 +5,9 @@ as soon as its step-k inputs have arrived (matched by the `step` field, never by
 publishes it; the plant advances only when the actuator command for k is back. No timers drive
 the computation, so the result does not depend on scheduling: same inputs, same outputs.
 
-A steady-clock watchdog ends a node whose input does not arrive within `input_timeout_s`, with a
-log line naming the input and the step, and exit status 3 (the runner reports it).
+A steady-clock watchdog ends a node whose input does not arrive within `input_timeout_s` (plus
+`DOWNSTREAM_TIMEOUT_MARGIN_S`, so that the plant reports a stall first), with a log line naming
+the input and the step, and exit status 3 (the runner reports it).
 """
 
 from __future__ import annotations
@@ -98,6 +99,13 @@ def step_timeout_s(step: int, period_steps: int, startup_s: float, input_s: floa
     of the chain is where every process calls its compiled kernels for the first time, and on a
     cold numba cache each compiles them then (seconds per process on two shared cores)."""
     return startup_s if step <= period_steps else input_s
+
+
+#: a lockstep node waits this much longer for an input than the plant (the driver) waits for its
+#: command: any stall of the chain holds the plant's command too, so the plant reports it first,
+#: naming the nodes gone from the graph, while the graph is still as the stall left it (a node
+#: downstream of a lost one that timed out first would have left too and be named beside it).
+DOWNSTREAM_TIMEOUT_MARGIN_S = 2.0
 
 
 def readers_matched(
@@ -312,7 +320,10 @@ class LockstepNode(Node, ABC):
         if self._waiting != [] and not self.done:
             self._advance()
         limit = step_timeout_s(
-            self.next_step, self.period_steps, self.startup_timeout_s, self.input_timeout_s
+            self.next_step,
+            self.period_steps,
+            self.startup_timeout_s,
+            self.input_timeout_s + DOWNSTREAM_TIMEOUT_MARGIN_S,
         )
         waited = time.monotonic() - self._last_progress
         if self.done:

@@ -224,14 +224,19 @@ def test_two_ros_runs_with_the_same_seed_give_identical_bags(tmp_path: Path) -> 
         assert sorted(a[topic]) == sorted(b[topic]), topic
 
 
-def test_first_run_on_a_cold_compile_cache_flies(tmp_path: Path) -> None:
+@pytest.mark.parametrize("actuation_delay_ticks", [0, 1])
+def test_first_run_on_a_cold_compile_cache_flies(
+    tmp_path: Path, actuation_delay_ticks: int
+) -> None:
     """A fresh machine's first `./acrv run`: every process compiles its numba kernels on its
     first tick (seconds each, on two shared cores), which must not count against the input
-    timeout (here 2 s, shorter than any process's compile)."""
+    timeout (here 2 s, shorter than any process's compile); with the frame delay the first round
+    trip is one tick longer."""
     cache = tmp_path / "numba-cache"
     env = {**os.environ, "NUMBA_CACHE_DIR": str(cache)}
     cmd = [sys.executable, "-m", "acrv_sim.cli", "run", "--out", str(tmp_path / "run"), "--quiet",
-           "--set", "termination.max_time_s=2", "--input-timeout", "2"]  # fmt: skip
+           "--set", "termination.max_time_s=2", "--input-timeout", "2",
+           "--set", f"rates.actuation_delay_ticks={actuation_delay_ticks}"]  # fmt: skip
     result = subprocess.run(cmd, capture_output=True, text=True, timeout=600, env=env)
     assert result.returncode == 0, result.stderr[-3000:]
     # the kernels were compiled by this run's processes, not read from an earlier cache

@@ -93,12 +93,14 @@ LOCKSTEP_PARAMETERS: dict[str, ParamValue] = {
 }
 
 
-def step_timeout_s(step: int, period_steps: int, startup_s: float, input_s: float) -> float:
-    """Longest wait (s) for the inputs of `step`: the start-up timeout for step 0 and the first
-    control tick after it (`period_steps`), the input timeout from then on. The first round trip
-    of the chain is where every process calls its compiled kernels for the first time, and on a
-    cold numba cache each compiles them then (seconds per process on two shared cores)."""
-    return startup_s if step <= period_steps else input_s
+def step_timeout_s(step: int, rates: Rates, startup_s: float, input_s: float) -> float:
+    """Longest wait (s) for the inputs of `step`: the start-up timeout through the first round
+    trip of the chain (step 0 and the next control tick, one tick more with an actuation delay),
+    the input timeout from then on. The first round trip is where every process calls its
+    compiled kernels for the first time, and on a cold numba cache each compiles them then
+    (seconds per process on two shared cores)."""
+    first_round_trip = (1 + rates.actuation_delay_ticks) * rates.control_period_steps
+    return startup_s if step <= first_round_trip else input_s
 
 
 #: a lockstep node waits this much longer for an input than the plant (the driver) waits for its
@@ -321,7 +323,7 @@ class LockstepNode(Node, ABC):
             self._advance()
         limit = step_timeout_s(
             self.next_step,
-            self.period_steps,
+            self.rates,
             self.startup_timeout_s,
             self.input_timeout_s + DOWNSTREAM_TIMEOUT_MARGIN_S,
         )

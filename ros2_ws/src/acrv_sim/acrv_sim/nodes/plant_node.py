@@ -3,9 +3,9 @@
 For each step k: publish /clock and VehicleState k, wait for the ThrusterCommand that acts at k
 (that of k itself, or with `rates.actuation_delay_ticks` = 1 that of the previous control tick:
 `acrv_gnc.schedule.applied_command_step`; the modulator sends the commands of a whole control
-period at once, so most steps need no wait), integrate one RK4 step with those thrusters, k += 1. Stops after the first control tick at or
-below the termination altitude (that tick's commands are awaited too, so every topic is
-complete), or at the time limit. The physics is `acrv_sim.models.plant.PlantCore`.
+period at once, so most steps need no wait), integrate one RK4 step with those thrusters,
+k += 1. Stops after the first control tick at or below the termination altitude (that tick's
+commands are awaited too, so every topic is complete), or at the time limit. The physics is `acrv_sim.models.plant.PlantCore`.
 """
 
 from __future__ import annotations
@@ -143,9 +143,7 @@ def fly(node: PlantNode, executor: Any, stop: dict[str, bool]) -> int:
             applied = applied_command_step(k, node.rates)
             # The last tick's own commands are awaited too, so every topic of the flight is complete.
             awaited = k if finished else applied
-            timeout = step_timeout_s(
-                k, node.end.control_period_steps, node.startup_timeout_s, node.input_timeout_s
-            )
+            timeout = step_timeout_s(k, node.rates, node.startup_timeout_s, node.input_timeout_s)
             if awaited is not None and not spin_until(
                 executor, lambda s=awaited: s in node.commands, timeout, stop
             ):

@@ -163,7 +163,11 @@ EXIT_GRACE_S = 15.0
 def calibrate(sim_time_s: float, domain: int) -> float:
     """One calibration run: its real-time factor. A process still running `EXIT_GRACE_S` after
     the plant ended, or any process past the run's wall-time limit, is killed and the run fails
-    naming it: a calibration never hangs its benchmark, nor leaves a process behind."""
+    naming it: a calibration never hangs its benchmark, nor leaves a process or a Fast DDS
+    shared-memory file behind (a killed process cannot remove its own)."""
+    from acrv_sim.engines import shm  # here, not at the top: the role processes stay bare rclpy
+
+    shm_before = shm.snapshot()
     steps = round(sim_time_s * PLANT_HZ)
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
     env.pop("FASTRTPS_DEFAULT_PROFILES_FILE", None)
@@ -182,6 +186,7 @@ def calibrate(sim_time_s: float, domain: int) -> float:
             if process.poll() is None:
                 process.kill()
                 process.wait()
+        shm.remove_orphaned(shm_before)
     wall = time.monotonic() - started
     if any(code != 0 for code in codes.values()):
         raise SystemExit(f"calibration failed: exit codes {codes}")

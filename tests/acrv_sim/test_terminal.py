@@ -5,6 +5,7 @@ pseudo-terminal and a real pipe."""
 from __future__ import annotations
 
 import io
+import json
 import os
 import pty
 import re
@@ -16,6 +17,7 @@ from pathlib import Path
 
 import pytest
 
+from acrv_sim.recording.flight_log import load_flight_log
 from acrv_sim.terminal import PERIOD_VARIABLE, ProgressLine
 
 SHORT = ["--engine", "inprocess", "--set", "termination.max_time_s=60"]
@@ -98,3 +100,26 @@ def test_a_piped_run_prints_a_line_per_period(tmp_path: Path, period: str, expec
     lines = [ln for ln in result.stderr.splitlines() if PROGRESS.search(ln)]
     assert "\r" not in result.stderr
     assert len(lines) == expected
+
+
+def test_a_run_whose_terminal_goes_away_still_ends_with_its_files(tmp_path: Path) -> None:
+    """The terminal window is closed mid-flight (the pseudo-terminal's other side is gone, so
+    every write to it fails with EIO): the progress line stops, the run still stops its nodes
+    and writes its summary and bag."""
+    main, child = pty.openpty()
+    out = tmp_path / "r"
+    flight = ["--set", "termination.max_time_s=60"]  # the ROS engine: nodes to stop, a bag
+    cmd = [sys.executable, "-m", "acrv_sim.cli", "run", *flight, "--out", str(out)]
+    process = subprocess.Popen(cmd, stdin=child, stdout=child, stderr=child, close_fds=True)
+    os.close(child)
+    seen = b""
+    deadline = time.monotonic() + 240
+    while not PROGRESS.search(seen.decode(errors="replace")) and time.monotonic() < deadline:
+        if select.select([main], [], [], 0.5)[0]:
+            seen += os.read(main, 65536)
+    os.close(main)  # the window is gone
+    process.wait(timeout=300)
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["completed"] is True, summary
+    assert summary["sim_time_s"] == pytest.approx(60.0)
+    assert len(load_flight_log(out).topics["/acrv/plant/state"]["step"]) == 6001

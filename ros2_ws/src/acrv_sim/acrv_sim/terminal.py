@@ -51,11 +51,10 @@ class ProgressLine:
             return
         self._last = now
         if self.tty:
-            self.stream.write("\r" + text + "\x1b[K")
+            self._write("\r" + text + "\x1b[K")
             self._pending = text
         else:
-            self.stream.write(text + "\n")
-        self.stream.flush()
+            self._write(text + "\n")
 
     def close(self, text: str | None = None) -> None:
         """End the line (showing `text` last, if given), so what follows starts on its own."""
@@ -64,6 +63,15 @@ class ProgressLine:
         if text is not None:
             self.update(text, force=True)
         if self.tty and self._pending is not None:
-            self.stream.write("\n")
-            self.stream.flush()
+            self._write("\n")
         self._pending = None
+
+    def _write(self, text: str) -> None:
+        """Write and flush; a terminal that is gone (hung up: EIO; a closed pipe: EPIPE) ends the
+        progress line instead of the caller: there is no one left to show it to, and the run's
+        shutdown and files must not depend on it."""
+        try:
+            self.stream.write(text)
+            self.stream.flush()
+        except OSError:
+            self.enabled = False

@@ -45,9 +45,10 @@ def test_the_reference_uses_the_previous_control_ticks_guidance() -> None:
 
 def test_the_thrusters_act_on_their_own_step_or_one_frame_later() -> None:
     # the paper's chain: the command of step k acts at step k
-    assert [applied_command_step(k, RATES) for k in range(5)] == [0, 1, 2, 3, 4]
-    # a flight computer's frame (20 ms at 50 Hz control): two plant steps later, nothing before
-    frame = Rates(actuation_delay_ticks=1)
-    assert [applied_command_step(k, frame) for k in range(6)] == [None, None, 0, 1, 2, 3]
+    paper = Rates(actuation_delay_ticks=0)
+    assert [applied_command_step(k, paper) for k in range(5)] == [0, 1, 2, 3, 4]
+    # a flight computer's frame, the default (20 ms at 50 Hz control): two plant steps later,
+    # nothing before
+    assert [applied_command_step(k, RATES) for k in range(6)] == [None, None, 0, 1, 2, 3]
     slow = Rates(plant_hz=200.0, actuation_delay_ticks=1)  # 4 plant steps per control tick
     assert applied_command_step(3, slow) is None and applied_command_step(9, slow) == 5

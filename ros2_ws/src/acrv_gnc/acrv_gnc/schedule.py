@@ -11,12 +11,13 @@ tick (`guidance_input_step`: k - period; tick 0 uses tick 0), so guidance is off
 of the step chain; flight software has that one-cycle latency anyway (20 ms, against the 12 s
 bank manoeuvres).
 
-Actuation (`Rates.actuation_delay_ticks`, `applied_command_step`): with 0, the paper's chain, the
+Actuation (`Rates.actuation_delay_ticks`, `applied_command_step`): with 1, the default, a flight
+computer's frame: what is computed in frame k is output at the start of frame k + 1, so the
+command of tick k acts from step k + period (20 ms later; the thrusters are off during the first
+frame). The plant then integrates frame k + 1 while the flight software computes
+frame k's command: two ticks are in the step chain at once. With 0, the paper's chain, the
 thruster command computed from the state of tick k acts from plant step k on (zero computation
-time). With 1, a flight computer's frame: what is computed in frame k is output at the start of
-frame k + 1, so the command of tick k acts from step k + period (20 ms later; the thrusters are off
-during the first frame). The plant then integrates frame k + 1 while the flight software computes
-frame k's command: two ticks are in the step chain at once.
+time).
 
 The flight ends at the first control tick at or below the end altitude, or at the time limit
 (`EndCondition`); that tick's commands are still awaited, so every topic is complete.
@@ -58,7 +59,8 @@ def time_through_stamp(time_s: Any) -> Any:
 class Rates:
     """Rates of the step protocol (Hz; every rate divides the plant rate) and its actuation delay
     (control ticks from the state a thruster command is computed from to the plant steps it acts
-    on: 0 = the paper's zero-latency chain, 1 = a flight computer's one-frame output delay)."""
+    on: 1 = a flight computer's one-frame output delay, the default; 0 = the paper's zero-latency
+    chain)."""
 
     plant_hz: float = 100.0
     navigation_hz: float = 50.0
@@ -66,7 +68,7 @@ class Rates:
     reference_hz: float = 50.0
     attitude_hz: float = 50.0
     modulator_hz: float = 100.0
-    actuation_delay_ticks: int = 0
+    actuation_delay_ticks: int = 1
 
     def period_steps(self, rate_hz: float, name: str) -> int:
         ratio = self.plant_hz / rate_hz

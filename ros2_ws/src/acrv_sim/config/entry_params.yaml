@@ -15,7 +15,7 @@
   ros__parameters:
     use_sim_time: false
     rates: {plant_hz: 100.0, navigation_hz: 50.0, guidance_hz: 1.0, reference_hz: 50.0,
-      attitude_hz: 50.0, modulator_hz: 100.0, actuation_delay_ticks: 0}
+      attitude_hz: 50.0, modulator_hz: 100.0, actuation_delay_ticks: 1}
     initial_time_s: 0.0
     input_timeout_s: 10.0
     wait_for_nodes: [plant, navigation, guidance, reference, attitude_controller,
@@ -31,7 +31,7 @@
   ros__parameters:
     use_sim_time: false
     rates: {plant_hz: 100.0, navigation_hz: 50.0, guidance_hz: 1.0, reference_hz: 50.0,
-      attitude_hz: 50.0, modulator_hz: 100.0, actuation_delay_ticks: 0}
+      attitude_hz: 50.0, modulator_hz: 100.0, actuation_delay_ticks: 1}
     initial_time_s: 0.0
     input_timeout_s: 10.0
     wait_for_nodes: [plant, navigation, guidance, reference, attitude_controller,
@@ -59,7 +59,7 @@
   ros__parameters:
     use_sim_time: false
     rates: {plant_hz: 100.0, navigation_hz: 50.0, guidance_hz: 1.0, reference_hz: 50.0,
-      attitude_hz: 50.0, modulator_hz: 100.0, actuation_delay_ticks: 0}
+      attitude_hz: 50.0, modulator_hz: 100.0, actuation_delay_ticks: 1}
     initial_time_s: 0.0
     input_timeout_s: 10.0
     wait_for_nodes: [plant, navigation, guidance, reference, attitude_controller,
@@ -69,7 +69,7 @@
   ros__parameters:
     use_sim_time: false
     rates: {plant_hz: 100.0, navigation_hz: 50.0, guidance_hz: 1.0, reference_hz: 50.0,
-      attitude_hz: 50.0, modulator_hz: 100.0, actuation_delay_ticks: 0}
+      attitude_hz: 50.0, modulator_hz: 100.0, actuation_delay_ticks: 1}
     initial_time_s: 0.0
     input_timeout_s: 10.0
     wait_for_nodes: [plant, navigation, guidance, reference, attitude_controller,
@@ -88,7 +88,7 @@
   ros__parameters:
     use_sim_time: false
     rates: {plant_hz: 100.0, navigation_hz: 50.0, guidance_hz: 1.0, reference_hz: 50.0,
-      attitude_hz: 50.0, modulator_hz: 100.0, actuation_delay_ticks: 0}
+      attitude_hz: 50.0, modulator_hz: 100.0, actuation_delay_ticks: 1}
     initial_time_s: 0.0
     input_timeout_s: 10.0
     wait_for_nodes: [plant, navigation, guidance, reference, attitude_controller,

@@ -42,7 +42,7 @@ rates:
   attitude_hz: 50.0
   modulator_hz: 100.0
   guidance_hz: 1.0
-  actuation_delay_ticks: 0   # the paper's chain; 1: a flight computer's one-frame output delay (20 ms)
+  actuation_delay_ticks: 1   # a flight computer's one-frame output delay (20 ms); 0: the paper's chain
 termination:
   altitude_m: 7000.0
   max_time_s: 2000.0

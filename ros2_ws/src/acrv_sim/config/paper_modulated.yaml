@@ -34,3 +34,5 @@ flight_software:
     reversal_shortest_roll: false
     max_bank_rad: 2.0943951023931953
     final_phase_gain: 2.0  # the final phase as it was tuned with the LQ
+rates:
+  actuation_delay_ticks: 0   # the paper's chain: the command acts at once (zero computation time)

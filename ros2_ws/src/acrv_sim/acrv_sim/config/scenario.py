@@ -416,10 +416,10 @@ RATES_SCHEMA: dict[str, Field] = {
 } | {
     "actuation_delay_ticks": Field(
         "int",
-        0,
+        Rates().actuation_delay_ticks,
         minimum=0,
         maximum=1,
-        doc="0: the paper's zero-latency chain; 1: a flight computer's one-frame output delay",
+        doc="1: a flight computer's one-frame output delay (20 ms); 0: the paper's zero-latency chain",
     )
 }
 

@@ -26,6 +26,7 @@ The flight ends at the first control tick at or below the end altitude, or at th
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 from typing import Any
 
 import numpy as np
@@ -49,6 +50,9 @@ def step_time_s(step: int, plant_rate_hz: float, initial_time_s: float = 0.0) ->
 
 def time_through_stamp(time_s: Any) -> Any:
     """`time_s` after the trip through an integer-nanosecond header stamp (what a node reads)."""
+    if isinstance(time_s, float) or (isinstance(time_s, np.ndarray) and time_s.ndim == 0):
+        ns = round(float(time_s) * 1e9)  # one vehicle: the same operations on Python numbers
+        return float(ns // 1_000_000_000) + float(ns % 1_000_000_000) * 1e-9
     t = np.asarray(time_s, dtype=np.float64)
     ns = np.round(t * 1e9).astype(np.int64)
     out = (ns // 1_000_000_000).astype(np.float64) + (ns % 1_000_000_000).astype(np.float64) * 1e-9
@@ -77,7 +81,7 @@ class Rates:
             raise ValueError(msg)
         return round(ratio)
 
-    @property
+    @cached_property
     def control_period_steps(self) -> int:
         """Plant steps per control tick (navigation, reference, attitude share one rate)."""
         periods = {
@@ -93,7 +97,7 @@ class Rates:
             raise ValueError(msg)
         return periods.pop()
 
-    @property
+    @cached_property
     def command_period_steps(self) -> int:
         """Plant steps per ThrusterCommand (the modulator's substep)."""
         return self.period_steps(self.modulator_hz, "modulator_hz")

@@ -105,8 +105,8 @@ class _HistoryObserver:
 
     def state(self, k: int, t: float, outputs: Values, active: NDArray[np.bool_]) -> None:
         self.times.append(t)
-        for name in RECORDED_STATE_FIELDS:
-            self.history[name].append(np.array(outputs[name], copy=True))
+        for name in RECORDED_STATE_FIELDS:  # PlantCore.outputs allocates them afresh each step
+            self.history[name].append(outputs[name])
 
     def reference(
         self, k: int, t: float, q_ref: FloatArray, outputs: Values, active: NDArray[np.bool_]
@@ -184,11 +184,23 @@ def _row(values: Values, i: int) -> Values:
     """Vehicle i of batched values, with the shapes a node gets from its message."""
     out: Values = {}
     for key, value in values.items():
-        array = np.asarray(value)
-        out[key] = array[i] if array.ndim >= 1 and array.shape[0] > i else value
-        if key != "time_s" and isinstance(out[key], np.ndarray) and out[key].ndim == 0:
-            out[key] = out[key].item()
+        array = value if isinstance(value, np.ndarray) else np.asarray(value)
+        row = array[i] if array.ndim >= 1 and array.shape[0] > i else value
+        if key != "time_s" and isinstance(row, np.generic | np.ndarray) and row.ndim == 0:
+            row = row.item()
+        out[key] = row
     return out
+
+
+def _per_vehicle(value: Any, shape: tuple[int, ...]) -> NDArray[Any]:
+    """`value` as an array of `shape` (vehicles first): itself, one vehicle's row given a
+    leading axis, or one value for every vehicle (a read-only broadcast view)."""
+    array = value if isinstance(value, np.ndarray) else np.asarray(value)
+    if array.shape == shape:
+        return array
+    if array.ndim == len(shape) - 1 and shape[0] == 1 and array.shape == shape[1:]:
+        return array[np.newaxis]
+    return np.broadcast_to(array, shape)
 
 
 class InProcessFlight:
@@ -335,15 +347,15 @@ class InProcessFlight:
                     # One sim time for the whole batch: the scalar a node reads from its header.
                     nav["time_s"] = float(np.asarray(nav["time_s"]).flat[0])
                 guidance = guidance_by_step[k] = self.guidance.tick(k, nav)
-                reversals = np.broadcast_to(np.asarray(guidance["reversal_count"]), (n,)).copy()
+                reversals = guidance["reversal_count"]
                 command = guidance_by_step[guidance_input_step(k, self.control_period)]
                 for old in [s for s in guidance_by_step if s < k]:
                     del guidance_by_step[old]  # consumed; this tick's serves the next one
                 reference = self.reference.tick(nav, command)
-                q_ref = np.broadcast_to(reference["orientation"], (n, 4))
+                q_ref = _per_vehicle(reference["orientation"], (n, 4))
                 observer.reference(k, t, q_ref, outputs, active)
                 torque = self.attitude.tick(nav, reference)
-                observer.command(np.broadcast_to(torque["torque"], (n, 3)), active)
+                observer.command(_per_vehicle(torque["torque"], (n, 3)), active)
                 if control_tick is not None:
                     control_tick(k, outputs, nav, command, reference, torque)
                 for step, values in self.modulator.tick(k, torque):
@@ -351,14 +363,13 @@ class InProcessFlight:
             applied = applied_command_step(k, self.rates) if k % self.command_period == 0 else None
             if applied is not None:  # None between commands, or in a delayed first frame
                 acting = commands.pop(applied)
-                thruster_on = np.broadcast_to(
-                    np.asarray(acting["thruster_on"], dtype=bool), (n, NUMBER_OF_THRUSTERS)
-                )
-                commanded_torque = np.broadcast_to(np.asarray(acting["torque"]), (n, 3))
+                thruster_on = _per_vehicle(acting["thruster_on"], (n, NUMBER_OF_THRUSTERS))
+                commanded_torque = _per_vehicle(acting["torque"], (n, 3))
             if at_control:
                 done_now = ~finished & self.end.reached(k, np.asarray(outputs["altitude_m"]))
                 # The propellant the plant lost (truth), not the modulator's own count.
-                propellant = np.broadcast_to(np.asarray(outputs["propellant_used_kg"]), (n,))
+                propellant = _per_vehicle(outputs["propellant_used_kg"], (n,))
+                reversal_count = _per_vehicle(reversals, (n,))
                 for j in np.nonzero(done_now)[0]:
                     i = int(j)
                     finals.step[i] = k
@@ -367,7 +378,7 @@ class InProcessFlight:
                     }
                     finals.firings[i] = int(firings[i])
                     finals.propellant[i] = float(propellant[i])
-                    finals.reversals[i] = int(reversals[i])
+                    finals.reversals[i] = int(reversal_count[i])
                 finished |= done_now
             if progress is not None and k % 100 == 0:
                 progress(k, outputs)

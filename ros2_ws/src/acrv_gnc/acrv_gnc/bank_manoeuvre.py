@@ -127,9 +127,11 @@ class BankManoeuvreLimiter:
         # Closing rate on the braking curve, linear (time constant T) for small errors.
         closing = np.sqrt((a_plan * _SMALL_ERROR_TIME_S) ** 2 + 2.0 * a_plan * np.abs(error))
         closing = np.sign(error) * (closing - a_plan * _SMALL_ERROR_TIME_S)
-        desired = np.clip(target_rate + closing, -self.rate_limit, self.rate_limit)
-        accel = np.clip(
-            (desired - rate) / self.dt, -self.acceleration_limit, self.acceleration_limit
+        # np.minimum/np.maximum: np.clip's values at a fraction of its cost on one vehicle
+        desired = np.minimum(np.maximum(target_rate + closing, -self.rate_limit), self.rate_limit)
+        accel = np.minimum(
+            np.maximum((desired - rate) / self.dt, -self.acceleration_limit),
+            self.acceleration_limit,
         )
         new_rate = rate + accel * self.dt
         self._angle = angle + 0.5 * (rate + new_rate) * self.dt

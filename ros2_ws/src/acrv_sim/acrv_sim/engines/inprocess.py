@@ -335,7 +335,7 @@ class InProcessFlight:
             observer.state(k, t, outputs, active)
             if not self.plant.continuous_actuator:  # no thrusters, no firings
                 now_on = firing_axes(outputs["thrust_torque_body"])
-                firings += np.where(active, np.sum(now_on & ~axes_on, axis=1), 0)
+                firings += np.where(active, (now_on & ~axes_on).sum(axis=1), 0)
                 axes_on = now_on
             at_control = k % self.control_period == 0
             if at_control:

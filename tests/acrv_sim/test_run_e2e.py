@@ -184,24 +184,28 @@ def firing_commands(run_dir: Path) -> dict[int, bool]:
     return dict(zip(np.asarray(command["step"]).tolist(), on.tolist(), strict=True))
 
 
-def test_the_plant_burns_what_the_modulator_commanded_for_that_step(nominal_ros: Path) -> None:
+def test_the_plant_burns_what_the_modulator_commanded_one_frame_earlier(nominal_ros: Path) -> None:
+    """The default, a flight computer's frame: what the flight software computes at tick k burns
+    from step k + 2 on (one 20 ms frame later; nothing burns in the first frame)."""
     burned, commanded = burning_steps(nominal_ros), firing_commands(nominal_ros)
     assert sum(burned.values()) > 100  # the flight fires
-    assert all(burned[k] == commanded[k] for k in burned)
+    assert not burned[0] and not burned[1]
+    assert all(burned[k] == commanded[k - 2] for k in burned if k >= 2)
 
 
-def test_frame_delay_flies_the_same_in_both_engines_one_frame_late(tmp_path: Path) -> None:
-    """`rates.actuation_delay_ticks = 1`: what the flight software computes at tick k burns from
-    step k + 2 on (one 20 ms frame; nothing burns in the first frame), in both engines alike."""
-    flight = ["--set", "termination.max_time_s=40", "--set", "rates.actuation_delay_ticks=1"]
+def test_the_papers_chain_burns_on_the_commanded_step_in_both_engines_alike(
+    tmp_path: Path,
+) -> None:
+    """`rates.actuation_delay_ticks = 0`, the paper's zero-latency chain: the thrusters commanded
+    for step k burn over step k, and both engines give the same summary."""
+    flight = ["--set", "termination.max_time_s=40", "--set", "rates.actuation_delay_ticks=0"]
     ros, inproc = tmp_path / "ros", tmp_path / "inprocess"
     for out, engine in ((ros, "ros"), (inproc, "inprocess")):
         result = acrv_run(out, *flight, "--engine", engine)
         assert result.returncode == 0, result.stderr[-3000:]
     burned, commanded = burning_steps(ros), firing_commands(ros)
     assert sum(burned.values()) > 10
-    assert not burned[0] and not burned[1]
-    assert all(burned[k] == commanded[k - 2] for k in burned if k >= 2)
+    assert all(burned[k] == commanded[k] for k in burned)
     a, b = summary_of(ros), summary_of(inproc)
     skip = {"wall_time_s", "real_time_factor", "engine"}
     assert {k: v for k, v in a.items() if k not in skip} == {

@@ -2,10 +2,11 @@
 `--engine inprocess`, median of N runs each, and the machine's calibration.
 
     ./acrv env -- python benchmarks/run_speed.py [--runs 3] [--engines ros inprocess]
-        [--set rates.actuation_delay_ticks=1]
+        [--set rates.actuation_delay_ticks=0]
 
 Prints a Markdown table (the README quotes it); `--set KEY=VALUE` (repeatable) is passed to
-every `./acrv run`, e.g. the flight computer's one-frame actuation delay. Each run is a full `./acrv run` of the nominal
+every `./acrv run`, e.g. the paper's zero-latency chain in place of the default one-frame
+actuation delay. Each run is a full `./acrv run` of the nominal
 entry to 7 km; the real-time factor is sim time / wall time of the whole command's flight
 (process start-up, the start-up handshake and shutdown included for ros). With the ros engine
 the same session also runs `step_protocol_calibration.py` (six bare rclpy processes in the naive

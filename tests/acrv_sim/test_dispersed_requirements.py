@@ -5,7 +5,7 @@ peak dynamic pressure <= 15 kPa, the attitude law's continuous command within th
 amplitude E on every axis in >= 99 % of the control ticks of every case, and peak load factor
 <= 4 g (the predictor-corrector guidance with its load barrier; README, Monte Carlo), and the
 issue's worst-case accuracy goal, every miss <= 3 km. Its RMS goal (<= 0.5 km over 1000 cases)
-is a campaign statistic, 0.38 and 0.37 km on seeds 1 and 2 (README, Monte Carlo): not asserted here.
+is a campaign statistic, 0.38 and 0.36 km on seeds 1 and 2 (README, Monte Carlo): not asserted here.
 """
 
 from __future__ import annotations

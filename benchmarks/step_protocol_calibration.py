@@ -61,6 +61,7 @@ def guidance_step_used(k: int) -> int | None:
 def run_role(role: str, steps: int) -> int:
     """One process of the calibration graph; exit 0 after its last step, 3 on an input timeout."""
     import rclpy
+    from rclpy.duration import Duration
     from rclpy.node import Node
     from rclpy.qos import QoSProfile, ReliabilityPolicy
     from std_msgs.msg import Float64MultiArray
@@ -125,6 +126,8 @@ def run_role(role: str, steps: int) -> int:
                     print(f"calibration {role}: timed out at step {state['next']}", file=sys.stderr)
                     code = 3
                     break
+            if code == 0:  # its last output must reach the readers before the writer goes away
+                publisher.wait_for_all_acked(Duration(seconds=EXIT_GRACE_S / 3))
     finally:
         node.destroy_node()
         rclpy.try_shutdown()

@@ -51,8 +51,8 @@ def step_time_s(step: int, plant_rate_hz: float, initial_time_s: float = 0.0) ->
 def time_through_stamp(time_s: Any) -> Any:
     """`time_s` after the trip through an integer-nanosecond header stamp (what a node reads)."""
     if isinstance(time_s, float) or (isinstance(time_s, np.ndarray) and time_s.ndim == 0):
-        ns = round(float(time_s) * 1e9)  # one vehicle: the same operations on Python numbers
-        return float(ns // 1_000_000_000) + float(ns % 1_000_000_000) * 1e-9
+        one = round(float(time_s) * 1e9)  # one vehicle: the same operations on Python numbers
+        return float(one // 1_000_000_000) + float(one % 1_000_000_000) * 1e-9
     t = np.asarray(time_s, dtype=np.float64)
     ns = np.round(t * 1e9).astype(np.int64)
     out = (ns // 1_000_000_000).astype(np.float64) + (ns % 1_000_000_000).astype(np.float64) * 1e-9

@@ -11,7 +11,9 @@ from acrv_gnc.schedule import (
     Rates,
     applied_command_step,
     guidance_input_step,
+    stamp_ns,
     step_time_s,
+    time_through_stamp,
 )
 
 RATES = Rates()  # 100 Hz plant, 50 Hz control, 100 Hz modulator
@@ -52,3 +54,20 @@ def test_the_thrusters_act_on_their_own_step_or_one_frame_later() -> None:
     assert [applied_command_step(k, RATES) for k in range(6)] == [None, None, 0, 1, 2, 3]
     slow = Rates(plant_hz=200.0, actuation_delay_ticks=1)  # 4 plant steps per control tick
     assert applied_command_step(3, slow) is None and applied_command_step(9, slow) == 5
+
+
+def test_one_vehicle_and_a_batch_read_the_same_stamp_to_the_bit() -> None:
+    """A node reads its time from a (sec, nanosec) header; one vehicle (a float or a 0-d array)
+    and a batch take different code paths and must give the same bits, and the same as the
+    stamp written by `stamp_ns` for a step."""
+    rng = np.random.default_rng(3)
+    times = np.concatenate(
+        [rng.uniform(0.0, 2000.0, 2000), np.arange(0, 200_000, 7) / 100.0, [0.0, 1e-9, 0.5e-9]]
+    )
+    batch = time_through_stamp(times)
+    for t, b in zip(times.tolist(), batch.tolist(), strict=True):
+        assert time_through_stamp(t) == b
+        assert time_through_stamp(np.asarray(t)) == b
+    for step in range(0, 200_000, 7):
+        ns = stamp_ns(step, 100.0)
+        assert time_through_stamp(step / 100.0) == ns // 10**9 + (ns % 10**9) * 1e-9

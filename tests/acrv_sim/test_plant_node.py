@@ -1,8 +1,9 @@
 """The plant node's side of the step protocol, against a scripted command responder.
 
 The plant runs as its own OS process; this test process plays the modulator: it answers each
-VehicleState k with a ThrusterCommand k. The plant must advance exactly one step per command,
-stop at its time limit, and fail with a clear timeout when the commands stop coming.
+VehicleState k with a ThrusterCommand k. The plant must advance exactly one step per command
+(the command of step k acting at k, or with the default one-frame delay at k + 2), stop at its
+time limit, and fail with a clear timeout when the commands stop coming.
 """
 
 from __future__ import annotations
@@ -23,9 +24,13 @@ from support.ros import fresh_domain_id, ros_env
 
 
 def start_plant(
-    tmp_path: Path, domain: int, max_time_s: float, timeout_s: float
+    tmp_path: Path, domain: int, max_time_s: float, timeout_s: float, actuation_delay_ticks: int = 1
 ) -> subprocess.Popen[str]:
-    scenario = load_scenario(overrides={"termination.max_time_s": str(max_time_s)})
+    overrides = {
+        "termination.max_time_s": str(max_time_s),
+        "rates.actuation_delay_ticks": str(actuation_delay_ticks),
+    }
+    scenario = load_scenario(overrides=overrides)
     scenario_file = tmp_path / "scenario.yaml"
     scenario_file.write_text(to_yaml(scenario))
     params = {
@@ -103,14 +108,26 @@ def test_plant_advances_one_step_per_command_and_stops_at_its_end(
     assert "end condition at step 100" in stderr
 
 
+@pytest.mark.parametrize(
+    ("actuation_delay_ticks", "last_state"),
+    [(0, 5), (1, 7)],  # the paper's chain; the frame: command k acts from step k + 2
+)
 def test_plant_times_out_naming_the_missing_command(
-    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, actuation_delay_ticks: int, last_state: int
 ) -> None:
+    """Commands answered for states 0..4 only: the plant integrates every step whose command
+    came, publishes the next state and times out naming command 5."""
     domain = fresh_domain_id()
-    plant = start_plant(tmp_path, domain, max_time_s=100.0, timeout_s=2.0)
+    plant = start_plant(
+        tmp_path,
+        domain,
+        max_time_s=100.0,
+        timeout_s=2.0,
+        actuation_delay_ticks=actuation_delay_ticks,
+    )
     steps = respond(domain, plant, answer_until_step=4, monkeypatch=monkeypatch)
     _, stderr = plant.communicate(timeout=60)
     assert plant.returncode == 3
-    assert "timed out" in stderr and "/acrv/rcs/command" in stderr and "step 5" in stderr
-    assert steps == [0, 1, 2, 3, 4, 5]  # it never advanced past the unanswered step
+    assert "timed out" in stderr and "/acrv/rcs/command" in stderr and "(step 5)" in stderr
+    assert steps == list(range(last_state + 1))  # it never advanced past the unanswered step
     assert np.all(np.diff(steps) == 1)

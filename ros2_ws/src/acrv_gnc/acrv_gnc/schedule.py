@@ -14,10 +14,9 @@ bank manoeuvres).
 Actuation (`Rates.actuation_delay_ticks`, `applied_command_step`): with 1, the default, a flight
 computer's frame: what is computed in frame k is output at the start of frame k + 1, so the
 command of tick k acts from step k + period (20 ms later; the thrusters are off during the first
-frame). The plant then integrates frame k + 1 while the flight software computes
-frame k's command: two ticks are in the step chain at once. With 0, the paper's chain, the
-thruster command computed from the state of tick k acts from plant step k on (zero computation
-time).
+frame). The plant then integrates frame k + 1 while the flight software computes frame k's
+command: two ticks are in the step chain at once. With 0, the paper's chain, the thruster command
+computed from the state of tick k acts from plant step k on (zero computation time).
 
 The flight ends at the first control tick at or below the end altitude, or at the time limit
 (`EndCondition`); that tick's commands are still awaited, so every topic is complete.
@@ -51,8 +50,8 @@ def step_time_s(step: int, plant_rate_hz: float, initial_time_s: float = 0.0) ->
 def time_through_stamp(time_s: Any) -> Any:
     """`time_s` after the trip through an integer-nanosecond header stamp (what a node reads)."""
     if isinstance(time_s, float) or (isinstance(time_s, np.ndarray) and time_s.ndim == 0):
-        one = round(float(time_s) * 1e9)  # one vehicle: the same operations on Python numbers
-        return float(one // 1_000_000_000) + float(one % 1_000_000_000) * 1e-9
+        ns_one = round(float(time_s) * 1e9)  # one vehicle: the same operations on Python numbers
+        return stamp_seconds(ns_one // 1_000_000_000, ns_one % 1_000_000_000)
     t = np.asarray(time_s, dtype=np.float64)
     ns = np.round(t * 1e9).astype(np.int64)
     out = (ns // 1_000_000_000).astype(np.float64) + (ns % 1_000_000_000).astype(np.float64) * 1e-9

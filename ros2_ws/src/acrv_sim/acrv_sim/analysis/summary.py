@@ -92,15 +92,15 @@ def miss_components(
     return float(np.hypot(north, east)), float(along), float(right)
 
 
+#: half the largest torque one thruster gives on each body axis (N m; `firing_axes`)
+_FIRING_THRESHOLD_N_M = 0.5 * np.max(np.abs(THRUSTER_TORQUE_BODY_N_M), axis=0)
+
+
 def firing_axes(thrust_torque_body_n_m: FloatArray) -> NDArray[np.bool_]:
     """Which body axes the RCS is firing on (..., 3), from the thrust torque the plant applied:
     above half the torque one thruster of the nominal couple gives on that axis (a misaligned
     thruster's cross-axis torque is a few per cent of it)."""
     return np.abs(np.asarray(thrust_torque_body_n_m)) > _FIRING_THRESHOLD_N_M
-
-
-#: half the largest torque one thruster gives on each body axis (N m; `firing_axes`)
-_FIRING_THRESHOLD_N_M = 0.5 * np.max(np.abs(THRUSTER_TORQUE_BODY_N_M), axis=0)
 
 
 def count_firings(thrust_torque_body_n_m: FloatArray) -> int:

@@ -419,7 +419,7 @@ RATES_SCHEMA: dict[str, Field] = {
         Rates().actuation_delay_ticks,
         minimum=0,
         maximum=1,
-        doc="1: a flight computer's one-frame output delay (20 ms); 0: the paper's zero-latency chain",
+        doc="1: a flight computer's one-frame output delay (20 ms); 0: the paper's chain",
     )
 }
 

@@ -2,10 +2,11 @@
 
 For each step k: publish /clock and VehicleState k, wait for the ThrusterCommand that acts at k
 (by default that of the previous control tick, or with `rates.actuation_delay_ticks` = 0 that of
-k itself: `acrv_gnc.schedule.applied_command_step`; the modulator sends the commands of a whole control
-period at once, so most steps need no wait), integrate one RK4 step with those thrusters,
-k += 1. Stops after the first control tick at or below the termination altitude (that tick's
-commands are awaited too, so every topic is complete), or at the time limit. The physics is `acrv_sim.models.plant.PlantCore`.
+k itself: `acrv_gnc.schedule.applied_command_step`; the modulator sends the commands of a whole
+control period at once, so most steps need no wait), integrate one RK4 step with those
+thrusters, k += 1. Stops after the first control tick at or below the termination altitude (that
+tick's commands are awaited too, so every topic is complete), or at the time limit. The physics
+is `acrv_sim.models.plant.PlantCore`.
 """
 
 from __future__ import annotations

@@ -1,9 +1,9 @@
 """`ros2 launch acrv_sim entry.launch.py`: what it starts, from its arguments (acrv_sim.engines.launch_plan).
 
 ros2launch is not on PyPI, so the plan is checked here as data, and the launch file's use of it
-(the plant's exit shuts the launch down) by reading the file. Flown by hand with launch and
-launch_ros built from their Jazzy sources: record:=false and the default both end with exit 0
-when the plant reaches its end condition (README, "The graph").
+(the plant's exit shuts the launch down) by reading the file; `test_launch_processes.py` starts
+the plan's processes as launch_ros does and ends them as its Shutdown does. Flown by hand with
+launch and launch_ros built from their Jazzy sources (README, "The graph").
 """
 
 from __future__ import annotations

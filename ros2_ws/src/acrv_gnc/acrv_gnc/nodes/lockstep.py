@@ -467,8 +467,45 @@ def run_node(node_factory: Callable[[], Node], argv: Sequence[str] | None = None
         return _run_node(node_factory, argv)
 
 
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
+
+
+def stop_on_signals() -> dict[str, bool]:
+    """SIGINT, SIGTERM and SIGHUP set the returned flag's "requested" (rclpy's own handlers are
+    off, see `init_without_signal_handlers`): the node finishes the step it is computing and
+    stops at its next spin, within 0.1 s."""
+    stop = {"requested": False}
+
+    def request_stop(signum: int, _frame: object) -> None:
+        stop["requested"] = True
+
+    for signum in STOP_SIGNALS:
+        signal.signal(signum, request_stop)
+    return stop
+
+
+def ignore_stop_signals() -> None:
+    """From here on the node is stopping: a further SIGINT/SIGTERM/SIGHUP is ignored, so the
+    teardown ends with the node's own exit status. A launch that shuts down when the plant exits
+    signals the other nodes while they are ending on their own (the flight is over); without
+    this, that signal killed them (exit -2, "process has died")."""
+    for signum in STOP_SIGNALS:
+        signal.signal(signum, signal.SIG_IGN)
+
+
+def init_without_signal_handlers(argv: Sequence[str] | None) -> None:
+    """rclpy.init with the node's own signal handling (`stop_on_signals`) instead of rclpy's,
+    which shuts the context down under the executor and, once rclpy is shut down, leaves a late
+    signal to Python's KeyboardInterrupt."""
+    rclpy.init(
+        args=list(argv) if argv is not None else sys.argv,
+        signal_handler_options=SignalHandlerOptions.NO,
+    )
+
+
 def _run_node(node_factory: Callable[[], Node], argv: Sequence[str] | None) -> int:
-    rclpy.init(args=list(argv) if argv is not None else sys.argv)
+    init_without_signal_handlers(argv)
+    stop = stop_on_signals()
     node: Node | None = None
     code = 0
     try:
@@ -479,17 +516,18 @@ def _run_node(node_factory: Callable[[], Node], argv: Sequence[str] | None) -> i
             return EXIT_CONFIG
         executor = make_executor()
         executor.add_node(node)
-        while rclpy.ok() and not getattr(node, "done", False):
+        while rclpy.ok() and not getattr(node, "done", False) and not stop["requested"]:
             executor.spin_once(timeout_sec=0.1)
         failure = getattr(node, "failure", None)
         if failure:
             print(f"error: {failure}", file=sys.stderr, flush=True)
             code = EXIT_TIMEOUT
-    except (KeyboardInterrupt, ExternalShutdownException):
+    except ExternalShutdownException:
         code = 0
     finally:
+        ignore_stop_signals()
         if node is not None:
-            if code == 0:
+            if code == 0 and not stop["requested"]:
                 wait_until_delivered(node)
             node.destroy_node()
         rclpy.try_shutdown()
@@ -526,17 +564,8 @@ def run_driver_node(
     """
     if usage_requested(argv, _module_doc(node_factory), _parameter_defaults(node_factory)):
         return 0
-    rclpy.init(
-        args=list(argv) if argv is not None else sys.argv,
-        signal_handler_options=SignalHandlerOptions.NO,
-    )
-    stop = {"requested": False}
-
-    def request_stop(signum: int, _frame: object) -> None:
-        stop["requested"] = True
-
-    for signum in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
-        signal.signal(signum, request_stop)
+    init_without_signal_handlers(argv)
+    stop = stop_on_signals()
     node: NodeT | None = None
     try:
         try:
@@ -548,10 +577,12 @@ def run_driver_node(
         executor.add_node(node)
         with profiled(type(node).__name__):
             code = drive(node, executor, stop)
+        ignore_stop_signals()
         if code == 0:
             wait_until_delivered(node)
         return code
     finally:
+        ignore_stop_signals()
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()

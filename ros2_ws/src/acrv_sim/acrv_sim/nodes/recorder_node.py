@@ -29,12 +29,13 @@ from acrv_msgs.msg import VehicleState
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message
-from rclpy.signals import SignalHandlerOptions
 
 from acrv_gnc.message_types import message_class_for
 from acrv_gnc.nodes.lockstep import (
     STEP_QOS,
+    STOP_SIGNALS,
     declare_parameter_table,
+    init_without_signal_handlers,
     usage_requested,
 )
 from acrv_gnc.params import ParamValue
@@ -166,16 +167,14 @@ class Recorder(Node):
 def main(argv: list[str] | None = None) -> int:
     if usage_requested(argv, __doc__, Recorder.parameter_defaults()):
         return 0
-    rclpy.init(
-        args=argv if argv is not None else sys.argv, signal_handler_options=SignalHandlerOptions.NO
-    )
+    init_without_signal_handlers(argv)
     stop_requested = {"at": None}
 
     def request_stop(signum: int, _frame: object) -> None:
         if stop_requested["at"] is None:
             stop_requested["at"] = time.monotonic()  # type: ignore[assignment]
 
-    for signum in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
+    for signum in STOP_SIGNALS:
         signal.signal(signum, request_stop)
     recorder: Recorder | None = None
     try:

@@ -487,8 +487,9 @@ def stop_on_signals() -> dict[str, bool]:
 def ignore_stop_signals() -> None:
     """From here on the node is stopping: a further SIGINT/SIGTERM/SIGHUP is ignored, so the
     teardown ends with the node's own exit status. A launch that shuts down when the plant exits
-    signals the other nodes while they are ending on their own (the flight is over); without
-    this, that signal killed them (exit -2, "process has died")."""
+    signals the other nodes while they are already ending on their own (the flight is over); a
+    signal at the end of the teardown would otherwise end the process by the signal (Python
+    restores the default action as it exits), which launch reports as "process has died"."""
     for signum in STOP_SIGNALS:
         signal.signal(signum, signal.SIG_IGN)
 

@@ -3,7 +3,11 @@
 from __future__ import annotations
 
 import sys
+from collections.abc import Iterator
 from pathlib import Path
+from typing import Any
+
+import pytest
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
 for package in ("acrv_gnc", "acrv_sim"):
@@ -14,3 +18,30 @@ for package in ("acrv_gnc", "acrv_sim"):
 NESC_DIR = (
     REPO_ROOT / "tests" / "data" / "nesc"
 )  # copy of shared/validation/nesc (NASA/TM-2015-218675)
+
+
+#: test node id -> the Fast DDS shared-memory files it left behind (removed; see the fixture)
+_LEFT_IN_SHM: dict[str, list[str]] = {}
+
+
+@pytest.fixture(autouse=True)
+def _fast_dds_files_left_by_the_test(request: pytest.FixtureRequest) -> Iterator[None]:
+    """Every test leaves /dev/shm as it found it. A run's own runner removes what its killed
+    processes leave (`acrv_sim.engines.shm`); a test that starts ROS processes itself has no
+    runner after it, so the Fast DDS files that appeared during the test and that no live
+    process holds are removed here and named in the session's summary (which test left them)."""
+    from acrv_sim.engines import shm
+
+    before = shm.snapshot()
+    yield
+    left = shm.remove_orphaned(before)
+    if left:
+        _LEFT_IN_SHM[request.node.nodeid] = left
+
+
+def pytest_terminal_summary(terminalreporter: Any) -> None:
+    if not _LEFT_IN_SHM:
+        return
+    terminalreporter.section("Fast DDS files left in /dev/shm (removed)")
+    for nodeid, names in _LEFT_IN_SHM.items():
+        terminalreporter.write_line(f"{nodeid}: {', '.join(names)}")

@@ -26,12 +26,13 @@ from acrv_sim.campaigns.dispersions import (
     _trim_coefficients,
     case_scenario,
     dispersion_config,
+    lift_scale,
     draw_case,
     draw_cases,
     load_case_file,
     write_case_file,
 )
-from acrv_sim.config.run_config import load_run_config
+from acrv_sim.config.run_config import CONFIG_DIR, load_run_config
 from acrv_sim.engines.inprocess import InProcessFlight
 from acrv_sim.models import kernel
 
@@ -124,8 +125,40 @@ def test_disabled_dispersions_fly_the_nominal_vehicle() -> None:
     )
 
 
+EARLIER_WORLD = CONFIG_DIR / "earlier_world.yaml"
+REAL_WORLD = CONFIG_DIR / "real_world.yaml"
+
+
+def test_newtonian_aero_dispersions_leave_the_apollo_database_alone() -> None:
+    # The aerodynamics group (trim via z_cg, force scale, L/D scale) is the Newtonian model's
+    # uncertainty; the apollo database carries its own groups (aero_database), so a case of the
+    # harder world applies none of the three, and one of the earlier world applies all three.
+    v = dict.fromkeys(SCALAR_NAMES, 0.0)
+    v.update(
+        aerodynamics_trim_alpha_deg=2.0,
+        aerodynamics_force_scale_fraction=0.05,
+        aerodynamics_lift_to_drag_scale_fraction=0.1,
+    )
+    base = draw_case(default_config(), 2, 5)
+    draw = CaseDraw(**{**base.__dict__, "values": v})
+    apollo = load_run_config(REAL_WORLD).scenario
+    assert apollo.vehicle.aero.model == "apollo"
+    out = case_scenario(apollo, draw)
+    assert out.vehicle.aero.cg_from_vertex_m == pytest.approx(apollo.vehicle.aero.cg_from_vertex_m)
+    assert out.vehicle.aero.force_scale == apollo.vehicle.aero.force_scale
+    assert lift_scale(draw, apollo) == 1.0
+    newtonian = load_run_config(EARLIER_WORLD).scenario
+    assert newtonian.vehicle.aero.model == "newtonian"
+    out = case_scenario(newtonian, draw)
+    assert out.vehicle.aero.cg_from_vertex_m[2] != pytest.approx(
+        newtonian.vehicle.aero.cg_from_vertex_m[2]
+    )
+    assert out.vehicle.aero.force_scale == pytest.approx(1.05 * newtonian.vehicle.aero.force_scale)
+    assert lift_scale(draw, newtonian) == pytest.approx(1.1)
+
+
 def test_case_scenario_applies_trim_inertia_and_entry_offsets() -> None:
-    scenario = load_run_config().scenario
+    scenario = load_run_config(EARLIER_WORLD).scenario
     draw = draw_case(default_config(), 2, 5)
     v = dict.fromkeys(SCALAR_NAMES, 0.0)
     v.update(

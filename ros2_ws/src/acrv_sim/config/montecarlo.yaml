@@ -15,7 +15,7 @@ dispersions:
     downrange_m: 1000.0           # along the entry heading; 3 sigma 3 km (deorbit timing)
     crossrange_m: 300.0           # right of the entry heading; 3 sigma 0.9 km
     altitude_m: 100.0             # 3 sigma 300 m
-  aerodynamics:
+  aerodynamics:                   # vehicle.aero.model newtonian / constant only (apollo: aero_database below)
     trim_alpha_deg: 0.6667        # 3 sigma 2 deg, via z_cg (Orion aero database, NTRS 20110013644)
     force_scale_fraction: 0.0167  # lift and drag together, 3 sigma 5 % (our assumption)
     # CL alone (drag and trim unchanged), 3 sigma 10 %: capsule aero-database L/D uncertainty of

@@ -7,11 +7,9 @@
 # GNC does not meet every nominal requirement in it (README, "The harder world").
 #   ./acrv run --config ros2_ws/src/acrv_sim/config/real_world.yaml
 #   ./acrv run --config ros2_ws/src/acrv_sim/config/real_world.yaml --set flight_software.navigation.mode=ins_gnss
-#   ./acrv montecarlo --config ros2_ws/src/acrv_sim/config/real_world.yaml --runs 200 --seed 11 --out DIR \
-#     --set dispersions.aerodynamics.trim_alpha_deg=0 --set dispersions.aerodynamics.force_scale_fraction=0 \
-#     --set dispersions.aerodynamics.lift_to_drag_scale_fraction=0
+#   ./acrv montecarlo --config ros2_ws/src/acrv_sim/config/real_world.yaml --runs 200 --seed 11 --out DIR
 # (the database's own coefficient groups, dispersions.aero_database, carry trim, lift and drag; the
-# three Newtonian-model dispersions are set to 0 so they are not counted twice).
+# Newtonian model's dispersions.aerodynamics group is not applied to it, so nothing counts twice).
 name: real_world
 description: Nominal entry, Apollo aerodynamics over Mach, NRLMSIS 2.1, HWM14 winds, tanks that empty
 vehicle:

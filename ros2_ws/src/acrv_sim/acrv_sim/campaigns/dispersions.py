@@ -55,7 +55,9 @@ values for a given seed). The same case is the same draw in any batch, any worke
 The aerodynamic database's four group draws (CA, CN, Cm, damping; ``aero_database`` section,
 multipliers of the database's Mach-dependent 1-sigma, used by ``vehicle.aero.model: apollo``
 only) come from their own stream ``SeedSequence([s, i, 26001])`` (:func:`aero_database_draws`)
-and are applied as ``params[:, P_AERO_DB_DRAW:+4]``.
+and are applied as ``params[:, P_AERO_DB_DRAW:+4]``. Conversely the ``aerodynamics`` group (trim,
+force scale, L/D scale) is the Newtonian and constant models' uncertainty and is drawn but not
+applied to the apollo database (:func:`newtonian_aero_dispersed`): nothing counts twice.
 
 Environment (docs/environment.md): with ``environment.atmosphere: nrlmsis`` and/or
 ``environment.wind.model: profile`` a case also flies its own space weather, entry date and wind,
@@ -697,10 +699,14 @@ def case_scenario(scenario: Scenario, draw: CaseDraw) -> Scenario:
     Entry position: the down-range / cross-range offsets (m, along / right of the entry heading)
     move latitude/longitude on a sphere of radius a + h (below 0.5 % error for km offsets).
     Trim: z_cg moves by the difference of the table trim z at (x_cg + dx, alpha0 + dalpha) and
-    at (x_cg, alpha0), alpha0 = the scenario's initial angle of attack (160 deg). The initial
-    attitude is rebuilt from the dispersed flight-path angle and heading (aerodynamic attitude).
+    at (x_cg, alpha0), alpha0 = the scenario's initial angle of attack (160 deg). The trim and
+    force-scale draws are the Newtonian and constant models' uncertainty: with
+    vehicle.aero.model apollo they are not applied (the database's own groups carry trim, lift
+    and drag; :func:`newtonian_aero_dispersed`). The initial attitude is rebuilt from the
+    dispersed flight-path angle and heading (aerodynamic attitude).
     """
     v = draw.values
+    newtonian = newtonian_aero_dispersed(scenario)
     init = scenario.initial
     if init.state_frame != "geodetic":
         msg = (
@@ -728,13 +734,14 @@ def case_scenario(scenario: Scenario, draw: CaseDraw) -> Scenario:
     x0, y0, z0 = aero.cg_from_vertex_m
     x1 = x0 + v["mass_properties_cg_x_m"]
     alpha0 = math.radians(init.angle_of_attack_deg)
-    alpha1 = alpha0 + math.radians(v["aerodynamics_trim_alpha_deg"])
+    alpha1 = alpha0 + (math.radians(v["aerodynamics_trim_alpha_deg"]) if newtonian else 0.0)
     length = float(vehicle.reference_length_m)
     dz = _trim_z(x1, alpha1, length) - _trim_z(x0, alpha0, length)
     dispersed_aero = replace(
         aero,
         cg_from_vertex_m=(x1, y0 + v["mass_properties_cg_y_m"], z0 + dz),
-        force_scale=aero.force_scale * (1.0 + v["aerodynamics_force_scale_fraction"]),
+        force_scale=aero.force_scale
+        * (1.0 + (v["aerodynamics_force_scale_fraction"] if newtonian else 0.0)),
     )
     inertia = vehicle.total_inertia_kg_m2
     scale = np.array(
@@ -767,8 +774,18 @@ def navigation_bias_vector(draw: CaseDraw) -> FloatArray:
     )
 
 
-def lift_scale(draw: CaseDraw) -> float:
-    """Lift-coefficient multiplier of the case (L/D scale at fixed trim, drag unchanged)."""
+def newtonian_aero_dispersed(scenario: Scenario) -> bool:
+    """Whether the ``aerodynamics`` group (trim, force scale, L/D scale) applies to the
+    scenario's aerodynamic model: the Newtonian and constant models, not the apollo database,
+    whose ``aero_database`` groups disperse the same quantities (not counted twice)."""
+    return scenario.vehicle.aero.model != "apollo"
+
+
+def lift_scale(draw: CaseDraw, scenario: Scenario) -> float:
+    """Lift-coefficient multiplier of the case (L/D scale at fixed trim, drag unchanged); 1 for
+    the apollo database (:func:`newtonian_aero_dispersed`)."""
+    if not newtonian_aero_dispersed(scenario):
+        return 1.0
     return 1.0 + draw.values.get("aerodynamics_lift_to_drag_scale_fraction", 0.0)
 
 
@@ -823,7 +840,7 @@ class BatchDispersion:
             plant.state[i, 6:10] = q
             plant.state[i, 10:13] = w
             plant.params[i] = vehicle_parameter_row(scenario)
-            plant.params[i, kernel.P_LIFT_SCALE] = lift_scale(draw)
+            plant.params[i, kernel.P_LIFT_SCALE] = lift_scale(draw, plant.scenario)
             plant.params[i, kernel.P_AERO_DB_DRAW : kernel.P_AERO_DB_DRAW + 4] = aero_database_row(
                 draw
             )

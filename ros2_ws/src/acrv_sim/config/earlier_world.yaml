@@ -1,0 +1,25 @@
+# The earlier, kinder world, named explicitly: hypersonic Newtonian aerodynamics with no Mach
+# dependence at the paper vehicle's centre of mass (trim 160 deg), US76 (with the campaign's
+# density profile), no wind, fixed mass properties, and the navigation as truth plus the error
+# models (no sensors). The flight software's harder-world answers are off: alpha held at the
+# entry's 160 deg, no range-out-of-reach bank. Tests and the hard cases of that world use it.
+#   ./acrv run --config ros2_ws/src/acrv_sim/config/earlier_world.yaml
+name: earlier_world
+description: Nominal entry in the earlier world (Newtonian aero, US76, no wind, fixed mass, truth navigation)
+vehicle:
+  aero:
+    model: newtonian
+    cg_from_vertex_m: [1.1925, 0.0, 0.1449]   # x = 0.265 D; z trims at alpha = 160 deg
+  propellant:
+    model: fixed
+environment:
+  atmosphere: us76
+  wind:
+    model: constant
+flight_software:
+  navigation:
+    mode: truth
+  guidance:
+    angle_of_attack_schedule_mach: []
+    angle_of_attack_schedule_rad: []
+    range_out_of_reach_max_bank_rad: 0.0

@@ -26,9 +26,9 @@ from acrv_sim.campaigns.dispersions import (
     _trim_coefficients,
     case_scenario,
     dispersion_config,
-    lift_scale,
     draw_case,
     draw_cases,
+    lift_scale,
     load_case_file,
     write_case_file,
 )

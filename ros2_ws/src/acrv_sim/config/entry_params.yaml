@@ -10,6 +10,7 @@
     input_timeout_s: 10.0
     wait_for_nodes: [plant, navigation, guidance, reference, attitude_controller,
       modulator, recorder]
+    sensors: true
 /acrv/recorder:
   ros__parameters: {bag_path: acrv_bag, progress_period_steps: 100}
 /acrv/navigation:
@@ -28,13 +29,15 @@
       angular_velocity: {bias: 0.0, white_sigma: 0.0, gauss_markov_sigma: 0.0, gauss_markov_tau_s: 100.0}
       delay_steps: 0
       seed: 0
-      mode: truth
+      mode: ins_gnss
       ins_gnss: {gyro_bias_rad_s: 4.84813681109536e-06, gyro_bias_instability_rad_s: 1.4544410433286078e-06,
         gyro_random_walk_rad_sqrt_s: 3.63610260832152e-05, gyro_scale_factor: 0.00015,
         gyro_misalignment_rad: 0.0001, accel_bias_m_s2: 0.00980665, accel_bias_instability_m_s2: 0.0009806650000000001,
         accel_random_walk_m_s_sqrt_s: 0.00033020000000000006, accel_scale_factor: 0.0003,
         accel_misalignment_rad: 0.0001, bias_correlation_time_s: 300.0, initial_position_sigma_m: 100.0,
         initial_velocity_sigma_m_s: 0.1, initial_attitude_sigma_rad: 0.001, innovation_gate_sigma: 5.0}
+    gnss_rate_hz: 1.0
+    gnss_latency_s: 0.1
 /acrv/guidance:
   ros__parameters:
     use_sim_time: false
@@ -44,24 +47,62 @@
     input_timeout_s: 10.0
     wait_for_nodes: [plant, navigation, guidance, reference, attitude_controller,
       modulator, recorder]
-    guidance: {guidance_rate_hz: 1.0, angle_of_attack_rad: 2.792526803190927, sideslip_rad: 0.0,
-      target_latitude_rad: 0.10433054669646503, target_longitude_rad: -2.4575073626121116,
-      lq_altitude_scale_m: 2000.0, lq_speed_scale_m_s: 200.0, lq_flight_path_scale_rad: 0.008726646259971648,
-      lq_range_scale_m: 20000.0, lq_control_scale: 0.25, lq_terminal_altitude_scale_m: 1000.0,
-      lq_terminal_range_scale_m: 100.0, min_bank_rad: 0.2617993877991494, max_bank_rad: 2.6179938779914944,
-      range_out_of_reach_max_bank_rad: 0.0, range_out_of_reach_confirm_s: 10.0, corridor_bias_rad: 0.017453292519943295,
-      corridor_gain_rad: 0.08726646259971647, corridor_reference_speed_m_s: 7500.0,
-      reversal_max_load_factor: 4.0, reversal_min_speed_m_s: 300.0, reversal_min_interval_s: 15.0,
-      lq_activation_load_factor: 0.1, g_guard_load_factor: 3.7, g_guard_lift_up_load_factor: 4.5,
-      pre_peak_max_lift_down: 0.2, riccati_substeps: 4, final_phase_speed_m_s: 700.0,
-      g_guard_lead_time_s: 10.0, g_guard_scale_height_m: 7000.0, final_phase_gain: 4.0,
-      final_phase_max_bank_rad: 2.6179938779914944, final_phase_max_bank_rate_rad_s: 0.2617993877991494,
-      final_phase_max_turn_rate_rad_s: 0.05235987755982989, load_limit_g: 0.0, load_limit_response_time_s: 6.0,
-      vertical_guidance: predictor_corrector, reversal_shortest_roll: true, reversal_lift_down_max_load_factor: 3.0,
-      predictor_load_limit_g: 3.6, predictor_barrier_lead_s: 6.0, predictor_barrier_omega_rad_s: 0.07,
-      predictor_tolerance_m: 100.0, predictor_step_s: 1.0, aero_filter_time_constant_s: 10.0,
-      lift_roll_time_constant_s: 20.0, density_slope_time_constant_s: 4.0, layer_barrier_load_limit_g: 3.85,
-      layer_barrier_roll_lead_fraction: 0.25, load_rate_error_time_constant_s: 4.0}
+    guidance:
+      guidance_rate_hz: 1.0
+      angle_of_attack_rad: 2.792526803190927
+      angle_of_attack_schedule_mach: [0.2, 0.4, 0.7, 0.9, 1.1, 1.2, 1.35, 1.65, 2.0,
+        2.4, 3.0, 4.0, 10.0, 20.5]
+      angle_of_attack_schedule_rad: [2.98364, 2.925695, 2.879968, 2.798286, 2.717827,
+        2.711718, 2.700548, 2.686411, 2.687458, 2.695137, 2.702991, 2.736153, 2.747148,
+        2.804744]
+      sideslip_rad: 0.0
+      target_latitude_rad: 0.10433054669646503
+      target_longitude_rad: -2.4575073626121116
+      lq_altitude_scale_m: 2000.0
+      lq_speed_scale_m_s: 200.0
+      lq_flight_path_scale_rad: 0.008726646259971648
+      lq_range_scale_m: 20000.0
+      lq_control_scale: 0.25
+      lq_terminal_altitude_scale_m: 1000.0
+      lq_terminal_range_scale_m: 100.0
+      min_bank_rad: 0.2617993877991494
+      max_bank_rad: 2.6179938779914944
+      range_out_of_reach_max_bank_rad: 3.141592653589793
+      range_out_of_reach_confirm_s: 10.0
+      corridor_bias_rad: 0.017453292519943295
+      corridor_gain_rad: 0.08726646259971647
+      corridor_reference_speed_m_s: 7500.0
+      reversal_max_load_factor: 4.0
+      reversal_min_speed_m_s: 300.0
+      reversal_min_interval_s: 15.0
+      lq_activation_load_factor: 0.1
+      g_guard_load_factor: 3.7
+      g_guard_lift_up_load_factor: 4.5
+      pre_peak_max_lift_down: 0.2
+      riccati_substeps: 4
+      final_phase_speed_m_s: 700.0
+      g_guard_lead_time_s: 10.0
+      g_guard_scale_height_m: 7000.0
+      final_phase_gain: 4.0
+      final_phase_max_bank_rad: 2.6179938779914944
+      final_phase_max_bank_rate_rad_s: 0.2617993877991494
+      final_phase_max_turn_rate_rad_s: 0.05235987755982989
+      load_limit_g: 0.0
+      load_limit_response_time_s: 6.0
+      vertical_guidance: predictor_corrector
+      reversal_shortest_roll: true
+      reversal_lift_down_max_load_factor: 3.0
+      predictor_load_limit_g: 3.6
+      predictor_barrier_lead_s: 6.0
+      predictor_barrier_omega_rad_s: 0.07
+      predictor_tolerance_m: 100.0
+      predictor_step_s: 1.0
+      aero_filter_time_constant_s: 10.0
+      lift_roll_time_constant_s: 20.0
+      density_slope_time_constant_s: 4.0
+      layer_barrier_load_limit_g: 3.85
+      layer_barrier_roll_lead_fraction: 0.25
+      load_rate_error_time_constant_s: 4.0
     itae: {a2: 36.0, a1: 8.484, a0: 1.0, b0: 1.0, rate_hz: 50.0, manoeuvre_limits: true,
       bank_rate_limit_rad_s: 0.3154908459645421, bank_acceleration_limit_rad_s2: 0.04788740116890144,
       modulator_onset_limit: false}

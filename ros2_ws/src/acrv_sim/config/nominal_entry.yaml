@@ -1,5 +1,7 @@
-# ACRV nominal entry (paper vehicle; entry interface of docs/design.md, Entry interface).
-# Every key not given here takes the default of acrv_sim.config.scenario.SCHEMA.
+# ACRV nominal entry (paper vehicle; entry interface of docs/design.md, Entry interface) in the
+# world nearer the real one: Apollo aerodynamics over Mach, NRLMSIS, HWM14 winds, tanks that empty.
+# Every key not given here takes the default of acrv_sim.config.scenario.SCHEMA (the paper's
+# world). The earlier, kinder world: config/earlier_world.yaml.
 name: nominal_entry
 description: >-
   ACRV (paper) LEO return: 120 km, 7870 m/s inertial, -2 deg inertial flight-path angle,
@@ -10,15 +12,27 @@ vehicle:
   mass_kg: 6000.0
   inertia_kg_m2: [[8889.0, 0.0, 0.0], [0.0, 12015.0, 0.0], [0.0, 0.0, 12015.0]]
   aero:
-    model: newtonian
-    cg_from_vertex_m: [1.1925, 0.0, 0.1449]   # x = 0.265 D; z trims at alpha = 160 deg
-    damping_derivatives: [0.0, -0.1, -0.1]
+    # The Apollo command module's aerodynamics over Mach (MSC IN 69-FM-137 Table I(d);
+    # docs/aerodynamics.md) at the source's centre of mass scaled to 4.5 m: hypersonic trim 160.7 deg.
+    model: apollo
+    cg_from_vertex_m: [1.19513, 0.0, 0.16948]
+    damping_derivatives: [0.0, -0.1, -0.1]   # the newtonian and constant models' (apollo: its table's)
   rcs:
     enabled: true
     isp_s: 225.0
+  propellant:
+    model: tanks        # mass, centre of mass and inertia follow the RCS propellant (docs/mass_properties.md)
 environment:
   gravity: j2
-  atmosphere: us76
+  # NRLMSIS 2.1 (pymsis) for the stated date and space weather, the HWM14 mean wind of the month
+  # over the landing region (docs/environment.md).
+  atmosphere: nrlmsis
+  date_utc: "2026-06-21T22:00:00"
+  f107_sfu: 150.0
+  f107a_sfu: 150.0
+  ap: 4.0
+  wind:
+    model: profile
   wind_ned_m_s: [0.0, 0.0, 0.0]
 initial:
   state_frame: geodetic

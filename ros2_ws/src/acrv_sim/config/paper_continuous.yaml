@@ -30,6 +30,8 @@ environment:
   wind:
     model: constant
 flight_software:
+  navigation:
+    mode: truth   # the paper's perfect navigation
   attitude_controller:
     epsilon: 0.001
     reference_feedforward: false

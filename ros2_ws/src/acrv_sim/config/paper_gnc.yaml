@@ -14,6 +14,8 @@ environment:
   wind:
     model: constant
 flight_software:
+  navigation:
+    mode: truth   # the paper's perfect navigation
   attitude_controller:
     epsilon: 0.005
     reference_feedforward: false

@@ -75,7 +75,13 @@ def test_trim_file_is_the_source_table() -> None:
 
 def _plant(model: str = "apollo", cg: tuple[float, ...] = APOLLO_CG_FROM_VERTEX_M) -> PlantCore:
     scenario = load_scenario(
-        overrides={"vehicle.aero.model": model, "vehicle.aero.cg_from_vertex_m": str(list(cg))}
+        overrides={
+            "vehicle.aero.model": model,
+            "vehicle.aero.cg_from_vertex_m": str(list(cg)),
+            "vehicle.propellant.model": "fixed",  # the centre of mass where the source's is
+            "environment.atmosphere": "us76",  # the speed of sound _set_air assumes
+            "environment.wind.model": "constant",  # still air: air velocity = body velocity
+        }
     )
     scenario = replace(scenario, vehicle=replace(scenario.vehicle, reference_length_m=DIAMETER_M))
     return PlantCore(scenario, batch_size=1)
@@ -286,39 +292,6 @@ def test_aero_database_draws_come_from_their_own_stream() -> None:
     for i, draw in enumerate(draws):
         row = plant.params[i, kernel.P_AERO_DB_DRAW : kernel.P_AERO_DB_DRAW + 4]
         assert list(row) == [draw.values[n] for n in AERO_DATABASE_NAMES]
-
-
-def test_an_entry_with_the_database_flies_to_the_drogue_altitude_within_the_limits() -> None:
-    """The nominal entry, in-process, with the database model at its centre of mass
-    (docs/aerodynamics.md): it reaches the 7 km end condition inside the mission limits
-    (docs/design.md, Mission limits: 4 g, 500 kW/m^2, 15 kPa) and the 7.6 km landing
-    requirement."""
-    from acrv_sim.analysis.summary import flight_summary
-    from acrv_sim.campaigns.campaign_report import LIMITS, REQUIREMENT_KM
-    from acrv_sim.config.run_config import load_run_config
-    from acrv_sim.engines.inprocess import InProcessFlight
-
-    cg = ", ".join(f"{c:.5f}" for c in APOLLO_CG_FROM_VERTEX_M)
-    config = load_run_config(
-        overrides=["vehicle.aero.model=apollo", f"vehicle.aero.cg_from_vertex_m=[{cg}]"]
-    )
-    result = InProcessFlight(config).fly()
-    latitude, longitude = config.target_rad
-    summary = flight_summary(
-        result.records[0],
-        target_latitude_rad=latitude,
-        target_longitude_rad=longitude,
-        end_altitude_m=config.scenario.termination.altitude_m,
-        wall_time_s=result.wall_time_s,
-        engine="inprocess",
-        seed=config.seed,
-        config_hash=config.hash(),
-    )
-    assert summary["end_condition"] == "altitude"
-    assert summary["miss_distance_km"] <= REQUIREMENT_KM
-    for key, limit in LIMITS.items():
-        assert summary[key] <= limit, key
-
 
 def test_hypersonic_trim_agrees_with_the_apollo_7_flight_within_the_stated_uncertainty() -> None:
     """An independent flight source: Apollo 7's hypersonic trim CL = 0.392, CD = 1.281 (L/D

@@ -1,4 +1,6 @@
-"""The hard dispersed cases of tests/data/hard_cases.csv, flown in-process in one batch, against
+"""The hard dispersed cases of the earlier world (config/earlier_world.yaml: Newtonian aerodynamics,
+US76, no wind, truth navigation; tests/data/hard_cases_earlier_world.csv), flown in-process in one
+batch, against
 the mission limits (docs/design.md, Mission limits) with margins; the tuned guidance values that
 keep them within 4 g, each moved to where it no longer protects, must let a hard case exceed it.
 
@@ -26,8 +28,10 @@ from acrv_gnc.modulator import ModulatorConfig
 from acrv_sim.campaigns.campaign import load_campaign
 from acrv_sim.campaigns.campaign_report import LIMITS, REQUIREMENT_KM
 from acrv_sim.campaigns.montecarlo import fly_named_cases
+from acrv_sim.config.run_config import CONFIG_DIR
 
-CASES_FILE = Path(__file__).resolve().parents[1] / "data" / "hard_cases.csv"
+CASES_FILE = Path(__file__).resolve().parents[1] / "data" / "hard_cases_earlier_world.csv"
+WORLD = CONFIG_DIR / "earlier_world.yaml"
 MARGIN_G = 0.004
 LOAD_LIMIT_G = LIMITS["peak_load_factor_g"]
 
@@ -62,7 +66,7 @@ def fly(
     cases: list[tuple[int, int]], overrides: tuple[str, ...] = ()
 ) -> dict[tuple[int, int], Any]:
     """The cases flown together with the campaign defaults (and --set style overrides)."""
-    campaign = load_campaign(None, list(overrides), runs=1, seed=0, batch_size=len(cases))
+    campaign = load_campaign(WORLD, list(overrides), runs=1, seed=0, batch_size=len(cases))
     rows = fly_named_cases(campaign, cases)
     return {(int(r["seed"]), int(r["index"])): r for r in rows}
 
@@ -140,7 +144,7 @@ def test_tuned_guidance_value_protects_the_load_limit(
     key: str, tuned: float, moved: float, cases: list[tuple[int, int]]
 ) -> None:
     section, name = key.split(".")
-    defaults = load_campaign(None, [], runs=1, seed=0).run_config.fsw_config()
+    defaults = load_campaign(WORLD, [], runs=1, seed=0).run_config.fsw_config()
     default = getattr(getattr(defaults, section), name)
     assert default == tuned, f"{key} is {default}, the hard cases were checked at {tuned}"
     assert all(

@@ -347,7 +347,7 @@ def test_new_draws_have_the_configured_sigmas() -> None:
 
 
 def test_new_draws_reach_the_table_the_case_file_and_the_plant(tmp_path: Any) -> None:
-    config = load_run_config()
+    config = load_run_config(EARLIER_WORLD)  # the L/D scale is the Newtonian model's
     draws = draw_cases(default_config(), 3, range(2))
     for draw in draws:
         row = draw.table_row()

@@ -35,6 +35,17 @@ TOPIC_TYPES: Final[dict[str, str]] = {
     CLOCK: "rosgraph_msgs/msg/Clock",
 }
 
+
+def recorded_topic_types(sensors: bool) -> dict[str, str]:
+    """topic -> message type of what a run records, in the recorder's rank order (ties of equal
+    stamps are written in it): the step chain and /clock, then, in the sensor mode (`sensors`),
+    the plant's sensor topics."""
+    return {**TOPIC_TYPES, **(SENSOR_TOPIC_TYPES if sensors else {})}
+
+
+#: every topic a run's bag may hold, with its type
+ALL_TOPIC_TYPES: Final[dict[str, str]] = recorded_topic_types(sensors=True)
+
 #: node name (without namespace) -> (package, executable).
 NODES: Final[dict[str, tuple[str, str]]] = {
     "plant": ("acrv_sim", "plant_node"),
@@ -63,9 +74,9 @@ READERS: Final[dict[str, tuple[str, ...]]] = {
     ATTITUDE_REFERENCE: ("attitude_controller", "recorder"),
     TORQUE_COMMAND: ("modulator", "recorder"),
     RCS_COMMAND: ("plant", "replay_plant", "recorder"),
-    IMU: ("navigation",),
-    GNSS_FIX: ("navigation",),
-    GNSS_VELOCITY: ("navigation",),
+    IMU: ("navigation", "recorder"),
+    GNSS_FIX: ("navigation", "recorder"),
+    GNSS_VELOCITY: ("navigation", "recorder"),
 }
 #: the nodes of `./acrv run`'s graph (what each node waits for by default)
 RUN_GRAPH: Final = (*NODES, "recorder")

@@ -337,6 +337,7 @@ def ros_parameters(
         params[f"/acrv/{node}"] = {"ros__parameters": node_params}
     if config.fsw_config().navigation.mode == "ins_gnss":  # the plant's sensor topics
         params["/acrv/plant"]["ros__parameters"]["sensors"] = True
+        params["/acrv/recorder"]["ros__parameters"]["sensors"] = True
         gnss = config.scenario.sensors.gnss
         navigation = params["/acrv/navigation"]["ros__parameters"]
         navigation["gnss_rate_hz"] = float(gnss.rate_hz)

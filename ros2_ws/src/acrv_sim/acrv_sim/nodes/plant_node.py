@@ -143,6 +143,7 @@ class PlantNode(Node):
             self.sensor_pubs = [
                 (IMU, self.imu_pub), (GNSS_FIX, self.fix_pub), (GNSS_VELOCITY, self.velocity_pub),
             ]  # fmt: skip
+            self.writers.outputs.extend(topic for topic, _ in self.sensor_pubs)
 
     def _on_command(self, raw: bytes) -> None:
         command = self.command_codec.decode(raw)

@@ -1,4 +1,6 @@
-"""/acrv/recorder: records every ACRV topic and /clock to a rosbag2 (v9 + MCAP) bag.
+"""/acrv/recorder: records every ACRV topic and /clock to a rosbag2 (v9 + MCAP) bag, and in the
+sensor mode (`sensors`: navigation mode ins_gnss) the plant's Imu, NavSatFix and
+TwistWithCovarianceStamped topics (`acrv_gnc.topics.recorded_topic_types`).
 
 Messages are taken serialized (CDR) from DDS and written unchanged, stamped with their sim time
 (the header stamp, or the clock value for /clock). The recorder does not wake for each message:
@@ -47,7 +49,7 @@ from acrv_gnc.nodes.lockstep import (
     usage_requested,
 )
 from acrv_gnc.params import ParamValue
-from acrv_gnc.topics import CLOCK, PLANT_STATE, TOPIC_TYPES
+from acrv_gnc.topics import CLOCK, PLANT_STATE, recorded_topic_types
 from acrv_sim.recording.bag import BagWriter, TopicSpec, bag_qos
 from acrv_sim.recording.write_order import StampOrder
 
@@ -77,6 +79,7 @@ class Recorder(Node):
         "drain_s": 0.5,  # after a stop, close once nothing arrived for this long, s
         "progress_period_steps": 0,  # a progress line every n plant states (0: none)
         "intake_period_s": 0.005,  # take what has arrived every this long, s (wall)
+        "sensors": False,  # record the sensor topics too (navigation mode ins_gnss)
     }
 
     @classmethod
@@ -90,6 +93,7 @@ class Recorder(Node):
         self.drain_s = float(values["drain_s"])
         self.progress_period_steps = int(values["progress_period_steps"])
         self.intake_period_s = float(values["intake_period_s"])
+        topic_types = recorded_topic_types(bool(values["sensors"]))
         if not bag_path:
             msg = "/acrv/recorder: parameter bag_path is empty; give the bag directory to write"
             raise ValueError(msg)
@@ -105,7 +109,7 @@ class Recorder(Node):
                     depth=STEP_QOS.depth,
                 ),
             )
-            for topic, msgtype in TOPIC_TYPES.items()
+            for topic, msgtype in topic_types.items()
         ]
         self.writer = BagWriter(Path(bag_path), specs)
         self.last_message_time = time.monotonic()
@@ -124,10 +128,10 @@ class Recorder(Node):
                     raw=True,
                 ),
             )
-            for rank, (topic, msgtype) in enumerate(TOPIC_TYPES.items())
+            for rank, (topic, msgtype) in enumerate(topic_types.items())
         ]
-        self.order = StampOrder(list(TOPIC_TYPES))
-        self.writers = WriterGuard(self, list(TOPIC_TYPES), [])
+        self.order = StampOrder(list(topic_types))
+        self.writers = WriterGuard(self, list(topic_types), [])
         self._had_writer: set[str] = set()
         self._refused: set[str] = set()  # topics with a foreign writer: no longer written
         self._last_writer_check = 0.0

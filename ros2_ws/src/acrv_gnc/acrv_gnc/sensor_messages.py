@@ -13,6 +13,11 @@ only place the values change):
 * geometry_msgs/TwistWithCovarianceStamped: the Earth-relative velocity in ECEF components
   [m/s] (frame "ecef"), stamped with the epoch; the covariance diagonal.
 
+What a reader takes from each message (`imu_values`, `fix_values`, `velocity_values`: the
+navigation node, the bag's flight log) and what the in-process engine hands over instead
+(`sensor_topic_values`) are the same dicts, so a recorded and an in-process flight carry the
+sensor topics alike (`acrv_sim.api`, `./acrv export`, `./acrv report`).
+
 The receiver's schedule (`gnss_schedule`): epochs every `period` plant steps from step 0, each
 released `latency` steps later; the release step of a fix is its epoch step plus the latency.
 """
@@ -31,7 +36,7 @@ from acrv_gnc.frames import (
     geodetic_to_ecef,
 )
 from acrv_gnc.nav_filter import GnssMeasurement
-from acrv_gnc.schedule import time_through_stamp
+from acrv_gnc.schedule import stamp_seconds, time_through_stamp
 
 FloatArray = NDArray[np.float64]
 #: sensor_msgs/NavSatStatus
@@ -107,3 +112,79 @@ def gnss_measurement(values: dict[str, Any]) -> GnssMeasurement:
         position_sigma_m=float(np.sqrt(values["position_variance_m2"])),
         velocity_sigma_m_s=float(np.sqrt(values["velocity_variance_m2_s2"])),
     )
+
+
+def _stamp_s(message: Any) -> float:
+    return stamp_seconds(message.header.stamp.sec, message.header.stamp.nanosec)
+
+
+def imu_values(message: Any) -> dict[str, Any]:
+    """time_s [s], angular_velocity [rad/s] and linear_acceleration [m/s^2] (3,) of an Imu
+    message (an rclpy or a rosbags object)."""
+    w, a = message.angular_velocity, message.linear_acceleration
+    return {
+        "time_s": _stamp_s(message),
+        "angular_velocity": np.array([w.x, w.y, w.z], dtype=np.float64),
+        "linear_acceleration": np.array([a.x, a.y, a.z], dtype=np.float64),
+    }
+
+
+def fix_values(message: Any) -> dict[str, Any]:
+    """time_s (the epoch) [s], latitude_deg, longitude_deg, altitude_m, status and
+    position_variance_m2 of a NavSatFix message."""
+    return {
+        "time_s": _stamp_s(message),
+        "latitude_deg": float(message.latitude),
+        "longitude_deg": float(message.longitude),
+        "altitude_m": float(message.altitude),
+        "status": int(message.status.status),
+        "position_variance_m2": float(message.position_covariance[0]),
+    }
+
+
+def velocity_values(message: Any) -> dict[str, Any]:
+    """time_s (the epoch) [s], velocity_ecef_m_s (3,) and velocity_variance_m2_s2 of a
+    TwistWithCovarianceStamped message."""
+    v = message.twist.twist.linear
+    return {
+        "time_s": _stamp_s(message),
+        "velocity_ecef_m_s": np.array([v.x, v.y, v.z], dtype=np.float64),
+        "velocity_variance_m2_s2": float(message.twist.covariance[0]),
+    }
+
+
+def sensor_topic_values(
+    time_s: float,
+    delta_theta: FloatArray,
+    delta_v: FloatArray,
+    dt_s: float,
+    fix: GnssMeasurement | None,
+    vehicle: int = 0,
+) -> tuple[dict[str, Any], dict[str, Any] | None, dict[str, Any] | None]:
+    """(Imu, NavSatFix, TwistWithCovarianceStamped) values of one plant step of vehicle
+    `vehicle`, as `imu_values` / `fix_values` / `velocity_values` read them from the messages the
+    plant publishes (the fix and velocity None at a step that releases no fix); `time_s` is the
+    step's stamp time."""
+    rates = imu_message_values(delta_theta, delta_v, dt_s)
+    imu = {
+        "time_s": time_s,
+        "angular_velocity": np.array(rates["angular_velocity"][vehicle], dtype=np.float64),
+        "linear_acceleration": np.array(rates["linear_acceleration"][vehicle], dtype=np.float64),
+    }
+    if fix is None:
+        return imu, None, None
+    values = gnss_message_values(fix)
+    fix_row = {
+        "time_s": values["epoch_s"],
+        "latitude_deg": float(values["latitude_deg"][vehicle]),
+        "longitude_deg": float(values["longitude_deg"][vehicle]),
+        "altitude_m": float(values["altitude_m"][vehicle]),
+        "status": int(values["status"][vehicle]),
+        "position_variance_m2": float(values["position_variance_m2"]),
+    }
+    velocity_row = {
+        "time_s": values["epoch_s"],
+        "velocity_ecef_m_s": np.array(values["velocity_ecef_m_s"][vehicle], dtype=np.float64),
+        "velocity_variance_m2_s2": float(values["velocity_variance_m2_s2"]),
+    }
+    return imu, fix_row, velocity_row

@@ -14,6 +14,12 @@ Columns are the message fields in SI units, named as in acrv_msgs (`altitude_m`,
 fixed array `<field>_0, _1, ...`; the index is `time_s`, the sim time of the header stamp.
 `fly(engine="inprocess")` gives the tasks' values at every control tick (50 Hz; the plant state
 sampled there too), `fly(engine="ros")` and `load_run` what the bag recorded, at every rate.
+In the ins_gnss navigation mode both also give the sensor topics (`/acrv/sensors/imu` at every
+plant step, `/acrv/sensors/gnss/fix` and `/acrv/sensors/gnss/velocity` at each release, indexed
+by the fix's epoch) with the values the navigation reads from them
+(`acrv_gnc.sensor_messages`: `angular_velocity_x/_y/_z` rad/s, `linear_acceleration_x/_y/_z`
+m/s^2, `latitude_deg`, `longitude_deg`, `altitude_m`, `status` (0 fix, -1 none),
+`position_variance_m2`, `velocity_ecef_m_s_x/_y/_z`, `velocity_variance_m2_s2`).
 The summary is the one `./acrv run` writes (`acrv_sim.analysis.summary.summarise`).
 """
 
@@ -31,7 +37,10 @@ import numpy as np
 
 from acrv_gnc.topics import (
     ATTITUDE_REFERENCE,
+    GNSS_FIX,
+    GNSS_VELOCITY,
     GUIDANCE_COMMAND,
+    IMU,
     NAV_STATE,
     PLANT_STATE,
     TORQUE_COMMAND,
@@ -150,8 +159,21 @@ def fly(
         for topic, row in values.items():
             ticks[topic].append({"step": k, **row, "time_s": time_s})
 
+    sensor_rows: dict[str, list[dict[str, Any]]] = {IMU: [], GNSS_FIX: [], GNSS_VELOCITY: []}
+
+    def sensor_step(k: int, t: float, sensors: Any) -> None:
+        from acrv_gnc.sensor_messages import sensor_topic_values
+
+        sample = sensors.last_imu
+        imu, fix, velocity = sensor_topic_values(
+            t, sample.delta_theta_rad, sample.delta_v_m_s, sample.dt_s, sensors.last_fix
+        )
+        for topic, row in ((IMU, imu), (GNSS_FIX, fix), (GNSS_VELOCITY, velocity)):
+            if row is not None:
+                sensor_rows[topic].append(row)
+
     started = time.monotonic()
-    result = InProcessFlight(run_config).fly(control_tick=control_tick)
+    result = InProcessFlight(run_config).fly(control_tick=control_tick, sensor_step=sensor_step)
     summary = summarise(
         result.records[0], run_config, wall_time_s=time.monotonic() - started, engine="inprocess"
     )
@@ -159,14 +181,17 @@ def fly(
     for topic, rows in ticks.items():
         keys = [key for key in rows[0] if np.ndim(rows[0][key]) <= 1]
         topics[topic] = table({key: np.stack([np.asarray(r[key]) for r in rows]) for key in keys})
+    for topic, rows in sensor_rows.items():  # as the bag's flight log decodes them
+        if rows:
+            topics[topic] = table({key: np.asarray([r[key] for r in rows]) for key in rows[0]})
     return Flight(summary=summary, topics=topics, directory=None)
 
 
 def load_run(directory: str | Path) -> Flight:
     """A run directory of ./acrv run: summary.json and, if it has a bag, one DataFrame per
-    step-chain topic (every message the recorder wrote)."""
+    step-chain and sensor topic (every message the recorder wrote)."""
     from acrv_sim.recording.bag import find_bag_dir
-    from acrv_sim.recording.flight_log import load_flight_log
+    from acrv_sim.recording.flight_log import RUN_TOPICS, load_flight_log
 
     path = Path(directory)
     summary_file = path / "summary.json"
@@ -176,7 +201,7 @@ def load_run(directory: str | Path) -> Flight:
         find_bag_dir(path)
     except FileNotFoundError:
         return Flight(summary=summary, topics=topics, directory=path)
-    log = load_flight_log(path)
+    log = load_flight_log(path, RUN_TOPICS)
     for topic, columns in log.topics.items():
         if columns:
             topics[topic] = table(columns)

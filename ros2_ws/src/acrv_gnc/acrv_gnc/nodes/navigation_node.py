@@ -18,47 +18,16 @@ from acrv_gnc.nav_filter import uplinked_state
 from acrv_gnc.navigation import NavigationConfig, biased_truth
 from acrv_gnc.nodes.lockstep import LockstepNode, run_node
 from acrv_gnc.params import ParamValue
-from acrv_gnc.schedule import stamp_seconds
 from acrv_gnc.sensor_messages import (
+    fix_values,
     gnss_measurement,
     gnss_release_steps,
     gnss_schedule,
     imu_increments,
+    imu_values,
+    velocity_values,
 )
 from acrv_gnc.topics import GNSS_FIX, GNSS_VELOCITY, IMU, NAV_STATE, PLANT_STATE
-
-
-def _stamp(message: Any) -> float:
-    return stamp_seconds(message.header.stamp.sec, message.header.stamp.nanosec)
-
-
-def _imu_values(message: Imu) -> dict[str, Any]:
-    w, a = message.angular_velocity, message.linear_acceleration
-    return {
-        "time_s": _stamp(message),
-        "angular_velocity": np.array([w.x, w.y, w.z]),
-        "linear_acceleration": np.array([a.x, a.y, a.z]),
-    }
-
-
-def _fix_values(message: NavSatFix) -> dict[str, Any]:
-    return {
-        "time_s": _stamp(message),
-        "latitude_deg": message.latitude,
-        "longitude_deg": message.longitude,
-        "altitude_m": message.altitude,
-        "status": int(message.status.status),
-        "position_variance_m2": float(message.position_covariance[0]),
-    }
-
-
-def _velocity_values(message: TwistWithCovarianceStamped) -> dict[str, Any]:
-    v = message.twist.twist.linear
-    return {
-        "time_s": _stamp(message),
-        "velocity_ecef_m_s": np.array([v.x, v.y, v.z]),
-        "velocity_variance_m2_s2": float(message.twist.covariance[0]),
-    }
 
 
 class NavigationNode(LockstepNode):
@@ -114,10 +83,10 @@ class NavigationNode(LockstepNode):
         def release_step(values: dict[str, Any]) -> int:
             return self._step_of(values) + latency  # stamped with the epoch
 
-        self.add_step_window_input(IMU, Imu, window, self._step_of, _imu_values)
-        self.add_step_window_input(GNSS_FIX, NavSatFix, releases, release_step, _fix_values)
+        self.add_step_window_input(IMU, Imu, window, self._step_of, imu_values)
+        self.add_step_window_input(GNSS_FIX, NavSatFix, releases, release_step, fix_values)
         self.add_step_window_input(
-            GNSS_VELOCITY, TwistWithCovarianceStamped, releases, release_step, _velocity_values
+            GNSS_VELOCITY, TwistWithCovarianceStamped, releases, release_step, velocity_values
         )
 
     def _sensor_inputs(

@@ -55,6 +55,8 @@ FloatArray = NDArray[np.float64]
 Values = dict[str, Any]
 #: (plant step k, plant outputs, navigation, guidance command used, reference, attitude output)
 ControlTickObserver = Callable[[int, Values, Values, Values, Values, Values], None]
+#: (plant step k, its sim time s, the sensors just fed with step k's truth: `last_imu`, `last_fix`)
+SensorStepObserver = Callable[[int, float, SensorSuite], None]
 
 #: VehicleState fields kept per step for the summary (its statistics and the attitude error)
 RECORDED_STATE_FIELDS = (*STATISTICS_STATE_FIELDS, "orientation")
@@ -263,14 +265,17 @@ class InProcessFlight:
         self,
         progress: Callable[[int, Values], None] | None = None,
         control_tick: ControlTickObserver | None = None,
+        sensor_step: SensorStepObserver | None = None,
     ) -> BatchResult:
         """Fly to the end condition keeping every step (a FlightRecord per vehicle).
 
         control_tick(k, truth, nav, guidance_command, reference, torque), if given, sees the
-        values every task exchanged on each control tick (analysis scripts, tests)."""
+        values every task exchanged on each control tick (analysis scripts, tests);
+        sensor_step(k, t, sensors), in the ins_gnss mode, the sensors after each plant step's
+        sample (what the ROS plant publishes on its sensor topics at k)."""
         started = time.monotonic()
         observer = _HistoryObserver()
-        finals, steps = self._loop(observer, progress, control_tick)
+        finals, steps = self._loop(observer, progress, control_tick, sensor_step)
         return BatchResult(
             records=observer.records(finals),
             final_outputs=finals.outputs,
@@ -328,6 +333,7 @@ class InProcessFlight:
         observer: _HistoryObserver | _StreamingObserver,
         progress: Callable[[int, Values], None] | None,
         control_tick: ControlTickObserver | None = None,
+        sensor_step: SensorStepObserver | None = None,
     ) -> tuple[_Finals, int]:
         n = self.batch_size
         commands: dict[int, Values] = {}
@@ -353,6 +359,8 @@ class InProcessFlight:
             observer.state(k, t, outputs, active)
             if self.sensors is not None:
                 self.sensors.observe(k, t, outputs, plant_specific_force_body(self.plant))
+                if sensor_step is not None:
+                    sensor_step(k, t, self.sensors)
             if not self.plant.continuous_actuator:  # no thrusters, no firings
                 now_on = firing_axes(outputs["thrust_torque_body"])
                 firings += np.where(active, (now_on & ~axes_on).sum(axis=1), 0)

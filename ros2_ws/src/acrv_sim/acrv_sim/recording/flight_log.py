@@ -3,7 +3,9 @@
 A bag is untrusted input (it may be truncated by a crashed recorder, foreign, or plain garbage):
 every way reading one can fail becomes a :class:`BagReadError` with one line naming the bag and
 what is wrong. Only the step-chain topics with exactly their acrv_msgs types (`TOPIC_TYPES`) are
-decoded, by our own codec; nothing is looked up or imported by a name the bag holds.
+decoded, by our own codec, and the sensor topics with their standard types (`SENSOR_TOPIC_TYPES`)
+into the values the navigation reads from them (`acrv_gnc.sensor_messages`); nothing is looked
+up or imported by a name the bag holds.
 """
 
 from __future__ import annotations
@@ -18,13 +20,18 @@ from rosbags.rosbag2 import Reader
 
 from acrv_gnc.cdr import codec_for
 from acrv_gnc.message_types import message_class_for
+from acrv_gnc.sensor_messages import fix_values, imu_values, velocity_values
 from acrv_gnc.topics import (
+    ALL_TOPIC_TYPES,
     ATTITUDE_REFERENCE,
+    GNSS_FIX,
+    GNSS_VELOCITY,
     GUIDANCE_COMMAND,
+    IMU,
     NAV_STATE,
     PLANT_STATE,
     RCS_COMMAND,
-    TOPIC_TYPES,
+    SENSOR_TOPIC_TYPES,
     TORQUE_COMMAND,
 )
 from acrv_sim.analysis.summary import FlightRecord, count_firings
@@ -39,6 +46,12 @@ FLIGHT_TOPICS = (
     TORQUE_COMMAND,
     RCS_COMMAND,
 )
+#: the plant's sensor topics (recorded in the ins_gnss mode)
+SENSOR_TOPICS = tuple(SENSOR_TOPIC_TYPES)
+#: every topic of a run's bag with data (`acrv_sim.api`, `./acrv export`, `./acrv report`)
+RUN_TOPICS = (*FLIGHT_TOPICS, *SENSOR_TOPICS)
+#: sensor topic -> the values a reader takes from one message (as columns: stacked)
+_SENSOR_VALUES = {IMU: imu_values, GNSS_FIX: fix_values, GNSS_VELOCITY: velocity_values}
 
 
 #: what a truncated MCAP file looks like to rosbags (a recorder that did not close its bag)
@@ -88,7 +101,7 @@ def read_flight_raw(
 ) -> tuple[dict[str, list[tuple[int, bytes]]], dict[str, str]]:
     """({topic: [(timestamp_ns, CDR bytes), ...]}, {recorded topic: type}) of ACRV topics.
 
-    A topic recorded with another type than `TOPIC_TYPES` says is refused (BagReadError); so is
+    A topic recorded with another type than `ALL_TOPIC_TYPES` says is refused (BagReadError); so is
     any failure of the reader (truncated, empty or garbage files, bad metadata).
     """
     out: dict[str, list[tuple[int, bytes]]] = {topic: [] for topic in topics}
@@ -99,7 +112,7 @@ def read_flight_raw(
             for connection in reader.connections:
                 if connection.topic not in out:
                     continue
-                expected = TOPIC_TYPES[connection.topic]
+                expected = ALL_TOPIC_TYPES[connection.topic]
                 if connection.msgtype != expected:
                     msg = (
                         f"bag {bag_dir}: topic {connection.topic} is recorded as "
@@ -121,7 +134,7 @@ def check_flight_bag(bag_dir: Path, required: Sequence[str] = (PLANT_STATE,)) ->
     """Cheap up-front check (no message is read) that `bag_dir` opens and is an ACRV flight.
 
     The bag must open (not truncated, empty or garbage), every ACRV topic in it must have its
-    `TOPIC_TYPES` type and the `required` topics must be there; returns {topic: type}.
+    `ALL_TOPIC_TYPES` type and the `required` topics must be there; returns {topic: type}.
     Raises BagReadError. For commands that start processes on a bag (`replay --fsw`).
     """
     try:
@@ -133,7 +146,7 @@ def check_flight_bag(bag_dir: Path, required: Sequence[str] = (PLANT_STATE,)) ->
     except Exception as error:  # untrusted file: every reader failure is one line
         raise bag_read_failure(bag_dir, error) from error
     for topic, msgtype in recorded.items():
-        expected = TOPIC_TYPES.get(topic)
+        expected = ALL_TOPIC_TYPES.get(topic)
         if expected is not None and msgtype != expected:
             msg = (
                 f"bag {bag_dir}: topic {topic} is recorded as {cut(msgtype)}; an ACRV flight has "
@@ -143,7 +156,7 @@ def check_flight_bag(bag_dir: Path, required: Sequence[str] = (PLANT_STATE,)) ->
     for topic in required:
         if not counts.get(topic):
             msg = (
-                f"bag {bag_dir}: no {topic} ({TOPIC_TYPES[topic]}) messages; it holds "
+                f"bag {bag_dir}: no {topic} ({ALL_TOPIC_TYPES[topic]}) messages; it holds "
                 f"{describe_topics(recorded)} (not an ACRV run bag?)"
             )
             raise BagReadError(msg)
@@ -168,7 +181,7 @@ class FlightLog:
         if not columns:
             where = f"bag {self.bag_dir}" if self.bag_dir is not None else "the bag"
             msg = (
-                f"{where}: no {topic} ({TOPIC_TYPES.get(topic, '?')}) messages{why}; it holds "
+                f"{where}: no {topic} ({ALL_TOPIC_TYPES.get(topic, '?')}) messages{why}; it holds "
                 f"{describe_topics(self.recorded)} (not an ACRV run bag?)"
             )
             raise BagReadError(msg)
@@ -178,10 +191,13 @@ class FlightLog:
 def _decode_columns(
     bag_dir: Path, topic: str, messages: list[tuple[int, bytes]]
 ) -> dict[str, np.ndarray]:
-    """The messages of `topic` as columns in step order (BagReadError naming a corrupt one)."""
-    codec = codec_for(message_class_for(TOPIC_TYPES[topic]))
+    """The messages of `topic` as columns in step order, a sensor topic's in bag (stamp) order
+    (BagReadError naming a corrupt one)."""
     if not messages:
         return {}
+    if topic in _SENSOR_VALUES:
+        return _sensor_columns(bag_dir, topic, messages)
+    codec = codec_for(message_class_for(ALL_TOPIC_TYPES[topic]))
     try:
         columns = codec.decode_columns([data for _, data in messages])
     except Exception:  # a corrupt message: find and name it
@@ -194,7 +210,7 @@ def _decode_columns(
 def _decode_rows(
     bag_dir: Path, topic: str, messages: list[tuple[int, bytes]]
 ) -> list[dict[str, Any]]:
-    codec = codec_for(message_class_for(TOPIC_TYPES[topic]))
+    codec = codec_for(message_class_for(ALL_TOPIC_TYPES[topic]))
     rows = []
     for number, (timestamp, data) in enumerate(messages):
         try:
@@ -203,11 +219,32 @@ def _decode_rows(
         except Exception as error:  # corrupt bytes: name the message
             msg = (
                 f"bag {bag_dir}: {topic} message {number} (t = {timestamp / 1e9:.3f} s) cannot be "
-                f"decoded as {TOPIC_TYPES[topic]} ({type(error).__name__}: {cut(str(error))})"
+                f"decoded as {ALL_TOPIC_TYPES[topic]} ({type(error).__name__}: {cut(str(error))})"
             )
             raise BagReadError(msg) from error
         rows.append(row)
     return rows
+
+
+def _sensor_columns(
+    bag_dir: Path, topic: str, messages: list[tuple[int, bytes]]
+) -> dict[str, np.ndarray]:
+    """A sensor topic's messages as the columns of `acrv_gnc.sensor_messages`' values."""
+    from rclpy.serialization import deserialize_message
+
+    cls = message_class_for(ALL_TOPIC_TYPES[topic])
+    values = _SENSOR_VALUES[topic]
+    rows = []
+    for number, (timestamp, data) in enumerate(messages):
+        try:
+            rows.append(values(deserialize_message(data, cls)))
+        except Exception as error:  # corrupt bytes: name the message
+            msg = (
+                f"bag {bag_dir}: {topic} message {number} (t = {timestamp / 1e9:.3f} s) cannot be "
+                f"decoded as {ALL_TOPIC_TYPES[topic]} ({type(error).__name__}: {cut(str(error))})"
+            )
+            raise BagReadError(msg) from error
+    return {key: np.asarray([row[key] for row in rows]) for key in rows[0]}
 
 
 def load_flight_log(path: Path, topics: tuple[str, ...] = FLIGHT_TOPICS) -> FlightLog:

@@ -18,7 +18,7 @@ from typing import Any
 
 import pytest
 
-from acrv_gnc.topics import PLANT_STATE, TOPIC_TYPES
+from acrv_gnc.topics import ALL_TOPIC_TYPES, PLANT_STATE, TOPIC_TYPES
 from acrv_sim.recording.bag import read_raw
 from support.recorded_run import SHORT_RUN_S, short_run
 from support.ros import fresh_domain_id
@@ -91,28 +91,30 @@ async def watch(port: int, process: subprocess.Popen[str]) -> tuple[dict[int, An
 
 
 def test_a_client_sees_every_topic_as_the_bag_records_it(tmp_path: Path) -> None:
+    """In the sensor mode, so the plant's Imu / NavSatFix / Twist topics are served too."""
     port = free_port()
-    process = start_run(tmp_path / "run", port, "--realtime", "2")
+    sensor_mode = ["--set", "flight_software.navigation.mode=ins_gnss"]
+    process = start_run(tmp_path / "run", port, "--realtime", "2", *sensor_mode)
     channels, received = asyncio.run(watch(port, process))
     _, err = process.communicate(timeout=300)
     assert process.returncode == 0, err[-3000:]
     advertised = {c["topic"]: c for c in channels.values()}
-    assert set(advertised) == set(TOPIC_TYPES) | set(VIZ_SCHEMAS)
+    assert set(advertised) == set(ALL_TOPIC_TYPES) | set(VIZ_SCHEMAS)
     for topic, schema in VIZ_SCHEMAS.items():
         assert (advertised[topic]["schemaName"], advertised[topic]["encoding"]) == (
             schema,
             "protobuf",
         )
-    for topic, msgtype in TOPIC_TYPES.items():
+    for topic, msgtype in ALL_TOPIC_TYPES.items():
         channel = advertised[topic]
         assert (channel["encoding"], channel["schemaName"]) == ("cdr", msgtype)
         assert channel["schemaEncoding"] == "ros2msg" and channel["schema"].startswith(
             "std_msgs/Header header" if topic != "/clock" else "builtin_interfaces/Time clock"
         )
-    bag = read_raw(tmp_path / "run" / "bag", list(TOPIC_TYPES))
+    bag = read_raw(tmp_path / "run" / "bag", list(ALL_TOPIC_TYPES))
     recorded = {topic: {data for _, data in messages} for topic, messages in bag.items()}
-    live = [(t, stamp, data) for t, stamp, data in received if t in TOPIC_TYPES]
-    assert {t for t, _, _ in live} == set(TOPIC_TYPES), "no message on some topic"
+    live = [(t, stamp, data) for t, stamp, data in received if t in ALL_TOPIC_TYPES]
+    assert {t for t, _, _ in live} == set(ALL_TOPIC_TYPES), "no message on some topic"
     # every forwarded message is, byte for byte, one the bag recorded (the same step: the step
     # and stamp are in the bytes); its log time is the header stamp
     for topic, stamp, data in live:
@@ -251,7 +253,8 @@ def test_replay_serves_the_recorded_bytes(tmp_path_factory: pytest.TempPathFacto
     channels, received = asyncio.run(watch(port, process))
     _, err = process.communicate(timeout=300)
     assert process.returncode == 0, err[-3000:]
-    assert {c["topic"] for c in channels.values()} == set(TOPIC_TYPES) | set(VIZ_SCHEMAS)
+    # the bridge serves the sensor topics too (a run in the truth mode has no message on them)
+    assert {c["topic"] for c in channels.values()} == set(ALL_TOPIC_TYPES) | set(VIZ_SCHEMAS)
     recorded = {
         t: {data for _, data in m} for t, m in read_raw(run / "bag", list(TOPIC_TYPES)).items()
     }

@@ -17,6 +17,11 @@ recorded messages:
   bank_angle_raw_rad
 * load factor, heat flux, dynamic pressure against 4 g, 500 kW/m^2, 15 kPa; RCS firing chart
   (ThrusterCommand.axis_state) with propellant used.
+* sensors (ins_gnss bags; left out of a bag without the sensor topics): the IMU's sensed specific
+  force |Imu.linear_acceleration| against the truth's aerodynamic one (VehicleState.load_factor_g
+  x g0) and its rates Imu.angular_velocity against VehicleState.angular_velocity; the GNSS
+  fixes (NavSatFix.status at each epoch, against altitude and the blackout) with those the filter
+  used (NavState.gnss_fix_used) and its largest innovation test ratio (NavState.gnss_test_ratio).
 * environment: Mach (VehicleState.mach) against time; the wind profile flown (north, east against
   altitude) and the wind along the trajectory; the density flown over US76 along the trajectory.
   The bag holds neither wind nor density: both are rebuilt from the run directory's
@@ -39,9 +44,13 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from acrv_gnc.constants import STANDARD_GRAVITY_M_S2
+from acrv_gnc.sensor_messages import STATUS_FIX
 from acrv_gnc.topics import (
     ATTITUDE_REFERENCE,
+    GNSS_FIX,
     GUIDANCE_COMMAND,
+    IMU,
     NAV_STATE,
     PLANT_STATE,
     RCS_COMMAND,
@@ -465,6 +474,51 @@ def fig_navigation_errors(log: FlightLog, path: Path) -> Path:
     return _finish(fig, axes, path)
 
 
+def has_sensors(log: FlightLog) -> bool:
+    """True when the bag holds the sensor topics (a run in the ins_gnss navigation mode)."""
+    return bool(log.topics.get(IMU)) and bool(log.topics.get(GNSS_FIX))
+
+
+def fig_sensors(log: FlightLog, path: Path) -> Path:
+    """The IMU against the truth, and the GNSS fixes through the blackout (ins_gnss bags)."""
+    imu, fix = _require(log, IMU), _require(log, GNSS_FIX)
+    state, nav = _require(log, PLANT_STATE), log.topics.get(NAV_STATE) or {}
+    fig, axes = _figure("Sensors: IMU against truth, GNSS fixes", rows=4, height=10.0)
+    t_imu, t_state = np.asarray(imu["time_s"]), np.asarray(state["time_s"])
+    sensed = np.linalg.norm(np.asarray(imu["linear_acceleration"]), axis=1)
+    truth = np.asarray(state["load_factor_g"]) * STANDARD_GRAVITY_M_S2
+    axes[0].plot(t_imu, sensed, "-", lw=1.0, label="IMU |specific force|")
+    axes[0].plot(t_state, truth, "--", color="k", lw=1.0, label="truth |aero force| / m")
+    axes[0].set_ylabel("specific force [m/s^2]")
+    rate, true_rate = np.asarray(imu["angular_velocity"]), np.asarray(state["angular_velocity"])
+    for i, color in enumerate(("tab:blue", "tab:orange", "tab:green")):
+        axis = "xyz"[i]
+        axes[1].plot(t_imu, np.degrees(rate[:, i]), "-", color=color, lw=0.8, label=f"IMU {axis}")
+        axes[1].plot(
+            t_state, np.degrees(true_rate[:, i]), "--", color=color, lw=0.8, label=f"truth {axis}"
+        )
+    axes[1].set_ylabel("body rate [deg/s]")
+    t_fix, status = np.asarray(fix["time_s"]), np.asarray(fix["status"])
+    axes[2].step(t_fix, (status >= STATUS_FIX).astype(float), where="post", lw=1.0,
+                 label="receiver fix (1) / none (0)")  # fmt: skip
+    if nav and "gnss_fix_used" in nav:
+        used = np.asarray(nav["gnss_fix_used"], dtype=bool)
+        axes[2].plot(np.asarray(nav["time_s"])[used], np.ones(int(used.sum())) * 0.9, "|",
+                     color="tab:red", label="fix used by the filter")  # fmt: skip
+    axes[2].set_ylim(-0.1, 1.1)
+    axes[2].set_ylabel("GNSS fix")
+    twin = axes[2].twinx()
+    twin.plot(t_state, np.asarray(state["altitude_m"]) / 1e3, ":", color="gray", lw=1.0)
+    twin.set_ylabel("altitude [km]", color="gray")
+    if nav and "gnss_test_ratio" in nav:
+        ratio = np.asarray(nav["gnss_test_ratio"])
+        keep = ratio > 0
+        axes[3].semilogy(np.asarray(nav["time_s"])[keep], ratio[keep], ".", ms=3,
+                         label="largest innovation test ratio")  # fmt: skip
+    axes[3].set_ylabel("test ratio [-]")
+    return _finish(fig, axes, path)
+
+
 # -- environment ----------------------------------------------------------------------------------
 
 
@@ -647,7 +701,8 @@ def fig_environment(log: FlightLog, environment: FlownEnvironment | None, path: 
 
 @dataclass(frozen=True)
 class FigureSpec:
-    """One figure of the report: file stem, heading, caption, and the function drawing it."""
+    """One figure of the report: file stem, heading, caption, the function drawing it, and
+    whether the bag has what it draws (None: every bag)."""
 
     stem: str
     title: str
@@ -656,6 +711,7 @@ class FigureSpec:
         [FlightLog, Nominal | None, Path, tuple[float, float] | None, FlownEnvironment | None],
         Path,
     ]
+    applies: Callable[[FlightLog], bool] | None = None
 
 
 FIGURES: tuple[FigureSpec, ...] = (
@@ -681,6 +737,8 @@ FIGURES: tuple[FigureSpec, ...] = (
                lambda log, nom, p, tgt, env: fig_loads(log, nom, p)),
     FigureSpec("navigation_errors", "Navigation error", "Navigation minus truth (position and velocity error norms, attitude error angle) and the filter's 3-sigma (3 x the norm of the per-axis sigmas; ins_gnss mode, none in the truth mode).",
                lambda log, nom, p, tgt, env: fig_navigation_errors(log, p)),
+    FigureSpec("sensors", "Sensors (ins_gnss)", "IMU sensed specific force magnitude against the truth's aerodynamic acceleration (load factor x g0) and IMU rates against the truth's body rates; GNSS receiver fix (1) or none (0) at each epoch, against altitude (no fix in the plasma blackout), the fixes the filter used and its largest innovation test ratio. Only for bags with the sensor topics.",
+               lambda log, nom, p, tgt, env: fig_sensors(log, p), has_sensors),
     FigureSpec("rcs_firings", "RCS firing chart and propellant", "RCS firing chart (modulator axis state per body axis) and cumulative propellant used.",
                lambda log, nom, p, tgt, env: fig_thrusters(log, p)),
     FigureSpec("environment", "Environment flown", "Mach against time; the wind profile flown (north, east against altitude; the band is the altitude span of the run) and the wind along the trajectory; the density flown over US76 along the trajectory. Wind and density rebuilt from the run's scenario (and Monte Carlo case) through the plant's tables.",
@@ -755,11 +813,11 @@ def write_report(run_dir: Path, out_dir: Path | None = None) -> Path:
 
     matplotlib.use("Agg")
     from acrv_sim.recording.bag import find_bag_dir
-    from acrv_sim.recording.flight_log import load_flight_log
+    from acrv_sim.recording.flight_log import RUN_TOPICS, load_flight_log
 
     bag_dir = find_bag_dir(run_dir)
     run_dir = bag_dir.parent if run_dir.resolve() == bag_dir.resolve() else run_dir
-    log = load_flight_log(bag_dir)
+    log = load_flight_log(bag_dir, RUN_TOPICS)
     _require(log, PLANT_STATE)
     nominal = load_nominal()
     target = target_of(run_dir)
@@ -768,7 +826,8 @@ def write_report(run_dir: Path, out_dir: Path | None = None) -> Path:
     report_dir = out_dir if out_dir is not None else run_dir / "report"
     report_dir.mkdir(parents=True, exist_ok=True)
     sections = []
-    for spec in FIGURES:
+    drawn = [spec for spec in FIGURES if spec.applies is None or spec.applies(log)]
+    for spec in drawn:
         spec.draw(log, nominal, report_dir / f"{spec.stem}.png", target, environment)
         sections.append(f"### {spec.title}\n\n![{spec.stem}]({spec.stem}.png)\n\n{spec.caption}\n")
     state = log[PLANT_STATE]
@@ -793,6 +852,12 @@ def write_report(run_dir: Path, out_dir: Path | None = None) -> Path:
     return report_dir
 
 
+def report_figures(report_dir: Path) -> int:
+    """How many figures report.md of `report_dir` embeds."""
+    text = (report_dir / "report.md").read_text()
+    return sum(f"]({spec.stem}.png)" in text for spec in FIGURES)
+
+
 def report_command(args: Any) -> int:
     """`./acrv report DIR`: exit 0 written, 2 no bag / unreadable or foreign bag / missing topic."""
     from acrv_sim.config.run_config import ConfigError
@@ -804,7 +869,7 @@ def report_command(args: Any) -> int:
     except (FileNotFoundError, ReportError, BagReadError, ConfigError, UsageError) as error:
         print_error(str(error))
         return 2
-    print(f"acrv report: wrote {report_dir / 'report.md'} and {len(FIGURES)} figures")
+    print(f"acrv report: wrote {report_dir / 'report.md'} and {report_figures(report_dir)} figures")
     return 0
 
 

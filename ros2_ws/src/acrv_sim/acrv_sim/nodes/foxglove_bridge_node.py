@@ -1,6 +1,7 @@
 """/acrv/foxglove_bridge: the run's topics, live, to Foxglove over its WebSocket protocol.
 
-Subscribes to every acrv topic and /clock (best effort, so a slow viewer drops samples instead
+Subscribes to every acrv topic (the sensor topics too, whether the run publishes them or not:
+`acrv_gnc.topics.ALL_TOPIC_TYPES`) and /clock (best effort, so a slow viewer drops samples instead
 of holding back the lockstep's reliable writers) and forwards each sample's CDR bytes unchanged on
 a `foxglove-sdk` WebSocket server (protocol foxglove.websocket.v1), one channel per topic with
 the ros2msg schema of its type: Foxglove's plot, raw-message and state panels decode them as
@@ -28,7 +29,13 @@ from acrv_gnc.cdr import codec_for
 from acrv_gnc.message_types import message_class_for
 from acrv_gnc.nodes.lockstep import declare_parameter_table, make_executor, usage_requested
 from acrv_gnc.params import ParamValue
-from acrv_gnc.topics import ATTITUDE_REFERENCE, PLANT_STATE, TOPIC_TYPES, USE_SIM_TIME
+from acrv_gnc.topics import (
+    ALL_TOPIC_TYPES,
+    ATTITUDE_REFERENCE,
+    PLANT_STATE,
+    TOPIC_TYPES,
+    USE_SIM_TIME,
+)
 from acrv_sim.recording.viz import VIZ_TOPICS, VizChannels
 
 #: best effort, a short queue: a viewer is never a reason for the lockstep to wait
@@ -53,7 +60,7 @@ def ros2msg_schemas() -> dict[str, str]:
     store = make_typestore()
     return {
         msgtype: store.generate_msgdef(msgtype, ros_version=2)[0]
-        for msgtype in sorted(set(TOPIC_TYPES.values()))
+        for msgtype in sorted(set(ALL_TOPIC_TYPES.values()))
     }
 
 
@@ -79,7 +86,7 @@ class FoxgloveBridgeNode(Node):
         # Every channel exists before the server starts, so a client's first advertisement lists
         # them all (a channel created after a client connected raced its subscription).
         self.channels: dict[str, Any] = {}
-        for topic, msgtype in TOPIC_TYPES.items():
+        for topic, msgtype in ALL_TOPIC_TYPES.items():
             schema = foxglove.Schema(
                 name=msgtype, encoding="ros2msg", data=schemas[msgtype].encode()
             )
@@ -93,7 +100,7 @@ class FoxgloveBridgeNode(Node):
         self.server = foxglove.start_server(
             name="acrv", host=str(values["host"]), port=int(values["port"])
         )
-        for topic, msgtype in TOPIC_TYPES.items():
+        for topic, msgtype in ALL_TOPIC_TYPES.items():
             self.create_subscription(
                 message_class_for(msgtype),
                 topic,

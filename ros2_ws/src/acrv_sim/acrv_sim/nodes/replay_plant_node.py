@@ -5,7 +5,11 @@ publishes the recorded /clock sample of k (if the bag has one) and the recorded 
 as the recorded CDR bytes, then waits for the new ThrusterCommand of k (on the steps the plant
 waits at, every `command_period_steps`) before publishing k + 1. The commands are not
 integrated: the truth is the recorded one, so the loop is open and the flight software must
-reproduce its recorded outputs exactly when nothing changed. Exits 0 after the last recorded
+reproduce its recorded outputs exactly when nothing changed. In the sensor mode (`sensors`: the
+navigation mode ins_gnss) it publishes, before the state of step k as the plant does, the
+recorded Imu of k and the NavSatFix / TwistWithCovarianceStamped released at k (stamped with
+their epoch, `gnss_latency_steps` earlier), so the navigation flies from the recorded sensors.
+Exits 0 after the last recorded
 step's command arrived (logging `FLIGHT_COMPLETE`) and when stopped by a signal, 3 on a timeout,
 4 on a bad parameter, 5 on a foreign writer.
 """
@@ -22,6 +26,7 @@ from rclpy.parameter import Parameter
 from rclpy.serialization import deserialize_message
 from rosgraph_msgs.msg import Clock as ClockMsg
 
+from acrv_gnc.message_types import message_class_for
 from acrv_gnc.nodes.integrity import WriterGuard
 from acrv_gnc.nodes.lockstep import (
     CLOCK_PUBLISH_QOS,
@@ -34,7 +39,14 @@ from acrv_gnc.nodes.lockstep import (
 )
 from acrv_gnc.params import ParamValue
 from acrv_gnc.schedule import FLIGHT_COMPLETE
-from acrv_gnc.topics import CLOCK, PLANT_STATE, RCS_COMMAND, USE_SIM_TIME
+from acrv_gnc.topics import (
+    CLOCK,
+    IMU,
+    PLANT_STATE,
+    RCS_COMMAND,
+    SENSOR_TOPIC_TYPES,
+    USE_SIM_TIME,
+)
 from acrv_sim.nodes.recorder_node import sim_time_ns
 from acrv_sim.recording.bag import find_bag_dir, read_raw
 
@@ -62,6 +74,34 @@ def recorded_steps(
     return states, clocks
 
 
+def recorded_sensor_steps(
+    bag_dir: Path, states: list[tuple[int, bytes]], gnss_latency_steps: int
+) -> dict[int, list[tuple[str, bytes]]]:
+    """{plant step: [(sensor topic, CDR), ...]} of a bag's sensor topics, in the plant's publishing
+    order: the Imu stamped at the step, the fix and velocity released at it (stamped with their
+    epoch, `gnss_latency_steps` before). Raises ValueError if the bag has no sensor topics or a
+    sample's stamp is no recorded state's."""
+    raw = read_raw(bag_dir, list(SENSOR_TOPIC_TYPES))
+    empty = [topic for topic in SENSOR_TOPIC_TYPES if not raw[topic]]
+    if empty:
+        msg = (
+            f"{bag_dir}: no {', '.join(empty)} messages: the run's navigation flies from the "
+            f"sensors (ins_gnss), and a regression replay needs them recorded"
+        )
+        raise ValueError(msg)
+    step_at = {sim_time_ns(data): step for step, data in states}
+    out: dict[int, list[tuple[str, bytes]]] = {}
+    for topic in SENSOR_TOPIC_TYPES:  # the plant's order: Imu, NavSatFix, Twist
+        delay = 0 if topic == IMU else gnss_latency_steps
+        for timestamp, data in raw[topic]:
+            step = step_at.get(timestamp)
+            if step is None:
+                msg = f"{bag_dir}: {topic} sample at {timestamp} ns matches no recorded state"
+                raise ValueError(msg)
+            out.setdefault(step + delay, []).append((topic, data))
+    return out
+
+
 class ReplayPlantNode(Node):
     """Publishes recorded truth in lockstep with the flight software's ThrusterCommands."""
 
@@ -72,6 +112,9 @@ class ReplayPlantNode(Node):
         "startup_timeout_s": 120.0,
         # the run's graph: what must be up before step 0
         "wait_for_nodes": [*FSW_NODES, "recorder", "replay_plant"],
+        # replay the recorded sensor topics (navigation mode ins_gnss) and the receiver's latency
+        "sensors": False,
+        "gnss_latency_steps": 0,
     }
 
     @classmethod
@@ -96,14 +139,24 @@ class ReplayPlantNode(Node):
         if self.command_period_steps < 1:
             msg = f"/acrv/replay_plant: command_period_steps = {self.command_period_steps}: must be >= 1"
             raise ValueError(msg)
-        self.states, self.clocks = recorded_steps(find_bag_dir(Path(source)))
+        bag_dir = find_bag_dir(Path(source))
+        self.states, self.clocks = recorded_steps(bag_dir)
+        self.sensor_samples: dict[int, list[tuple[str, bytes]]] = {}
+        self.sensor_pubs: dict[str, Any] = {}
+        if bool(values["sensors"]):
+            latency = int(values["gnss_latency_steps"])
+            self.sensor_samples = recorded_sensor_steps(bag_dir, self.states, latency)
+            self.sensor_pubs = {
+                topic: self.create_publisher(message_class_for(msgtype), topic, STEP_QOS)
+                for topic, msgtype in SENSOR_TOPIC_TYPES.items()
+            }
         self.state_pub = self.create_publisher(VehicleState, PLANT_STATE, STEP_QOS)
         self.clock_pub = self.create_publisher(ClockMsg, CLOCK, CLOCK_PUBLISH_QOS)
         self.commands: set[int] = set()
         self.command_sub = self.create_subscription(
             ThrusterCommand, RCS_COMMAND, self._on_command, STEP_QOS
         )
-        self.writers = WriterGuard(self, [RCS_COMMAND], [PLANT_STATE, CLOCK])
+        self.writers = WriterGuard(self, [RCS_COMMAND], [PLANT_STATE, CLOCK, *self.sensor_pubs])
 
     def _on_command(self, message: Any) -> None:
         step = int(message.step)
@@ -112,12 +165,19 @@ class ReplayPlantNode(Node):
 
     def graph_waits_for(self) -> list[str]:
         """What step 0 still waits for (empty: go): `lockstep.driver_waits_for`."""
-        outputs = ((PLANT_STATE, self.state_pub), (CLOCK, self.clock_pub))
+        outputs = (
+            (PLANT_STATE, self.state_pub),
+            (CLOCK, self.clock_pub),
+            *self.sensor_pubs.items(),
+        )
         return driver_waits_for(self, outputs, self.wait_for_nodes, RCS_COMMAND)
 
     def publish_step(self, index: int) -> int:
-        """Publish the recorded /clock (if any) and state of row `index`; return its step."""
+        """Publish the recorded sensor samples of the step (if any), /clock (if any) and state of
+        row `index`; return its step."""
         step, data = self.states[index]
+        for topic, sample in self.sensor_samples.get(step, ()):
+            self.sensor_pubs[topic].publish(sample)
         clock = self.clocks.get(sim_time_ns(data))
         if clock is not None:
             self.clock_pub.publish(clock)

@@ -26,11 +26,14 @@ from typing import Any
 from rclpy.serialization import deserialize_message
 
 from acrv_gnc.message_types import message_class_for
+from acrv_gnc.sensor_messages import gnss_schedule
 from acrv_gnc.topics import (
     ATTITUDE_REFERENCE,
     GUIDANCE_COMMAND,
     NAV_STATE,
+    PLANT_STATE,
     RCS_COMMAND,
+    SENSOR_TOPIC_TYPES,
     TOPIC_TYPES,
     TORQUE_COMMAND,
     USE_SIM_TIME,
@@ -293,13 +296,22 @@ def prepare_fsw_replay(
         raise FswReplayError(str(error)) from error
     run_dir = config_file.parent
     rates = config.rates
-    replay_plant = {
+    replay_plant: dict[str, Any] = {
         "use_sim_time": USE_SIM_TIME,
         "source_bag": str(source_bag.resolve()),
         "command_period_steps": rates.command_period_steps,
         "input_timeout_s": float(input_timeout_s),
         "wait_for_nodes": list(REPLAY_GRAPH.nodes),
     }
+    if config.fsw_config().navigation.mode == "ins_gnss":  # the navigation reads the sensors
+        try:
+            check_flight_bag(source_bag, required=(PLANT_STATE, *SENSOR_TOPIC_TYPES))
+        except BagReadError as error:
+            msg = f"{error} (the navigation mode is ins_gnss: it flies from the sensor topics)"
+            raise FswReplayError(msg) from error
+        gnss = config.scenario.sensors.gnss
+        _, latency = gnss_schedule(gnss.rate_hz, gnss.latency_s, rates.plant_hz)
+        replay_plant |= {"sensors": True, "gnss_latency_steps": latency}
     try:
         params_file = prepare_run(
             out

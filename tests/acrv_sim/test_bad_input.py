@@ -428,12 +428,12 @@ def test_replay_never_imports_a_package_named_by_the_bag(tmp_path: Path) -> None
 
 
 def test_replay_allow_list_names_only_types_we_record() -> None:
-    from acrv_gnc.topics import TOPIC_TYPES
+    from acrv_gnc.topics import ALL_TOPIC_TYPES
     from acrv_sim.recording.replay import KNOWN_MESSAGE_TYPES, ReplayError, resolve_message_class
 
-    assert set(TOPIC_TYPES.values()) <= set(KNOWN_MESSAGE_TYPES)
+    assert set(ALL_TOPIC_TYPES.values()) <= set(KNOWN_MESSAGE_TYPES)
     assert all(
-        module in ("acrv_msgs.msg", "rosgraph_msgs.msg")
+        module in ("acrv_msgs.msg", "rosgraph_msgs.msg", "sensor_msgs.msg", "geometry_msgs.msg")
         for module, _ in KNOWN_MESSAGE_TYPES.values()
     )
     for msgtype in ("os/msg/system", "std_msgs/msg/String", "acrv_msgs/msg/Nothing", "x"):

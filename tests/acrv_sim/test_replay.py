@@ -24,7 +24,14 @@ from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 from rosgraph_msgs.msg import Clock
 
 from acrv_gnc.nodes.lockstep import STEP_QOS
-from acrv_gnc.topics import CLOCK, NAV_STATE, PLANT_STATE, TOPIC_TYPES, TORQUE_COMMAND
+from acrv_gnc.topics import (
+    CLOCK,
+    NAV_STATE,
+    PLANT_STATE,
+    SENSOR_TOPIC_TYPES,
+    TOPIC_TYPES,
+    TORQUE_COMMAND,
+)
 from acrv_sim.engines.runner import executable_path
 from acrv_sim.recording.bag import BagWriter, TopicSpec, bag_qos, read_raw
 from acrv_sim.recording.fsw_replay import compare_topic, first_field_difference, format_comparison
@@ -41,7 +48,7 @@ from acrv_sim.recording.replay import (
     resolve_message_class,
     window_ns,
 )
-from support.recorded_run import acrv, short_run
+from support.recorded_run import acrv, sensor_run, short_run
 from support.ros import fresh_domain_id, ros_env
 
 FSW_TOPICS = 5
@@ -259,6 +266,44 @@ def test_fsw_replay_refuses_scenario_overrides(recorded: Path, tmp_path: Path) -
     )
     assert result.returncode == 2
     assert "vehicle.mass_kg" in result.stderr and "flight_software" in result.stderr
+
+
+@pytest.mark.slow
+def test_fsw_replay_of_a_sensor_mode_run_flies_the_navigation_from_the_recorded_sensors(
+    tmp_path_factory: pytest.TempPathFactory,
+) -> None:
+    """ins_gnss: the navigation reads the Imu / NavSatFix / Twist topics, not the truth (a
+    replay without them would time out the navigation's first tick; with other values its
+    filter's NavState would differ): the replay plant publishes the recorded ones, every output
+    is identical, and the replayed bag carries the same sensor bytes."""
+    run = sensor_run(tmp_path_factory)
+    out = tmp_path_factory.mktemp("fsw_sensors") / "replay"
+    result = acrv(
+        "replay", str(run), "--fsw", "--quiet", "--out", str(out),
+        "--domain", str(fresh_domain_id()),
+    )  # fmt: skip
+    assert result.returncode == 0, result.stdout + result.stderr[-3000:]
+    assert "identical:" in result.stdout and f"on {FSW_TOPICS} topics" in result.stdout
+    original = read_raw(run / "bag", [NAV_STATE, *SENSOR_TOPIC_TYPES])
+    replayed = read_raw(out / "bag", [NAV_STATE, *SENSOR_TOPIC_TYPES])
+    for topic in SENSOR_TOPIC_TYPES:
+        assert original[topic] and replayed[topic] == original[topic], topic
+    assert replayed[NAV_STATE] == original[NAV_STATE]
+
+
+def test_fsw_replay_in_the_sensor_mode_needs_the_sensor_topics(
+    recorded: Path, tmp_path: Path
+) -> None:
+    """A truth-mode bag replayed with the navigation switched to ins_gnss: refused before any
+    process starts, one line naming the missing topic."""
+    result = acrv(
+        "replay", str(recorded), "--fsw", "--out", str(tmp_path / "x"),
+        "--set", "flight_software.navigation.mode=ins_gnss",
+    )  # fmt: skip
+    assert result.returncode == 2, result.stderr
+    assert "/acrv/sensors/" in result.stderr and "ins_gnss" in result.stderr
+    assert len(result.stderr.strip().splitlines()) == 1 and "Traceback" not in result.stderr
+    assert not (tmp_path / "x").exists()
 
 
 # -- errors ---------------------------------------------------------------------------------------

@@ -23,9 +23,18 @@ import yaml
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 
-from acrv_gnc.topics import CLOCK, NODES, PLANT_STATE, RCS_COMMAND, TOPIC_TYPES
+from acrv_gnc.topics import (
+    ALL_TOPIC_TYPES,
+    CLOCK,
+    NODES,
+    PLANT_STATE,
+    RCS_COMMAND,
+    TOPIC_TYPES,
+    recorded_topic_types,
+)
 from acrv_sim.recording.bag import read_raw
-from acrv_sim.recording.flight_log import load_flight_log
+from acrv_sim.recording.flight_log import RUN_TOPICS, load_flight_log
+from support.recorded_run import SENSOR_RUN_ARGS, sensor_run
 
 pytestmark = pytest.mark.slow
 
@@ -215,19 +224,27 @@ def test_the_papers_chain_burns_on_the_commanded_step_in_both_engines_alike(
 
 
 def _topic_payloads(run_dir: Path) -> dict[str, list[tuple[int, bytes]]]:
-    return read_raw(run_dir / "bag", list(TOPIC_TYPES))
+    return read_raw(run_dir / "bag", list(ALL_TOPIC_TYPES))
 
 
-def test_two_ros_runs_with_the_same_seed_give_identical_bags(tmp_path: Path) -> None:
+@pytest.mark.parametrize("navigation", ["truth", "ins_gnss"])
+def test_two_ros_runs_with_the_same_seed_give_identical_bags(
+    navigation: str, tmp_path: Path, tmp_path_factory: pytest.TempPathFactory
+) -> None:
     """Byte for byte: the same messages in the same order and chunks, the same metadata.yaml
-    (docs/design.md, Byte-identical bags)."""
+    (docs/design.md, Byte-identical bags); in the sensor mode with the sensor topics, whose GNSS
+    samples are stamped with their epoch and sent 0.1 s later."""
+    sensors = navigation == "ins_gnss"
     first, second = tmp_path / "a", tmp_path / "b"
-    for out in (first, second):
-        result = acrv_run(out, "--set", "termination.max_time_s=5", "--seed", "7")
+    if sensors:
+        first = sensor_run(tmp_path_factory)  # SENSOR_RUN_ARGS: the same 5 s, seed 7
+    for out in (second,) if sensors else (first, second):
+        args = SENSOR_RUN_ARGS if sensors else ("--set", "termination.max_time_s=5", "--seed", "7")
+        result = acrv_run(out, *args)
         assert result.returncode == 0, result.stderr[-3000:]
     recorded = _topic_payloads(first)
-    for topic in TOPIC_TYPES:
-        assert len(recorded[topic]) > 0, topic
+    expected = recorded_topic_types(sensors)
+    assert {topic for topic, messages in recorded.items() if messages} == set(expected)
     files = sorted(p.name for p in (first / "bag").iterdir())
     assert files == ["bag.mcap", "metadata.yaml"]
     for name in files:
@@ -496,7 +513,12 @@ def test_the_sensor_mode_flies_alike_in_both_engines(tmp_path: Path) -> None:
     for key, value in ros.items():
         if key not in skip and not (isinstance(value, float) and math.isnan(value)):
             assert inproc[key] == value, key
-    nav = load_flight_log(tmp_path / "ros").topics["/acrv/nav/state"]
+    log = load_flight_log(tmp_path / "ros", RUN_TOPICS)
+    # the bag holds the sensor topics: an Imu per plant state, a fix per epoch released (1 Hz)
+    assert len(log["/acrv/sensors/imu"]["time_s"]) == len(log[PLANT_STATE]["time_s"])
+    assert len(log["/acrv/sensors/gnss/fix"]["time_s"]) == 30  # epochs 0..29 s, released +0.1 s
+    assert len(log["/acrv/sensors/gnss/velocity"]["time_s"]) == 30
+    nav = log.topics["/acrv/nav/state"]
     assert np.all(np.asarray(nav["specific_force_valid"])[1:])
     assert 25 <= int(np.count_nonzero(nav["gnss_fix_used"])) <= 31  # 1 Hz over 30 s
     sigma = np.asarray(nav["error_sigma"])

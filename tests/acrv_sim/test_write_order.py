@@ -115,3 +115,39 @@ def test_same_messages_give_the_same_file_whatever_the_wall_clock(tmp_path: Path
     assert (tmp_path / "fast" / "bag" / "metadata.yaml").read_text() == (
         tmp_path / "paused" / "bag" / "metadata.yaml"
     ).read_text()
+
+
+def test_a_topic_stamped_before_it_is_sent_is_written_in_stamp_order() -> None:
+    """The GNSS fix is stamped with its epoch and sent `latency` steps later (the plant's release
+    step), once a second: every sample is still written in (stamp, rank) order, whatever the
+    arrival, and none before the fix that may precede it has arrived."""
+    from acrv_gnc.topics import GNSS_FIX, IMU
+
+    topics = [PLANT_STATE, IMU, GNSS_FIX]
+    latency, period, steps = 10, 100, 350
+    sent: list[tuple[str, int, bytes]] = []  # in the order the plant publishes them
+    for k in range(steps):
+        sent.append((IMU, k * STEP_NS, f"imu {k}".encode()))
+        if k >= latency and (k - latency) % period == 0:
+            sent.append((GNSS_FIX, (k - latency) * STEP_NS, f"fix {k - latency}".encode()))
+        sent.append((PLANT_STATE, k * STEP_NS, f"state {k}".encode()))
+    rank = {t: i for i, t in enumerate(topics)}
+    expected = [raw for t, stamp, raw in sorted(sent, key=lambda m: (m[1], rank[m[0]]))]
+    for seed in range(4):
+        rng = random.Random(seed)
+        queues = {t: [m for m in sent if m[0] == t] for t in topics}
+        order = StampOrder(topics)
+        written: list[bytes] = []
+        while any(queues.values()):
+            topic = rng.choice([t for t in topics if queues[t]])
+            for _ in range(rng.randint(1, 30)):
+                if queues[topic]:
+                    _, stamp, raw = queues[topic].pop(0)
+                    order.push(topic, stamp, raw)
+            released = order.release(topics)
+            last_fix = order.last_ns[GNSS_FIX]
+            # nothing stamped after the last fix that arrived: the next may still precede it
+            assert all(last_fix is not None and s <= last_fix for _, s, _ in released)
+            written += [raw for _, _, raw in released]
+        written += [raw for _, _, raw in order.drain()]
+        assert written == expected

@@ -12,6 +12,13 @@ import pytest
 from support.ros import fresh_domain_id
 
 SHORT_RUN_S = 20
+#: the sensor-mode run: ins_gnss navigation, 5 s (IMU every step, 5 GNSS fixes), seed 7
+SENSOR_RUN_S = 5
+SENSOR_RUN_ARGS = (
+    "--set", f"termination.max_time_s={SENSOR_RUN_S}",
+    "--set", "flight_software.navigation.mode=ins_gnss",
+    "--seed", "7",
+)  # fmt: skip
 _cache: dict[str, Path] = {}
 
 
@@ -42,3 +49,17 @@ def short_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
         assert summary["completed"] is True and summary["end_condition"] == "time_limit", summary
         _cache["short"] = out
     return _cache["short"]
+
+
+def sensor_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A ROS run directory of `SENSOR_RUN_ARGS` (recorded once per process): its bag holds the
+    sensor topics."""
+    if "sensor" not in _cache:
+        out = tmp_path_factory.mktemp("recorded_sensors") / "run"
+        result = acrv(
+            "run", "--out", str(out), "--quiet", "--domain", str(fresh_domain_id()),
+            *SENSOR_RUN_ARGS,
+        )  # fmt: skip
+        assert result.returncode == 0, result.stderr[-3000:]
+        _cache["sensor"] = out
+    return _cache["sensor"]

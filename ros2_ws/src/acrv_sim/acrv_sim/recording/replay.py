@@ -50,7 +50,7 @@ from rclpy.qos import (
 from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability
 from rosbags.rosbag2 import Reader
 
-from acrv_gnc.topics import ACRV_MESSAGE_TYPES, CLOCK, TOPIC_TYPES
+from acrv_gnc.topics import ACRV_MESSAGE_TYPES, ALL_TOPIC_TYPES, CLOCK
 from acrv_sim.config.scenario import cut
 from acrv_sim.errors import print_error
 from acrv_sim.recording.flight_log import BagReadError, bag_read_failure
@@ -84,7 +84,7 @@ class ReplayError(RuntimeError):
 #: module names are ours, never taken from a bag
 KNOWN_MESSAGE_TYPES: dict[str, tuple[str, str]] = {
     **{f"acrv_msgs/msg/{name}": ("acrv_msgs.msg", name) for name in ACRV_MESSAGE_TYPES},
-    **{t: (f"{t.split('/')[0]}.msg", t.split("/")[2]) for t in TOPIC_TYPES.values()},
+    **{t: (f"{t.split('/')[0]}.msg", t.split("/")[2]) for t in ALL_TOPIC_TYPES.values()},
     CLOCK_TYPE: ("rosgraph_msgs.msg", "Clock"),
 }
 

@@ -108,9 +108,11 @@ def test_a_client_sees_every_topic_as_the_bag_records_it(tmp_path: Path) -> None
     for topic, msgtype in ALL_TOPIC_TYPES.items():
         channel = advertised[topic]
         assert (channel["encoding"], channel["schemaName"]) == ("cdr", msgtype)
-        assert channel["schemaEncoding"] == "ros2msg" and channel["schema"].startswith(
+        first_field = (
             "std_msgs/Header header" if topic != "/clock" else "builtin_interfaces/Time clock"
-        )
+        )  # after the constants (NavSatFix's)
+        assert channel["schemaEncoding"] == "ros2msg"
+        assert first_field in channel["schema"].splitlines(), topic
     bag = read_raw(tmp_path / "run" / "bag", list(ALL_TOPIC_TYPES))
     recorded = {topic: {data for _, data in messages} for topic, messages in bag.items()}
     live = [(t, stamp, data) for t, stamp, data in received if t in ALL_TOPIC_TYPES]

@@ -31,6 +31,8 @@ EXPECTED_STEMS = {
     "rcs_firings",
     "environment",
 }
+#: drawn only from a bag with the sensor topics (navigation mode ins_gnss)
+SENSOR_STEM = "sensors"
 
 
 @pytest.fixture(scope="module")
@@ -42,8 +44,11 @@ def report_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 
 def test_every_listed_figure_is_written(report_dir: Path) -> None:
-    assert {spec.stem for spec in FIGURES} == EXPECTED_STEMS
+    """Every figure of a truth-mode bag; the sensors figure only for an ins_gnss bag
+    (tests/acrv_sim/test_sensor_topics.py)."""
+    assert {spec.stem for spec in FIGURES} == EXPECTED_STEMS | {SENSOR_STEM}
     assert {p.stem for p in report_dir.glob("*.png")} == EXPECTED_STEMS
+    assert f"]({SENSOR_STEM}.png)" not in (report_dir / "report.md").read_text()
 
 
 @pytest.mark.parametrize("stem", sorted(EXPECTED_STEMS))

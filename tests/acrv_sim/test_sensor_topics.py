@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -155,3 +156,28 @@ def test_the_report_draws_the_sensors_only_for_a_bag_with_them(run: Path, tmp_pa
     assert result.returncode == 0, result.stderr
     assert (tmp_path / "report" / "sensors.png").stat().st_size > 10_000
     assert "](sensors.png)" in (tmp_path / "report" / "report.md").read_text()
+
+
+def test_the_sensor_topics_decode_with_the_independent_mcap_reader(run: Path) -> None:
+    """What Foxglove does with the file: the ros2msg schemas in the MCAP alone decode every
+    sensor message (mcap_ros2, no ROS sources), to the values the flight log reads."""
+    from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
+
+    from acrv_sim.recording.flight_log import RUN_TOPICS, load_flight_log
+
+    decoded: dict[str, list[Any]] = {topic: [] for topic in SENSOR_TOPIC_TYPES}
+    with (run / "bag" / "bag.mcap").open("rb") as file:
+        reader = make_reader(file, decoder_factories=[DecoderFactory()])
+        for _, channel, _, message in reader.iter_decoded_messages(topics=list(decoded)):
+            decoded[channel.topic].append(message)
+    log = load_flight_log(run, RUN_TOPICS)
+    np.testing.assert_array_equal(
+        [[m.linear_acceleration.x, m.linear_acceleration.y, m.linear_acceleration.z]
+         for m in decoded[IMU]],
+        log[IMU]["linear_acceleration"],
+    )  # fmt: skip
+    np.testing.assert_array_equal(
+        [m.latitude for m in decoded[GNSS_FIX]], log[GNSS_FIX]["latitude_deg"]
+    )
+    assert len(decoded[GNSS_VELOCITY]) == len(log[GNSS_VELOCITY]["time_s"])

@@ -25,6 +25,7 @@ from rosgraph_msgs.msg import Clock
 
 from acrv_gnc.nodes.lockstep import STEP_QOS
 from acrv_gnc.topics import (
+    ALL_TOPIC_TYPES,
     CLOCK,
     NAV_STATE,
     PLANT_STATE,
@@ -62,13 +63,15 @@ def recorded(tmp_path_factory: pytest.TempPathFactory) -> Path:
 class Recorder:
     """The recorder node as another process, writing what it receives to `bag`."""
 
-    def __init__(self, bag: Path, domain: int) -> None:
+    def __init__(self, bag: Path, domain: int, *, sensors: bool = False) -> None:
         cmd = [
             sys.executable,
             str(executable_path("acrv_sim", "recorder_node")),
             "--ros-args",
             "-p",
             f"bag_path:={bag}",
+            "-p",
+            f"sensors:={str(sensors).lower()}",
         ]
         self.bag = bag
         self.process = subprocess.Popen(
@@ -92,9 +95,11 @@ class Recorder:
         assert self.process.returncode == 0
 
 
-def replay_into_recorder(source: Path, out: Path, *args: str) -> subprocess.CompletedProcess[str]:
+def replay_into_recorder(
+    source: Path, out: Path, *args: str, sensors: bool = False
+) -> subprocess.CompletedProcess[str]:
     domain = fresh_domain_id()
-    recorder = Recorder(out, domain)
+    recorder = Recorder(out, domain, sensors=sensors)
     try:
         result = acrv(
             "replay", str(source), "--domain", str(domain), "--wait-subscribers", "1", *args
@@ -117,6 +122,20 @@ def test_full_speed_replay_reproduces_every_message(recorded: Path, tmp_path: Pa
         assert original[topic], topic
         # same sequence of (sim-time stamp, CDR payload), message for message
         assert again[topic] == original[topic], topic
+
+
+@pytest.mark.slow
+def test_full_speed_replay_of_a_sensor_mode_bag_reproduces_the_sensor_topics(
+    tmp_path_factory: pytest.TempPathFactory, tmp_path: Path
+) -> None:
+    """The player knows the sensor topics' standard types: an ins_gnss bag goes out whole."""
+    run = sensor_run(tmp_path_factory)
+    result = replay_into_recorder(run, tmp_path / "again", "--rate", "0", sensors=True)
+    assert result.returncode == 0, result.stderr[-3000:]
+    original = read_raw(run / "bag", list(ALL_TOPIC_TYPES))
+    again = read_raw(tmp_path / "again", list(ALL_TOPIC_TYPES))
+    for topic in ALL_TOPIC_TYPES:
+        assert original[topic] and again[topic] == original[topic], topic
 
 
 @pytest.mark.slow

@@ -56,11 +56,12 @@ def test_the_recorder_and_the_plant_guard_the_sensor_topics(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     """Graph integrity covers the sensor topics: the plant's writer guard holds them among its
-    outputs, the recorder's among its inputs; the recorder ranks them after /clock and writes
-    them with their standard types and ros2msg schemas; without `sensors` it records exactly
-    the step chain and /clock, as before."""
+    outputs, the recorder's and the sensor-mode navigation's among their inputs; the recorder
+    ranks them after /clock and writes them with their standard types and ros2msg schemas;
+    without `sensors` it records exactly the step chain and /clock, as before."""
     import rclpy
 
+    from acrv_gnc.nodes.navigation_node import NavigationNode
     from acrv_sim.nodes.plant_node import PlantNode
     from acrv_sim.nodes.recorder_node import Recorder
 
@@ -83,6 +84,14 @@ def test_the_recorder_and_the_plant_guard_the_sensor_topics(
                 plant.destroy_node()
         finally:
             rclpy.try_shutdown()
+        if sensors:  # the navigation of the sensor mode reads them under the same guard
+            rclpy.init(args=["--ros-args", "-p", "navigation.mode:=ins_gnss"])
+            try:
+                navigation = NavigationNode()
+                assert set(SENSOR_TOPIC_TYPES) <= set(navigation.writers.inputs)
+                navigation.destroy_node()
+            finally:
+                rclpy.try_shutdown()
         recorded = _bag_types(bag)
         assert {t: m for t, (m, _) in recorded.items()} == expected
         for topic in SENSOR_TOPIC_TYPES if sensors else ():

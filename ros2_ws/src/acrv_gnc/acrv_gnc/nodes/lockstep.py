@@ -325,18 +325,28 @@ class LockstepNode(Node, ABC):
     ) -> None:
         """Subscribe to a topic without a `step` field: tick k waits for the messages of the
         steps `needed_steps(k)` (those of steps up to k are dropped after the tick); `decode`
-        gives a message object's values, `step_of` their step."""
+        gives a message object's values, `step_of` their step. Its writer is checked as an
+        `add_input` topic's (`integrity.WriterGuard`, per sample by that step)."""
         spec = InputSpec(topic, msg_type, lambda k: k, needed_steps, step_of, decode)
         self._inputs.append(spec)
         self._buffers[topic] = {}
-        self.create_subscription(
+        self.writers.inputs.append(topic)
+        self._input_subscriptions[topic] = self.create_subscription(
             msg_type, topic, functools.partial(self._on_object, spec), STEP_QOS
         )
 
     def _on_object(self, spec: InputSpec, message: Any) -> None:
         assert spec.decode is not None and spec.step_of is not None
+        if self.done:
+            return
         values = spec.decode(message)
-        self._buffers[spec.topic][spec.step_of(values)] = values
+        step = spec.step_of(values)
+        subscription = self._input_subscriptions[spec.topic]
+        problem = self.writers.sample_problem(spec.topic, subscription, step)
+        if problem is not None:
+            self._foreign_writer(problem)
+            return
+        self._buffers[spec.topic][step] = values
         self._advance()
 
     def _on_message(self, topic: str, raw: bytes) -> None:

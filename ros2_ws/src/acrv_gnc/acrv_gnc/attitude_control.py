@@ -276,6 +276,12 @@ class AttitudeControlConfig:
         reference itself, Eq. 5 with M_a = 0 at trim) to Eq. 38, so s/eps only corrects errors;
         false = the paper's u0 + s/eps (the rate error then has to grow to eps u/H2 to produce
         the manoeuvre torque: 0.02 rad/s on roll during a bank reversal).
+    reference_acceleration_start_s: for this long from the first control tick (s) the attitude
+        task gives the feedforward no reference acceleration: H(s) (Eq. 47) starts from zero
+        output and reaches w_hat in a few steps (its transient decays as exp(-a t)), and the
+        backward difference of that start is no acceleration of the reference (at 50 Hz its
+        first step alone asks J0 dw_hat/dt = 1.4 E on yaw for a 0.001 rad/s w_hat). 0 = from
+        the second tick on (the difference needs two).
     rate_hz: nominal step rate (Hz), informational (the law is evaluated at the given time_s).
     """
 
@@ -288,6 +294,7 @@ class AttitudeControlConfig:
     inertia_kg_m2: tuple[float, ...] | FloatArray = NOMINAL_INERTIA_DIAG_KG_M2
     torque_limit_n_m: tuple[float, float, float] | None = None
     reference_feedforward: bool = True
+    reference_acceleration_start_s: float = 0.0
     rate_hz: float = 50.0
     # Derived matrices (filled in __post_init__).
     H1p: FloatArray = field(init=False, repr=False, compare=False)
@@ -321,6 +328,11 @@ class AttitudeControlConfig:
                     "AttitudeControlConfig.torque_limit_n_m: expected None or 3 values > 0 (N m), "
                     f"got {self.torque_limit_n_m!r}"
                 )
+        start = self.reference_acceleration_start_s
+        if not np.isfinite(start) or start < 0.0:
+            raise ValueError(
+                f"AttitudeControlConfig.reference_acceleration_start_s = {start!r}: must be >= 0"
+            )
         if not np.isfinite(self.rate_hz) or self.rate_hz <= 0.0:
             raise ValueError(f"AttitudeControlConfig.rate_hz = {self.rate_hz!r}: must be > 0")
 

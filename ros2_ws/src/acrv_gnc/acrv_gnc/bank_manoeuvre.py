@@ -37,6 +37,13 @@ f_o = 0.9 (the rest for the limit-cycle rate error and the aerodynamic moment at
 gives 0.0166 rad/s^2 (0.95 deg/s^2), a third of the mean-torque bound: a 90 deg reversal then
 takes about 19 s instead of F(s)'s 12.
 
+**About the commanded axis (optional, :func:`axis_manoeuvre_limits`).** The numbers above are
+for alpha = 160 deg; a trim schedule moves alpha from 171 deg (subsonic) to 154 deg (Mach 2), and
+the axis with it: at 154.5 deg a = (-0.903, 0, 0.430), so yaw, not roll, sets the mean-torque
+acceleration (0.0387 rad/s^2) and the pitch coupling allows 0.287 rad/s (16.4 deg/s) where 160
+deg allowed 18.1. The same three bounds evaluated at each guidance tick's commanded alpha and
+beta keep the manoeuvre within the torque that exists about the axis actually flown.
+
 :class:`BankManoeuvreLimiter` follows a smooth bank command (the ITAE filter output, Eq. 46) with
 those two bounds: a second-order follower whose acceleration never exceeds the limit and whose
 rate never exceeds the rate limit, and which brakes in time (time-optimal switching curve with a
@@ -61,8 +68,10 @@ __all__ = [
     "NOMINAL_BANK_ACCELERATION_LIMIT_RAD_S2",
     "NOMINAL_BANK_RATE_LIMIT_RAD_S",
     "NOMINAL_ONSET_ACCELERATION_LIMIT_RAD_S2",
+    "AxisLimits",
     "BankLimiterOutput",
     "BankManoeuvreLimiter",
+    "axis_manoeuvre_limits",
     "bank_manoeuvre_limits",
     "onset_acceleration_limit",
 ]
@@ -79,15 +88,51 @@ _BRAKING_MARGIN = 0.8
 _SMALL_ERROR_TIME_S = 0.5
 
 
-def _rotation_axis(angle_of_attack_rad: float, sideslip_rad: float) -> FloatArray:
-    """The relative velocity's direction in body axes (Eq. 4): the bank rotation axis."""
-    return np.array(
-        [
-            math.cos(angle_of_attack_rad) * math.cos(sideslip_rad),
-            math.sin(sideslip_rad),
-            math.sin(angle_of_attack_rad) * math.cos(sideslip_rad),
-        ]
+def _rotation_axis(angle_of_attack_rad: ArrayLike, sideslip_rad: ArrayLike) -> FloatArray:
+    """The relative velocity's direction in body axes (Eq. 4), (..., 3): the bank rotation axis."""
+    alpha = np.asarray(angle_of_attack_rad, dtype=np.float64)
+    beta = np.asarray(sideslip_rad, dtype=np.float64)
+    return np.stack(
+        np.broadcast_arrays(
+            np.cos(alpha) * np.cos(beta), np.sin(beta), np.sin(alpha) * np.cos(beta)
+        ),
+        axis=-1,
     )
+
+
+def _inertia(inertia_kg_m2: ArrayLike) -> FloatArray:
+    J = np.asarray(inertia_kg_m2, dtype=np.float64)
+    return np.diag(J) if J.shape == (3,) else J
+
+
+def _mean_torque_limits(
+    E: FloatArray, J: FloatArray, axis: FloatArray, authority_fraction: float
+) -> tuple[FloatArray, FloatArray]:
+    """(rate limit rad/s, acceleration limit rad/s^2), shape (...), about axis (..., 3)."""
+    inertial = axis @ J.T
+    coupling = np.cross(axis, inertial)
+    with np.errstate(divide="ignore"):
+        acceleration = np.min(np.where(inertial != 0.0, E / np.abs(inertial), np.inf), axis=-1)
+        rate_squared = np.min(np.where(coupling != 0.0, E / np.abs(coupling), np.inf), axis=-1)
+    return np.sqrt(authority_fraction * rate_squared), authority_fraction * acceleration
+
+
+def _onset_limit(
+    E: FloatArray,
+    c: FloatArray,
+    gains: FloatArray,
+    epsilon: float,
+    J: FloatArray,
+    axis: FloatArray,
+    onset_fraction: float,
+) -> FloatArray:
+    """The modulator-onset acceleration limit (rad/s^2), shape (...), about axis (..., 3)."""
+    inertial = np.abs(axis @ J.T)
+    two_kc = 2.0 * (gains * np.abs(axis) / epsilon) * c
+    reach = inertial * onset_fraction * E
+    with np.errstate(divide="ignore", invalid="ignore"):
+        root = (np.hypot(two_kc, reach) - two_kc) / inertial**2
+    return np.min(np.where(inertial != 0.0, root, np.inf), axis=-1)
 
 
 def bank_manoeuvre_limits(
@@ -101,22 +146,23 @@ def bank_manoeuvre_limits(
 
     torque_amplitude_n_m: E per body axis (N m); inertia_kg_m2: J (3x3 or 3 diagonal entries).
     """
-    E = np.asarray(torque_amplitude_n_m, dtype=np.float64)
-    J = np.asarray(inertia_kg_m2, dtype=np.float64)
-    if J.shape == (3,):
-        J = np.diag(J)
-    axis = _rotation_axis(angle_of_attack_rad, sideslip_rad)
-    inertial = J @ axis
-    coupling = np.cross(axis, inertial)
-    with np.errstate(divide="ignore"):
-        acceleration = float(np.min(np.where(inertial != 0.0, E / np.abs(inertial), np.inf)))
-        rate_squared = float(np.min(np.where(coupling != 0.0, E / np.abs(coupling), np.inf)))
-    return math.sqrt(authority_fraction * rate_squared), authority_fraction * acceleration
+    rate, acceleration = _mean_torque_limits(
+        np.asarray(torque_amplitude_n_m, dtype=np.float64),
+        _inertia(inertia_kg_m2),
+        _rotation_axis(angle_of_attack_rad, sideslip_rad),
+        authority_fraction,
+    )
+    return float(rate), float(acceleration)
 
 
 NOMINAL_BANK_RATE_LIMIT_RAD_S, NOMINAL_BANK_ACCELERATION_LIMIT_RAD_S2 = bank_manoeuvre_limits(
     ModulatorConfig().torque_amplitude_n_m, NOMINAL_INERTIA_DIAG_KG_M2, math.radians(160.0)
 )
+
+
+def _h2_diagonal(h2: ArrayLike) -> FloatArray:
+    gains = np.asarray(h2, dtype=np.float64)
+    return np.diag(gains) if gains.ndim == 2 else gains
 
 
 def onset_acceleration_limit(
@@ -136,24 +182,59 @@ def onset_acceleration_limit(
     h2: the diagonal of H2 (s per rad/s); epsilon: eps of Eq. 38; inertia_kg_m2: J0 (3x3 or 3
     diagonal entries).
     """
+    return float(
+        _onset_limit(
+            np.asarray(torque_amplitude_n_m, dtype=np.float64),
+            np.asarray(hysteresis_shift_n_m_s, dtype=np.float64),
+            _h2_diagonal(h2),
+            epsilon,
+            _inertia(inertia_kg_m2),
+            _rotation_axis(angle_of_attack_rad, sideslip_rad),
+            onset_fraction,
+        )
+    )
+
+
+@dataclass(frozen=True)
+class AxisLimits:
+    """Bank manoeuvre limits about the commanded rotation axis, shape (...) of alpha and beta.
+
+    rate_rad_s: the mean-torque rate limit; acceleration_rad_s2: the mean-torque acceleration
+    limit; onset_acceleration_rad_s2: that and the modulator-onset limit, the lower of the two.
+    """
+
+    rate_rad_s: FloatArray
+    acceleration_rad_s2: FloatArray
+    onset_acceleration_rad_s2: FloatArray
+
+
+def axis_manoeuvre_limits(
+    angle_of_attack_rad: ArrayLike,
+    sideslip_rad: ArrayLike,
+    torque_amplitude_n_m: ArrayLike,
+    hysteresis_shift_n_m_s: ArrayLike,
+    h2: ArrayLike,
+    epsilon: float,
+    inertia_kg_m2: ArrayLike,
+    authority_fraction: float = DEFAULT_AUTHORITY_FRACTION,
+    onset_fraction: float = DEFAULT_ONSET_FRACTION,
+) -> AxisLimits:
+    """The module docstring's three limits at the commanded alpha and beta (rad, any shape):
+    the axis a of Eq. 4 the bank actually turns about, E (N m) and c (N m s) per axis, the
+    diagonal of H2 (s per rad/s), eps of Eq. 38 and J0 (3x3 or 3 diagonal entries, kg m^2)."""
     E = np.asarray(torque_amplitude_n_m, dtype=np.float64)
-    c = np.asarray(hysteresis_shift_n_m_s, dtype=np.float64)
-    gains = np.asarray(h2, dtype=np.float64)
-    gains = np.diag(gains) if gains.ndim == 2 else gains
-    J = np.asarray(inertia_kg_m2, dtype=np.float64)
-    if J.shape == (3,):
-        J = np.diag(J)
+    J = _inertia(inertia_kg_m2)
     axis = _rotation_axis(angle_of_attack_rad, sideslip_rad)
-    inertial = np.abs(J @ axis)
-    k = gains * np.abs(axis) / epsilon
-    limits = []
-    for i in range(3):
-        if inertial[i] == 0.0:
-            continue
-        two_kc = 2.0 * k[i] * c[i]
-        reach = inertial[i] * onset_fraction * E[i]
-        limits.append((math.hypot(two_kc, reach) - two_kc) / inertial[i] ** 2)
-    return min(limits)
+    rate, acceleration = _mean_torque_limits(E, J, axis, authority_fraction)
+    onset = _onset_limit(
+        E, np.asarray(hysteresis_shift_n_m_s, dtype=np.float64), _h2_diagonal(h2), epsilon, J,
+        axis, onset_fraction,
+    )  # fmt: skip
+    return AxisLimits(
+        rate_rad_s=rate,
+        acceleration_rad_s2=acceleration,
+        onset_acceleration_rad_s2=np.minimum(onset, acceleration),
+    )
 
 
 NOMINAL_ONSET_ACCELERATION_LIMIT_RAD_S2 = onset_acceleration_limit(
@@ -184,7 +265,7 @@ class BankManoeuvreLimiter:
                 f"{rate_limit_rad_s}, {acceleration_limit_rad_s2}, {dt}"
             )
             raise ValueError(msg)
-        self.rate_limit = float(rate_limit_rad_s)
+        self.rate_limit: float | FloatArray = float(rate_limit_rad_s)
         self.acceleration_limit: float | FloatArray = float(acceleration_limit_rad_s2)
         self.dt = float(dt)
         self._angle: FloatArray | None = None

@@ -18,7 +18,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from acrv_gnc.attitude_control import AttitudeControlConfig, SlidingManifoldController
-from acrv_gnc.bank_manoeuvre import BankManoeuvreLimiter
+from acrv_gnc.bank_manoeuvre import BankManoeuvreLimiter, axis_manoeuvre_limits
 from acrv_gnc.guidance import GuidanceConfig, GuidanceCore, ReferenceTrajectory
 from acrv_gnc.ins import InsState
 from acrv_gnc.itae_filter import ItaeFilter, ItaeFilterConfig
@@ -142,7 +142,10 @@ class GuidanceTask:
     bank manoeuvre limiter (unless disabled) always. With a trim schedule
     (GuidanceConfig.angle_of_attack_schedule_*) the 1 Hz alpha command passes the same F(s) as
     the bank (Eq. 46), so the reference quaternion, and with it w-hat through H(s), stays
-    continuous."""
+    continuous; with itae.alpha_ramp_lead F(s) is given that command plus its change over the
+    last guidance period times F(s)'s ramp lag. With itae.axis_limits the limiter's bounds are
+    evaluated on each guidance tick at the commanded alpha and beta (E and c of the modulator,
+    H2, eps and J0 of the attitude controller)."""
 
     def __init__(self, config: FlightSoftwareConfig, batch_size: int = 1) -> None:
         rates = config.rates
@@ -165,7 +168,16 @@ class GuidanceTask:
             if itae.manoeuvre_limits
             else None
         )
+        self._authority = (
+            config.modulator.torque_amplitude_n_m,
+            config.modulator.hysteresis_shift_n_m_s,
+            config.attitude_controller.H2,
+            config.attitude_controller.epsilon,
+            config.attitude_controller.J0,
+        )
         self._law: Values | None = None
+        self._alpha_input: FloatArray | None = None  # what F(s) is given for alpha
+        self._law_alpha: FloatArray | None = None  # the law's alpha of the last law tick
         self._shaped: tuple[FloatArray, FloatArray] | None = None  # the last tick's bank, rate
         # sum and count of the sensed aerodynamic acceleration (ECI) since the last law tick
         self._sensed_sum: FloatArray | None = None
@@ -201,10 +213,11 @@ class GuidanceTask:
                 "heading_error_rad": out.heading_error_rad,
                 "reversal_count": out.reversal_count,
             }
+            self._law_tick_updates(out.angle_of_attack_rad, out.sideslip_rad)
         smoothed = self.itae.step(self._law["bank_angle_raw_rad"])
         bank, bank_rate = smoothed.bank_angle, smoothed.bank_angle_rate
         if self.limiter is not None:
-            if self.itae.config.modulator_onset_limit:
+            if self.itae.config.modulator_onset_limit and not self.itae.config.axis_limits:
                 # The onset limit shapes the reversals; the final phase keeps the mean-torque
                 # bound (its bank loop needs the faster response).
                 final = self.core.final_phase.reshape(np.shape(bank))
@@ -218,9 +231,39 @@ class GuidanceTask:
         self._shaped = (bank, bank_rate)
         shaped = {"bank_angle_rad": bank, "bank_angle_rate_rad_s": bank_rate}
         if self.alpha_filter is not None:
-            alpha = self.alpha_filter.step(self._law["angle_of_attack_rad"]).bank_angle
-            shaped["angle_of_attack_rad"] = alpha
+            assert self._alpha_input is not None
+            shaped["angle_of_attack_rad"] = self.alpha_filter.step(self._alpha_input).bank_angle
         return {**self._law, **shaped}
+
+    def _law_tick_updates(self, alpha: FloatArray, beta: FloatArray) -> None:
+        """On a guidance-law tick: F(s)'s alpha input (with the ramp lead if selected) and the
+        limiter's bounds about the commanded axis (if selected)."""
+        itae = self.itae.config
+        alpha = np.asarray(alpha, dtype=np.float64)
+        if self.alpha_filter is not None:
+            previous = self._law_alpha
+            self._law_alpha = alpha
+            if itae.alpha_ramp_lead and previous is not None:
+                law_period_s = self.law_period_steps / self.period_steps * itae.dt
+                slope = (alpha - previous) / law_period_s
+                self._alpha_input = alpha + itae.ramp_lag_s * slope
+            else:
+                self._alpha_input = alpha
+        if self.limiter is not None and itae.axis_limits:
+            assert self._law is not None
+            shape = np.shape(self._law["bank_angle_raw_rad"])
+            limits = axis_manoeuvre_limits(
+                alpha, beta, *self._authority,
+                authority_fraction=itae.authority_fraction, onset_fraction=itae.onset_fraction,
+            )  # fmt: skip
+            self.limiter.rate_limit = limits.rate_rad_s.reshape(shape)
+            acceleration = limits.acceleration_rad_s2.reshape(shape)
+            if itae.modulator_onset_limit:
+                # as in tick: the final phase keeps the mean-torque bound
+                final = self.core.final_phase.reshape(shape)
+                onset = limits.onset_acceleration_rad_s2.reshape(shape)
+                acceleration = np.where(final, acceleration, onset)
+            self.limiter.acceleration_limit = acceleration
 
 
 class ReferenceTask:
@@ -247,14 +290,20 @@ class AttitudeTask:
 
     def __init__(self, config: AttitudeControlConfig) -> None:
         self.core = SlidingManifoldController(config)
+        self.acceleration_start_s = config.reference_acceleration_start_s
         self._previous: tuple[float, FloatArray] | None = None
+        self._first_time_s: float | None = None
 
     def tick(self, nav: Values, reference: Values) -> Values:
-        """dw_hat/dt is the backward difference of w_hat over one control period (0 at first)."""
+        """dw_hat/dt is the backward difference of w_hat over one control period (0 at first,
+        and for reference_acceleration_start_s from the first tick)."""
         time_s = float(np.asarray(nav["time_s"]).flat[0])
+        if self._first_time_s is None:
+            self._first_time_s = time_s
         w_hat = np.asarray(reference["angular_velocity"], dtype=np.float64)
         w_hat_dot = np.zeros_like(w_hat)
-        if self._previous is not None and time_s > self._previous[0]:
+        started = time_s - self._first_time_s >= self.acceleration_start_s
+        if self._previous is not None and time_s > self._previous[0] and started:
             w_hat_dot = (w_hat - self._previous[1]) / (time_s - self._previous[0])
         self._previous = (time_s, w_hat.copy())
         out = self.core.step(

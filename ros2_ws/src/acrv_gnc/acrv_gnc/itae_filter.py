@@ -25,6 +25,8 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.linalg import expm
 
 from acrv_gnc.bank_manoeuvre import (
+    DEFAULT_AUTHORITY_FRACTION,
+    DEFAULT_ONSET_FRACTION,
     NOMINAL_BANK_ACCELERATION_LIMIT_RAD_S2,
     NOMINAL_BANK_RATE_LIMIT_RAD_S,
     NOMINAL_ONSET_ACCELERATION_LIMIT_RAD_S2,
@@ -49,6 +51,16 @@ class ItaeFilterConfig:
         onset_acceleration_limit, 0.0166 rad/s^2) before the final phase, so the attitude
         command stays within E while the modulator switches a reversal's torque sign; false =
         the mean-torque bound alone.
+    axis_limits: evaluate the rate and acceleration limits (and with modulator_onset_limit the
+        onset limit) at each guidance tick's commanded alpha and beta, the axis the bank turns
+        about, with the flight software's E, c, H2, eps and J0 (bank_manoeuvre.
+        axis_manoeuvre_limits); bank_rate_limit_rad_s and bank_acceleration_limit_rad_s2 are then
+        not used. false = the limits at alpha = 160 deg.
+    authority_fraction, onset_fraction: with axis_limits, the share of E the mean-torque bounds
+        and the onset limit plan with (-, in (0, 1]).
+    alpha_ramp_lead: with a trim schedule, F(s) is given the law's alpha extrapolated by its
+        ramp lag a1/a0 (8.48 s) along the change over the last guidance period, so the shaped
+        alpha follows a schedule that ramps with Mach without that lag; false = the law's alpha.
     """
 
     a2: float = 36.0
@@ -60,6 +72,10 @@ class ItaeFilterConfig:
     bank_rate_limit_rad_s: float = NOMINAL_BANK_RATE_LIMIT_RAD_S
     bank_acceleration_limit_rad_s2: float = NOMINAL_BANK_ACCELERATION_LIMIT_RAD_S2
     modulator_onset_limit: bool = False
+    axis_limits: bool = False
+    authority_fraction: float = DEFAULT_AUTHORITY_FRACTION
+    onset_fraction: float = DEFAULT_ONSET_FRACTION
+    alpha_ramp_lead: bool = False
 
     def __post_init__(self) -> None:
         for key in (
@@ -76,6 +92,10 @@ class ItaeFilterConfig:
                     f"ItaeFilterConfig.{key} = {value!r}: must be finite and > 0 "
                     "(a stable second-order low-pass needs a2, a1, a0 > 0)"
                 )
+        for key in ("authority_fraction", "onset_fraction"):
+            value = getattr(self, key)
+            if not (0.0 < value <= 1.0):
+                raise ValueError(f"ItaeFilterConfig.{key} = {value!r}: must be in (0, 1]")
         if not np.isfinite(self.b0):
             raise ValueError(f"ItaeFilterConfig.b0 = {self.b0!r}: must be finite")
 
@@ -86,6 +106,11 @@ class ItaeFilterConfig:
         if self.modulator_onset_limit:
             return min(self.bank_acceleration_limit_rad_s2, NOMINAL_ONSET_ACCELERATION_LIMIT_RAD_S2)
         return self.bank_acceleration_limit_rad_s2
+
+    @property
+    def ramp_lag_s(self) -> float:
+        """Steady lag of F(s) behind a ramp (s): a1/a0 (b0 = a0, unit DC gain)."""
+        return self.a1 / self.a0
 
     @property
     def dt(self) -> float:

@@ -64,7 +64,8 @@
       layer_barrier_roll_lead_fraction: 0.25, load_rate_error_time_constant_s: 4.0}
     itae: {a2: 36.0, a1: 8.484, a0: 1.0, b0: 1.0, rate_hz: 50.0, manoeuvre_limits: true,
       bank_rate_limit_rad_s: 0.3154908459645421, bank_acceleration_limit_rad_s2: 0.04788740116890144,
-      modulator_onset_limit: false}
+      modulator_onset_limit: false, axis_limits: false, authority_fraction: 0.5, onset_fraction: 0.9,
+      alpha_ramp_lead: false}
 /acrv/reference:
   ros__parameters:
     use_sim_time: false
@@ -93,6 +94,7 @@
       u0: [0.0, 0.0, 0.0]
       inertia_kg_m2: [8889.0, 12015.0, 12015.0]
       reference_feedforward: true
+      reference_acceleration_start_s: 0.0
       rate_hz: 50.0
 /acrv/modulator:
   ros__parameters:

@@ -34,3 +34,12 @@ flight_software:
     angle_of_attack_schedule_mach: [0.2, 0.4, 0.7, 0.9, 1.1, 1.2, 1.35, 1.65, 2.0, 2.4, 3.0, 4.0, 10.0, 20.5]
     angle_of_attack_schedule_rad: [2.983640, 2.925695, 2.879968, 2.798286, 2.717827, 2.711718, 2.700548, 2.686411, 2.687458, 2.695137, 2.702991, 2.736153, 2.747148, 2.804744]
     range_out_of_reach_max_bank_rad: 3.141592653589793
+  # Bank reversals shaped from the torque that exists about the axis flown (README, torque-budget
+  # table): the onset limit, both limits at the commanded alpha and beta, and the trim schedule
+  # through F(s) without its 8.5 s ramp lag.
+  itae:
+    modulator_onset_limit: true
+    axis_limits: true
+    alpha_ramp_lead: true
+  attitude_controller:
+    reference_acceleration_start_s: 0.1   # H(s)'s start-up (10 / a) is no reference acceleration

@@ -282,6 +282,12 @@ class AttitudeControlConfig:
         backward difference of that start is no acceleration of the reference (at 50 Hz its
         first step alone asks J0 dw_hat/dt = 1.4 E on yaw for a 0.001 rad/s w_hat). 0 = from
         the second tick on (the difference needs two).
+    reference_acceleration_torque_limit_n_m: optional per-axis bound (N m) on the feedforward's
+        J0 dw_hat/dt (the attitude task clips it there): q_hat is built from the navigation's
+        velocity and position (Eq. 1-4), so a navigation correction (a GNSS update) steps q_hat,
+        and H(s) with the backward difference turns a 1e-4 rad step into 0.15 rad/s^2, some
+        1800 N m; the shaped command's own acceleration stays below half of E by design
+        (acrv_gnc.bank_manoeuvre). None = no bound.
     rate_hz: nominal step rate (Hz), informational (the law is evaluated at the given time_s).
     """
 
@@ -295,6 +301,7 @@ class AttitudeControlConfig:
     torque_limit_n_m: tuple[float, float, float] | None = None
     reference_feedforward: bool = True
     reference_acceleration_start_s: float = 0.0
+    reference_acceleration_torque_limit_n_m: tuple[float, float, float] | None = None
     rate_hz: float = 50.0
     # Derived matrices (filled in __post_init__).
     H1p: FloatArray = field(init=False, repr=False, compare=False)
@@ -327,6 +334,13 @@ class AttitudeControlConfig:
                 raise ValueError(
                     "AttitudeControlConfig.torque_limit_n_m: expected None or 3 values > 0 (N m), "
                     f"got {self.torque_limit_n_m!r}"
+                )
+        if self.reference_acceleration_torque_limit_n_m is not None:
+            bound = np.asarray(self.reference_acceleration_torque_limit_n_m, dtype=np.float64)
+            if bound.shape != (3,) or np.any(~(bound > 0.0)) or not np.all(np.isfinite(bound)):
+                raise ValueError(
+                    "AttitudeControlConfig.reference_acceleration_torque_limit_n_m: expected None "
+                    f"or 3 finite values > 0 (N m), got {self.reference_acceleration_torque_limit_n_m!r}"
                 )
         start = self.reference_acceleration_start_s
         if not np.isfinite(start) or start < 0.0:

@@ -291,12 +291,16 @@ class AttitudeTask:
     def __init__(self, config: AttitudeControlConfig) -> None:
         self.core = SlidingManifoldController(config)
         self.acceleration_start_s = config.reference_acceleration_start_s
+        bound = config.reference_acceleration_torque_limit_n_m
+        self._torque_bound = None if bound is None else np.asarray(bound, dtype=np.float64)
+        self._J0, self._J0_inv = config.J0, np.linalg.inv(config.J0)
         self._previous: tuple[float, FloatArray] | None = None
         self._first_time_s: float | None = None
 
     def tick(self, nav: Values, reference: Values) -> Values:
         """dw_hat/dt is the backward difference of w_hat over one control period (0 at first,
-        and for reference_acceleration_start_s from the first tick)."""
+        and for reference_acceleration_start_s from the first tick), with J0 dw_hat/dt clipped
+        to reference_acceleration_torque_limit_n_m if given."""
         time_s = float(np.asarray(nav["time_s"]).flat[0])
         if self._first_time_s is None:
             self._first_time_s = time_s
@@ -305,6 +309,9 @@ class AttitudeTask:
         started = time_s - self._first_time_s >= self.acceleration_start_s
         if self._previous is not None and time_s > self._previous[0] and started:
             w_hat_dot = (w_hat - self._previous[1]) / (time_s - self._previous[0])
+            if self._torque_bound is not None:
+                torque = np.clip(w_hat_dot @ self._J0.T, -self._torque_bound, self._torque_bound)
+                w_hat_dot = torque @ self._J0_inv.T
         self._previous = (time_s, w_hat.copy())
         out = self.core.step(
             nav["time_s"],

@@ -43,3 +43,6 @@ flight_software:
     alpha_ramp_lead: true
   attitude_controller:
     reference_acceleration_start_s: 0.1   # H(s)'s start-up (10 / a) is no reference acceleration
+    # half of E: the shaped command's own acceleration stays below it; a GNSS update's step of
+    # q_hat (it is built from the navigated velocity) does not
+    reference_acceleration_torque_limit_n_m: [400.0, 100.0, 200.0]

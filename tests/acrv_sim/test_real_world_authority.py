@@ -1,0 +1,69 @@
+"""The nominal entry of the harder world (config/real_world.yaml) flown in-process against the
+GNC requirement on the thrusters' authority (issue "GNC qualified"), not against today's numbers.
+
+Requirement: the attitude law's continuous torque command u (before the modulator) within the
+thruster amplitude E = 800/200/400 N m (paper Eq. 53-55) on every axis at every control tick of
+the flight, the first ticks included (the paper: E must exceed the commanded torque for the
+modulator to work). Also held: RCS propellant <= 45 kg (the plant's truth). The attitude error
+after 60 s (<= 3 deg) is not met yet: the capsule weathercocks into the air-relative velocity
+while the reference is built on the navigated Earth-relative one, so the wind angle of the last
+minute (3.3 deg at Mach 0.4) is the error (2.2 deg without the wind); a strict xfail says when
+that changes.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import pytest
+
+from acrv_sim.analysis.summary import flight_summary
+from acrv_sim.config.run_config import CONFIG_DIR, load_run_config
+from acrv_sim.engines.inprocess import InProcessFlight
+
+E_N_M = np.array([800.0, 200.0, 400.0])  # paper Eq. 53-55
+
+
+@pytest.fixture(scope="module")
+def real_world() -> dict[str, Any]:
+    config = load_run_config(CONFIG_DIR / "real_world.yaml")
+    commands: list[np.ndarray] = []
+
+    def tick(k: int, truth: Any, nav: Any, command: Any, ref: Any, att: Any) -> None:
+        commands.append(np.asarray(att["torque"], dtype=float).reshape(3))
+
+    result = InProcessFlight(config).fly(control_tick=tick)
+    target_latitude_rad, target_longitude_rad = config.target_rad
+    summary = flight_summary(
+        result.records[0],
+        target_latitude_rad=target_latitude_rad,
+        target_longitude_rad=target_longitude_rad,
+        end_altitude_m=config.scenario.termination.altitude_m,
+        wall_time_s=result.wall_time_s,
+        engine="inprocess",
+        seed=config.seed,
+        config_hash=config.hash(),
+    )
+    mass = float(config.scenario.vehicle.mass_kg)
+    propellant = mass - float(np.asarray(result.final_outputs[0]["mass_kg"]).reshape(-1)[0])
+    return {"summary": summary, "commands": np.asarray(commands), "propellant": propellant}
+
+
+def test_command_within_e_at_every_tick_of_the_flight(real_world: dict[str, Any]) -> None:
+    assert real_world["summary"]["end_condition"] == "altitude"
+    u = np.abs(real_world["commands"])
+    assert u.shape[0] > 25000  # every 50 Hz tick of a 9-minute flight, the first included
+    assert np.all(u.max(axis=0) <= E_N_M), u.max(axis=0) / E_N_M
+    # the summary's peaks are the same commands
+    peaks = [real_world["summary"][f"max_torque_command_{a}_n_m"] for a in "xyz"]
+    assert np.allclose(peaks, u.max(axis=0))
+
+
+def test_propellant_within_budget(real_world: dict[str, Any]) -> None:
+    assert 0.0 < real_world["propellant"] <= 45.0
+
+
+@pytest.mark.xfail(strict=True, reason="the wind angle of the last minute (module docstring)")
+def test_attitude_error_after_60_s(real_world: dict[str, Any]) -> None:
+    assert real_world["summary"]["max_attitude_error_deg"] <= 3.0

@@ -174,3 +174,31 @@ def test_fractions_are_validated() -> None:
                 ItaeFilterConfig(**{key: bad})
     with pytest.raises(ValueError, match="reference_acceleration_start_s"):
         AttitudeControlConfig(reference_acceleration_start_s=-1.0)
+
+
+def _navigation_step_peak_over_e(bound: tuple[float, float, float] | None) -> float:
+    """Largest |u_i| / E_i when w_hat jumps by 0.003 rad/s per axis for one tick and comes back
+    (H(s) of Eq. 47 on a 7e-5 rad step of q_hat: (1 - p)/T x step = 43 x 7e-5 rad/s, then the
+    decay), on a vehicle that sits on the reference with zero rate."""
+    task = AttitudeTask(
+        AttitudeControlConfig(epsilon=EPS, reference_acceleration_torque_limit_n_m=bound)
+    )
+    q = np.array([0.0, 0.0, 0.0, 1.0])
+    p = math.exp(-2.0)
+    peak = 0.0
+    for k in range(20):
+        jump = 0.0 if k < 10 else 0.003 * p ** (k - 10)
+        nav = {"time_s": 0.02 * k, "orientation": q, "angular_velocity": np.zeros(3)}
+        reference = {"orientation": q, "angular_velocity": np.full(3, jump)}
+        torque = np.asarray(task.tick(nav, reference)["torque"])
+        peak = max(peak, float(np.max(np.abs(torque) / E)))
+    return peak
+
+
+def test_a_navigation_step_of_q_hat_is_not_flown_as_reference_acceleration() -> None:
+    """Unbounded, J0 dw_hat/dt of the jump is 12015 x 0.15 = 1800 N m, 4.5 E on yaw; bounded at
+    half of E, the bound plus the law's H2 dw / eps (60 N m on roll) stays within E."""
+    assert _navigation_step_peak_over_e(None) > 4.0
+    assert _navigation_step_peak_over_e((400.0, 100.0, 200.0)) <= 1.0
+    with pytest.raises(ValueError, match="reference_acceleration_torque_limit_n_m"):
+        AttitudeControlConfig(reference_acceleration_torque_limit_n_m=(1.0, 0.0, 1.0))

@@ -132,6 +132,14 @@ SET_VALUES: dict[str, tuple[str, tuple[str, ...]]] = {
         "flight_software.attitude_controller.epsilon=.inf",
         ("flight_software.attitude_controller.epsilon", "inf", "finite"),
     ),
+    "onset-fraction-above-one": (
+        "flight_software.itae.onset_fraction=1.5",
+        ("flight_software.itae", "onset_fraction = 1.5", "(0, 1]"),
+    ),
+    "feedforward-bound-not-positive": (
+        "flight_software.attitude_controller.reference_acceleration_torque_limit_n_m=[400, 0, 200]",
+        ("reference_acceleration_torque_limit_n_m", "> 0"),
+    ),
     "alias": ("vehicle.mass_kg=*a", ("vehicle.mass_kg", "aliases")),
     "anchor": ("vehicle.mass_kg=&a 5", ("vehicle.mass_kg", "anchors")),
     "mass-inf": ("vehicle.mass_kg=.inf", ("vehicle.mass_kg", "inf", "finite")),

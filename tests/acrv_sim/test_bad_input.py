@@ -132,6 +132,14 @@ SET_VALUES: dict[str, tuple[str, tuple[str, ...]]] = {
         "flight_software.attitude_controller.epsilon=.inf",
         ("flight_software.attitude_controller.epsilon", "inf", "finite"),
     ),
+    "onset-fraction-above-one": (
+        "flight_software.itae.onset_fraction=1.5",
+        ("flight_software.itae", "onset_fraction = 1.5", "(0, 1]"),
+    ),
+    "feedforward-bound-not-positive": (
+        "flight_software.attitude_controller.reference_acceleration_torque_limit_n_m=[400, 0, 200]",
+        ("reference_acceleration_torque_limit_n_m", "> 0"),
+    ),
     "alias": ("vehicle.mass_kg=*a", ("vehicle.mass_kg", "aliases")),
     "anchor": ("vehicle.mass_kg=&a 5", ("vehicle.mass_kg", "anchors")),
     "mass-inf": ("vehicle.mass_kg=.inf", ("vehicle.mass_kg", "inf", "finite")),
@@ -429,12 +437,12 @@ def test_replay_never_imports_a_package_named_by_the_bag(tmp_path: Path) -> None
 
 
 def test_replay_allow_list_names_only_types_we_record() -> None:
-    from acrv_gnc.topics import TOPIC_TYPES
+    from acrv_gnc.topics import ALL_TOPIC_TYPES
     from acrv_sim.recording.replay import KNOWN_MESSAGE_TYPES, ReplayError, resolve_message_class
 
-    assert set(TOPIC_TYPES.values()) <= set(KNOWN_MESSAGE_TYPES)
+    assert set(ALL_TOPIC_TYPES.values()) <= set(KNOWN_MESSAGE_TYPES)
     assert all(
-        module in ("acrv_msgs.msg", "rosgraph_msgs.msg")
+        module in ("acrv_msgs.msg", "rosgraph_msgs.msg", "sensor_msgs.msg", "geometry_msgs.msg")
         for module, _ in KNOWN_MESSAGE_TYPES.values()
     )
     for msgtype in ("os/msg/system", "std_msgs/msg/String", "acrv_msgs/msg/Nothing", "x"):

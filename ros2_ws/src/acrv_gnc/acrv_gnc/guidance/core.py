@@ -137,7 +137,13 @@ from acrv_gnc.guidance.predictor_corrector import (
     solve_bank_offset,
 )
 from acrv_gnc.guidance.reference import ReferenceTrajectory
-from acrv_gnc.guidance.trim_schedule import check_schedule, scheduled_angle_of_attack_rad
+from acrv_gnc.guidance.trim_schedule import (
+    check_schedule,
+    check_trim_aero_schedule,
+    scheduled_angle_of_attack_rad,
+    standard_speed_of_sound_m_s,
+    trim_aero_schedule_arrays,
+)
 from acrv_gnc.itae_filter import ItaeFilter, ItaeFilterConfig
 
 FloatArray = NDArray[np.float64]
@@ -181,6 +187,16 @@ class GuidanceConfig:
       angle_of_attack_schedule_mach / angle_of_attack_schedule_rad are given (breakpoints,
       linear between them), alpha follows that trim schedule at the onboard Mach estimate
       (guidance/trim_schedule.py).
+    Onboard trim aerodynamics of the final phase's glide (not in the paper, whose vehicle has
+      Mach-independent aerodynamics): trim_aero_schedule_mach with trim_lift_to_drag_schedule
+      and trim_drag_coefficient_schedule (breakpoints, linear between them; all three empty =
+      none): the final phase's glide prediction (load_limiter.glide_range, which also ends the
+      predictor-corrector's prediction) flies L/D and the drag coefficient along them at the
+      onboard Mach, in ratio to their values at the Mach where they were sensed (only ratios
+      count), instead of holding the sensed ones; the final phase starts it from the schedule's
+      L/D at the Mach now times the low-passed ratio of the sensed L/D to it
+      (GuidanceCore._glide_lift_to_drag). real_world.yaml gives MSC IN 69-FM-137 Table I(d)
+      (docs/guidance.md).
     Limits: min_bank_rad = 15 deg (|cos sigma| <= cos 15 deg keeps a lateral component),
     max_bank_rad = 150 deg (cos sigma >= -0.87: lift-down after the peak sheds the range surplus
     of a shallow entry; with the LQ, 120 deg: the predictive g guard below keeps the secondary
@@ -306,6 +322,9 @@ class GuidanceConfig:
     angle_of_attack_rad: float = math.radians(160.0)
     angle_of_attack_schedule_mach: tuple[float, ...] | None = None
     angle_of_attack_schedule_rad: tuple[float, ...] | None = None
+    trim_aero_schedule_mach: tuple[float, ...] | None = None
+    trim_lift_to_drag_schedule: tuple[float, ...] | None = None
+    trim_drag_coefficient_schedule: tuple[float, ...] | None = None
     sideslip_rad: float = 0.0
     target_latitude_rad: float | None = None
     target_longitude_rad: float | None = None
@@ -424,6 +443,11 @@ class GuidanceConfig:
             )
         check_schedule(
             self.angle_of_attack_schedule_mach or (), self.angle_of_attack_schedule_rad or ()
+        )
+        check_trim_aero_schedule(
+            self.trim_aero_schedule_mach or (),
+            self.trim_lift_to_drag_schedule or (),
+            self.trim_drag_coefficient_schedule or (),
         )
         if self.riccati_substeps < 1:
             raise ValueError(
@@ -558,6 +582,7 @@ class _Sensed:
     drag_sensed: FloatArray
     sensed: NDArray[np.bool_]
     sensed_state: SensedState
+    glide_lift_to_drag: FloatArray
 
 
 @dataclass(frozen=True)
@@ -630,6 +655,10 @@ class GuidanceCore:
         )
         self._u_max = math.cos(c.min_bank_rad)
         self._bank_schedule = self.reference.bank_cosine_schedule()
+        self._trim_aero = trim_aero_schedule_arrays(
+            c.trim_aero_schedule_mach, c.trim_lift_to_drag_schedule,
+            c.trim_drag_coefficient_schedule,
+        )  # fmt: skip
         # F(s) the flown bank follows (the layer barrier's roll time): the paper's by default.
         self._shaping = shaping or ItaeFilterConfig()
         self._shaping_step = shaping_step_response(self._shaping)
@@ -661,6 +690,7 @@ class GuidanceCore:
         self._prev_u = np.full(n, np.nan)
         self._offset = np.zeros(n)
         self._lift_to_drag = np.zeros(n)
+        self._lift_to_drag_scale = np.zeros(n)
         self._density_slope = DensitySlopeEstimate.start(n)
         self._slope = np.full(n, _INITIAL_RANGE_SLOPE_M)
         # the last _AERO_WINDOW navigation samples (time, position, velocity), oldest first
@@ -949,7 +979,10 @@ class GuidanceCore:
             np.where(started, self._lift_to_drag + gain * (lift_to_drag - self._lift_to_drag), lift_to_drag),
             self._lift_to_drag,
         )  # fmt: skip
+        glide_lift_to_drag = self._glide_lift_to_drag(speed, altitude, lift_to_drag, sensed, gain)
         lift_to_drag = np.where(sensed, self._lift_to_drag, 0.0)
+        if glide_lift_to_drag is None:
+            glide_lift_to_drag = lift_to_drag
         radius = np.sqrt(np.einsum("ni,ni->n", r, r))
         latitude = np.arcsin(r[:, 2] / radius)  # geocentric, for the Earth-rotation terms
         sensed_state = SensedState(
@@ -957,8 +990,35 @@ class GuidanceCore:
         )
 
         return _Sensed(
-            speed=speed, gamma=gamma, psi=psi, altitude=altitude, range_to_go=range_to_go, crossrange=crossrange, heading_error=heading_error, heading=heading, energy=energy, a_aero=a_aero, load_factor=load_factor, v_rel=v_rel, drag=drag, a_window=a_window, drag_sensed=drag_sensed, sensed=sensed, sensed_state=sensed_state,
+            speed=speed, gamma=gamma, psi=psi, altitude=altitude, range_to_go=range_to_go, crossrange=crossrange, heading_error=heading_error, heading=heading, energy=energy, a_aero=a_aero, load_factor=load_factor, v_rel=v_rel, drag=drag, a_window=a_window, drag_sensed=drag_sensed, sensed=sensed, sensed_state=sensed_state, glide_lift_to_drag=glide_lift_to_drag,
         )  # fmt: skip
+
+    def _glide_lift_to_drag(
+        self,
+        speed: FloatArray,
+        altitude: FloatArray,
+        lift_to_drag: FloatArray,
+        sensed: NDArray[np.bool_],
+        gain: float,
+    ) -> FloatArray | None:
+        """The L/D the final phase's glide prediction starts from, (N,), with an onboard
+        trim-aerodynamics schedule: the schedule's L/D at the onboard Mach now times the sensed
+        L/D's ratio to it (lift_to_drag, the 3-call estimate), that ratio low-passed with
+        `gain` per call, so the filter's lag does not carry a past Mach's L/D across the
+        transonic drop; 0 where no drag is sensed. None without a schedule."""
+        mach_points, ld_points, _ = self._trim_aero
+        if mach_points.shape[0] == 0:
+            return None
+        mach = speed / standard_speed_of_sound_m_s(altitude)
+        model = np.interp(mach, mach_points, ld_points)
+        ratio = lift_to_drag / model
+        started = sensed & (self._lift_to_drag_scale > 0.0)
+        self._lift_to_drag_scale = np.where(
+            sensed,
+            np.where(started, self._lift_to_drag_scale + gain * (ratio - self._lift_to_drag_scale), ratio),
+            self._lift_to_drag_scale,
+        )  # fmt: skip
+        return np.where(sensed, self._lift_to_drag_scale * model, 0.0)
 
     def _vertical_plane(self, t: float, r: FloatArray, s: _Sensed) -> _Vertical:
         """cos(bank) of this cycle: the reference schedule at the current energy plus the
@@ -1061,6 +1121,7 @@ class GuidanceCore:
             reversals=self._reversal_logic,
             final_phase_max_turn_rate_rad_s=c.final_phase_max_turn_rate_rad_s,
             tolerance_m=c.predictor_tolerance_m, step_s=c.predictor_step_s,
+            trim_aero=self._trim_aero,
         )  # fmt: skip
         normal = active & ~out_of_reach
         predicted = solve_bank_offset(
@@ -1146,9 +1207,11 @@ class GuidanceCore:
         final = self._final
         if final.any():
             coast[final] = coast_range_m(
-                sensed_state._replace(drag_m_s2=np.maximum(drag, 0.0)).take(final),
+                sensed_state._replace(
+                    drag_m_s2=np.maximum(drag, 0.0), lift_to_drag=s.glide_lift_to_drag
+                ).take(final),
                 max_turn_rate_rad_s=c.final_phase_max_turn_rate_rad_s,
-                final_altitude_m=self._terminal_altitude,
+                final_altitude_m=self._terminal_altitude, trim_aero=self._trim_aero,
             )  # fmt: skip
         zem = offset.copy()
         zem[:, 0] -= coast  # along the ground track (v_h is along it)

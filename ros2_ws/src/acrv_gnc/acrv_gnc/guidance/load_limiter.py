@@ -42,6 +42,11 @@ from numba import njit
 from numpy.typing import NDArray
 
 from acrv_gnc.constants import EARTH_GM_M3_S2, EARTH_ROTATION_RATE_RAD_S, STANDARD_GRAVITY_M_S2
+from acrv_gnc.guidance.trim_schedule import (
+    NO_TRIM_AERO_SCHEDULE,
+    standard_speed_of_sound_at,
+    trim_aero_ratios,
+)
 
 FloatArray = NDArray[np.float64]
 
@@ -290,28 +295,41 @@ def vertical_plane_step(
 def glide_range(
     r0: float, h0: float, v0: float, gamma0: float, drag0: float, lift_to_drag: float,
     rotation: tuple[float, float, float], max_turn_rate: float, final_altitude: float,
-    dt: float,
+    dt: float, aero: tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]],
+    aero_reference_mach: float,
 ) -> float:  # fmt: skip
     """Ground range [m] the onboard model flies from (r0 [m], h0 [m], V0 [m/s], gamma0 [rad]) down
     to final_altitude [m] as the final phase would with the target reached: the lift horizontal
     (cos(sigma) = 0, the middle of its authority, which lifts up or down from there) until the
     steep-path bound |sin(sigma)| <= max_turn_rate V cos(gamma) / L [rad/s] forces lift-up, then
     the least lift-up it allows (the terminal glide the vehicle drifts on). Drag: D0 [m/s^2]
-    sensed at h0 scaled with rho_s(h) V^2; the step that crosses the altitude is cut there."""
+    at h0 scaled with rho_s(h) V^2; the step that crosses the altitude is cut there.
+
+    aero: the onboard trim-aerodynamics schedule (Mach, L/D, CD; trim_schedule.trim_aero_ratios);
+    given, L/D and the drag coefficient follow it at the onboard Mach V / a_std(h), in ratio to
+    their values at aero_reference_mach, where lift_to_drag and D0 hold; empty = both held."""
     if drag0 <= 0.0 or v0 <= 0.0:
         return 0.0
     k = drag0 / (v0 * v0 * math.exp(standard_log_density(h0)))
+    scheduled = aero[0].shape[0] > 0
     surface = r0 - h0
     h, v, gamma, s = h0, v0, gamma0, 0.0
     t = 0.0
+    ld = lift_to_drag
     while h > final_altitude and t < 3600.0:
         h_prev, s_prev = h, s
         r = r0 + (h - h0)
         g = EARTH_GM_M3_S2 / (r * r)
         drag = k * math.exp(standard_log_density(h)) * v * v
-        ratio = max_turn_rate * v * math.cos(gamma) / max(lift_to_drag * drag, 1e-9)
+        if scheduled:
+            ld_ratio, cd_ratio = trim_aero_ratios(
+                v / standard_speed_of_sound_at(h), aero_reference_mach, aero
+            )
+            ld = lift_to_drag * ld_ratio
+            drag *= cd_ratio
+        ratio = max_turn_rate * v * math.cos(gamma) / max(ld * drag, 1e-9)
         u = math.sqrt(1.0 - ratio * ratio) if max_turn_rate > 0.0 and ratio < 1.0 else 0.0
-        h, v, gamma = vertical_plane_step(h, v, gamma, r, g, drag, lift_to_drag, u, rotation, dt)
+        h, v, gamma = vertical_plane_step(h, v, gamma, r, g, drag, ld, u, rotation, dt)
         s += v * math.cos(gamma) * surface / r * dt
         t += dt
         if h < final_altitude:
@@ -325,26 +343,30 @@ def coast_range_m(
     max_turn_rate_rad_s: float,
     final_altitude_m: float,
     step_s: float = 0.5,
+    trim_aero: tuple[FloatArray, FloatArray, FloatArray] = NO_TRIM_AERO_SCHEDULE,
 ) -> FloatArray:
     """Per vehicle (N,): :func:`glide_range` [m], the final phase's predicted ground range to the
-    final altitude (max_turn_rate_rad_s 0 = no steep-path bound)."""
+    final altitude (max_turn_rate_rad_s 0 = no steep-path bound); trim_aero the onboard
+    trim-aerodynamics schedule (Mach, L/D, CD), the sensed drag and L/D taken at the onboard
+    Mach now (empty: held)."""
     return _coast_ranges(  # type: ignore[no-any-return, call-arg]
         *state.kernel_arrays(),
-        float(max_turn_rate_rad_s), float(final_altitude_m), float(step_s),
+        float(max_turn_rate_rad_s), float(final_altitude_m), float(step_s), trim_aero,
     )  # fmt: skip
 
 
 @njit(cache=True, error_model="numpy")
 def _coast_ranges(  # type: ignore[no-untyped-def]
     radius, altitude, speed, gamma, drag, lift_to_drag, latitude, heading, max_turn_rate,
-    final_altitude, dt,
+    final_altitude, dt, aero,
 ):  # fmt: skip
     out = np.empty(altitude.shape[0])
     for i in range(altitude.shape[0]):
         rotation = earth_rotation_terms(radius[i], latitude[i], heading[i])
+        mach = speed[i] / standard_speed_of_sound_at(altitude[i])
         out[i] = glide_range(
             radius[i], altitude[i], speed[i], gamma[i], drag[i], lift_to_drag[i], rotation,
-            max_turn_rate, final_altitude, dt,
+            max_turn_rate, final_altitude, dt, aero, mach,
         )  # fmt: skip
     return out
 

@@ -84,6 +84,7 @@ from acrv_gnc.guidance.load_limiter import (
     vertical_plane_rates,
     vertical_plane_step,
 )
+from acrv_gnc.guidance.trim_schedule import NO_TRIM_AERO_SCHEDULE, standard_speed_of_sound_at
 from acrv_gnc.itae_filter import ItaeFilterConfig
 
 FloatArray = NDArray[np.float64]
@@ -304,7 +305,8 @@ def _predicted_range(
     u_max: float, tau: float, target_radius: float, final_altitude: float, final_speed: float,
     max_turn_rate: float, load_limit_g: float, omega: float, reversals: NDArray[np.float64],
     dt: float,
-    horizon: float, reversal_times: NDArray[np.float64], record: bool,
+    horizon: float, aero: tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]],
+    reversal_times: NDArray[np.float64], record: bool,
 ) -> float:  # fmt: skip
     """Ground range [m] toward the target down to the final altitude: flown under the plan with
     ``offset`` down to the final-phase speed (semi-implicit Euler; the barrier is applied when
@@ -414,8 +416,9 @@ def _predicted_range(
         r = r0 + (h - h0)
         drag = k * math.exp(standard_log_density(h)) * v * v
         s += glide_range(
-            r, h, v, gamma, drag, lift_to_drag, rotation, max_turn_rate, final_altitude, 0.5
-        )
+            r, h, v, gamma, drag, lift_to_drag, rotation, max_turn_rate, final_altitude, 0.5,
+            aero, v0 / standard_speed_of_sound_at(h0),
+        )  # fmt: skip
     return s
 
 
@@ -424,7 +427,7 @@ def _solve(  # type: ignore[no-untyped-def]  # numba kernel, typed by numba
     radius, altitude, speed, gamma, drag, lift_to_drag, latitude, heading, bank_flown,
     bank_previous, bank_sign, heading_error, since_reversal, range_to_go, active, offset, slope,
     schedule_x, schedule_u, u_min, u_max, tau, target_radius, final_altitude, final_speed,
-    max_turn_rate, load_limit_g, omega, reversals, tolerance, dt, horizon, out_range,
+    max_turn_rate, load_limit_g, omega, reversals, tolerance, dt, horizon, aero, out_range,
 ):  # fmt: skip
     lo = u_min - schedule_u.max()
     hi = u_max - schedule_u.min()
@@ -443,7 +446,7 @@ def _solve(  # type: ignore[no-untyped-def]  # numba kernel, typed by numba
         )  # fmt: skip
         rest = (
             schedule_x, schedule_u, u_min, u_max, tau, target_radius, final_altitude,
-            final_speed, max_turn_rate, load_limit_g, omega, reversals, dt, horizon,
+            final_speed, max_turn_rate, load_limit_g, omega, reversals, dt, horizon, aero,
         )  # fmt: skip
         x0 = min(max(offset[i], lo), hi)
         f0 = _predicted_range(*state, x0, *rest, reversal_times, True) - range_to_go[i]
@@ -544,6 +547,7 @@ def solve_bank_offset(
     tolerance_m: float = 100.0,
     step_s: float = 1.0,
     horizon_s: float = 1500.0,
+    trim_aero: tuple[FloatArray, FloatArray, FloatArray] = NO_TRIM_AERO_SCHEDULE,
 ) -> FloatArray:
     """Solve the plan offset c per vehicle in place; return the predicted range flown [m] (NaN
     where inactive).
@@ -553,7 +557,9 @@ def solve_bank_offset(
     great-circle range to go; offset (c, updated in place) and slope_m (ds/dc [m], updated in
     place) carry the iteration from call to call; schedule = (-E ascending (J/kg), cos of the
     reference bank there). load_limit_g 0 = no barrier; reversals None = the bank sign held;
-    final_phase_max_turn_rate_rad_s: the final phase's steep-path bound (glide_range; 0 none)."""
+    final_phase_max_turn_rate_rad_s: the final phase's steep-path bound (glide_range; 0 none);
+    trim_aero: the onboard trim-aerodynamics schedule (Mach, L/D, CD) of the final phase's glide
+    (glide_range; the sensed drag and L/D taken at the onboard Mach now; empty: held)."""
     out = np.empty(np.asarray(state.altitude_m).shape[0])
     arrays = (*state, *bank, range_to_go_m)
     if offset.dtype != np.float64 or slope_m.dtype != np.float64:
@@ -569,6 +575,6 @@ def solve_bank_offset(
         float(target_radius_m), float(final_altitude_m), float(final_phase_speed_m_s),
         float(final_phase_max_turn_rate_rad_s), float(load_limit_g), float(barrier_omega_rad_s),
         _NO_REVERSALS if reversals is None else reversals.as_array(),
-        float(tolerance_m), float(step_s), float(horizon_s), out,
+        float(tolerance_m), float(step_s), float(horizon_s), trim_aero, out,
     )  # fmt: skip
     return out

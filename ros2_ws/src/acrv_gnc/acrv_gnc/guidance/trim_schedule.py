@@ -18,6 +18,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numba import njit
 from numpy.typing import ArrayLike, NDArray
 
 FloatArray = NDArray[np.float64]
@@ -46,6 +47,27 @@ def standard_speed_of_sound_m_s(altitude_m: ArrayLike) -> FloatArray:
         _US76_LAPSE_RATE_K_M, layer
     ) * (geopotential - base_h)
     return np.sqrt(_US76_GAMMA * _US76_GAS_CONSTANT_J_KG_K * temperature)
+
+
+_US76_BASE_GEOPOTENTIAL = np.array(_US76_BASE_GEOPOTENTIAL_M)
+_US76_BASE_TEMPERATURE = np.array(_US76_BASE_TEMPERATURE_K)
+_US76_LAPSE_RATE = np.array(_US76_LAPSE_RATE_K_M)
+
+
+@njit(cache=True, error_model="numpy")
+def standard_speed_of_sound_at(altitude_m: float) -> float:
+    """:func:`standard_speed_of_sound_m_s` of one geometric altitude [m], scalar (numba kernels)."""
+    geopotential = _US76_EARTH_RADIUS_M * altitude_m / (_US76_EARTH_RADIUS_M + altitude_m)
+    geopotential = min(max(geopotential, 0.0), _US76_BASE_GEOPOTENTIAL[-1])
+    layer = 0
+    while layer + 1 < _US76_BASE_GEOPOTENTIAL.shape[0] and (
+        _US76_BASE_GEOPOTENTIAL[layer + 1] <= geopotential
+    ):
+        layer += 1
+    temperature = _US76_BASE_TEMPERATURE[layer] + _US76_LAPSE_RATE[layer] * (
+        geopotential - _US76_BASE_GEOPOTENTIAL[layer]
+    )
+    return math.sqrt(_US76_GAMMA * _US76_GAS_CONSTANT_J_KG_K * temperature)
 
 
 def check_schedule(mach: tuple[float, ...], angle_of_attack_rad: tuple[float, ...]) -> None:
@@ -86,4 +108,76 @@ def scheduled_angle_of_attack_rad(
     return np.interp(estimate, np.asarray(mach), np.asarray(angle_of_attack_rad))
 
 
-__all__ = ["check_schedule", "scheduled_angle_of_attack_rad", "standard_speed_of_sound_m_s"]
+def check_trim_aero_schedule(
+    mach: tuple[float, ...], lift_to_drag: tuple[float, ...], drag_coefficient: tuple[float, ...]
+) -> None:
+    """Raise ValueError unless the onboard trim-aerodynamics schedule (trim_aero_schedule_mach,
+    trim_lift_to_drag_schedule, trim_drag_coefficient_schedule) is empty (all three) or has >= 2
+    strictly increasing, finite, non-negative Mach breakpoints and as many finite, positive L/D
+    and CD values."""
+    if not mach and not lift_to_drag and not drag_coefficient:
+        return
+    if not (len(mach) == len(lift_to_drag) == len(drag_coefficient)) or len(mach) < 2:
+        msg = (
+            "trim_aero_schedule_mach / trim_lift_to_drag_schedule / trim_drag_coefficient_schedule:"
+            f" need the same number (>= 2) of Mach numbers, L/D and CD values, got {len(mach)}, "
+            f"{len(lift_to_drag)} and {len(drag_coefficient)}"
+        )
+        raise ValueError(msg)
+    m = np.asarray(mach, dtype=np.float64)
+    if not (np.all(np.isfinite(m)) and m[0] >= 0.0 and np.all(np.diff(m) > 0.0)):
+        msg = f"trim_aero_schedule_mach = {list(mach)}: must be finite, >= 0, increasing"
+        raise ValueError(msg)
+    for name, values in (
+        ("trim_lift_to_drag_schedule", lift_to_drag),
+        ("trim_drag_coefficient_schedule", drag_coefficient),
+    ):
+        v = np.asarray(values, dtype=np.float64)
+        if not (np.all(np.isfinite(v)) and np.all(v > 0.0)):
+            msg = f"{name} = {list(values)}: must be finite and > 0"
+            raise ValueError(msg)
+
+
+@njit(cache=True, error_model="numpy")
+def trim_aero_ratios(
+    mach: float, reference_mach: float, schedule: tuple[NDArray[np.float64], ...]
+) -> tuple[float, float]:
+    """(L/D(M) / L/D(M_ref), CD(M) / CD(M_ref)) of the onboard trim-aerodynamics schedule
+    schedule = (Mach breakpoints, L/D, CD), linear in Mach between breakpoints and held beyond;
+    (1, 1) for an empty schedule."""
+    breakpoints, lift_to_drag, drag_coefficient = schedule
+    if breakpoints.shape[0] == 0:
+        return 1.0, 1.0
+    ld = np.interp(mach, breakpoints, lift_to_drag) / np.interp(
+        reference_mach, breakpoints, lift_to_drag
+    )
+    cd = np.interp(mach, breakpoints, drag_coefficient) / np.interp(
+        reference_mach, breakpoints, drag_coefficient
+    )
+    return ld, cd
+
+
+def trim_aero_schedule_arrays(
+    mach: tuple[float, ...] | None,
+    lift_to_drag: tuple[float, ...] | None,
+    drag_coefficient: tuple[float, ...] | None,
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """The schedule as the kernels take it: three contiguous float64 arrays (empty = none)."""
+    return tuple(  # type: ignore[return-value]
+        np.ascontiguousarray(x or (), dtype=np.float64)
+        for x in (mach, lift_to_drag, drag_coefficient)
+    )
+
+
+NO_TRIM_AERO_SCHEDULE: tuple[FloatArray, FloatArray, FloatArray] = (np.zeros(0),) * 3
+
+__all__ = [
+    "NO_TRIM_AERO_SCHEDULE",
+    "check_schedule",
+    "check_trim_aero_schedule",
+    "scheduled_angle_of_attack_rad",
+    "standard_speed_of_sound_at",
+    "standard_speed_of_sound_m_s",
+    "trim_aero_ratios",
+    "trim_aero_schedule_arrays",
+]

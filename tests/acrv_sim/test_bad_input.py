@@ -185,6 +185,10 @@ SET_VALUES: dict[str, tuple[str, tuple[str, ...]]] = {
         "flight_software.navigation.mode=kalman",
         ("flight_software.navigation", "'kalman'", "'truth', 'ins_gnss'"),
     ),
+    "trim-aero-schedule-one-list": (
+        "flight_software.guidance.trim_aero_schedule_mach=[0.5,2.0]",
+        ("flight_software.guidance", "trim_aero_schedule_mach", "same number (>= 2)"),
+    ),
     "gnss-rate-zero": ("sensors.gnss.rate_hz=0", ("sensors.gnss.rate_hz", "0", "> 0")),
     "imu-noise-negative": (
         "sensors.imu.gyro_random_walk_rad_sqrt_s=-1e-5",

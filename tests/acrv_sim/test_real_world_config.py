@@ -45,3 +45,29 @@ def test_paper_configurations_name_the_papers_world(name: str) -> None:
     config = load_run_config(CONFIG / f"{name}.yaml")
     assert config.fsw_config().guidance.angle_of_attack_schedule_mach is None
     assert config.fsw_config().guidance.range_out_of_reach_max_bank_rad == 0.0
+
+
+# MSC Internal Note 69-FM-137, Table I(d) "Aerodynamics": Mach, trim CL, CD, L/D as printed.
+APOLLO_TRIM_AERO = {
+    0.2: (0.23170, 0.82584, 0.28057), 0.4: (0.23412, 0.85478, 0.27390),
+    0.7: (0.25619, 0.98912, 0.25901), 0.9: (0.31180, 1.07015, 0.29136),
+    1.1: (0.48050, 1.17974, 0.40729), 1.2: (0.46690, 1.16513, 0.40074),
+    1.35: (0.54953, 1.28744, 0.42684), 1.65: (0.54084, 1.27440, 0.42439),
+    2.0: (0.52572, 1.28613, 0.40876), 2.4: (0.49986, 1.25612, 0.39794),
+    3.0: (0.47174, 1.23227, 0.38282), 4.0: (0.43414, 1.22682, 0.35387),
+    10.0: (0.42155, 1.23698, 0.34079), 20.5: (0.37900, 1.30136, 0.29124),
+}  # fmt: skip
+
+
+def test_real_world_gives_the_glide_the_source_trim_aerodynamics() -> None:
+    """The onboard trim L/D and CD of the final phase's glide are Table I(d)'s (the L/D also as
+    CL / CD of the same row); the paper's configurations have none."""
+    guidance = load_run_config(CONFIG / "real_world.yaml").fsw_config().guidance
+    assert guidance.trim_aero_schedule_mach == tuple(APOLLO_TRIM_AERO)
+    cl, cd, ld = (np.array(column) for column in zip(*APOLLO_TRIM_AERO.values(), strict=True))
+    np.testing.assert_allclose(guidance.trim_lift_to_drag_schedule, ld, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(guidance.trim_lift_to_drag_schedule, cl / cd, rtol=0, atol=1.5e-5)
+    np.testing.assert_allclose(guidance.trim_drag_coefficient_schedule, cd, rtol=0, atol=1e-12)
+    for name in ("paper_continuous", "paper_modulated", "paper_gnc"):
+        paper = load_run_config(CONFIG / f"{name}.yaml").fsw_config().guidance
+        assert paper.trim_aero_schedule_mach is None

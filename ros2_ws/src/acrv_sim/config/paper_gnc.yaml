@@ -25,6 +25,9 @@ flight_software:
   guidance:
     angle_of_attack_schedule_mach: []
     angle_of_attack_schedule_rad: []
+    trim_aero_schedule_mach: []
+    trim_lift_to_drag_schedule: []
+    trim_drag_coefficient_schedule: []
     range_out_of_reach_max_bank_rad: 0.0
     # The trajectory control of the paper's Ref. 3: the energy-scheduled LQ about the reference,
     # reversals held off above 3.5 g and rolled through lift-up, lift-down limited to 120 deg.

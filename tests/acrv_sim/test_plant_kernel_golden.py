@@ -158,5 +158,5 @@ if __name__ == "__main__":
         parallel = fly(case, serial=False)
         assert all(parallel[k].tobytes() == v.tobytes() for k, v in arrays.items() if k in parallel)
     GOLDEN.parent.mkdir(exist_ok=True)
-    np.savez_compressed(GOLDEN, **arrays)
+    np.savez_compressed(GOLDEN, **arrays)  # type: ignore[arg-type]  # numpy stubs type **kwds as allow_pickle
     print(f"wrote {GOLDEN} ({len(arrays)} arrays)")

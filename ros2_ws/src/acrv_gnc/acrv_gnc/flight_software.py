@@ -25,7 +25,7 @@ from acrv_gnc.itae_filter import ItaeFilter, ItaeFilterConfig
 from acrv_gnc.modulator import ModulatorConfig, ThrusterModulator
 from acrv_gnc.nav_filter import N_STATES, GnssMeasurement, InsGnssNavigator
 from acrv_gnc.navigation import NavigationConfig, NavigationCore, navigation_solution
-from acrv_gnc.quaternion import dcm_from_quaternion
+from acrv_gnc.quaternion import rotate_rows
 from acrv_gnc.reference import ReferenceConfig, ReferenceGenerator
 from acrv_gnc.schedule import Rates, time_through_stamp
 
@@ -175,9 +175,7 @@ class GuidanceTask:
         """Accumulate the navigation's sensed specific force, rotated to ECI (ins_gnss mode)."""
         if not np.all(nav.get("specific_force_valid", False)):
             return
-        rotation = dcm_from_quaternion(np.asarray(nav["orientation"], dtype=np.float64))
-        force = np.asarray(nav["specific_force_body"], dtype=np.float64)
-        a_eci = np.einsum("...ij,...j->...i", rotation, force)
+        a_eci = rotate_rows(nav["orientation"], nav["specific_force_body"])
         self._sensed_sum = a_eci if self._sensed_sum is None else self._sensed_sum + a_eci
         self._sensed_count += 1
 

@@ -21,7 +21,10 @@ gradient GM / r^3 (3 u u^T - I)):
     dv'  = G dr - [a x] phi - R dba - R (dK f) - R n_a
     phi' = -R dbg - R n_g
     dba' = w_ba,  dbg' = w_bg (random walks of PSD 2 sigma_bi^2 / tau),  dK' = 0
-discretised per navigation tick T as Phi = I + F T, Q = diag(PSD) T.
+discretised per navigation tick T as Phi = I + F T, Q = diag(PSD) T; P <- Phi P Phi^T + Q is
+evaluated on F's sparse structure (rows 0-8 only, 66 entries) as
+P + (F P + P F^T) T + F P F^T T^2 + Q, the same product term by term. One compiled pass per
+tick and vehicle (propagate_kernel) runs the strapdown over the tick's IMU samples and this step.
 
 GNSS update (position and velocity, ECI, H = [I 0 ...] and [0 I 0 ...]): the innovation is
 formed against the INS state stored at the fix's epoch (the receiver's latency), the correction
@@ -43,7 +46,7 @@ from numpy.typing import NDArray
 
 from acrv_gnc import sensor_specs as spec
 from acrv_gnc.constants import EARTH_GM_M3_S2
-from acrv_gnc.ins import InsState, StrapdownIns
+from acrv_gnc.ins import InsState, StrapdownIns, strapdown_step
 from acrv_gnc.quaternion import (
     dcm_from_quaternion,
     normalize,
@@ -124,19 +127,6 @@ class FilterReport:
     sigma: FloatArray
 
 
-def _skew(v: FloatArray) -> FloatArray:
-    """[v x] for (N, 3) -> (N, 3, 3)."""
-    z = np.zeros(v.shape[0])
-    return np.stack(
-        [
-            np.stack([z, -v[:, 2], v[:, 1]], axis=-1),
-            np.stack([v[:, 2], z, -v[:, 0]], axis=-1),
-            np.stack([-v[:, 1], v[:, 0], z], axis=-1),
-        ],
-        axis=1,
-    )
-
-
 def gravity_gradient(r_eci: FloatArray) -> FloatArray:
     """Point-mass gravity gradient dg/dr (N, 3, 3) [1/s^2]: GM / r^3 (3 u u^T - I)."""
     radius = np.linalg.norm(r_eci, axis=-1)
@@ -145,50 +135,168 @@ def gravity_gradient(r_eci: FloatArray) -> FloatArray:
     return scale[:, None, None] * (3.0 * np.einsum("ni,nj->nij", u, u) - np.eye(3))
 
 
+@njit(cache=True, inline="always")
+def _f_times(x, row, gradient, skew, rotation, f, y, out_row):  # type: ignore[no-untyped-def]
+    """y[out_row, 0:9] = (F x)[0:9] for the 24-vector x = x[row, :] (module docstring: F's rows
+    9-23 are zero; its 66 non-zeros are I, G, -[a x], -R, -R (. f) and -R). gradient, skew,
+    rotation (3, 3): G, [a x], R; f (3,) the measured specific force, body."""
+    m0 = x[row, 9] + f[0] * x[row, 15] + f[1] * x[row, 16] + f[2] * x[row, 17]
+    m1 = x[row, 10] + f[0] * x[row, 18] + f[1] * x[row, 19] + f[2] * x[row, 20]
+    m2 = x[row, 11] + f[0] * x[row, 21] + f[1] * x[row, 22] + f[2] * x[row, 23]
+    for i in range(3):
+        y[out_row, i] = x[row, 3 + i]
+        y[out_row, 3 + i] = (
+            (gradient[i, 0] * x[row, 0] + gradient[i, 1] * x[row, 1] + gradient[i, 2] * x[row, 2])
+            - (skew[i, 0] * x[row, 6] + skew[i, 1] * x[row, 7] + skew[i, 2] * x[row, 8])
+            - (rotation[i, 0] * m0 + rotation[i, 1] * m1 + rotation[i, 2] * m2)
+        )
+        y[out_row, 6 + i] = -(
+            rotation[i, 0] * x[row, 12] + rotation[i, 1] * x[row, 13] + rotation[i, 2] * x[row, 14]
+        )
+
+
+@njit(cache=True, inline="always")
+def _propagate_covariance(p, n, rotation, a_eci, f_body, r_eci, t, q, fp, fpt, fpf):  # type: ignore[no-untyped-def]
+    """P <- Phi P Phi^T + diag(q) of vehicle n in place, Phi = I + F t (module docstring), as
+    P + (F P + P F^T) t + F P F^T t^2 + diag(q) on F's sparse structure: p (N, 24, 24);
+    rotation (3, 3) body -> ECI; a_eci (3,) specific force in ECI and f_body (3,) measured
+    specific force in body axes [m/s^2]; r_eci (3,) [m]; t [s]; q (24,); fp (9, 24),
+    fpt (24, 9), fpf (9, 9) scratch."""
+    pn = p[n]
+    x, y, z = r_eci[0], r_eci[1], r_eci[2]
+    radius = math.sqrt(x * x + y * y + z * z)
+    u = (x / radius, y / radius, z / radius)
+    gm = EARTH_GM_M3_S2 / radius**3
+    gradient = np.empty((3, 3))
+    skew = np.zeros((3, 3))
+    for i in range(3):
+        for j in range(3):
+            eye = 1.0 if i == j else 0.0
+            gradient[i, j] = gm * (3.0 * u[i] * u[j] - eye)
+    skew[0, 1], skew[0, 2] = -a_eci[2], a_eci[1]
+    skew[1, 0], skew[1, 2] = a_eci[2], -a_eci[0]
+    skew[2, 0], skew[2, 1] = -a_eci[1], a_eci[0]
+    # (F P)[0:9, :] (the other rows are zero): fpt[c] = F P[c, :] (P symmetric), fp its transpose
+    for c in range(N_STATES):
+        _f_times(pn, c, gradient, skew, rotation, f_body, fpt, c)
+    for a in range(9):
+        for c in range(N_STATES):
+            fp[a, c] = fpt[c, a]
+    # (F P F^T)[0:9, 0:9] = (F P) F^T, row by row
+    for a in range(9):
+        _f_times(fp, a, gradient, skew, rotation, f_body, fpf, a)
+    t2 = t * t
+    for a in range(N_STATES):
+        for b in range(a, N_STATES):
+            value = pn[a, b]
+            if a < 9:
+                value += fp[a, b] * t
+            if b < 9:
+                value += fp[b, a] * t
+                if a < 9:
+                    value += fpf[a, b] * t2
+            if a == b:
+                value += q[a]
+            pn[a, b] = value
+            pn[b, a] = value
+
+
 @njit(cache=True)
-def covariance_kernel(p, rotation, a_eci, f_body, r_eci, t, q):  # type: ignore[no-untyped-def]
-    """P <- Phi P Phi^T + diag(q) in place for every vehicle, Phi = I + F t (module docstring):
-    p (N, 24, 24); rotation (N, 3, 3) body -> ECI; a_eci (N, 3) specific force in ECI and f_body
-    (N, 3) measured specific force in body axes [m/s^2]; r_eci (N, 3) [m]; t [s]; q (N, 24)."""
-    size = p.shape[1]
-    phi = np.zeros((size, size))
-    work = np.zeros((size, size))
-    for n in range(p.shape[0]):
-        phi[:, :] = 0.0
-        for i in range(size):
-            phi[i, i] = 1.0
-        x, y, z = r_eci[n, 0], r_eci[n, 1], r_eci[n, 2]
-        radius = math.sqrt(x * x + y * y + z * z)
-        u = (x / radius, y / radius, z / radius)
-        gm = EARTH_GM_M3_S2 / radius**3
-        ax, ay, az = a_eci[n, 0], a_eci[n, 1], a_eci[n, 2]
-        skew = ((0.0, -az, ay), (az, 0.0, -ax), (-ay, ax, 0.0))
+def propagate_kernel(  # type: ignore[no-untyped-def]
+    r, v, q, theta, dv, dt, previous_theta, previous_dv, first, compensation,
+    gyro_bias, accel_bias, accel_matrix, p, psd, gyro_geometry,
+    angular_velocity, specific_force_body, sigma,
+):  # fmt: skip
+    """One navigation tick of every vehicle (module docstring), in place: the S IMU samples
+    theta, dv (N, S, 3) [rad, m/s, body] over dt (S,) [s] corrected with the estimated biases
+    gyro_bias, accel_bias (N, 3) and accelerometer matrix K (N, 3, 3), integrated by the
+    strapdown (acrv_gnc.ins.strapdown_step) into r, v (N, 3), q (N, 4) with its previous_theta,
+    previous_dv (N, 3) (first: no sample yet); the covariance p (N, 24, 24) propagated over the
+    tick with R at its start, the mean ECI specific force, the mean measured body specific force
+    and r at its end, Q = diag(psd) T (psd (24,), the attitude's plus gyro_geometry times the sum
+    of the squared angle increments). Writes angular_velocity (N, 3), the last corrected sample's
+    rate [rad/s], specific_force_body (N, 3), the corrected mean [m/s^2], and sigma (N, 24), the
+    error-state standard deviations. Returns the tick's length [s]."""
+    n_samples = dt.shape[0]
+    total = 0.0
+    for s in range(n_samples):
+        total += dt[s]
+    rotation = np.empty((3, 3))
+    theta_c = np.empty(3)
+    dv_c = np.empty(3)
+    f_meas = np.empty(3)
+    a_eci = np.empty(3)
+    noise = np.empty(N_STATES)
+    fp = np.empty((9, N_STATES))
+    fpt = np.empty((N_STATES, 9))
+    fpf = np.empty((9, 9))
+    sum_dv = np.empty(3)
+    sum_eci = np.empty(3)
+    for n in range(r.shape[0]):
+        # R(q) at the tick's start, q normalised first (acrv_gnc.quaternion.dcm_from_quaternion)
+        norm = math.sqrt(q[n, 0] ** 2 + q[n, 1] ** 2 + q[n, 2] ** 2 + q[n, 3] ** 2)
+        qx, qy, qz, qw = q[n, 0] / norm, q[n, 1] / norm, q[n, 2] / norm, q[n, 3] / norm
+        rotation[0, 0] = 1.0 - 2.0 * (qy * qy + qz * qz)
+        rotation[0, 1] = 2.0 * (qx * qy - qw * qz)
+        rotation[0, 2] = 2.0 * (qx * qz + qw * qy)
+        rotation[1, 0] = 2.0 * (qx * qy + qw * qz)
+        rotation[1, 1] = 1.0 - 2.0 * (qx * qx + qz * qz)
+        rotation[1, 2] = 2.0 * (qy * qz - qw * qx)
+        rotation[2, 0] = 2.0 * (qx * qz - qw * qy)
+        rotation[2, 1] = 2.0 * (qy * qz + qw * qx)
+        rotation[2, 2] = 1.0 - 2.0 * (qx * qx + qy * qy)
+        sum_dv[:] = 0.0
+        sum_eci[:] = 0.0
+        sum_theta_sq = 0.0
+        for s in range(n_samples):
+            h = dt[s]
+            for i in range(3):
+                theta_c[i] = theta[n, s, i] - gyro_bias[n, i] * h
+                dv_c[i] = (
+                    dv[n, s, i]
+                    - (
+                        accel_matrix[n, i, 0] * dv[n, s, 0]
+                        + accel_matrix[n, i, 1] * dv[n, s, 1]
+                        + accel_matrix[n, i, 2] * dv[n, s, 2]
+                    )
+                    - accel_bias[n, i] * h
+                )
+            if first and s == 0:
+                wx, wy, wz = strapdown_step(r, v, q, n, theta_c, dv_c, theta_c, dv_c, h,
+                                            compensation)  # fmt: skip
+            else:
+                wx, wy, wz = strapdown_step(r, v, q, n, theta_c, dv_c, previous_theta[n],
+                                            previous_dv[n], h, compensation)  # fmt: skip
+            sum_eci[0] += wx
+            sum_eci[1] += wy
+            sum_eci[2] += wz
+            for i in range(3):
+                previous_theta[n, i] = theta_c[i]
+                previous_dv[n, i] = dv_c[i]
+                sum_dv[i] += dv[n, s, i]
+                sum_theta_sq += theta[n, s, i] * theta[n, s, i]
+                angular_velocity[n, i] = theta_c[i] / h
         for i in range(3):
-            phi[i, 3 + i] = t
-            for j in range(3):
-                eye = 1.0 if i == j else 0.0
-                phi[3 + i, j] = gm * (3.0 * u[i] * u[j] - eye) * t
-                phi[3 + i, 6 + j] = -skew[i][j] * t
-                phi[3 + i, 9 + j] = -rotation[n, i, j] * t
-                phi[6 + i, 12 + j] = -rotation[n, i, j] * t
-                for k in range(3):
-                    phi[3 + i, 15 + 3 * j + k] = -rotation[n, i, j] * f_body[n, k] * t
-        for i in range(size):
-            for j in range(size):
-                acc = 0.0
-                for k in range(size):
-                    if phi[i, k] != 0.0:
-                        acc += phi[i, k] * p[n, k, j]
-                work[i, j] = acc
-        for i in range(size):
-            for j in range(i, size):
-                acc = 0.0
-                for k in range(size):
-                    if phi[j, k] != 0.0:
-                        acc += work[i, k] * phi[j, k]
-                p[n, i, j] = acc
-                p[n, j, i] = acc
-            p[n, i, i] += q[n, i]
+            f_meas[i] = sum_dv[i] / total
+            a_eci[i] = sum_eci[i] / total
+        for i in range(3):
+            specific_force_body[n, i] = (
+                f_meas[i]
+                - (
+                    accel_matrix[n, i, 0] * f_meas[0]
+                    + accel_matrix[n, i, 1] * f_meas[1]
+                    + accel_matrix[n, i, 2] * f_meas[2]
+                )
+                - accel_bias[n, i]
+            )
+        for i in range(N_STATES):
+            noise[i] = psd[i] * total
+        for i in range(6, 9):
+            noise[i] += gyro_geometry * sum_theta_sq
+        _propagate_covariance(p, n, rotation, a_eci, f_meas, r[n], total, noise, fp, fpt, fpf)
+        for i in range(N_STATES):
+            sigma[n, i] = math.sqrt(max(p[n, i, i], 0.0))
+    return total
 
 
 def uplinked_state(
@@ -229,6 +337,15 @@ class InsGnssNavigator:
         self.specific_force_body = np.zeros((n, 3))
         self._history: deque[tuple[float, FloatArray, FloatArray]] = deque(maxlen=HISTORY_TICKS)
         self._remember()
+        c = config
+        tau = c.bias_correlation_time_s
+        self._psd = np.zeros(N_STATES)  # Q = diag(psd) T (module docstring)
+        self._psd[VELOCITY] = c.accel_random_walk_m_s_sqrt_s**2
+        self._psd[ATTITUDE] = c.gyro_random_walk_rad_sqrt_s**2
+        self._psd[ACCEL_BIAS] = 2.0 * c.accel_bias_instability_m_s2**2 / tau
+        self._psd[GYRO_BIAS] = 2.0 * c.gyro_bias_instability_rad_s**2 / tau
+        self._gyro_geometry = c.gyro_scale_factor**2 + 2.0 * c.gyro_misalignment_rad**2
+        self._sigma = self.sigma()
 
     @property
     def batch_size(self) -> int:
@@ -242,41 +359,18 @@ class InsGnssNavigator:
         """Integrate the IMU samples of one navigation tick and propagate the covariance."""
         if not samples:
             return
-        c = self.config
         n = self.batch_size
-        total_dt = 0.0
-        sum_dv_body = np.zeros((n, 3))
-        sum_dv_eci = np.zeros((n, 3))
-        sum_theta_sq = np.zeros(n)
-        rotation0 = dcm_from_quaternion(self.ins.state.orientation)
-        for theta, dv, dt in samples:
-            theta = np.asarray(theta, dtype=np.float64).reshape(n, 3)
-            dv = np.asarray(dv, dtype=np.float64).reshape(n, 3)
-            theta_c = theta - self.gyro_bias * dt
-            dv_c = dv - np.einsum("nij,nj->ni", self.accel_matrix, dv) - self.accel_bias * dt
-            self.ins.update(theta_c, dv_c, dt, sum_dv_eci)
-            total_dt += dt
-            sum_dv_body += dv
-            sum_theta_sq += np.einsum("ni,ni->n", theta, theta)
-            self.angular_velocity = theta_c / dt
-        self.time_s += total_dt
-        t = total_dt
-        f_meas = sum_dv_body / t
-        self.specific_force_body = (
-            f_meas - np.einsum("nij,nj->ni", self.accel_matrix, f_meas) - self.accel_bias
-        )
-        gyro_geometry = c.gyro_scale_factor**2 + 2.0 * c.gyro_misalignment_rad**2
-        tau = c.bias_correlation_time_s
-        q = np.zeros((n, N_STATES))
-        q[:, VELOCITY] = c.accel_random_walk_m_s_sqrt_s**2 * t
-        q[:, ATTITUDE] = (c.gyro_random_walk_rad_sqrt_s**2 * t + gyro_geometry * sum_theta_sq)[
-            :, None
-        ]
-        q[:, ACCEL_BIAS] = 2.0 * c.accel_bias_instability_m_s2**2 / tau * t
-        q[:, GYRO_BIAS] = 2.0 * c.gyro_bias_instability_rad_s**2 / tau * t
-        covariance_kernel(
-            self.covariance, rotation0, sum_dv_eci / t, f_meas, self.ins.state.position_eci, t, q
-        )
+        theta = np.stack([np.asarray(x[0], dtype=np.float64).reshape(n, 3) for x in samples], 1)
+        dv = np.stack([np.asarray(x[1], dtype=np.float64).reshape(n, 3) for x in samples], 1)
+        dt = np.array([x[2] for x in samples], dtype=np.float64)
+        ins, s = self.ins, self.ins.state
+        self.time_s += propagate_kernel(
+            s.position_eci, s.velocity_eci, s.orientation, theta, dv, dt, ins.previous_theta,
+            ins.previous_dv, ins.first, ins.compensation, self.gyro_bias, self.accel_bias,
+            self.accel_matrix, self.covariance, self._psd, self._gyro_geometry,
+            self.angular_velocity, self.specific_force_body, self._sigma,
+        )  # fmt: skip
+        ins.first = False
         self._remember()
 
     def _state_at(self, epoch_s: float) -> tuple[FloatArray, FloatArray]:
@@ -291,7 +385,7 @@ class InsGnssNavigator:
         zero = np.zeros(n)
         none = np.zeros(n, dtype=bool)
         if fix is None or not np.any(fix.valid):
-            return FilterReport(zero, none, none, self.sigma())
+            return FilterReport(zero, none, none, self._sigma.copy())
         r_then, v_then = self._state_at(fix.epoch_s)
         innovation = np.concatenate(
             [np.asarray(fix.position_eci_m) - r_then, np.asarray(fix.velocity_eci_m_s) - v_then],
@@ -319,6 +413,7 @@ class InsGnssNavigator:
             accept[:, None, None], 0.5 * (p_new + np.transpose(p_new, (0, 2, 1))), p
         )
         self._inject(dx)
+        self._sigma = self.sigma()
         return FilterReport(np.where(valid, worst, 0.0), accept, valid & ~accept, self.sigma())
 
     def _inject(self, dx: FloatArray) -> None:

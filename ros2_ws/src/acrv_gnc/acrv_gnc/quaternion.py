@@ -11,7 +11,10 @@ body-to-inertial quaternion. Arrays are ``(..., 4)``; every function takes any l
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
+from numba import njit
 from numpy.typing import ArrayLike, NDArray
 
 FloatArray = NDArray[np.float64]
@@ -266,6 +269,31 @@ def quaternion_from_E(E: ArrayLike, previous_q: ArrayLike | None = None) -> Floa
 def rotate_vector(q: ArrayLike, v_body: ArrayLike) -> FloatArray:
     """R(q) v: body components -> inertial components, shape (..., 3)."""
     return np.einsum("...ij,...j->...i", dcm_from_quaternion(q), _as_vector3(v_body, "v_body"))
+
+
+@njit(cache=True)
+def _rotate_rows(q, v, out):  # type: ignore[no-untyped-def]
+    """out[n] = R(q[n] / |q[n]|) v[n], the entries of dcm_from_quaternion, row by row."""
+    for n in range(q.shape[0]):
+        norm = math.sqrt(q[n, 0] ** 2 + q[n, 1] ** 2 + q[n, 2] ** 2 + q[n, 3] ** 2)
+        x, y, z, w = q[n, 0] / norm, q[n, 1] / norm, q[n, 2] / norm, q[n, 3] / norm
+        xx, yy, zz = x * x, y * y, z * z
+        xy, xz, yz = x * y, x * z, y * z
+        wx, wy, wz = w * x, w * y, w * z
+        a, b, c = v[n, 0], v[n, 1], v[n, 2]
+        out[n, 0] = (1.0 - 2.0 * (yy + zz)) * a + 2.0 * (xy - wz) * b + 2.0 * (xz + wy) * c
+        out[n, 1] = 2.0 * (xy + wz) * a + (1.0 - 2.0 * (xx + zz)) * b + 2.0 * (yz - wx) * c
+        out[n, 2] = 2.0 * (xz - wy) * a + 2.0 * (yz + wx) * b + (1.0 - 2.0 * (xx + yy)) * c
+
+
+def rotate_rows(q: ArrayLike, v_body: ArrayLike) -> FloatArray:
+    """R(q) v for (N, 4) quaternions and (N, 3) body vectors (or one (4,), (3,)): the values of
+    rotate_vector, compiled (the per-tick path of the sensed specific force)."""
+    qq = np.ascontiguousarray(q, dtype=np.float64)
+    vv = np.ascontiguousarray(v_body, dtype=np.float64)
+    out = np.empty((*np.broadcast_shapes(qq.shape[:-1], vv.shape[:-1]), 3))
+    _rotate_rows(qq.reshape(-1, 4), vv.reshape(-1, 3), out.reshape(-1, 3))
+    return out
 
 
 def quaternion_from_rotation_vector(rotation_vector: ArrayLike) -> FloatArray:

@@ -34,6 +34,7 @@ from collections import deque
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 from numpy.typing import NDArray
 
 from acrv_gnc.flight_software import SensorInputs
@@ -137,14 +138,64 @@ class _NoiseBlocks:
         return out
 
 
-def _quantise(value: FloatArray, residual: FloatArray, quantum: float) -> FloatArray:
-    """Quantised output of value + residual (counts of `quantum`); residual updated in place."""
+@njit(cache=True, inline="always")
+def _quantise(value: float, residual: FloatArray, n: int, i: int, quantum: float) -> float:
+    """Quantised output of value + residual[n, i] (counts of `quantum`, rounded half to even);
+    the residual is updated in place. quantum <= 0: no quantiser."""
     if quantum <= 0.0:
         return value
-    total = value + residual
-    out: FloatArray = np.round(total / quantum) * quantum
-    residual[...] = total - out
+    total = value + residual[n, i]
+    out: float = np.rint(total / quantum) * quantum
+    residual[n, i] = total - out
     return out
+
+
+@njit(cache=True)
+def imu_kernel(  # type: ignore[no-untyped-def]
+    rate0, rate1, force0, force1, trapezoid, dt, gyro_matrix, accel_matrix, gyro_bias,
+    accel_bias, gyro_gm, accel_gm, gyro_residual, accel_residual, noise, phi, gyro_drive,
+    accel_drive, gyro_white, accel_white, gyro_quantum, accel_quantum, out_theta, out_dv,
+):  # fmt: skip
+    """The IMU output of every vehicle over one step of dt [s] (module docstring), in place.
+
+    True increments: trapezoid, 0.5 (x0 + x1) dt of the rates rate0, rate1 [rad/s] and specific
+    forces force0, force1 [m/s^2] (N, 3) at the step's ends; else rate1, force1 are the
+    increments [rad, m/s]. gyro_matrix, accel_matrix (N, 3, 3) I + diag(scale) + M; gyro_bias,
+    accel_bias (N, 3) turn-on; gyro_gm, accel_gm (N, 3) Gauss-Markov states (advanced);
+    gyro_residual, accel_residual (N, 3) quantiser residuals; noise (N, 12) standard normals
+    (gyro white, accel white, gyro GM drive, accel GM drive); phi = exp(-dt / tau); *_drive =
+    sigma_bi sqrt(1 - phi^2); *_white = random walk sqrt(dt); *_quantum one count. Writes
+    out_theta [rad], out_dv [m/s] (N, 3)."""
+    x_theta = np.empty(3)
+    x_dv = np.empty(3)
+    for n in range(rate1.shape[0]):
+        for i in range(3):
+            if trapezoid:
+                x_theta[i] = 0.5 * (rate0[n, i] + rate1[n, i]) * dt
+                x_dv[i] = 0.5 * (force0[n, i] + force1[n, i]) * dt
+            else:
+                x_theta[i] = rate1[n, i]
+                x_dv[i] = force1[n, i]
+        for i in range(3):
+            gyro_gm[n, i] = phi * gyro_gm[n, i] + gyro_drive * noise[n, 6 + i]
+            accel_gm[n, i] = phi * accel_gm[n, i] + accel_drive * noise[n, 9 + i]
+        for i in range(3):
+            gyro = (
+                gyro_matrix[n, i, 0] * x_theta[0]
+                + gyro_matrix[n, i, 1] * x_theta[1]
+                + gyro_matrix[n, i, 2] * x_theta[2]
+                + (gyro_bias[n, i] + gyro_gm[n, i]) * dt
+                + gyro_white * noise[n, i]
+            )
+            accel = (
+                accel_matrix[n, i, 0] * x_dv[0]
+                + accel_matrix[n, i, 1] * x_dv[1]
+                + accel_matrix[n, i, 2] * x_dv[2]
+                + (accel_bias[n, i] + accel_gm[n, i]) * dt
+                + accel_white * noise[n, 3 + i]
+            )
+            out_theta[n, i] = _quantise(gyro, gyro_residual, n, i, gyro_quantum)
+            out_dv[n, i] = _quantise(accel, accel_residual, n, i, accel_quantum)
 
 
 @dataclass(frozen=True)
@@ -176,40 +227,48 @@ class ImuModel:
         (rad/s, m/s^2, body axes). The first call returns zero increments (no interval yet)."""
         w = np.asarray(rate_body, dtype=np.float64).reshape(-1, 3)
         f = np.asarray(specific_force_body, dtype=np.float64).reshape(-1, 3)
-        dt = self.dt_s
         if self._previous is None:
             self._previous = (w.copy(), f.copy())
-            return ImuSample(np.zeros_like(w), np.zeros_like(f), dt)
+            return ImuSample(np.zeros_like(w), np.zeros_like(f), self.dt_s)
         w0, f0 = self._previous
         self._previous = (w.copy(), f.copy())
-        return self.measure(0.5 * (w0 + w) * dt, 0.5 * (f0 + f) * dt)
+        return self._measure(w0, w, f0, f, True)
 
     def measure(self, delta_theta_true: FloatArray, delta_v_true: FloatArray) -> ImuSample:
         """The IMU output for true increments (N, 3) over one step of dt_s (errors applied)."""
+        theta = np.asarray(delta_theta_true, dtype=np.float64).reshape(-1, 3)
+        dv = np.asarray(delta_v_true, dtype=np.float64).reshape(-1, 3)
+        return self._measure(theta, theta, dv, dv, False)
+
+    def _measure(
+        self, w0: FloatArray, w1: FloatArray, f0: FloatArray, f1: FloatArray, trapezoid: bool
+    ) -> ImuSample:
         c, d, dt = self.config, self.draws, self.dt_s
-        noise = self._noise.next()
         phi = math.exp(-dt / c.bias_correlation_time_s)
         drive = math.sqrt(1.0 - phi * phi)
-        self._gyro_gm = phi * self._gyro_gm + c.gyro_bias_instability_rad_s * drive * noise[:, 6:9]
-        self._accel_gm = (
-            phi * self._accel_gm + c.accel_bias_instability_m_s2 * drive * noise[:, 9:12]
-        )
         root_dt = math.sqrt(dt)
-        gyro = (
-            np.einsum("nij,nj->ni", d.gyro_matrix, delta_theta_true)
-            + (d.gyro_bias + self._gyro_gm) * dt
-            + c.gyro_random_walk_rad_sqrt_s * root_dt * noise[:, 0:3]
-        )
-        accel = (
-            np.einsum("nij,nj->ni", d.accel_matrix, delta_v_true)
-            + (d.accel_bias + self._accel_gm) * dt
-            + c.accel_random_walk_m_s_sqrt_s * root_dt * noise[:, 3:6]
-        )
-        return ImuSample(
-            _quantise(gyro, self._gyro_residual, c.gyro_quantum_rad),
-            _quantise(accel, self._accel_residual, c.accel_quantum_m_s),
-            dt,
-        )
+        out_theta, out_dv = np.empty_like(w1), np.empty_like(f1)
+        imu_kernel(
+            w0, w1, f0, f1, trapezoid, dt, d.gyro_matrix, d.accel_matrix, d.gyro_bias,
+            d.accel_bias, self._gyro_gm, self._accel_gm, self._gyro_residual,
+            self._accel_residual, self._noise.next(), phi,
+            c.gyro_bias_instability_rad_s * drive, c.accel_bias_instability_m_s2 * drive,
+            c.gyro_random_walk_rad_sqrt_s * root_dt, c.accel_random_walk_m_s_sqrt_s * root_dt,
+            c.gyro_quantum_rad, c.accel_quantum_m_s, out_theta, out_dv,
+        )  # fmt: skip
+        return ImuSample(out_theta, out_dv, dt)
+
+
+@njit(cache=True)
+def _specific_force_kernel(aero, on, thrust, mass, out):  # type: ignore[no-untyped-def]
+    """out (N, 3) = (aero (N, 3) + sum of thrust (N, 12, 3) where on (N, 12)) / mass (N,)."""
+    for n in range(aero.shape[0]):
+        for i in range(3):
+            total = 0.0
+            for j in range(on.shape[1]):
+                if on[n, j]:
+                    total += thrust[n, j, i]
+            out[n, i] = (aero[n, i] + total) / mass[n]
 
 
 def specific_force_body(
@@ -220,8 +279,14 @@ def specific_force_body(
 ) -> FloatArray:
     """Specific force at the centre of mass [m/s^2] (N, 3), body axes: (aerodynamic force (N, 3)
     + the force of the thrusters that are on (N, 12) x (N, 12, 3)) / mass (N,)."""
-    thrust = np.einsum("nt,nti->ni", thruster_on.astype(np.float64), thruster_force_body_n)
-    return np.asarray((aero_force_body_n + thrust) / np.asarray(mass_kg)[:, None])
+    aero = np.asarray(aero_force_body_n, dtype=np.float64).reshape(-1, 3)
+    out = np.empty_like(aero)
+    _specific_force_kernel(
+        aero, np.asarray(thruster_on, dtype=np.bool_).reshape(aero.shape[0], -1),
+        np.asarray(thruster_force_body_n, dtype=np.float64),
+        np.asarray(mass_kg, dtype=np.float64).reshape(-1), out,
+    )  # fmt: skip
+    return out
 
 
 def plant_specific_force_body(plant: object) -> FloatArray:

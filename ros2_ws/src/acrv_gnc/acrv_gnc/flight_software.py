@@ -23,7 +23,7 @@ from acrv_gnc.guidance import GuidanceConfig, GuidanceCore, ReferenceTrajectory
 from acrv_gnc.ins import InsState
 from acrv_gnc.itae_filter import ItaeFilter, ItaeFilterConfig
 from acrv_gnc.modulator import ModulatorConfig, ThrusterModulator
-from acrv_gnc.nav_filter import N_STATES, GnssMeasurement, InsGnssNavigator
+from acrv_gnc.nav_filter import N_STATES, FilterReport, GnssMeasurement, InsGnssNavigator
 from acrv_gnc.navigation import NavigationConfig, NavigationCore, navigation_solution
 from acrv_gnc.quaternion import rotate_rows
 from acrv_gnc.reference import ReferenceConfig, ReferenceGenerator
@@ -82,6 +82,8 @@ class NavigationTask:
         self.config = config
         self.core = NavigationCore(config)
         self.navigator: InsGnssNavigator | None = None
+        #: the filter's report of the last tick (ins_gnss mode)
+        self.report: FilterReport | None = None
 
     def tick(self, truth: Values, sensors: SensorInputs | None = None) -> Values:
         if self.config.mode == "ins_gnss":
@@ -118,7 +120,7 @@ class NavigationTask:
         nav = self.navigator
         nav.propagate(sensors.imu)
         nav.time_s = time_s  # the tick's time (the sum of the IMU steps, exactly)
-        report = nav.update(sensors.gnss)
+        report = self.report = nav.update(sensors.gnss)
         s = nav.ins.state
         n = nav.batch_size
         pick = (lambda a: a[0].copy()) if single else (lambda a: a.copy())

@@ -119,12 +119,14 @@ class GnssMeasurement:
 @dataclass(frozen=True)
 class FilterReport:
     """After a tick: the largest innovation test ratio of the fix used this tick (0 if none),
-    whether a fix was used, rejected, and the error-state standard deviations (N, 24)."""
+    whether a fix was used, rejected, the error-state standard deviations (N, 24) and the
+    normalised innovation squared nu^T S^-1 nu of the fix (6 degrees of freedom; 0 if none)."""
 
     test_ratio: FloatArray
     fix_used: NDArray[np.bool_]
     fix_rejected: NDArray[np.bool_]
     sigma: FloatArray
+    nis: FloatArray
 
 
 def gravity_gradient(r_eci: FloatArray) -> FloatArray:
@@ -385,7 +387,7 @@ class InsGnssNavigator:
         zero = np.zeros(n)
         none = np.zeros(n, dtype=bool)
         if fix is None or not np.any(fix.valid):
-            return FilterReport(zero, none, none, self._sigma.copy())
+            return FilterReport(zero, none, none, self._sigma.copy(), zero)
         r_then, v_then = self._state_at(fix.epoch_s)
         innovation = np.concatenate(
             [np.asarray(fix.position_eci_m) - r_then, np.asarray(fix.velocity_eci_m_s) - v_then],
@@ -402,7 +404,9 @@ class InsGnssNavigator:
         worst = ratio.max(axis=-1)
         valid = np.asarray(fix.valid, dtype=bool).reshape(n)
         accept = valid & (worst <= 1.0)
-        gain = p @ h.T @ np.linalg.inv(s)  # (N, 24, 6)
+        inverse = np.linalg.inv(s)
+        nis = np.einsum("ni,nij,nj->n", innovation, inverse, innovation)
+        gain = p @ h.T @ inverse  # (N, 24, 6)
         dx = np.einsum("nij,nj->ni", gain, innovation)
         dx = np.where(accept[:, None], dx, 0.0)
         ikh = np.eye(N_STATES) - gain @ h
@@ -414,7 +418,10 @@ class InsGnssNavigator:
         )
         self._inject(dx)
         self._sigma = self.sigma()
-        return FilterReport(np.where(valid, worst, 0.0), accept, valid & ~accept, self.sigma())
+        return FilterReport(
+            np.where(valid, worst, 0.0), accept, valid & ~accept, self._sigma.copy(),
+            np.where(valid, nis, 0.0),
+        )  # fmt: skip
 
     def _inject(self, dx: FloatArray) -> None:
         s = self.ins.state

@@ -14,6 +14,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from acrv_sim.analysis.navigation_consistency import NAVIGATION_KEYS
 from acrv_sim.analysis.summary import SUMMARY_KEYS
 from acrv_sim.campaigns.campaign import (
     Campaign,
@@ -34,7 +35,7 @@ RESULT_KEYS = (
     "landing_latitude_deg",
     "landing_longitude_deg",
 )
-CASE_COLUMNS = ("index", "seed", "batch", *DISPERSION_NAMES, *RESULT_KEYS)
+CASE_COLUMNS = ("index", "seed", "batch", *DISPERSION_NAMES, *RESULT_KEYS, *NAVIGATION_KEYS)
 
 
 # --- one batch (a Dask task) ------------------------------------------------------------------

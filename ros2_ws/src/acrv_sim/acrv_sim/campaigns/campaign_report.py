@@ -13,6 +13,7 @@ from typing import Any
 
 import numpy as np
 
+from acrv_sim.analysis.navigation_consistency import NAVIGATION_KEYS, navigation_statistics
 from acrv_sim.analysis.probability import outcome_probability
 from acrv_sim.campaigns.campaign import Campaign
 from acrv_sim.campaigns.dispersions import (
@@ -94,7 +95,16 @@ def campaign_statistics(table: Any) -> dict[str, Any]:
             "p99": float(np.percentile(prop, 99.0)),
             "max": float(np.max(prop)),
         },
+        "navigation": _navigation(table),
     }
+
+
+def _navigation(table: Any) -> dict[str, Any] | None:
+    """The navigation statistics (acrv_sim.analysis.navigation_consistency), None without the
+    columns (a table of an earlier version) or without an ins_gnss case."""
+    if any(key not in table.column_names for key in NAVIGATION_KEYS):
+        return None
+    return navigation_statistics({key: _column(table, key) for key in NAVIGATION_KEYS})
 
 
 def sensitivity_rows(table: Any) -> list[tuple[str, float, float, float]]:
@@ -285,5 +295,31 @@ def format_statistics(statistics: Mapping[str, Any]) -> str:
             f"{s['propellant_kg']['1sigma']:.2f} / {s['propellant_kg']['max']:.2f} kg",
             "outcome probabilities:",
             *probability_lines(s),
+            *navigation_lines(s.get("navigation")),
         ]
     )
+
+
+def navigation_lines(navigation: Mapping[str, Any] | None) -> list[str]:
+    """The navigation error at the end (3-sigma over the cases, the filter's own 3-sigma) and the
+    campaign mean NEES / NIS against their chi-square 95 % bounds (ins_gnss campaigns)."""
+    if not navigation:
+        return []
+    g = navigation
+    lines = [
+        f"navigation error at the end, 3-sigma (filter's 3-sigma), {g['cases']} cases:",
+        f"  position {g['position_error_3sigma_m']:.2f} m ({g['position_filter_3sigma_m']:.2f}), "
+        f"velocity {g['velocity_error_3sigma_m_s']:.3f} m/s "
+        f"({g['velocity_filter_3sigma_m_s']:.3f}), attitude {g['attitude_error_3sigma_deg']:.3f} "
+        f"deg ({g['attitude_filter_3sigma_deg']:.3f})",
+    ]
+    for name in ("nees", "nis"):
+        if name in g:
+            c = g[name]
+            low, high = c["bounds_95"]
+            inside = "inside" if c["inside"] else "OUTSIDE"
+            lines.append(
+                f"  mean {name.upper()} ({c['dof']} dof) {c['mean']:.3f}, chi-square 95 % bounds "
+                f"[{low:.3f}, {high:.3f}] of {c['cases']} cases: {inside}"
+            )
+    return lines

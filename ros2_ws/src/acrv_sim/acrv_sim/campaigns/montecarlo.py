@@ -121,12 +121,15 @@ def _fly_draws(
     )
     result = flight.fly_streaming()
     rows = []
-    for draw, summary, stats in zip(draws, result.summaries, result.statistics, strict=True):
+    for draw, summary, stats, navigation in zip(
+        draws, result.summaries, result.statistics, result.navigation, strict=True
+    ):
         row: dict[str, Any] = {"index": draw.index, "seed": draw.seed, "batch": batch}
         row.update(draw.table_row())
         row.update({k: summary[k] for k in RESULT_KEYS if k in summary})
         row["landing_latitude_deg"] = math.degrees(stats.landing_latitude_rad)
         row["landing_longitude_deg"] = math.degrees(stats.landing_longitude_rad)
+        row.update(navigation)
         rows.append(row)
     return rows, result
 

@@ -17,6 +17,7 @@ and the plant integrates each step with the command that acts at it
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -39,6 +40,7 @@ from acrv_gnc.schedule import (
     step_time_s,
 )
 from acrv_gnc.thrusters import NUMBER_OF_THRUSTERS
+from acrv_sim.analysis.navigation_consistency import NAVIGATION_KEYS, NavigationConsistency
 from acrv_sim.analysis.summary import (
     STATISTICS_STATE_FIELDS,
     FlightRecord,
@@ -81,6 +83,8 @@ class StreamingResult:
     final_step: NDArray[np.int64]
     wall_time_s: float
     steps: int
+    #: per vehicle, the navigation columns (NAVIGATION_KEYS; NaN in the truth mode)
+    navigation: list[dict[str, float]] = field(default_factory=list)
 
 
 @dataclass
@@ -256,6 +260,17 @@ class InProcessFlight:
         self.end = EndCondition.of(termination.altitude_m, termination.max_time_s, self.rates)
         self.end_altitude_m = self.end.altitude_m
 
+    def _consistency_tick(
+        self, consistency: NavigationConsistency, outputs: Values, active: NDArray[np.bool_]
+    ) -> None:
+        """The navigation error and NEES / NIS of this control tick (ins_gnss mode)."""
+        navigator, report = self.navigation.navigator, self.navigation.report
+        if navigator is None or report is None:
+            return
+        consistency.tick(
+            outputs, navigator, report.nis, report.fix_used | report.fix_rejected, active
+        )
+
     def _squeeze(self, values: Values) -> Values:
         return _row(values, 0) if self.batch_size == 1 else values
 
@@ -297,7 +312,8 @@ class InProcessFlight:
             self.end_altitude_m,
             np.asarray(self.config.fsw_config().modulator.torque_amplitude_n_m),
         )
-        finals, steps = self._loop(observer, progress)
+        consistency = NavigationConsistency(self.batch_size) if self.sensors is not None else None
+        finals, steps = self._loop(observer, progress, consistency=consistency)
         wall = time.monotonic() - started
         stats = observer.statistics(finals)
         target_latitude_rad, target_longitude_rad = self.config.target_rad
@@ -321,13 +337,20 @@ class InProcessFlight:
             final_step=finals.step,
             wall_time_s=wall,
             steps=steps,
-        )
+            navigation=[
+                consistency.row(i) if consistency is not None else dict.fromkeys(
+                    NAVIGATION_KEYS, math.nan
+                )
+                for i in range(self.batch_size)
+            ],
+        )  # fmt: skip
 
     def _loop(
         self,
         observer: _HistoryObserver | _StreamingObserver,
         progress: Callable[[int, Values], None] | None,
         control_tick: ControlTickObserver | None = None,
+        consistency: NavigationConsistency | None = None,
     ) -> tuple[_Finals, int]:
         n = self.batch_size
         commands: dict[int, Values] = {}
@@ -368,6 +391,8 @@ class InProcessFlight:
                 if self.batch_size > 1:
                     # One sim time for the whole batch: the scalar a node reads from its header.
                     nav["time_s"] = float(np.asarray(nav["time_s"]).flat[0])
+                if consistency is not None:
+                    self._consistency_tick(consistency, outputs, ~finished)
                 guidance = guidance_by_step[k] = self.guidance.tick(k, nav)
                 reversals = guidance["reversal_count"]
                 command = guidance_by_step[guidance_input_step(k, self.control_period)]
@@ -401,6 +426,8 @@ class InProcessFlight:
                     finals.firings[i] = int(firings[i])
                     finals.propellant[i] = float(propellant[i])
                     finals.reversals[i] = int(reversal_count[i])
+                    if consistency is not None:
+                        consistency.finish(i)
                 finished |= done_now
             if progress is not None and k % 100 == 0:
                 progress(k, outputs)

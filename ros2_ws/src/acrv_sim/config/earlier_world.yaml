@@ -2,7 +2,8 @@
 # dependence at the paper vehicle's centre of mass (trim 160 deg), US76 (with the campaign's
 # density profile), no wind, fixed mass properties, and the navigation as truth plus the error
 # models (no sensors). The flight software's harder-world answers are off: alpha held at the
-# entry's 160 deg, no range-out-of-reach bank. Tests and the hard cases of that world use it.
+# entry's 160 deg, no range-out-of-reach bank, no onboard trim aerodynamics, the bank manoeuvre
+# limits of the 160 deg trim. Tests and the hard cases of that world use it.
 #   ./acrv run --config ros2_ws/src/acrv_sim/config/earlier_world.yaml
 name: earlier_world
 description: Nominal entry in the earlier world (Newtonian aero, US76, no wind, fixed mass, truth navigation)
@@ -23,3 +24,13 @@ flight_software:
     angle_of_attack_schedule_mach: []
     angle_of_attack_schedule_rad: []
     range_out_of_reach_max_bank_rad: 0.0
+    trim_aero_schedule_mach: []
+    trim_lift_to_drag_schedule: []
+    trim_drag_coefficient_schedule: []
+  itae:
+    modulator_onset_limit: false
+    axis_limits: false
+    alpha_ramp_lead: false
+  attitude_controller:
+    reference_acceleration_start_s: 0.0
+    reference_acceleration_torque_limit_n_m: null

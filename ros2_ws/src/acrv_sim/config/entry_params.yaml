@@ -12,7 +12,7 @@
       modulator, recorder]
     sensors: true
 /acrv/recorder:
-  ros__parameters: {bag_path: acrv_bag, progress_period_steps: 100}
+  ros__parameters: {bag_path: acrv_bag, progress_period_steps: 100, sensors: true}
 /acrv/navigation:
   ros__parameters:
     use_sim_time: false
@@ -55,6 +55,12 @@
       angle_of_attack_schedule_rad: [2.98364, 2.925695, 2.879968, 2.798286, 2.717827,
         2.711718, 2.700548, 2.686411, 2.687458, 2.695137, 2.702991, 2.736153, 2.747148,
         2.804744]
+      trim_aero_schedule_mach: [0.2, 0.4, 0.7, 0.9, 1.1, 1.2, 1.35, 1.65, 2.0, 2.4,
+        3.0, 4.0, 10.0, 20.5]
+      trim_lift_to_drag_schedule: [0.28057, 0.2739, 0.25901, 0.29136, 0.40729, 0.40074,
+        0.42684, 0.42439, 0.40876, 0.39794, 0.38282, 0.35387, 0.34079, 0.29124]
+      trim_drag_coefficient_schedule: [0.82584, 0.85478, 0.98912, 1.07015, 1.17974,
+        1.16513, 1.28744, 1.2744, 1.28613, 1.25612, 1.23227, 1.22682, 1.23698, 1.30136]
       sideslip_rad: 0.0
       target_latitude_rad: 0.10433054669646503
       target_longitude_rad: -2.4575073626121116
@@ -105,8 +111,8 @@
       load_rate_error_time_constant_s: 4.0
     itae: {a2: 36.0, a1: 8.484, a0: 1.0, b0: 1.0, rate_hz: 50.0, manoeuvre_limits: true,
       bank_rate_limit_rad_s: 0.3154908459645421, bank_acceleration_limit_rad_s2: 0.04788740116890144,
-      modulator_onset_limit: false, axis_limits: false, authority_fraction: 0.5, onset_fraction: 0.9,
-      alpha_ramp_lead: false}
+      modulator_onset_limit: true, axis_limits: true, authority_fraction: 0.5, onset_fraction: 0.9,
+      alpha_ramp_lead: true}
 /acrv/reference:
   ros__parameters:
     use_sim_time: false
@@ -135,7 +141,8 @@
       u0: [0.0, 0.0, 0.0]
       inertia_kg_m2: [8889.0, 12015.0, 12015.0]
       reference_feedforward: true
-      reference_acceleration_start_s: 0.0
+      reference_acceleration_start_s: 0.1
+      reference_acceleration_torque_limit_n_m: [400.0, 100.0, 200.0]
       rate_hz: 50.0
 /acrv/modulator:
   ros__parameters:

@@ -7,6 +7,10 @@ flight_software:
     # Paper: "a larger value eps = 0.005 has been imposed to guarantee feasible control
     # consumption and minimum on time" when the modulator is in the loop (it is, here).
     epsilon: 0.005
+    reference_acceleration_start_s: 0.1   # H(s)'s start-up (10 / a) is no reference acceleration
+    # half of E: the shaped command's own acceleration stays below it; a GNSS update's step of
+    # q_hat (it is built from the navigated velocity) does not
+    reference_acceleration_torque_limit_n_m: [400.0, 100.0, 200.0]
   navigation:
     # Strapdown INS + error-state EKF on the plant's IMU and GNSS (docs/navigation.md); truth:
     # the true state plus the configured error models (the paper's scenarios, regression figures).
@@ -16,3 +20,15 @@ flight_software:
     angle_of_attack_schedule_mach: [0.2, 0.4, 0.7, 0.9, 1.1, 1.2, 1.35, 1.65, 2.0, 2.4, 3.0, 4.0, 10.0, 20.5]
     angle_of_attack_schedule_rad: [2.983640, 2.925695, 2.879968, 2.798286, 2.717827, 2.711718, 2.700548, 2.686411, 2.687458, 2.695137, 2.702991, 2.736153, 2.747148, 2.804744]
     range_out_of_reach_max_bank_rad: 3.141592653589793
+    # The onboard trim aerodynamics the final phase's glide prediction flies (guidance/trim_schedule.py,
+    # docs/guidance.md): MSC IN 69-FM-137 Table I(d), trim L/D and CD over Mach (CD in ratio only).
+    trim_aero_schedule_mach: [0.2, 0.4, 0.7, 0.9, 1.1, 1.2, 1.35, 1.65, 2.0, 2.4, 3.0, 4.0, 10.0, 20.5]
+    trim_lift_to_drag_schedule: [0.28057, 0.27390, 0.25901, 0.29136, 0.40729, 0.40074, 0.42684, 0.42439, 0.40876, 0.39794, 0.38282, 0.35387, 0.34079, 0.29124]
+    trim_drag_coefficient_schedule: [0.82584, 0.85478, 0.98912, 1.07015, 1.17974, 1.16513, 1.28744, 1.27440, 1.28613, 1.25612, 1.23227, 1.22682, 1.23698, 1.30136]
+  # Bank reversals shaped from the torque that exists about the axis flown (README, torque-budget
+  # table): the onset limit, both limits at the commanded alpha and beta, and the trim schedule
+  # through F(s) without its 8.5 s ramp lag.
+  itae:
+    modulator_onset_limit: true
+    axis_limits: true
+    alpha_ramp_lead: true

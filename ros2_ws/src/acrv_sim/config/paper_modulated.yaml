@@ -33,9 +33,14 @@ flight_software:
   navigation:
     mode: truth   # the paper's perfect navigation
   attitude_controller:
+    reference_acceleration_start_s: 0.0
+    reference_acceleration_torque_limit_n_m: null
     epsilon: 0.005
     reference_feedforward: false
   itae:
+    modulator_onset_limit: false
+    axis_limits: false
+    alpha_ramp_lead: false
     manoeuvre_limits: false
   modulator:
     hysteresis_half_width_n_m_s: [200.0, 50.0, 100.0]

@@ -126,7 +126,6 @@ def test_disabled_dispersions_fly_the_nominal_vehicle() -> None:
 
 
 EARLIER_WORLD = CONFIG_DIR / "earlier_world.yaml"
-REAL_WORLD = CONFIG_DIR / "real_world.yaml"
 
 
 def test_newtonian_aero_dispersions_leave_the_apollo_database_alone() -> None:
@@ -141,7 +140,7 @@ def test_newtonian_aero_dispersions_leave_the_apollo_database_alone() -> None:
     )
     base = draw_case(default_config(), 2, 5)
     draw = CaseDraw(**{**base.__dict__, "values": v})
-    apollo = load_run_config(REAL_WORLD).scenario
+    apollo = load_run_config().scenario  # the default: the apollo database
     assert apollo.vehicle.aero.model == "apollo"
     out = case_scenario(apollo, draw)
     assert out.vehicle.aero.cg_from_vertex_m == pytest.approx(apollo.vehicle.aero.cg_from_vertex_m)

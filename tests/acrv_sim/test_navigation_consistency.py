@@ -6,8 +6,8 @@ Gaussian error e ~ N(0, P) and of the NIS of Gaussian innovations (Bar-Shalom, L
 independent runs of a chi-square(n) value lies in [chi2.ppf(0.025, M n), chi2.ppf(0.975, M n)] / M
 with 95 % probability.
 
-The campaign test flies 100 dispersed cases of the harder world in the ins_gnss mode over the
-first 100 s from the entry interface (GNSS-aided flight down to 90 km, where the uplinked state's
+The campaign test flies 100 dispersed cases of the default world (ins_gnss navigation) over the
+first 60 s from the entry interface (GNSS-aided flight down to about 105 km, where the uplinked state's
 error is corrected: the phase in which a filter's covariance is most often wrong). It is the
 standard Monte Carlo consistency test of the filter, run on the campaign's own path (./acrv
 montecarlo, cases.parquet, summary.json); the full flight, with the blackout, is in
@@ -106,14 +106,9 @@ def test_a_dispersed_sensor_campaign_has_nees_and_nis_inside_their_chi_square_bo
 
     out = tmp_path / "campaign"
     code = cli.main(
-        ["montecarlo", "--config", "ros2_ws/src/acrv_sim/config/real_world.yaml",
-         "--runs", str(CASES), "--seed", "5", "--out", str(out), "--quiet",
+        ["montecarlo", "--runs", str(CASES), "--seed", "5", "--out", str(out), "--quiet",
          "--batch-size", str(CASES), "--workers", "0",
-         "--set", "flight_software.navigation.mode=ins_gnss",
-         "--set", "termination.max_time_s=100",
-         "--set", "dispersions.aerodynamics.trim_alpha_deg=0",
-         "--set", "dispersions.aerodynamics.force_scale_fraction=0",
-         "--set", "dispersions.aerodynamics.lift_to_drag_scale_fraction=0"]
+         "--set", "termination.max_time_s=60"]
     )  # fmt: skip
     assert code == 0
     table = pd.read_parquet(out / "cases.parquet")

@@ -26,7 +26,16 @@ from acrv_sim.models.plant import VEHICLE_STATE_FIELDS, PlantCore
 
 GOLDEN = Path(__file__).resolve().parent / "data" / "plant_kernel_golden.npz"
 BATCH = 7
-#: configuration name -> scenario overrides
+#: the plant part of config/earlier_world.yaml over config/nominal_entry.yaml: the base of every
+#: configuration below (the nominal entry of the commit the reference was written on)
+EARLIER_WORLD = {
+    "vehicle.aero.model": "newtonian",
+    "vehicle.aero.cg_from_vertex_m": "[1.1925, 0.0, 0.1449]",
+    "vehicle.propellant.model": "fixed",
+    "environment.atmosphere": "us76",
+    "environment.wind.model": "constant",
+}
+#: configuration name -> scenario overrides (over EARLIER_WORLD)
 CASES: dict[str, dict[str, str]] = {
     "defaults": {},
     "constant_aero": {"vehicle.aero.model": "constant", "vehicle.aero.lift_coefficient": "0.4"},
@@ -41,7 +50,7 @@ CASES: dict[str, dict[str, str]] = {
     "no_gravity": {"environment.gravity": "none"},
     "continuous": {"vehicle.rcs.actuator": "continuous"},
     "rcs_off": {"vehicle.rcs.enabled": "false"},
-    # The plant part of config/real_world.yaml.
+    # The plant part of the default nominal entry (config/nominal_entry.yaml).
     "real_world": {
         "vehicle.aero.model": "apollo",
         "vehicle.aero.cg_from_vertex_m": "[1.19513, 0.0, 0.16948]",
@@ -59,7 +68,7 @@ SPEED_SCALES = (1.0, 1.0, 0.9, 0.6, 0.25, 0.06, 0.006)
 
 def _core(name: str, serial: bool) -> PlantCore:
     """A dispersed batch of BATCH vehicles of configuration `name` (same draws every call)."""
-    core = PlantCore(load_scenario(overrides=CASES[name]), BATCH)
+    core = PlantCore(load_scenario(overrides={**EARLIER_WORLD, **CASES[name]}), BATCH)
     rng = np.random.default_rng(20261223)
     r = core.state[:, 0:3]
     radius = np.linalg.norm(r[0])

@@ -1,5 +1,6 @@
-"""config/real_world.yaml selects the harder world and the flight software's answers to it; the
-paper's configurations name the paper's world explicitly (so no change of a default moves them)."""
+"""The default run (config/nominal_entry.yaml + flight_software.yaml) flies the harder world and the
+flight software's answers to it; config/earlier_world.yaml and the paper's configurations name
+their world explicitly (so no change of a default moves them)."""
 
 from __future__ import annotations
 
@@ -20,8 +21,8 @@ APOLLO_TRIM_DEG = {
 }  # fmt: skip
 
 
-def test_real_world_selects_the_harder_world() -> None:
-    config = load_run_config(CONFIG / "real_world.yaml")
+def test_the_default_flies_the_harder_world() -> None:
+    config = load_run_config()
     scenario = config.scenario
     assert scenario.vehicle.aero.model == "apollo"
     assert scenario.vehicle.propellant.model == "tanks"
@@ -35,7 +36,9 @@ def test_real_world_selects_the_harder_world() -> None:
     np.testing.assert_allclose(np.degrees(alpha), list(APOLLO_TRIM_DEG.values()), atol=1e-4)
 
 
-@pytest.mark.parametrize("name", ["paper_continuous", "paper_modulated", "paper_gnc"])
+@pytest.mark.parametrize(
+    "name", ["paper_continuous", "paper_modulated", "paper_gnc", "earlier_world"]
+)
 def test_paper_configurations_name_the_papers_world(name: str) -> None:
     document = yaml.safe_load((CONFIG / f"{name}.yaml").read_text())
     assert document["vehicle"]["aero"]["model"] == "newtonian"
@@ -43,8 +46,14 @@ def test_paper_configurations_name_the_papers_world(name: str) -> None:
     assert document["environment"]["atmosphere"] == "us76"
     assert document["environment"]["wind"]["model"] == "constant"
     config = load_run_config(CONFIG / f"{name}.yaml")
-    assert config.fsw_config().guidance.angle_of_attack_schedule_mach is None
-    assert config.fsw_config().guidance.range_out_of_reach_max_bank_rad == 0.0
+    fsw = config.fsw_config()
+    assert fsw.guidance.angle_of_attack_schedule_mach is None
+    assert fsw.guidance.range_out_of_reach_max_bank_rad == 0.0
+    assert not fsw.guidance.trim_aero_schedule_mach
+    assert fsw.navigation.mode == "truth"
+    assert not (fsw.itae.modulator_onset_limit or fsw.itae.axis_limits or fsw.itae.alpha_ramp_lead)
+    assert fsw.attitude_controller.reference_acceleration_start_s == 0.0
+    assert fsw.attitude_controller.reference_acceleration_torque_limit_n_m is None
 
 
 # MSC Internal Note 69-FM-137, Table I(d) "Aerodynamics": Mach, trim CL, CD, L/D as printed.
@@ -59,10 +68,10 @@ APOLLO_TRIM_AERO = {
 }  # fmt: skip
 
 
-def test_real_world_gives_the_glide_the_source_trim_aerodynamics() -> None:
+def test_the_default_gives_the_glide_the_source_trim_aerodynamics() -> None:
     """The onboard trim L/D and CD of the final phase's glide are Table I(d)'s (the L/D also as
     CL / CD of the same row); the paper's configurations have none."""
-    guidance = load_run_config(CONFIG / "real_world.yaml").fsw_config().guidance
+    guidance = load_run_config().fsw_config().guidance
     assert guidance.trim_aero_schedule_mach == tuple(APOLLO_TRIM_AERO)
     cl, cd, ld = (np.array(column) for column in zip(*APOLLO_TRIM_AERO.values(), strict=True))
     np.testing.assert_allclose(guidance.trim_lift_to_drag_schedule, ld, rtol=0, atol=1e-12)

@@ -96,7 +96,13 @@ def test_configuration_errors() -> None:
     with pytest.raises(CampaignError, match=r"dispersions\.entry\.speed_m_s = -2"):
         load_campaign(None, ["dispersions.entry.speed_m_s=-2"])
     with pytest.raises(CampaignError, match="shared by the whole batch"):
-        load_campaign(None, ["flight_software.navigation.position.white_sigma=1.0"])
+        load_campaign(
+            None,
+            [
+                "flight_software.navigation.mode=truth",  # the truth mode's error models
+                "flight_software.navigation.position.white_sigma=1.0",
+            ],
+        )
     with pytest.raises(CampaignError, match="unknown key"):
         load_campaign(None, ["vehicle.mass=1"])
 

@@ -77,8 +77,8 @@ def test_a_cases_sensors_in_the_engine_do_not_depend_on_the_batch() -> None:
         assert np.array_equal(
             getattr(eight.sensors.draws, name)[6], getattr(one.sensors.draws, name)[0]
         )
-    truth_mode = InProcessFlight(resolve_run_config(None, []))
-    assert truth_mode.sensors is None  # the default flies without sensors, as before
+    truth_mode = InProcessFlight(resolve_run_config(None, ["flight_software.navigation.mode=truth"]))
+    assert truth_mode.sensors is None  # the truth mode flies without sensors
 
 
 def test_a_campaign_case_flies_the_same_in_a_batch_of_one_and_of_three(tmp_path) -> None:  # type: ignore[no-untyped-def]

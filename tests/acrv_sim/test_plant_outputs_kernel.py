@@ -143,6 +143,8 @@ def test_derived_outputs_follow_their_definitions(
                 "initial.flight_path_angle_deg": gamma_deg,
                 "initial.heading_deg": heading_deg,
                 "initial.time_s": t_s,
+                "environment.atmosphere": "us76",  # the model this test recomputes
+                "environment.wind.model": "none",  # relative speed = Earth-relative speed
             }
         ),
         batch_size=1,

@@ -178,7 +178,9 @@ def test_us76_without_wind_plots_ratio_one_and_zero_wind(tmp_path: Path) -> None
     import matplotlib
 
     matplotlib.use("Agg")
-    scenario = load_scenario(overrides={"environment.wind.model": "none"})
+    scenario = load_scenario(
+        overrides={"environment.wind.model": "none", "environment.atmosphere": "us76"}
+    )
     log = fly_in_process(scenario, None)
     run = run_directory(tmp_path, scenario, None)
     environment = run_environment(run, log)

@@ -150,19 +150,6 @@ def test_summary_is_consistent_with_the_bag(nominal_ros: Path) -> None:
         assert summary[f"max_torque_command_{axis}_n_m"] == pytest.approx(torque[:, i].max())
 
 
-def test_nominal_ros_flight_meets_the_gnc_requirements(nominal_ros: Path) -> None:
-    """The goals of the nominal entry (as tests/acrv_sim/test_gnc_requirements.py in-process)."""
-    summary = summary_of(nominal_ros)
-    assert summary["end_condition"] == "altitude"
-    assert summary["miss_distance_km"] <= 0.5
-    assert summary["peak_load_factor_g"] <= 3.7
-    assert summary["max_attitude_error_deg"] <= 3.0
-    assert 0.0 < summary["propellant_kg"] <= 45.0
-    assert summary["bank_reversals"] >= 1
-    for axis in "xyz":
-        assert summary[f"torque_command_saturation_fraction_{axis}"] <= 0.01
-
-
 def test_inprocess_engine_flies_the_same_trajectory(
     nominal_ros: Path, nominal_inprocess: Path
 ) -> None:

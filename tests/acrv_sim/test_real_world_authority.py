@@ -1,4 +1,4 @@
-"""The nominal entry of the harder world (config/real_world.yaml) flown in-process against the
+"""The nominal entry of the default (harder) world with truth navigation flown in-process against the
 GNC requirement on the thrusters' authority (issue "GNC qualified"), not against today's numbers.
 
 Requirement: the attitude law's continuous torque command u (before the modulator) within the
@@ -27,7 +27,7 @@ E_N_M = np.array([800.0, 200.0, 400.0])  # paper Eq. 53-55
 
 @pytest.fixture(scope="module")
 def real_world() -> dict[str, Any]:
-    config = load_run_config(CONFIG_DIR / "real_world.yaml")
+    config = load_run_config(None, ["flight_software.navigation.mode=truth"])
     commands: list[np.ndarray] = []
 
     def tick(k: int, truth: Any, nav: Any, command: Any, ref: Any, att: Any) -> None:

@@ -5,11 +5,11 @@
         [--batch 100 --batch-time 0] [--skip-flight] [--skip-ticks] [--skip-batch]
         [--skip-campaign]
 
-1. One vehicle, in-process engine, the harder world (config/real_world.yaml): `--repeat` flights
+1. One vehicle, in-process engine, the default (harder) world: `--repeat` flights
    in each navigation mode, interleaved (truth, ins_gnss, truth, ...) so that other jobs on the
    machine load both alike; median wall and process-CPU seconds per flight, and their ratio
    ins_gnss / truth (the goal: <= 1.2). `--max-time S` ends each flight at S seconds.
-2. A campaign in each mode, the same cases (`./acrv montecarlo --config real_world.yaml --runs R
+2. A campaign in each mode, the same cases (`./acrv montecarlo --runs R
    --seed 5 --batch-size B --workers W`, the aerodynamic dispersions of the trim off as in the
    qualification's sensor campaigns), one after the other: vehicle-steps/s of each and the ratio
    ins_gnss / truth (the goal: >= 0.8).
@@ -48,13 +48,10 @@ for package in ("acrv_gnc", "acrv_sim"):
 from acrv_sim.config.run_config import load_run_config  # noqa: E402
 from acrv_sim.engines.inprocess import InProcessFlight  # noqa: E402
 
-CONFIG = ROOT / "ros2_ws" / "src" / "acrv_sim" / "config" / "real_world.yaml"
+#: the default run (the harder world); None = config/nominal_entry.yaml + flight_software.yaml
+CONFIG = None
 MODES = ("truth", "ins_gnss")
-CAMPAIGN_SETS = (
-    "dispersions.aerodynamics.trim_alpha_deg=0",
-    "dispersions.aerodynamics.force_scale_fraction=0",
-    "dispersions.aerodynamics.lift_to_drag_scale_fraction=0",
-)
+CAMPAIGN_SETS: tuple[str, ...] = ()
 
 
 def _load() -> str:
@@ -177,7 +174,7 @@ def campaigns(runs: int, batch_size: int, workers: int) -> None:
     with tempfile.TemporaryDirectory(prefix="acrv_nav_speed_") as tmp:
         for mode in MODES:
             out = Path(tmp) / mode
-            cmd = [sys.executable, "-m", "acrv_sim.cli", "montecarlo", "--config", str(CONFIG)]
+            cmd = [sys.executable, "-m", "acrv_sim.cli", "montecarlo"]
             cmd += ["--runs", str(runs), "--seed", "5", "--out", str(out), "--quiet"]
             cmd += ["--batch-size", str(batch_size), "--workers", str(workers)]
             for item in (f"flight_software.navigation.mode={mode}", *CAMPAIGN_SETS):

@@ -195,8 +195,8 @@ class GuidanceConfig:
       onboard Mach, in ratio to their values at the Mach where they were sensed (only ratios
       count), instead of holding the sensed ones; the final phase starts it from the schedule's
       L/D at the Mach now times the low-passed ratio of the sensed L/D to it
-      (GuidanceCore._glide_lift_to_drag). real_world.yaml gives MSC IN 69-FM-137 Table I(d)
-      (docs/guidance.md).
+      (GuidanceCore._glide_lift_to_drag). The default run (config/flight_software.yaml) gives
+      MSC IN 69-FM-137 Table I(d) (docs/guidance.md).
     Limits: min_bank_rad = 15 deg (|cos sigma| <= cos 15 deg keeps a lateral component),
     max_bank_rad = 150 deg (cos sigma >= -0.87: lift-down after the peak sheds the range surplus
     of a shallow entry; with the LQ, 120 deg: the predictive g guard below keeps the secondary

@@ -293,6 +293,7 @@ def test_aero_database_draws_come_from_their_own_stream() -> None:
         row = plant.params[i, kernel.P_AERO_DB_DRAW : kernel.P_AERO_DB_DRAW + 4]
         assert list(row) == [draw.values[n] for n in AERO_DATABASE_NAMES]
 
+
 def test_hypersonic_trim_agrees_with_the_apollo_7_flight_within_the_stated_uncertainty() -> None:
     """An independent flight source: Apollo 7's hypersonic trim CL = 0.392, CD = 1.281 (L/D
     0.306; NASA MSC Internal Note 69-FM-89, Table IIb, as docs/design.md cites it). At Mach 25

@@ -247,7 +247,9 @@ def test_float_spellings_are_numbers_in_set(text: str) -> None:
     value = float(text)
     if value > 0:
         # fixed mass properties: any positive mass (tanks need more than their propellant)
-        config = load_run_config(None, [f"vehicle.mass_kg={text}", "vehicle.propellant.model=fixed"])
+        config = load_run_config(
+            None, [f"vehicle.mass_kg={text}", "vehicle.propellant.model=fixed"]
+        )
         assert config.scenario.vehicle.mass_kg == value
     config = load_run_config(None, [f"initial.altitude_m={text}"])
     assert config.scenario.initial.altitude_m == value

@@ -77,7 +77,9 @@ def test_a_cases_sensors_in_the_engine_do_not_depend_on_the_batch() -> None:
         assert np.array_equal(
             getattr(eight.sensors.draws, name)[6], getattr(one.sensors.draws, name)[0]
         )
-    truth_mode = InProcessFlight(resolve_run_config(None, ["flight_software.navigation.mode=truth"]))
+    truth_mode = InProcessFlight(
+        resolve_run_config(None, ["flight_software.navigation.mode=truth"])
+    )
     assert truth_mode.sensors is None  # the truth mode flies without sensors
 
 

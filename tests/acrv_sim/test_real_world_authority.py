@@ -19,7 +19,7 @@ import numpy as np
 import pytest
 
 from acrv_sim.analysis.summary import flight_summary
-from acrv_sim.config.run_config import CONFIG_DIR, load_run_config
+from acrv_sim.config.run_config import load_run_config
 from acrv_sim.engines.inprocess import InProcessFlight
 
 E_N_M = np.array([800.0, 200.0, 400.0])  # paper Eq. 53-55

@@ -140,6 +140,10 @@ SET_VALUES: dict[str, tuple[str, tuple[str, ...]]] = {
         "flight_software.attitude_controller.reference_acceleration_torque_limit_n_m=[400, 0, 200]",
         ("reference_acceleration_torque_limit_n_m", "> 0"),
     ),
+    "trim-offset-time-constant-negative": (
+        "flight_software.reference.trim_offset_time_constant_s=-10",
+        ("flight_software.reference", "trim_offset_time_constant_s = -10.0", ">= 0"),
+    ),
     "alias": ("vehicle.mass_kg=*a", ("vehicle.mass_kg", "aliases")),
     "anchor": ("vehicle.mass_kg=&a 5", ("vehicle.mass_kg", "anchors")),
     "mass-inf": ("vehicle.mass_kg=.inf", ("vehicle.mass_kg", "inf", "finite")),

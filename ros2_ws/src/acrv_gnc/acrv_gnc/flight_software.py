@@ -28,6 +28,7 @@ from acrv_gnc.navigation import NavigationConfig, NavigationCore, navigation_sol
 from acrv_gnc.quaternion import dcm_from_quaternion
 from acrv_gnc.reference import ReferenceConfig, ReferenceGenerator
 from acrv_gnc.schedule import Rates, time_through_stamp
+from acrv_gnc.trim_offset import TrimOffsetConfig, TrimOffsetEstimator
 
 FloatArray = NDArray[np.float64]
 Values = dict[str, Any]
@@ -271,11 +272,26 @@ class ReferenceTask:
 
     def __init__(self, config: ReferenceConfig) -> None:
         self.core = ReferenceGenerator(config)
+        self.trim_offset = TrimOffsetEstimator(
+            TrimOffsetConfig(
+                time_constant_s=config.trim_offset_time_constant_s,
+                activation_speed_m_s=config.trim_offset_activation_speed_m_s,
+                rate_hz=config.rate_hz,
+            )
+        )
 
     def tick(self, nav: Values, command: Values) -> Values:
-        out = self.core.step(
+        alpha, beta = self.trim_offset.step(
             command["angle_of_attack_rad"],
             command["sideslip_rad"],
+            nav["orientation"],
+            nav["position_eci"],
+            nav["velocity_eci"],
+            nav["speed_relative_m_s"],
+        )
+        out = self.core.step(
+            alpha,
+            beta,
             command["bank_angle_rad"],
             nav["position_eci"],
             nav["velocity_eci"],

@@ -138,13 +138,22 @@ def _rows(a: FloatArray, batch: tuple[int, ...], width: int) -> FloatArray:
 @dataclass(frozen=True)
 class ReferenceConfig:
     """high_pass_corner_rad_s: a of H(s) = a s/(s + a) (Eq. 47), rad/s. rate_hz: node rate (Hz).
-    discretisation: "ramp_invariant" (default) or "tustin" (see module docstring)."""
+    discretisation: "ramp_invariant" (default) or "tustin" (see module docstring).
+    trim_offset_time_constant_s, trim_offset_activation_speed_m_s: the onboard flow-direction
+    offset of the trimmed capsule added to the commanded alpha and beta (acrv_gnc.trim_offset;
+    low-pass time constant in s and the relative speed in m/s below which it runs; 0 = off)."""
 
     high_pass_corner_rad_s: float = 100.0
     rate_hz: float = 50.0
     discretisation: str = "ramp_invariant"
+    trim_offset_time_constant_s: float = 0.0
+    trim_offset_activation_speed_m_s: float = 0.0
 
     def __post_init__(self) -> None:
+        for key in ("trim_offset_time_constant_s", "trim_offset_activation_speed_m_s"):
+            value = getattr(self, key)
+            if not np.isfinite(value) or value < 0.0:
+                raise ValueError(f"ReferenceConfig.{key} = {value!r}: must be finite and >= 0")
         for key in ("high_pass_corner_rad_s", "rate_hz"):
             value = getattr(self, key)
             if not np.isfinite(value) or value <= 0.0:

@@ -4,11 +4,14 @@ GNC requirement on the thrusters' authority (issue "GNC qualified"), not against
 Requirement: the attitude law's continuous torque command u (before the modulator) within the
 thruster amplitude E = 800/200/400 N m (paper Eq. 53-55) on every axis at every control tick of
 the flight, the first ticks included (the paper: E must exceed the commanded torque for the
-modulator to work). Also held: RCS propellant <= 45 kg (the plant's truth). The attitude error
-after 60 s (<= 3 deg) is not met yet: the capsule weathercocks into the air-relative velocity
-while the reference is built on the navigated Earth-relative one, so the wind angle of the last
-minute (3.3 deg at Mach 0.4) is the error (2.2 deg without the wind); a strict xfail says when
-that changes.
+modulator to work), the attitude error after 60 s <= 3 deg, and, from the same flight, the miss
+<= 0.5 km and the peak load factor <= 3.7 g; RCS propellant <= 45 kg (the plant's truth).
+
+In the subsonic last minute the capsule (dynamically unstable below Mach 1.2) weathercocks into
+the air-relative velocity, ~2 deg from the Earth-relative one the reference was built on, and its
+2.5-3 s aerodynamic oscillation is what the thrusters must damp. Without the reference's
+flow-direction offset and the pitch/yaw modulator shift of config/real_world.yaml this flight
+asks 1.56 E of yaw and leaves a 4.25 deg attitude error (README, "The harder world").
 """
 
 from __future__ import annotations
@@ -64,6 +67,10 @@ def test_propellant_within_budget(real_world: dict[str, Any]) -> None:
     assert 0.0 < real_world["propellant"] <= 45.0
 
 
-@pytest.mark.xfail(strict=True, reason="the wind angle of the last minute (module docstring)")
 def test_attitude_error_after_60_s(real_world: dict[str, Any]) -> None:
     assert real_world["summary"]["max_attitude_error_deg"] <= 3.0
+
+
+def test_miss_and_peak_load_factor(real_world: dict[str, Any]) -> None:
+    assert real_world["summary"]["miss_distance_km"] <= 0.5
+    assert real_world["summary"]["peak_load_factor_g"] <= 3.7

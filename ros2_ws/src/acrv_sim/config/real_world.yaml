@@ -49,3 +49,17 @@ flight_software:
     # half of E: the shaped command's own acceleration stays below it; a GNSS update's step of
     # q_hat (it is built from the navigated velocity) does not
     reference_acceleration_torque_limit_n_m: [400.0, 100.0, 200.0]
+  # The subsonic end (README, "The harder world"): the capsule is dynamically unstable below
+  # Mach 1.2 and trims about the air-relative velocity, ~2 deg from the Earth-relative one in the
+  # HWM14 wind. The reference flies the body's low-passed flow-direction offset from the commanded
+  # trim (acrv_gnc/trim_offset.py; tau 10 s >> the 2.5-3 s weathercock period), so the yaw
+  # thrusters no longer fire one-signed pulses against the wind angle.
+  reference:
+    trim_offset_time_constant_s: 10.0
+    trim_offset_activation_speed_m_s: 700.0   # Mach ~2.3, the final phase
+  # Pitch and yaw switch on at c + Delta = 0.25 s x E instead of the paper's 0.55 s x E: an
+  # integrating trigger that first fires after 0.55 E s answers the 2.5-3 s aerodynamic
+  # oscillation about a quarter period late (no damping, a limit cycle that asks 1.4-1.6 E);
+  # roll, which has no aerodynamic spring, keeps the paper's c.
+  modulator:
+    hysteresis_shift_n_m_s: [400.0, 40.0, 80.0]

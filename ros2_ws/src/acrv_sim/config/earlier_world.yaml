@@ -34,3 +34,7 @@ flight_software:
   attitude_controller:
     reference_acceleration_start_s: 0.0
     reference_acceleration_torque_limit_n_m: null
+  reference:
+    trim_offset_time_constant_s: 0.0
+  modulator:
+    hysteresis_shift_n_m_s: [400.0, 100.0, 200.0]   # c = 0.5 s x E on every axis: the paper's

@@ -122,7 +122,8 @@
     input_timeout_s: 10.0
     wait_for_nodes: [plant, navigation, guidance, reference, attitude_controller,
       modulator, recorder]
-    reference: {high_pass_corner_rad_s: 100.0, rate_hz: 50.0, discretisation: ramp_invariant}
+    reference: {high_pass_corner_rad_s: 100.0, rate_hz: 50.0, discretisation: ramp_invariant,
+      trim_offset_time_constant_s: 10.0, trim_offset_activation_speed_m_s: 700.0}
 /acrv/attitude_controller:
   ros__parameters:
     use_sim_time: false
@@ -155,7 +156,7 @@
       modulator, recorder]
     modulator:
       torque_amplitude_n_m: [800.0, 200.0, 400.0]
-      hysteresis_shift_n_m_s: [400.0, 100.0, 200.0]
+      hysteresis_shift_n_m_s: [400.0, 40.0, 80.0]
       hysteresis_half_width_n_m_s: [40.0, 10.0, 20.0]
       min_on_time_s: 0.02
       min_off_time_s: 0.02

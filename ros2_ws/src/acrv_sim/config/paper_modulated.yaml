@@ -30,6 +30,8 @@ environment:
   wind:
     model: constant
 flight_software:
+  reference:
+    trim_offset_time_constant_s: 0.0
   navigation:
     mode: truth   # the paper's perfect navigation
   attitude_controller:
@@ -43,6 +45,7 @@ flight_software:
     alpha_ramp_lead: false
     manoeuvre_limits: false
   modulator:
+    hysteresis_shift_n_m_s: [400.0, 100.0, 200.0]   # the paper's c = 0.5 s x E
     hysteresis_half_width_n_m_s: [200.0, 50.0, 100.0]
     anti_windup: false
   guidance:

@@ -157,3 +157,17 @@ def test_bad_shapes_raise() -> None:
         qt.Omega(np.zeros(3))
     with pytest.raises(ValueError, match="zero-norm"):
         qt.normalize(np.zeros(4))
+
+
+def test_rotation_vector_from_quaternion_inverts_the_exponential() -> None:
+    # known rotations: angle a about a unit axis n is (sin(a/2) n, cos(a/2)), so log = a n
+    axis = np.array([2.0, -1.0, 2.0]) / 3.0
+    for angle in (0.0, 1e-12, 1e-9, 1e-4, 0.3, 2.0, 3.1):
+        q = np.r_[np.sin(angle / 2) * axis, np.cos(angle / 2)]
+        assert np.allclose(qt.rotation_vector_from_quaternion(q), angle * axis, atol=1e-15)
+        assert np.allclose(qt.rotation_vector_from_quaternion(-q), angle * axis, atol=1e-15)
+    rng = np.random.default_rng(4)
+    phi = rng.normal(size=(50, 3))
+    phi *= (rng.uniform(0.0, np.pi, 50) / np.linalg.norm(phi, axis=1))[:, None]
+    back = qt.rotation_vector_from_quaternion(qt.quaternion_from_rotation_vector(phi))
+    assert np.allclose(back, phi, atol=1e-12)

@@ -116,16 +116,19 @@ class NavigationTask:
             if sensors.uplink is None:
                 msg = "navigation mode ins_gnss: the first tick needs the uplinked state"
                 raise ValueError(msg)
-            self.navigator = InsGnssNavigator(self.config.ins_gnss, sensors.uplink, time_s)
+            self.navigator = InsGnssNavigator(
+                self.config.ins_gnss, sensors.uplink, time_s,
+                output_smoothing_time_s=self.config.output_smoothing_time_s,
+            )  # fmt: skip
         nav = self.navigator
         nav.propagate(sensors.imu)
         nav.time_s = time_s  # the tick's time (the sum of the IMU steps, exactly)
         report = self.report = nav.update(sensors.gnss)
-        s = nav.ins.state
+        position, velocity, orientation = nav.output()
         n = nav.batch_size
         pick = (lambda a: a[0].copy()) if single else (lambda a: a.copy())
         out = navigation_solution(
-            pick(s.position_eci), pick(s.velocity_eci), pick(s.orientation),
+            pick(position), pick(velocity), pick(orientation),
             pick(nav.angular_velocity), np.asarray(time_s) if single else np.full(n, time_s),
         )  # fmt: skip
         values = {f.name: getattr(out, f.name) for f in fields(out)}

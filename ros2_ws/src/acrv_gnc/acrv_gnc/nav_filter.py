@@ -32,6 +32,13 @@ applied to the current state (the error state changes little over a latency of 0
 innovation test ratio nu^2 / (gate^2 S) is reported as in PX4's EKF; a fix whose largest ratio
 exceeds 1 is rejected. After an update the error state is injected into the nominal state
 (r += dr, v += dv, q <- exp(phi) (x) q, b += db, K += dK) and reset to zero.
+
+Output smoothing (OutputSmoother, docs/navigation.md): the published position, velocity and
+attitude are the filter's plus an offset (o_r, o_v ECI; o_phi an ECI rotation vector,
+q_out = exp(o_phi) (x) q) that takes up each injected correction at its tick, so the output does
+not step there (o_r -= dr, o_v -= dv, exp(o_phi) <- exp(o_phi) (x) exp(-phi)), and decays as
+exp(-t / tau) between them: the output converges to the filter without steps. The filter (its
+state, covariance, NEES, NIS) does not see the offset.
 """
 
 from __future__ import annotations
@@ -52,6 +59,7 @@ from acrv_gnc.quaternion import (
     normalize,
     quaternion_from_rotation_vector,
     quaternion_multiply,
+    rotation_vector_from_quaternion,
 )
 
 FloatArray = NDArray[np.float64]
@@ -318,17 +326,83 @@ def uplinked_state(
     )
 
 
+class OutputSmoother:
+    """The offset between the published navigation output and the filter (module docstring) of
+    N vehicles, time constant tau = time_constant_s > 0 [s].
+
+    smoother.advance(time_s)              # decay to this tick: offset *= exp(-(t - t_last) / tau)
+    smoother.absorb(dx)                   # the correction (N, >= 9) injected this tick
+    r, v, q = smoother.apply(r, v, q)     # the output of the filter state (r, v, q)
+    """
+
+    def __init__(self, n: int, time_constant_s: float, time_s: float) -> None:
+        if not time_constant_s > 0.0:
+            msg = f"OutputSmoother: time_constant_s = {time_constant_s!r}: must be > 0"
+            raise ValueError(msg)
+        self.time_constant_s = float(time_constant_s)
+        self.time_s = float(time_s)
+        self.position_m = np.zeros((n, 3))
+        self.velocity_m_s = np.zeros((n, 3))
+        self.attitude_rad = np.zeros((n, 3))
+
+    def advance(self, time_s: float) -> None:
+        """Decay the offset from its last time to time_s (no change if time_s is not later)."""
+        elapsed = float(time_s) - self.time_s
+        if elapsed <= 0.0:
+            return
+        factor = math.exp(-elapsed / self.time_constant_s)
+        self.position_m = factor * self.position_m
+        self.velocity_m_s = factor * self.velocity_m_s
+        self.attitude_rad = factor * self.attitude_rad
+        self.time_s = float(time_s)
+
+    def absorb(self, dx: FloatArray) -> None:
+        """Take up the correction dx (N, >= 9; dr, dv, phi as in the error state) injected into
+        the filter, so that the output is the same before and after the injection."""
+        self.position_m = self.position_m - dx[:, POSITION]
+        self.velocity_m_s = self.velocity_m_s - dx[:, VELOCITY]
+        self.attitude_rad = rotation_vector_from_quaternion(
+            quaternion_multiply(
+                quaternion_from_rotation_vector(self.attitude_rad),
+                quaternion_from_rotation_vector(-dx[:, ATTITUDE]),
+            )
+        )
+
+    def apply(
+        self, position_eci: FloatArray, velocity_eci: FloatArray, orientation: FloatArray
+    ) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """The output (N, 3), (N, 3), (N, 4) of the filter state: r + o_r, v + o_v,
+        exp(o_phi) (x) q."""
+        q = quaternion_multiply(quaternion_from_rotation_vector(self.attitude_rad), orientation)
+        return position_eci + self.position_m, velocity_eci + self.velocity_m_s, normalize(q)
+
+
 class InsGnssNavigator:
     """Strapdown INS + error-state EKF for N vehicles (module docstring).
 
     navigator = InsGnssNavigator(config, initial_state, time_s)
     navigator.propagate(samples)          # [(delta_theta (N, 3), delta_v (N, 3), dt), ...]
     report = navigator.update(fix)        # GnssMeasurement or None
+    r, v, q = navigator.output()          # the published state (smoothed if tau > 0)
+
+    output_smoothing_time_s: tau of the output's offset (OutputSmoother); 0: the output is the
+    filter's state.
     """
 
-    def __init__(self, config: NavFilterConfig, initial: InsState, time_s: float) -> None:
+    def __init__(
+        self,
+        config: NavFilterConfig,
+        initial: InsState,
+        time_s: float,
+        output_smoothing_time_s: float = 0.0,
+    ) -> None:
         self.config = config
         n = initial.position_eci.shape[0]
+        self.smoother = (
+            OutputSmoother(n, output_smoothing_time_s, time_s)
+            if output_smoothing_time_s > 0.0
+            else None
+        )
         self.ins = StrapdownIns(initial)
         self.covariance = np.tile(config.initial_covariance(), (n, 1, 1))
         self.accel_bias = np.zeros((n, 3))
@@ -386,6 +460,8 @@ class InsGnssNavigator:
         n = self.batch_size
         zero = np.zeros(n)
         none = np.zeros(n, dtype=bool)
+        if self.smoother is not None:
+            self.smoother.advance(self.time_s)
         if fix is None or not np.any(fix.valid):
             return FilterReport(zero, none, none, self._sigma.copy(), zero)
         r_then, v_then = self._state_at(fix.epoch_s)
@@ -424,6 +500,8 @@ class InsGnssNavigator:
         )  # fmt: skip
 
     def _inject(self, dx: FloatArray) -> None:
+        if self.smoother is not None:
+            self.smoother.absorb(dx)
         s = self.ins.state
         s.position_eci = s.position_eci + dx[:, POSITION]
         s.velocity_eci = s.velocity_eci + dx[:, VELOCITY]
@@ -433,6 +511,15 @@ class InsGnssNavigator:
         self.accel_bias = self.accel_bias + dx[:, ACCEL_BIAS]
         self.gyro_bias = self.gyro_bias + dx[:, GYRO_BIAS]
         self.accel_matrix = self.accel_matrix + dx[:, ACCEL_MATRIX].reshape(-1, 3, 3)
+
+    def output(self) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """The published position (N, 3) m, velocity (N, 3) m/s (ECI) and attitude (N, 4): the
+        filter's state, plus the smoother's offset if output_smoothing_time_s > 0."""
+        s = self.ins.state
+        if self.smoother is None:
+            return s.position_eci, s.velocity_eci, s.orientation
+        self.smoother.advance(self.time_s)
+        return self.smoother.apply(s.position_eci, s.velocity_eci, s.orientation)
 
     def sigma(self) -> FloatArray:
         """Error-state standard deviations (N, 24)."""

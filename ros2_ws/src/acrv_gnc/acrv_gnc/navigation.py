@@ -133,6 +133,8 @@ class ChannelErrorConfig:
 #: navigation modes: "truth" (truth plus the error models above) and "ins_gnss" (the strapdown
 #: INS and error-state EKF of acrv_gnc.nav_filter on the plant's IMU and GNSS outputs)
 NAVIGATION_MODES = ("truth", "ins_gnss")
+#: the largest output_smoothing_time_s accepted [s] (a lag longer than this hides the GNSS aiding)
+MAX_OUTPUT_SMOOTHING_TIME_S = 100.0
 
 
 @dataclass(frozen=True)
@@ -148,6 +150,9 @@ class NavigationConfig:
     seed: int = 0
     mode: str = "truth"
     ins_gnss: NavFilterConfig = field(default_factory=NavFilterConfig)
+    #: ins_gnss mode: time constant [s] of the output's offset that takes up each GNSS
+    #: correction (acrv_gnc.nav_filter.OutputSmoother); 0: the output is the filter's state
+    output_smoothing_time_s: float = 0.0
 
     def __post_init__(self) -> None:
         if self.mode not in NAVIGATION_MODES:
@@ -166,6 +171,16 @@ class NavigationConfig:
             raise ValueError(f"NavigationConfig.delay_steps = {self.delay_steps}: must be >= 0")
         if not isinstance(self.seed, int | np.integer) or self.seed < 0:
             raise ValueError(f"NavigationConfig.seed = {self.seed!r}: must be an int >= 0")
+        tau = self.output_smoothing_time_s
+        if (
+            isinstance(tau, bool)
+            or not isinstance(tau, int | float | np.integer | np.floating)
+            or not 0.0 <= tau <= MAX_OUTPUT_SMOOTHING_TIME_S
+        ):
+            raise ValueError(
+                f"NavigationConfig.output_smoothing_time_s = {tau!r}: must be a number in "
+                f"[0, {MAX_OUTPUT_SMOOTHING_TIME_S:g}] s (0: no smoothing)"
+            )
 
 
 @dataclass(frozen=True)

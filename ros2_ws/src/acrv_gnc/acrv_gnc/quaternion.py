@@ -311,6 +311,20 @@ def quaternion_from_rotation_vector(rotation_vector: ArrayLike) -> FloatArray:
     return np.concatenate([sinc_half * phi, np.cos(half)], axis=-1)
 
 
+def rotation_vector_from_quaternion(q: ArrayLike) -> FloatArray:
+    """log of a unit quaternion (x, y, z, w): the rotation vector phi (rad, |phi| <= pi) with
+    quaternion_from_rotation_vector(phi) = +-q; the inverse of that function."""
+    qq = same_hemisphere(_as_quaternion(q), np.array([0.0, 0.0, 0.0, 1.0]))
+    vector = qq[..., 0:3]
+    sin_half = np.linalg.norm(vector, axis=-1, keepdims=True)
+    angle = 2.0 * np.arctan2(sin_half, qq[..., 3:4])
+    small = sin_half < 1e-8
+    scale = np.where(
+        small, 2.0 / np.maximum(qq[..., 3:4], 1e-300), angle / np.where(small, 1.0, sin_half)
+    )
+    return np.asarray(scale * vector)
+
+
 def quaternion_error_vector(p: ArrayLike, q: ArrayLike) -> FloatArray:
     """delta q = q4 p - p4 q - S(q) p (vector parts; paper Eq. A4) = Omega^T(q) p (Eq. A13).
 

@@ -193,6 +193,14 @@ SET_VALUES: dict[str, tuple[str, tuple[str, ...]]] = {
         "flight_software.navigation.mode=kalman",
         ("flight_software.navigation", "'kalman'", "'truth', 'ins_gnss'"),
     ),
+    "navigation-output-smoothing-negative": (
+        "flight_software.navigation.output_smoothing_time_s=-1",
+        ("flight_software.navigation", "output_smoothing_time_s", "-1", "[0, 100]"),
+    ),
+    "navigation-output-smoothing-nan": (
+        "flight_software.navigation.output_smoothing_time_s=.nan",
+        ("flight_software.navigation", "output_smoothing_time_s", "nan"),
+    ),
     "trim-aero-schedule-one-list": (
         "flight_software.guidance.trim_aero_schedule_mach=[0.5,2.0]",
         ("flight_software.guidance", "trim_aero_schedule_mach", "same number (>= 2)"),

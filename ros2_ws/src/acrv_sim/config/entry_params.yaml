@@ -35,6 +35,7 @@
         accel_random_walk_m_s_sqrt_s: 0.00033020000000000006, accel_scale_factor: 0.0003,
         accel_misalignment_rad: 0.0001, bias_correlation_time_s: 300.0, initial_position_sigma_m: 100.0,
         initial_velocity_sigma_m_s: 0.1, initial_attitude_sigma_rad: 0.001, innovation_gate_sigma: 5.0}
+      output_smoothing_time_s: 0.0
 /acrv/guidance:
   ros__parameters:
     use_sim_time: false

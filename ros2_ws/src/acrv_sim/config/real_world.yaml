@@ -49,3 +49,7 @@ flight_software:
     # half of E: the shaped command's own acceleration stays below it; a GNSS update's step of
     # q_hat (it is built from the navigated velocity) does not
     reference_acceleration_torque_limit_n_m: [400.0, 100.0, 200.0]
+  navigation:
+    # ins_gnss mode: each GNSS correction enters the published navigation over tau = 0.5 s
+    # instead of in one tick (docs/navigation.md, "Output smoothing"); the filter is unchanged
+    output_smoothing_time_s: 0.5

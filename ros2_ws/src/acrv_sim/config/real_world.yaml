@@ -63,3 +63,7 @@ flight_software:
   # roll, which has no aerodynamic spring, keeps the paper's c.
   modulator:
     hysteresis_shift_n_m_s: [400.0, 40.0, 80.0]
+  navigation:
+    # ins_gnss mode: each GNSS correction enters the published navigation over tau = 0.5 s
+    # instead of in one tick (docs/navigation.md, "Output smoothing"); the filter is unchanged
+    output_smoothing_time_s: 0.5

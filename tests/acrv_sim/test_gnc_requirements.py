@@ -29,12 +29,16 @@ E_N_M = np.array([800.0, 200.0, 400.0])  # paper Eq. 53-55
 def nominal() -> dict[str, Any]:
     config = load_run_config()
     commands: list[np.ndarray] = []
+    last: dict[str, Any] = {}
 
     def tick(k: int, truth: Any, nav: Any, command: Any, ref: Any, att: Any) -> None:
         commands.append(np.asarray(att["torque"], dtype=float).reshape(3))
+        last.update(truth=truth, nav=nav)
 
     flight = InProcessFlight(config)
     result = flight.fly(control_tick=tick)
+    navigator = flight.navigation.navigator
+    assert navigator is not None  # the default navigates from the sensors
     target_latitude_rad, target_longitude_rad = config.target_rad
     summary = flight_summary(
         result.records[0],
@@ -48,7 +52,13 @@ def nominal() -> dict[str, Any]:
     )
     mass = float(config.scenario.vehicle.mass_kg)
     truth_propellant = mass - float(np.asarray(result.final_outputs[0]["mass_kg"]).reshape(-1)[0])
-    return {"summary": summary, "commands": np.asarray(commands), "propellant": truth_propellant}
+    return {
+        "summary": summary,
+        "commands": np.asarray(commands),
+        "propellant": truth_propellant,
+        "sigma": navigator.sigma()[0],
+        **last,
+    }
 
 
 def test_nominal_lands_within_half_a_kilometre(nominal: dict[str, Any]) -> None:
@@ -60,11 +70,6 @@ def test_nominal_peak_load_factor_keeps_the_margin(nominal: dict[str, Any]) -> N
     assert nominal["summary"]["peak_load_factor_g"] <= 3.7
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="harder world: 3.6 deg in the last minute (the reference follows the Earth-relative "
-    "velocity, the capsule the air-relative one: the HWM14 wind angle)",
-)
 def test_nominal_attitude_error_after_60_s(nominal: dict[str, Any]) -> None:
     assert nominal["summary"]["max_attitude_error_deg"] <= 3.0
 
@@ -75,11 +80,15 @@ def test_nominal_propellant_from_the_plant(nominal: dict[str, Any]) -> None:
     assert nominal["summary"]["propellant_kg"] == pytest.approx(nominal["propellant"], rel=1e-6)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="ins_gnss: one-tick spikes at the GNSS updates (q_hat is built from the navigated "
-    "velocity, which steps at each correction): 1.4 / 2.4 / 1.2 E",
-)
 def test_nominal_command_within_thruster_authority(nominal: dict[str, Any]) -> None:
     worst = np.abs(nominal["commands"]).max(axis=0) / E_N_M
     assert np.all(worst <= 1.0), worst
+
+
+def test_published_navigation_within_the_filter_3_sigma_at_the_end(nominal: dict[str, Any]) -> None:
+    # the output smoothing's lag (docs/navigation.md) does not take the published navigation
+    # outside what the filter claims
+    truth, nav, sigma = nominal["truth"], nominal["nav"], nominal["sigma"]
+    for key, block in (("position_eci", slice(0, 3)), ("velocity_eci", slice(3, 6))):
+        error = np.asarray(truth[key], float).reshape(3) - np.asarray(nav[key], float).reshape(3)
+        assert np.linalg.norm(error) <= 3.0 * np.linalg.norm(sigma[block]), key

@@ -15,6 +15,9 @@ flight_software:
     # Strapdown INS + error-state EKF on the plant's IMU and GNSS (docs/navigation.md); truth:
     # the true state plus the configured error models (the paper's scenarios, regression figures).
     mode: ins_gnss
+    # each GNSS correction enters the published navigation over tau = 0.5 s instead of in one
+    # tick (docs/navigation.md, "Output smoothing"); the filter is unchanged
+    output_smoothing_time_s: 0.5
   guidance:
     # MSC Internal Note 69-FM-137 Table I(d): Apollo trim alpha over Mach (170.95 ... 160.70 deg).
     angle_of_attack_schedule_mach: [0.2, 0.4, 0.7, 0.9, 1.1, 1.2, 1.35, 1.65, 2.0, 2.4, 3.0, 4.0, 10.0, 20.5]

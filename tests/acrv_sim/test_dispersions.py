@@ -35,6 +35,7 @@ from acrv_sim.campaigns.dispersions import (
 from acrv_sim.config.run_config import CONFIG_DIR, load_run_config
 from acrv_sim.engines.inprocess import InProcessFlight
 from acrv_sim.models import kernel
+from acrv_sim.models.sensors import case_draws
 
 #: summary fields that depend on the wall clock or the engine label, not on the flight
 CLOCK_KEYS = ("wall_time_s", "real_time_factor", "engine")
@@ -269,6 +270,25 @@ def test_streaming_summary_equals_flight_summary_of_the_full_record() -> None:
     reference = summarise(full.records[0], config, wall_time_s=1.0, engine="inprocess")
     assert reference["end_condition"] == "time_limit"
     assert_summaries_equal(reference, streamed.summaries[0], rel=1e-15)
+
+
+def test_a_dispersed_vehicle_flies_the_sensors_of_its_own_case() -> None:
+    """Vehicle i of a BatchDispersion flies the sensor errors and noise streams of its draw's
+    case index (the (seed, case index) requirement), alone or in any batch, without the caller
+    naming the cases again: the reference is case_draws of that one index."""
+    config = load_run_config(None, ["flight_software.navigation.mode=ins_gnss"])
+    draws = draw_cases(default_config(), 9, range(3))
+    # case 2 as row 2 of a batch of 3, row 0 of the batch (2, 1), and alone
+    for cases, row in ((draws, 2), (draws[:0:-1], 0), ([draws[2]], 0)):
+        reference = case_draws(config.scenario.sensors, config.seed, np.array([2]))
+        flight = InProcessFlight(config, len(cases), plant_setup=BatchDispersion(cases).plant_setup)
+        label = f"row {row} of cases {[d.index for d in cases]}"
+        assert flight.sensors is not None
+        got = flight.sensors.draws
+        for name in ("gyro_bias", "accel_bias", "gyro_matrix", "accel_matrix", "initial_error"):
+            assert np.array_equal(getattr(got, name)[row], getattr(reference, name)[0]), label
+        for rngs, ref in ((got.imu_rngs, reference.imu_rngs), (got.gnss_rngs, reference.gnss_rngs)):
+            assert np.array_equal(rngs[row].standard_normal(8), ref[0].standard_normal(8)), label
 
 
 def test_a_batch_flies_like_single_runs() -> None:

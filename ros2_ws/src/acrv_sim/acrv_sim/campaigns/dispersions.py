@@ -819,9 +819,9 @@ class BatchDispersion:
         self._bias = np.stack([navigation_bias_vector(d) for d in self.draws])
 
     def plant_setup(self, plant: PlantCore) -> None:
-        """Edit PlantCore rows per case: initial state, parameter row (with the lift scale),
-        thruster tables (thrust scale, misalignment, torque about the dispersed centre of mass)
-        and density profile."""
+        """Edit PlantCore rows per case: the case index, initial state, parameter row (with the
+        lift scale), thruster tables (thrust scale, misalignment, torque about the dispersed
+        centre of mass) and density profile."""
         if plant.batch_size != len(self.draws):
             msg = f"plant batch_size {plant.batch_size} != {len(self.draws)} cases"
             raise DispersionError(msg)
@@ -831,6 +831,7 @@ class BatchDispersion:
         if len(starts) != 1 or len(steps) != 1 or len(sizes) != 1:
             msg = "cases of one batch must share the density grid (same dispersion config)"
             raise DispersionError(msg)
+        plant.case_indices = np.array([d.index for d in self.draws], dtype=np.int64)
         cg_offsets = np.zeros((len(self.draws), 3))
         for i, draw in enumerate(self.draws):
             scenario = case_scenario(plant.scenario, draw)

@@ -224,7 +224,9 @@ class InProcessFlight:
 
     plant_setup(plant) may edit the PlantCore's per-vehicle arrays before the first step
     (dispersions); navigation_input(truth) -> truth may alter the truth the navigation task sees
-    on each control tick (per-vehicle navigation errors; same shapes in and out).
+    on each control tick (per-vehicle navigation errors; same shapes in and out). case_indices
+    (N,): the Monte Carlo case of each vehicle, whose sensor errors it flies (ins_gnss); by
+    default the plant's ``case_indices`` after plant_setup.
     """
 
     def __init__(
@@ -244,8 +246,9 @@ class InProcessFlight:
             plant_setup(self.plant)
         self.navigation_input = navigation_input
         self.navigation = NavigationTask(fsw.navigation)
-        # ins_gnss navigation: the plant's IMU and GNSS, errors of case i from (seed, i)
-        cases = np.arange(batch_size) if case_indices is None else np.asarray(case_indices)
+        # ins_gnss navigation: the plant's IMU and GNSS, errors of case i from (seed, i); the
+        # plant's rows name their cases (a dispersion's plant_setup sets its draws' indices)
+        cases = self.plant.case_indices if case_indices is None else np.asarray(case_indices)
         self.sensors = (
             SensorSuite(config.scenario.sensors, config.seed, cases, self.rates.plant_hz)
             if fsw.navigation.mode == "ins_gnss"

@@ -24,11 +24,13 @@ import pytest
 from scipy.stats import chi2
 
 from acrv_gnc.constants import EARTH_EQUATORIAL_RADIUS_M, EARTH_GM_M3_S2, EARTH_J2
+from acrv_gnc.ins import InsState
 from acrv_gnc.nav_filter import (
     ACCEL_BIAS,
     ATTITUDE,
     POSITION,
     VELOCITY,
+    GnssMeasurement,
     InsGnssNavigator,
     NavFilterConfig,
     uplinked_state,
@@ -171,3 +173,32 @@ def test_covariance_grows_through_the_blackout_and_collapses_at_reacquisition(
     # 10 s of reacquisition (fixes again from 210 s): a few fixes bring it back near GNSS noise
     gnss_sigma = math.sqrt(3.0) * Sensors().gnss.position_sigma_m
     assert sigma[215.0] < gnss_sigma < sigma[199.0]
+
+
+def test_a_vehicle_without_a_fix_is_untouched_whatever_its_batch_mates_receive() -> None:
+    """Two vehicles, a fix valid for the first only: the second's navigation state (position,
+    velocity, orientation to the last bit, biases, covariance) is the one it had before the
+    update and the one it has alone with no valid fix (a batch flies like its single runs).
+    Its orientation is one that re-normalising moves in the last bits, so a state touched by the
+    other vehicle's correction shows."""
+    q_moved = quaternion_from_rotation_vector(np.array([0.1, 0.2, 0.3]))
+    assert not np.array_equal(q_moved / np.linalg.norm(q_moved), q_moved)
+    r = np.array([[6.5e6, 1.0e5, 2.0e5], [6.45e6, -3.0e5, 1.0e5]])
+    v = np.array([[100.0, 7500.0, 50.0], [-80.0, 7400.0, 300.0]])
+    q = np.array([[0.0, 0.0, 0.0, 1.0], q_moved])
+    config = NavFilterConfig()
+    pair = InsGnssNavigator(config, InsState(r, v, q), 0.0)
+    alone = InsGnssNavigator(config, InsState(r[1:], v[1:], q[1:]), 0.0)
+    report = pair.update(
+        GnssMeasurement(0.0, r + 30.0, v + 0.3, np.array([True, False]), 10.0, 0.1)
+    )
+    alone.update(GnssMeasurement(0.0, r[1:] + 30.0, v[1:] + 0.3, np.array([False]), 10.0, 0.1))
+    assert report.fix_used.tolist() == [True, False]
+    assert not np.array_equal(pair.ins.state.position_eci[0], r[0])  # the first is corrected
+    for name, was in (("position_eci", r[1]), ("velocity_eci", v[1]), ("orientation", q[1])):
+        got = getattr(pair.ins.state, name)[1]
+        assert np.array_equal(got, was), name
+        assert np.array_equal(got, getattr(alone.ins.state, name)[0]), name
+    assert np.array_equal(pair.covariance[1], config.initial_covariance())
+    for name in ("accel_bias", "gyro_bias", "accel_matrix", "covariance"):
+        assert np.array_equal(getattr(pair, name)[1], getattr(alone, name)[0]), name

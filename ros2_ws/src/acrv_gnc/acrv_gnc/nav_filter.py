@@ -416,20 +416,24 @@ class InsGnssNavigator:
         self.covariance = np.where(
             accept[:, None, None], 0.5 * (p_new + np.transpose(p_new, (0, 2, 1))), p
         )
-        self._inject(dx)
+        self._inject(dx, valid)
         self._sigma = self.sigma()
         return FilterReport(
             np.where(valid, worst, 0.0), accept, valid & ~accept, self._sigma.copy(),
             np.where(valid, nis, 0.0),
         )  # fmt: skip
 
-    def _inject(self, dx: FloatArray) -> None:
+    def _inject(self, dx: FloatArray, fixed: NDArray[np.bool_]) -> None:
+        """Inject the error state dx (N, 24) into the nominal state; the orientation of the
+        vehicles without a valid fix (fixed false) is left as it is, not re-normalised, as
+        when no vehicle has a fix."""
         s = self.ins.state
         s.position_eci = s.position_eci + dx[:, POSITION]
         s.velocity_eci = s.velocity_eci + dx[:, VELOCITY]
-        s.orientation = normalize(
+        corrected = normalize(
             quaternion_multiply(quaternion_from_rotation_vector(dx[:, ATTITUDE]), s.orientation)
         )
+        s.orientation = np.where(fixed[:, None], corrected, s.orientation)
         self.accel_bias = self.accel_bias + dx[:, ACCEL_BIAS]
         self.gyro_bias = self.gyro_bias + dx[:, GYRO_BIAS]
         self.accel_matrix = self.accel_matrix + dx[:, ACCEL_MATRIX].reshape(-1, 3, 3)

@@ -356,17 +356,22 @@ class OutputSmoother:
         self.attitude_rad = factor * self.attitude_rad
         self.time_s = float(time_s)
 
-    def absorb(self, dx: FloatArray) -> None:
+    def absorb(self, dx: FloatArray, fixed: NDArray[np.bool_] | None = None) -> None:
         """Take up the correction dx (N, >= 9; dr, dv, phi as in the error state) injected into
-        the filter, so that the output is the same before and after the injection."""
+        the filter, so that the output is the same before and after the injection; rows whose
+        `fixed` is false (no correction) keep their offset bit for bit."""
         self.position_m = self.position_m - dx[:, POSITION]
         self.velocity_m_s = self.velocity_m_s - dx[:, VELOCITY]
-        self.attitude_rad = rotation_vector_from_quaternion(
+        composed = rotation_vector_from_quaternion(
             quaternion_multiply(
                 quaternion_from_rotation_vector(self.attitude_rad),
                 quaternion_from_rotation_vector(-dx[:, ATTITUDE]),
             )
         )
+        if fixed is None:
+            self.attitude_rad = composed
+        else:
+            self.attitude_rad = np.where(np.asarray(fixed)[:, None], composed, self.attitude_rad)
 
     def apply(
         self, position_eci: FloatArray, velocity_eci: FloatArray, orientation: FloatArray
@@ -492,22 +497,26 @@ class InsGnssNavigator:
         self.covariance = np.where(
             accept[:, None, None], 0.5 * (p_new + np.transpose(p_new, (0, 2, 1))), p
         )
-        self._inject(dx)
+        self._inject(dx, valid)
         self._sigma = self.sigma()
         return FilterReport(
             np.where(valid, worst, 0.0), accept, valid & ~accept, self._sigma.copy(),
             np.where(valid, nis, 0.0),
         )  # fmt: skip
 
-    def _inject(self, dx: FloatArray) -> None:
+    def _inject(self, dx: FloatArray, fixed: NDArray[np.bool_]) -> None:
+        """Inject the error state dx (N, 24) into the nominal state; the orientation of the
+        vehicles without a valid fix (fixed false) is left as it is, not re-normalised, as
+        when no vehicle has a fix (and so is their output offset)."""
         if self.smoother is not None:
-            self.smoother.absorb(dx)
+            self.smoother.absorb(dx, fixed)
         s = self.ins.state
         s.position_eci = s.position_eci + dx[:, POSITION]
         s.velocity_eci = s.velocity_eci + dx[:, VELOCITY]
-        s.orientation = normalize(
+        corrected = normalize(
             quaternion_multiply(quaternion_from_rotation_vector(dx[:, ATTITUDE]), s.orientation)
         )
+        s.orientation = np.where(fixed[:, None], corrected, s.orientation)
         self.accel_bias = self.accel_bias + dx[:, ACCEL_BIAS]
         self.gyro_bias = self.gyro_bias + dx[:, GYRO_BIAS]
         self.accel_matrix = self.accel_matrix + dx[:, ACCEL_MATRIX].reshape(-1, 3, 3)

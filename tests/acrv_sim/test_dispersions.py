@@ -274,13 +274,16 @@ def test_streaming_summary_equals_flight_summary_of_the_full_record() -> None:
 
 def test_a_dispersed_vehicle_flies_the_sensors_of_its_own_case() -> None:
     """Vehicle i of a BatchDispersion flies the sensor errors and noise streams of its draw's
-    case index (the (seed, case index) requirement), alone or in any batch, without the caller
-    naming the cases again: the reference is case_draws of that one index."""
+    (campaign seed, case index) (the reproducibility requirement), alone or in any batch, with
+    cases of other seeds beside it, whatever the run configuration's own seed, without the
+    caller naming the cases again: the reference is case_draws of that one case."""
     config = load_run_config(None, ["flight_software.navigation.mode=ins_gnss"])
+    assert config.seed == 0
     draws = draw_cases(default_config(), 9, range(3))
-    # case 2 as row 2 of a batch of 3, row 0 of the batch (2, 1), and alone
-    for cases, row in ((draws, 2), (draws[:0:-1], 0), ([draws[2]], 0)):
-        reference = case_draws(config.scenario.sensors, config.seed, np.array([2]))
+    other = draw_cases(default_config(), 11, [2])
+    # case (9, 2) as row 2 of a batch of 3, row 0 of the batch (2, 1), alone, and beside (11, 2)
+    for cases, row in ((draws, 2), (draws[:0:-1], 0), ([draws[2]], 0), ([*other, draws[2]], 1)):
+        reference = case_draws(config.scenario.sensors, 9, np.array([2]))
         flight = InProcessFlight(config, len(cases), plant_setup=BatchDispersion(cases).plant_setup)
         label = f"row {row} of cases {[d.index for d in cases]}"
         assert flight.sensors is not None

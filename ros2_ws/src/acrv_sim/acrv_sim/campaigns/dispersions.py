@@ -832,6 +832,7 @@ class BatchDispersion:
             msg = "cases of one batch must share the density grid (same dispersion config)"
             raise DispersionError(msg)
         plant.case_indices = np.array([d.index for d in self.draws], dtype=np.int64)
+        plant.case_seeds = np.array([d.seed for d in self.draws], dtype=np.int64)
         cg_offsets = np.zeros((len(self.draws), 3))
         for i, draw in enumerate(self.draws):
             scenario = case_scenario(plant.scenario, draw)

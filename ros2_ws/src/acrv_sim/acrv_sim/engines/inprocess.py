@@ -246,11 +246,15 @@ class InProcessFlight:
             plant_setup(self.plant)
         self.navigation_input = navigation_input
         self.navigation = NavigationTask(fsw.navigation)
-        # ins_gnss navigation: the plant's IMU and GNSS, errors of case i from (seed, i); the
-        # plant's rows name their cases (a dispersion's plant_setup sets its draws' indices)
-        cases = self.plant.case_indices if case_indices is None else np.asarray(case_indices)
+        # ins_gnss navigation: the plant's IMU and GNSS, errors of case i of campaign seed s from
+        # (s, i); the plant's rows name their cases (a dispersion's plant_setup sets its draws'
+        # indices and seeds)
+        if case_indices is None:
+            cases, seeds = self.plant.case_indices, self.plant.case_seeds
+        else:
+            cases, seeds = np.asarray(case_indices), np.full(len(case_indices), config.seed)
         self.sensors = (
-            SensorSuite(config.scenario.sensors, config.seed, cases, self.rates.plant_hz)
+            SensorSuite(config.scenario.sensors, seeds, cases, self.rates.plant_hz)
             if fsw.navigation.mode == "ins_gnss"
             else None
         )

@@ -158,8 +158,9 @@ class PlantCore:
     """Batch plant core. Per-vehicle arrays (``params``, ``state``) may be edited before stepping
     (Monte Carlo dispersions); :meth:`set_density_perturbation` installs density profiles,
     :meth:`set_thruster_dispersion` per-thruster thrust scales and misalignments.
-    ``case_indices`` (N,) names the Monte Carlo case each row flies (default 0 .. N-1; a
-    dispersion sets its draws' indices): the sensors of row i are those of that case.
+    ``case_indices`` (N,) and ``case_seeds`` (N,) name the Monte Carlo case each row flies
+    (default 0 .. N-1 of the scenario's seed; a dispersion sets its draws' indices and campaign
+    seeds): the sensors of row i are those of that case.
 
     Per-vehicle thruster tables (read them; install them with set_thruster_dispersion):
     ``thruster_force_body`` (N, 12, 3) [N], ``thruster_torque_body`` (N, 12, 3) [N m] about the
@@ -182,6 +183,7 @@ class PlantCore:
         self.initial_time_s = scenario.initial.time_s
         self.step_index = 0
         self.case_indices = np.arange(batch_size, dtype=np.int64)
+        self.case_seeds = np.full(batch_size, scenario.seed, dtype=np.int64)
         r, v, q, w = initial_state_from_scenario(scenario)
         self.state = np.zeros((batch_size, kernel.STATE_SIZE))
         self.state[:, 0:3] = r

@@ -88,15 +88,20 @@ def _error_matrix(scale: FloatArray, misalignment: FloatArray) -> FloatArray:
     return out
 
 
-def case_draws(config: Sensors, seed: int, case_indices: NDArray[np.int64]) -> CaseDraws:
-    """The sensor constants and noise generators of the cases `case_indices` of `seed`.
+def case_draws(
+    config: Sensors, seed: int | NDArray[np.int64], case_indices: NDArray[np.int64]
+) -> CaseDraws:
+    """The sensor constants and noise generators of the cases `case_indices` of `seed` (one
+    campaign seed for all, or one per case).
 
     Case i's values depend only on (seed, i, SENSOR_SEED_GROUP), never on the batch."""
     imu = config.imu
     rows = []
     imu_rngs, gnss_rngs = [], []
-    for i in np.asarray(case_indices, dtype=np.int64).ravel():
-        seq = np.random.SeedSequence([int(seed), int(i), SENSOR_SEED_GROUP])
+    indices = np.asarray(case_indices, dtype=np.int64).ravel()
+    seeds = np.broadcast_to(np.asarray(seed, dtype=np.int64).ravel(), indices.shape)
+    for s, i in zip(seeds, indices, strict=True):
+        seq = np.random.SeedSequence([int(s), int(i), SENSOR_SEED_GROUP])
         rows.append(np.random.default_rng(seq).standard_normal(CONSTANT_DRAWS))
         imu_seq, gnss_seq = seq.spawn(2)
         imu_rngs.append(np.random.default_rng(imu_seq))
@@ -367,7 +372,11 @@ class SensorSuite:
     navigation its SensorInputs on each navigation tick (both engines use it)."""
 
     def __init__(
-        self, config: Sensors, seed: int, case_indices: NDArray[np.int64], plant_hz: float
+        self,
+        config: Sensors,
+        seed: int | NDArray[np.int64],
+        case_indices: NDArray[np.int64],
+        plant_hz: float,
     ) -> None:
         self.config = config
         self.draws = case_draws(config, seed, case_indices)

@@ -259,7 +259,6 @@ def _incomplete_run(run_dir: Path, flown: _Flown, error: OSError) -> str:
 def _fly_inprocess(
     args: Any, guard: SignalGuard, config: RunConfig, case: CaseDraw | None
 ) -> _Flown:
-    import numpy as np
 
     from acrv_sim.engines.inprocess import InProcessFlight
 
@@ -273,8 +272,7 @@ def _fly_inprocess(
             flight = InProcessFlight(
                 config,
                 plant_setup=applied.plant_setup,
-                navigation_input=applied.navigation_input,
-                case_indices=np.array([case.index], dtype=np.int64),  # the case's own sensors
+                navigation_input=applied.navigation_input,  # plant_setup names the case: its own sensors
             )
         else:
             flight = InProcessFlight(config)

@@ -117,7 +117,6 @@ def _fly_draws(
         batch_size=len(draws),
         plant_setup=dispersion.plant_setup,
         navigation_input=dispersion.navigation_input,
-        case_indices=np.asarray([draw.index for draw in draws], dtype=np.int64),
     )
     result = flight.fly_streaming()
     rows = []

@@ -36,8 +36,8 @@ WORLDS: dict[str, tuple[Path | None, Path, str]] = {
     "default": (
         None,
         DATA / "hard_cases.csv",
-        "ins_gnss: one-tick spikes at the GNSS updates (q_hat is built from the navigated "
-        "velocity, which steps at each correction): up to 4.4 E on pitch",
+        "issue #28: dispersed cases still exceed E (10 of the 16 hard cases, up to 2.35 E on "
+        "pitch, seed 5 case 64): not yet shaped for every dispersed flight",
     ),
     "earlier": (
         CONFIG_DIR / "earlier_world.yaml",

@@ -36,7 +36,7 @@ WORLDS: dict[str, tuple[Path | None, Path, str]] = {
     "default": (
         None,
         DATA / "hard_cases.csv",
-        "issue #28: dispersed cases still exceed E (10 of the 16 hard cases, up to 2.35 E on "
+        "issue #28: dispersed cases still exceed E (11 of the 16 hard cases, up to 2.35 E on "
         "pitch, seed 5 case 64): not yet shaped for every dispersed flight",
     ),
     "earlier": (

@@ -15,9 +15,8 @@ from typing import Any
 import numpy as np
 import pytest
 
-from acrv_sim.analysis.summary import flight_summary
 from acrv_sim.config.run_config import load_run_config
-from acrv_sim.engines.inprocess import InProcessFlight
+from support.nominal_flight import fly_with_commands
 
 E_N_M = np.array([800.0, 200.0, 400.0])  # paper Eq. 53-55
 
@@ -25,27 +24,7 @@ E_N_M = np.array([800.0, 200.0, 400.0])  # paper Eq. 53-55
 @pytest.fixture(scope="module")
 def nominal() -> dict[str, Any]:
     config = load_run_config()
-    commands: list[np.ndarray] = []
-
-    def tick(k: int, truth: Any, nav: Any, command: Any, ref: Any, att: Any) -> None:
-        commands.append(np.asarray(att["torque"], dtype=float).reshape(3))
-
-    flight = InProcessFlight(config)
-    result = flight.fly(control_tick=tick)
-    target_latitude_rad, target_longitude_rad = config.target_rad
-    summary = flight_summary(
-        result.records[0],
-        target_latitude_rad=target_latitude_rad,
-        target_longitude_rad=target_longitude_rad,
-        end_altitude_m=config.scenario.termination.altitude_m,
-        wall_time_s=result.wall_time_s,
-        engine="inprocess",
-        seed=config.seed,
-        config_hash=config.hash(),
-    )
-    mass = float(config.scenario.vehicle.mass_kg)
-    truth_propellant = mass - float(np.asarray(result.final_outputs[0]["mass_kg"]).reshape(-1)[0])
-    return {"summary": summary, "commands": np.asarray(commands), "propellant": truth_propellant}
+    return fly_with_commands(config)
 
 
 def test_nominal_lands_within_half_a_kilometre(nominal: dict[str, Any]) -> None:

@@ -21,9 +21,8 @@ from typing import Any
 import numpy as np
 import pytest
 
-from acrv_sim.analysis.summary import flight_summary
 from acrv_sim.config.run_config import CONFIG_DIR, load_run_config
-from acrv_sim.engines.inprocess import InProcessFlight
+from support.nominal_flight import fly_with_commands
 
 E_N_M = np.array([800.0, 200.0, 400.0])  # paper Eq. 53-55
 
@@ -31,26 +30,7 @@ E_N_M = np.array([800.0, 200.0, 400.0])  # paper Eq. 53-55
 @pytest.fixture(scope="module")
 def real_world() -> dict[str, Any]:
     config = load_run_config(CONFIG_DIR / "real_world.yaml")
-    commands: list[np.ndarray] = []
-
-    def tick(k: int, truth: Any, nav: Any, command: Any, ref: Any, att: Any) -> None:
-        commands.append(np.asarray(att["torque"], dtype=float).reshape(3))
-
-    result = InProcessFlight(config).fly(control_tick=tick)
-    target_latitude_rad, target_longitude_rad = config.target_rad
-    summary = flight_summary(
-        result.records[0],
-        target_latitude_rad=target_latitude_rad,
-        target_longitude_rad=target_longitude_rad,
-        end_altitude_m=config.scenario.termination.altitude_m,
-        wall_time_s=result.wall_time_s,
-        engine="inprocess",
-        seed=config.seed,
-        config_hash=config.hash(),
-    )
-    mass = float(config.scenario.vehicle.mass_kg)
-    propellant = mass - float(np.asarray(result.final_outputs[0]["mass_kg"]).reshape(-1)[0])
-    return {"summary": summary, "commands": np.asarray(commands), "propellant": propellant}
+    return fly_with_commands(config)
 
 
 def test_command_within_e_at_every_tick_of_the_flight(real_world: dict[str, Any]) -> None:

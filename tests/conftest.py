@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import sys
 from collections.abc import Iterator
 from pathlib import Path
@@ -37,6 +38,19 @@ def _fast_dds_files_left_by_the_test(request: pytest.FixtureRequest) -> Iterator
     left = shm.remove_orphaned(before)
     if left:
         _LEFT_IN_SHM[request.node.nodeid] = left
+
+
+@pytest.fixture(autouse=True)
+def _working_directory_restored() -> Iterator[None]:
+    """A test that changes the working directory (``os.chdir``) without restoring it would make
+    every later test's relative path (``ros2_ws/src/...``) point elsewhere; such a test fails
+    here, and the directory is put back for the tests after it."""
+    before = os.getcwd()
+    yield
+    after = os.getcwd()
+    if after != before:
+        os.chdir(before)
+        pytest.fail(f"the test left the working directory at {after} (use monkeypatch.chdir)")
 
 
 def pytest_terminal_summary(terminalreporter: Any) -> None:

@@ -75,9 +75,13 @@ def tree_digest(root: Path) -> dict[str, str]:
     ],
 )
 def test_argparse_errors_are_one_line(
-    argv: list[str], fragments: tuple[str, ...], tmp_path: Path, capsys: pytest.CaptureFixture[str]
+    argv: list[str],
+    fragments: tuple[str, ...],
+    tmp_path: Path,
+    capsys: pytest.CaptureFixture[str],
+    monkeypatch: pytest.MonkeyPatch,
 ) -> None:
-    os.chdir(tmp_path)
+    monkeypatch.chdir(tmp_path)
     code, err = run_cli(capsys, *argv, *(["--out", "out"] if argv[0] == "run" else []))
     assert_one_line(code, err, *fragments)
     assert list(tmp_path.iterdir()) == []

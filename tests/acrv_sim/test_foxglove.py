@@ -20,7 +20,7 @@ import pytest
 
 from acrv_gnc.topics import ALL_TOPIC_TYPES, PLANT_STATE, TOPIC_TYPES
 from acrv_sim.recording.bag import read_raw
-from support.recorded_run import SHORT_RUN_S, short_run
+from support.recorded_run import SHORT_RUN_ARGS, SHORT_RUN_S, short_run
 from support.ros import fresh_domain_id
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
@@ -42,7 +42,7 @@ def free_port() -> int:
 
 def start_run(out: Path, port: int, *extra: str) -> subprocess.Popen[str]:
     cmd = [sys.executable, "-m", "acrv_sim.cli", "run", "--out", str(out), "--quiet"]
-    cmd += ["--domain", str(fresh_domain_id()), "--set", f"termination.max_time_s={SHORT_RUN_S}"]
+    cmd += ["--domain", str(fresh_domain_id()), *SHORT_RUN_ARGS]
     cmd += ["--foxglove", "--foxglove-port", str(port), *extra]
     return subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
 

@@ -12,6 +12,12 @@ import pytest
 from support.ros import fresh_domain_id
 
 SHORT_RUN_S = 20
+#: the shared short run: 20 s with truth navigation (its bag holds the six step-chain topics and
+#: /clock, no sensor topics)
+SHORT_RUN_ARGS = (
+    "--set", f"termination.max_time_s={SHORT_RUN_S}",
+    "--set", "flight_software.navigation.mode=truth",
+)  # fmt: skip
 #: the sensor-mode run: ins_gnss navigation, 5 s (IMU every step, 5 GNSS fixes), seed 7
 SENSOR_RUN_S = 5
 SENSOR_RUN_ARGS = (
@@ -29,7 +35,7 @@ def acrv(*args: str, timeout: float = 600) -> subprocess.CompletedProcess[str]:
 
 
 def short_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """A `termination.max_time_s=20` run directory (recorded once per process)."""
+    """A ROS run directory of `SHORT_RUN_ARGS` (recorded once per process)."""
     if "short" not in _cache:
         out = tmp_path_factory.mktemp("recorded") / "run"
         result = acrv(
@@ -39,8 +45,7 @@ def short_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
             "--quiet",
             "--domain",
             str(fresh_domain_id()),
-            "--set",
-            f"termination.max_time_s={SHORT_RUN_S}",
+            *SHORT_RUN_ARGS,
         )
         # a time-limited run is a completed run: exit 0, ended by the time limit above 7 km
         assert result.returncode == 0, result.stderr[-3000:]

@@ -165,11 +165,18 @@ class ItaeFilter:
         if self._state is None:
             self.reset(u)
         assert self._state is not None
-        state = self._state
+        # Written out per element, not as a matrix product: numpy's matmul of a (n, 2) batch may
+        # round differently from that of one vehicle's (2,) state, and a case must fly the same
+        # bits alone and in a batch.
+        x0, x1 = self._state[..., 0], self._state[..., 1]
+        A, B, Ad, Bd = self.A, self.B, self.Ad, self.Bd
         out = ItaeFilterOutput(
-            bank_angle=state[..., 0].copy(),
-            bank_angle_rate=state[..., 1].copy(),
-            bank_angle_acceleration=state @ self.A[1] + self.B[1] * u,
+            bank_angle=x0.copy(),
+            bank_angle_rate=x1.copy(),
+            bank_angle_acceleration=x0 * A[1, 0] + x1 * A[1, 1] + B[1] * u,
         )
-        self._state = state @ self.Ad.T + self.Bd * u[..., None]
+        self._state = np.stack(
+            [x0 * Ad[0, 0] + x1 * Ad[0, 1] + Bd[0] * u, x0 * Ad[1, 0] + x1 * Ad[1, 1] + Bd[1] * u],
+            axis=-1,
+        )
         return out

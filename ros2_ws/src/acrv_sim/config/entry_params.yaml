@@ -114,6 +114,27 @@
       bank_rate_limit_rad_s: 0.3154908459645421, bank_acceleration_limit_rad_s2: 0.04788740116890144,
       modulator_onset_limit: true, axis_limits: true, authority_fraction: 0.5, onset_fraction: 0.9,
       alpha_ramp_lead: true}
+    modulator:
+      torque_amplitude_n_m: [800.0, 200.0, 400.0]
+      hysteresis_shift_n_m_s: [400.0, 40.0, 80.0]
+      hysteresis_half_width_n_m_s: [40.0, 10.0, 20.0]
+      min_on_time_s: 0.02
+      min_off_time_s: 0.02
+      anti_windup: true
+      continuous: false
+      rate_hz: 100.0
+    attitude_controller:
+      h1_prime: [10.0, 10.0, 10.0]
+      h2: [100.0, 50.0, 50.0]
+      c_quaternion: -0.1
+      c_angular_velocity: -0.1
+      epsilon: 0.005
+      u0: [0.0, 0.0, 0.0]
+      inertia_kg_m2: [8889.0, 12015.0, 12015.0]
+      reference_feedforward: true
+      reference_acceleration_start_s: 0.1
+      reference_acceleration_torque_limit_n_m: [400.0, 100.0, 200.0]
+      rate_hz: 50.0
 /acrv/reference:
   ros__parameters:
     use_sim_time: false

@@ -7,15 +7,24 @@ from typing import Any, ClassVar
 
 from acrv_msgs.msg import GuidanceCommand, NavState
 
+from acrv_gnc.attitude_control import AttitudeControlConfig
 from acrv_gnc.flight_software import FlightSoftwareConfig, GuidanceTask
 from acrv_gnc.guidance import GuidanceConfig
 from acrv_gnc.itae_filter import ItaeFilterConfig
+from acrv_gnc.modulator import ModulatorConfig
 from acrv_gnc.nodes.lockstep import LockstepNode, run_node
 from acrv_gnc.topics import GUIDANCE_COMMAND, NAV_STATE
 
 
 class GuidanceNode(LockstepNode):
-    SECTIONS: ClassVar[dict[str, type]] = {"guidance": GuidanceConfig, "itae": ItaeFilterConfig}
+    #: the modulator's E and c and the attitude law's H2, eps and J0 bound the bank manoeuvre
+    #: about the commanded axis (itae.axis_limits; GuidanceTask)
+    SECTIONS: ClassVar[dict[str, type]] = {
+        "guidance": GuidanceConfig,
+        "itae": ItaeFilterConfig,
+        "modulator": ModulatorConfig,
+        "attitude_controller": AttitudeControlConfig,
+    }
 
     def __init__(self) -> None:
         super().__init__("guidance")

@@ -71,7 +71,7 @@ SECTIONS: dict[str, tuple[type, str | None]] = {
 #: ROS node -> the flight-software sections it reads
 NODE_SECTIONS: dict[str, tuple[str, ...]] = {
     "navigation": ("navigation",),
-    "guidance": ("guidance", "itae"),
+    "guidance": ("guidance", "itae", "modulator", "attitude_controller"),
     "reference": ("reference",),
     "attitude_controller": ("attitude_controller",),
     "modulator": ("modulator",),

@@ -11,6 +11,7 @@ When each task runs and which steps it consumes is `acrv_gnc.schedule`.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, field, fields
 from typing import Any
 
@@ -45,6 +46,33 @@ class FlightSoftwareConfig:
     reference: ReferenceConfig = field(default_factory=ReferenceConfig)
     attitude_controller: AttitudeControlConfig = field(default_factory=AttitudeControlConfig)
     modulator: ModulatorConfig = field(default_factory=ModulatorConfig)
+
+
+class UndeclaredSection:
+    """Stands in for a flight-software section a node does not declare: reading any of its
+    values raises, so a task cannot fly that section's defaults where the configuration says
+    otherwise (the node would disagree with the in-process engine, which has every section)."""
+
+    def __init__(self, node: str, section: str) -> None:
+        self._where = (node, section)
+
+    def __getattr__(self, name: str) -> Any:
+        node, section = self._where
+        msg = f"/acrv/{node} reads {section}.{name}, but {section} is not one of its sections"
+        raise AttributeError(msg)
+
+
+def node_flight_software_config(
+    node: str, rates: Rates, sections: Mapping[str, Any]
+) -> FlightSoftwareConfig:
+    """The FlightSoftwareConfig of one node: its declared `sections` (section name -> config),
+    every other section an UndeclaredSection."""
+    names = [f.name for f in fields(FlightSoftwareConfig) if f.name != "rates"]
+    unknown = sorted(set(sections) - set(names))
+    if unknown:
+        raise ValueError(f"/acrv/{node}: unknown flight-software sections {unknown}")
+    filled = {name: sections.get(name, UndeclaredSection(node, name)) for name in names}
+    return FlightSoftwareConfig(rates=rates, **filled)
 
 
 #: the NavState fields of the filter (zeros in truth mode): the error-state standard deviations

@@ -8,7 +8,7 @@ from typing import Any, ClassVar
 from acrv_msgs.msg import GuidanceCommand, NavState
 
 from acrv_gnc.attitude_control import AttitudeControlConfig
-from acrv_gnc.flight_software import FlightSoftwareConfig, GuidanceTask
+from acrv_gnc.flight_software import GuidanceTask, node_flight_software_config
 from acrv_gnc.guidance import GuidanceConfig
 from acrv_gnc.itae_filter import ItaeFilterConfig
 from acrv_gnc.modulator import ModulatorConfig
@@ -28,7 +28,7 @@ class GuidanceNode(LockstepNode):
 
     def __init__(self) -> None:
         super().__init__("guidance")
-        config = FlightSoftwareConfig(rates=self.rates, **self.sections)
+        config = node_flight_software_config("guidance", self.rates, self.sections)
         self.task = GuidanceTask(config)
         self.add_input(NAV_STATE, NavState)
         self.publisher = self.add_output(GuidanceCommand, GUIDANCE_COMMAND)

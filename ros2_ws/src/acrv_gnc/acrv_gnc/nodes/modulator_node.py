@@ -12,7 +12,7 @@ from typing import Any, ClassVar
 
 from acrv_msgs.msg import ThrusterCommand, TorqueCommand
 
-from acrv_gnc.flight_software import FlightSoftwareConfig, ModulatorTask
+from acrv_gnc.flight_software import ModulatorTask, node_flight_software_config
 from acrv_gnc.modulator import ModulatorConfig
 from acrv_gnc.nodes.lockstep import LockstepNode, run_node
 from acrv_gnc.topics import RCS_COMMAND, TORQUE_COMMAND
@@ -23,7 +23,7 @@ class ModulatorNode(LockstepNode):
 
     def __init__(self) -> None:
         super().__init__("modulator")
-        config = FlightSoftwareConfig(rates=self.rates, **self.sections)
+        config = node_flight_software_config("modulator", self.rates, self.sections)
         self.task = ModulatorTask(config)
         self.add_input(TORQUE_COMMAND, TorqueCommand)
         self.publisher = self.add_output(ThrusterCommand, RCS_COMMAND)

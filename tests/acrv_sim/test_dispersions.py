@@ -417,7 +417,11 @@ def test_new_draws_reach_the_table_the_case_file_and_the_plant(tmp_path: Any) ->
 
 
 def test_disabled_dispersions_fly_bit_identical_to_the_undispersed_vehicle() -> None:
-    config = load_run_config(None, ["termination.max_time_s=20"])
+    # truth navigation: a campaign case's sensors draw their errors from its (seed, index) even
+    # with the dispersions off (tests/acrv_sim/test_navigation_sensors.py), a single run from its seed
+    config = load_run_config(
+        None, ["termination.max_time_s=20", "flight_software.navigation.mode=truth"]
+    )
     draw = draw_case(dispersion_config({"enabled": False}), 1, 0)
     dispersed = InProcessFlight(config, 1, plant_setup=BatchDispersion([draw]).plant_setup)
     plain = InProcessFlight(config, 1)

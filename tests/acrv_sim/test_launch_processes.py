@@ -73,7 +73,7 @@ def _start_as_launch_ros_does(
     for planned in plan.nodes:
         overrides = tmp_path / f"launch_params_{planned.name}.yaml"
         overrides.write_text(yaml.safe_dump({"/**": {"ros__parameters": planned.overrides}}))
-        files = [overrides] if planned.name == "recorder" else [params, overrides]
+        files = [params, overrides]
         cmd = [
             sys.executable, str(executable_path(planned.package, planned.executable)),
             "--ros-args", "-r", f"__node:={planned.name}", "-r", "__ns:=/acrv",
@@ -152,7 +152,7 @@ def test_ctrl_c_of_the_launch_ends_every_node_cleanly_within_2_s_on_a_busy_machi
         for planned in plan.nodes:
             overrides = tmp_path / f"launch_params_{planned.name}.yaml"
             overrides.write_text(yaml.safe_dump({"/**": {"ros__parameters": planned.overrides}}))
-            files = [overrides] if planned.name == "recorder" else [params, overrides]
+            files = [params, overrides]
             cmd = [
                 sys.executable, str(executable_path(planned.package, planned.executable)),
                 "--ros-args", "-r", f"__node:={planned.name}", "-r", "__ns:=/acrv",

@@ -44,11 +44,11 @@ def report_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 
 def test_every_listed_figure_is_written(report_dir: Path) -> None:
-    """Every figure of a bag of the default run (ins_gnss navigation: the sensors figure too; a
-    truth-mode bag has no sensors figure: tests/acrv_sim/test_sensor_topics.py)."""
+    """Every figure of a bag of a truth-navigation run: all but the sensors figure, which a bag
+    without sensor topics cannot draw (the sensor mode's report: tests/acrv_sim/test_sensor_topics.py)."""
     assert {spec.stem for spec in FIGURES} == EXPECTED_STEMS | {SENSOR_STEM}
-    assert {p.stem for p in report_dir.glob("*.png")} == EXPECTED_STEMS | {SENSOR_STEM}
-    assert f"]({SENSOR_STEM}.png)" in (report_dir / "report.md").read_text()
+    assert {p.stem for p in report_dir.glob("*.png")} == EXPECTED_STEMS
+    assert f"]({SENSOR_STEM}.png)" not in (report_dir / "report.md").read_text()
 
 
 @pytest.mark.parametrize("stem", sorted(EXPECTED_STEMS))

@@ -39,6 +39,7 @@ from support.recorded_run import SENSOR_RUN_ARGS, sensor_run
 pytestmark = pytest.mark.slow
 
 SHORT_FLIGHT = ["--set", "termination.max_time_s=30"]
+TRUTH_NAVIGATION = ("--set", "flight_software.navigation.mode=truth")
 
 
 def acrv_run(
@@ -90,7 +91,7 @@ def test_nominal_run_completes_and_records_every_topic(nominal_ros: Path) -> Non
     counts = {
         t["topic_metadata"]["name"]: t["message_count"] for t in info["topics_with_message_count"]
     }
-    assert set(counts) == set(TOPIC_TYPES)
+    assert set(counts) == set(recorded_topic_types(sensors=True))  # the default navigates
 
     # Message counts follow each node's rate over the flight (100 Hz plant, 50 Hz chain).
     log = load_flight_log(nominal_ros)
@@ -226,7 +227,11 @@ def test_two_ros_runs_with_the_same_seed_give_identical_bags(
     if sensors:
         first = sensor_run(tmp_path_factory)  # SENSOR_RUN_ARGS: the same 5 s, seed 7
     for out in (second,) if sensors else (first, second):
-        args = SENSOR_RUN_ARGS if sensors else ("--set", "termination.max_time_s=5", "--seed", "7")
+        args = (
+            SENSOR_RUN_ARGS
+            if sensors
+            else (*TRUTH_NAVIGATION, "--set", "termination.max_time_s=5", "--seed", "7")
+        )
         result = acrv_run(out, *args)
         assert result.returncode == 0, result.stderr[-3000:]
     recorded = _topic_payloads(first)

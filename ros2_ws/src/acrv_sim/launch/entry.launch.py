@@ -55,9 +55,7 @@ def _nodes(context: LaunchContext) -> list:
             executable=planned.executable,
             name=planned.name,
             namespace="acrv",
-            parameters=[params_file, planned.overrides]
-            if planned.name != "recorder"
-            else [planned.overrides],
+            parameters=[params_file, planned.overrides],
             output="screen",
         )
         actions.append(node)

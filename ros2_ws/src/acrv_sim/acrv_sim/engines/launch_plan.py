@@ -100,7 +100,10 @@ def entry_launch_plan(
     graph = [*NODES, *(["recorder"] if recording else [])]
     nodes = []
     if recording:
-        nodes.append(PlannedNode("recorder", *RECORDER, {"bag_path": bag_path}))
+        # the recorder reads the parameter file too (which topics it records: `sensors`), quiet
+        # on the launch console (no progress lines)
+        recorder = {"bag_path": bag_path, "progress_period_steps": 0}
+        nodes.append(PlannedNode("recorder", *RECORDER, recorder))
     for name, (package, executable) in NODES.items():
         overrides: dict[str, Any] = {"use_sim_time": USE_SIM_TIME, "wait_for_nodes": graph}
         if name == "plant":

@@ -2,7 +2,7 @@
 
     ./acrv env -- python benchmarks/nav_output_smoothing.py [--tau 0 0.5 1.0] [--seed 0]
 
-Flies config/real_world.yaml in-process with flight_software.navigation.mode=ins_gnss and
+Flies the default run in-process with flight_software.navigation.mode=ins_gnss and
 output_smoothing_time_s = each tau, and prints per tau (docs/navigation.md, "Output
 smoothing"): the attitude law's largest |u| / E per axis (E = 800/200/400 N m, paper
 Eq. 53-55) over the whole flight, and before 500 s on the GNSS-update ticks (x.10 s, x.12 s)
@@ -19,7 +19,7 @@ import numpy as np
 
 from acrv_gnc.quaternion import quaternion_error_vector
 from acrv_sim.analysis.summary import flight_summary
-from acrv_sim.config.run_config import CONFIG_DIR, load_run_config
+from acrv_sim.config.run_config import load_run_config
 from acrv_sim.engines.inprocess import InProcessFlight
 
 E_N_M = np.array([800.0, 200.0, 400.0])
@@ -33,7 +33,7 @@ def _attitude_error_deg(q_true: np.ndarray, q: np.ndarray) -> float:
 
 def fly(tau_s: float, seed: int) -> dict[str, Any]:
     config = load_run_config(
-        CONFIG_DIR / "real_world.yaml",
+        None,
         [
             "flight_software.navigation.mode=ins_gnss",
             f"flight_software.navigation.output_smoothing_time_s={tau_s!r}",

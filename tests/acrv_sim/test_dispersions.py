@@ -127,7 +127,6 @@ def test_disabled_dispersions_fly_the_nominal_vehicle() -> None:
 
 
 EARLIER_WORLD = CONFIG_DIR / "earlier_world.yaml"
-REAL_WORLD = CONFIG_DIR / "real_world.yaml"
 
 
 def test_newtonian_aero_dispersions_leave_the_apollo_database_alone() -> None:
@@ -142,7 +141,7 @@ def test_newtonian_aero_dispersions_leave_the_apollo_database_alone() -> None:
     )
     base = draw_case(default_config(), 2, 5)
     draw = CaseDraw(**{**base.__dict__, "values": v})
-    apollo = load_run_config(REAL_WORLD).scenario
+    apollo = load_run_config().scenario  # the default: the apollo database
     assert apollo.vehicle.aero.model == "apollo"
     out = case_scenario(apollo, draw)
     assert out.vehicle.aero.cg_from_vertex_m == pytest.approx(apollo.vehicle.aero.cg_from_vertex_m)
@@ -370,7 +369,7 @@ def test_new_draws_have_the_configured_sigmas() -> None:
 
 
 def test_new_draws_reach_the_table_the_case_file_and_the_plant(tmp_path: Any) -> None:
-    config = load_run_config()
+    config = load_run_config(EARLIER_WORLD)  # the L/D scale is the Newtonian model's
     draws = draw_cases(default_config(), 3, range(2))
     for draw in draws:
         row = draw.table_row()
@@ -418,7 +417,11 @@ def test_new_draws_reach_the_table_the_case_file_and_the_plant(tmp_path: Any) ->
 
 
 def test_disabled_dispersions_fly_bit_identical_to_the_undispersed_vehicle() -> None:
-    config = load_run_config(None, ["termination.max_time_s=20"])
+    # truth navigation: a campaign case's sensors draw their errors from its (seed, index) even
+    # with the dispersions off (tests/acrv_sim/test_navigation_sensors.py), a single run from its seed
+    config = load_run_config(
+        None, ["termination.max_time_s=20", "flight_software.navigation.mode=truth"]
+    )
     draw = draw_case(dispersion_config({"enabled": False}), 1, 0)
     dispersed = InProcessFlight(config, 1, plant_setup=BatchDispersion([draw]).plant_setup)
     plain = InProcessFlight(config, 1)

@@ -44,8 +44,8 @@ def report_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 
 def test_every_listed_figure_is_written(report_dir: Path) -> None:
-    """Every figure of a truth-mode bag; the sensors figure only for an ins_gnss bag
-    (tests/acrv_sim/test_sensor_topics.py)."""
+    """Every figure of a bag of a truth-navigation run: all but the sensors figure, which a bag
+    without sensor topics cannot draw (the sensor mode's report: tests/acrv_sim/test_sensor_topics.py)."""
     assert {spec.stem for spec in FIGURES} == EXPECTED_STEMS | {SENSOR_STEM}
     assert {p.stem for p in report_dir.glob("*.png")} == EXPECTED_STEMS
     assert f"]({SENSOR_STEM}.png)" not in (report_dir / "report.md").read_text()

@@ -30,12 +30,22 @@ environment:
   wind:
     model: constant
 flight_software:
+  reference:
+    trim_offset_time_constant_s: 0.0
+  navigation:
+    mode: truth   # the paper's perfect navigation
   attitude_controller:
+    reference_acceleration_start_s: 0.0
+    reference_acceleration_torque_limit_n_m: null
     epsilon: 0.001
     reference_feedforward: false
   itae:
+    modulator_onset_limit: false
+    axis_limits: false
+    alpha_ramp_lead: false
     manoeuvre_limits: false
   modulator:
+    hysteresis_shift_n_m_s: [400.0, 100.0, 200.0]   # the paper's c = 0.5 s x E
     continuous: true
   guidance:
     angle_of_attack_schedule_mach: []

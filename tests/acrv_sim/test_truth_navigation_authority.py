@@ -1,4 +1,4 @@
-"""The nominal entry of the harder world (config/real_world.yaml) flown in-process against the
+"""The nominal entry of the default (harder) world with truth navigation flown in-process against the
 GNC requirement on the thrusters' authority (issue "GNC qualified"), not against today's numbers.
 
 Requirement: the attitude law's continuous torque command u (before the modulator) within the
@@ -10,7 +10,7 @@ modulator to work), the attitude error after 60 s <= 3 deg, and, from the same f
 In the subsonic last minute the capsule (dynamically unstable below Mach 1.2) weathercocks into
 the air-relative velocity, ~2 deg from the Earth-relative one the reference was built on, and its
 2.5-3 s aerodynamic oscillation is what the thrusters must damp. Without the reference's
-flow-direction offset and the pitch/yaw modulator shift of config/real_world.yaml this flight
+flow-direction offset and the pitch/yaw modulator shift of the defaults (config/flight_software.yaml) this flight
 asks 1.56 E of yaw and leaves a 4.25 deg attitude error (README, "The harder world").
 """
 
@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 import pytest
 
-from acrv_sim.config.run_config import CONFIG_DIR, load_run_config
+from acrv_sim.config.run_config import load_run_config
 from support.nominal_flight import fly_with_commands
 
 E_N_M = np.array([800.0, 200.0, 400.0])  # paper Eq. 53-55
@@ -29,7 +29,7 @@ E_N_M = np.array([800.0, 200.0, 400.0])  # paper Eq. 53-55
 
 @pytest.fixture(scope="module")
 def real_world() -> dict[str, Any]:
-    config = load_run_config(CONFIG_DIR / "real_world.yaml")
+    config = load_run_config(None, ["flight_software.navigation.mode=truth"])
     return fly_with_commands(config)
 
 

@@ -12,7 +12,7 @@ millisecond apart, so each is its own wake-up, as on the step chain; the publish
 sleep is measured and subtracted.
 
 Then the model: per 20 ms control tick, how many samples each graph publishes and delivers
-(the acrv graph from `acrv_gnc.topics.READERS` and the rates; the calibration graph from its
+(the acrv graph from `acrv_gnc.graph.READERS` and the rates; the calibration graph from its
 script), times the measured costs. This is why the ROS engine's speed is bound by the number of
 deliveries per tick, not by the flight software's compute.
 """
@@ -155,6 +155,7 @@ def measure(
 def graph_per_tick() -> dict[str, dict[str, float]]:
     """Per 20 ms control tick: samples published, delivered to a node, delivered to the recorder
     (acrv graph) or to a node (calibration graph)."""
+    from acrv_gnc.graph import READERS, RUN_GRAPH
     from acrv_gnc.schedule import Rates
     from acrv_gnc.topics import (
         ATTITUDE_REFERENCE,
@@ -163,8 +164,6 @@ def graph_per_tick() -> dict[str, dict[str, float]]:
         NAV_STATE,
         PLANT_STATE,
         RCS_COMMAND,
-        READERS,
-        RUN_GRAPH,
         TORQUE_COMMAND,
     )
 

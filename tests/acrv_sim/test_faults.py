@@ -24,7 +24,7 @@ from typing import Any
 import pytest
 from rosbags.highlevel import AnyReader
 
-from acrv_gnc.topics import NODES
+from acrv_gnc.graph import NODES
 from acrv_sim.engines import shm
 from acrv_sim.engines.domain_lock import try_lock
 from acrv_sim.recording.flight_log import load_flight_log

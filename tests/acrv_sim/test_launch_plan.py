@@ -13,7 +13,7 @@ from pathlib import Path
 
 import pytest
 
-from acrv_gnc.topics import NODES
+from acrv_gnc.graph import NODES
 from acrv_sim.engines.launch_plan import (
     LaunchArgumentError,
     LaunchPlan,

@@ -23,10 +23,10 @@ import yaml
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 
+from acrv_gnc.graph import NODES
 from acrv_gnc.topics import (
     ALL_TOPIC_TYPES,
     CLOCK,
-    NODES,
     PLANT_STATE,
     RCS_COMMAND,
     TOPIC_TYPES,

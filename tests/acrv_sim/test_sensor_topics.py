@@ -16,13 +16,13 @@ import pytest
 from rosbags.rosbag2 import Reader
 
 from acrv_gnc.constants import EARTH_EQUATORIAL_RADIUS_M
+from acrv_gnc.graph import READERS
 from acrv_gnc.topics import (
     ALL_TOPIC_TYPES,
     GNSS_FIX,
     GNSS_VELOCITY,
     IMU,
     PLANT_STATE,
-    READERS,
     SENSOR_TOPIC_TYPES,
     TOPIC_TYPES,
 )
@@ -46,7 +46,7 @@ def _bag_types(bag_dir: Path) -> dict[str, tuple[str, str]]:
 
 
 def test_every_recorded_topic_has_the_recorder_among_its_readers() -> None:
-    """The handshake (`topics.READERS`): the plant waits for the recorder on each topic it
+    """The handshake (`graph.READERS`): the plant waits for the recorder on each topic it
     records, the sensor topics too, or their first samples would miss the bag."""
     for topic in ALL_TOPIC_TYPES:
         assert "recorder" in READERS[topic], topic

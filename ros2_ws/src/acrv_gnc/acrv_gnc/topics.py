@@ -1,4 +1,5 @@
-"""Topic and node names of the ACRV graph, each defined once (no rclpy here)."""
+"""Topic names and message types of the ACRV graph, each defined once (no rclpy here); the nodes
+and who reads and publishes what are `acrv_gnc.graph`."""
 
 from __future__ import annotations
 
@@ -46,40 +47,11 @@ def recorded_topic_types(sensors: bool) -> dict[str, str]:
 #: every topic a run's bag may hold, with its type
 ALL_TOPIC_TYPES: Final[dict[str, str]] = recorded_topic_types(sensors=True)
 
-#: node name (without namespace) -> (package, executable).
-NODES: Final[dict[str, tuple[str, str]]] = {
-    "plant": ("acrv_sim", "plant_node"),
-    "navigation": ("acrv_gnc", "navigation_node"),
-    "guidance": ("acrv_gnc", "guidance_node"),
-    "reference": ("acrv_gnc", "reference_node"),
-    "attitude_controller": ("acrv_gnc", "attitude_controller_node"),
-    "modulator": ("acrv_gnc", "modulator_node"),
-}
-
 #: use_sim_time of every node of the step protocol: false. They take their time from the step
 #: of their inputs (a flight computer has no simulator clock) and never read their ROS clock, so
 #: none of them subscribes to /clock; the plant publishes /clock for tools (ros2 bag, Foxglove,
 #: a user's use_sim_time node); each /clock reader would be a Python callback at 50 Hz.
 USE_SIM_TIME: Final = False
-
-#: topic -> the nodes (namespace /acrv) that read it, in any run's graph: a publisher waits until
-#: those of them the run has are matched before its first sample (volatile QoS: a sample sent
-#: before a reader is matched is not resent to it). A tool's use_sim_time node also reads /clock
-#: (best effort, for its clock only: not waited for).
-READERS: Final[dict[str, tuple[str, ...]]] = {
-    PLANT_STATE: ("navigation", "recorder"),
-    CLOCK: ("recorder",),
-    NAV_STATE: ("guidance", "reference", "attitude_controller", "recorder"),
-    GUIDANCE_COMMAND: ("reference", "recorder"),
-    ATTITUDE_REFERENCE: ("attitude_controller", "recorder"),
-    TORQUE_COMMAND: ("modulator", "recorder"),
-    RCS_COMMAND: ("plant", "replay_plant", "recorder"),
-    IMU: ("navigation", "recorder"),
-    GNSS_FIX: ("navigation", "recorder"),
-    GNSS_VELOCITY: ("navigation", "recorder"),
-}
-#: the nodes of `./acrv run`'s graph (what each node waits for by default)
-RUN_GRAPH: Final = (*NODES, "recorder")
 
 ACRV_MESSAGE_TYPES: Final = (
     "VehicleState",

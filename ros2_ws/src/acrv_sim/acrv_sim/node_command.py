@@ -24,7 +24,7 @@ import tempfile
 from pathlib import Path
 from typing import Any
 
-from acrv_gnc.topics import NODES
+from acrv_gnc.graph import NODES
 from acrv_sim.engines.dds import add_network_arguments, validate_network_args
 from acrv_sim.errors import UsageError, print_error
 

@@ -7,17 +7,17 @@ from typing import Any, ClassVar
 
 from acrv_msgs.msg import AttitudeReference, NavState, TorqueCommand
 
-from acrv_gnc.attitude_control import AttitudeControlConfig
 from acrv_gnc.flight_software import AttitudeTask
+from acrv_gnc.graph import ATTITUDE_CONTROLLER
 from acrv_gnc.nodes.lockstep import LockstepNode, run_node
 from acrv_gnc.topics import ATTITUDE_REFERENCE, NAV_STATE, TORQUE_COMMAND
 
 
 class AttitudeControllerNode(LockstepNode):
-    SECTIONS: ClassVar[dict[str, type]] = {"attitude_controller": AttitudeControlConfig}
+    SECTIONS: ClassVar[dict[str, type]] = ATTITUDE_CONTROLLER.sections
 
     def __init__(self) -> None:
-        super().__init__("attitude_controller")
+        super().__init__(ATTITUDE_CONTROLLER.name)
         self.task = AttitudeTask(self.sections["attitude_controller"])
         check = self.task.core.theorem2
         self.get_logger().info(f"Theorem 2 conditions: {check}")

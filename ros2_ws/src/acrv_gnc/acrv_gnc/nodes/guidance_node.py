@@ -7,28 +7,20 @@ from typing import Any, ClassVar
 
 from acrv_msgs.msg import GuidanceCommand, NavState
 
-from acrv_gnc.attitude_control import AttitudeControlConfig
 from acrv_gnc.flight_software import GuidanceTask, node_flight_software_config
-from acrv_gnc.guidance import GuidanceConfig
-from acrv_gnc.itae_filter import ItaeFilterConfig
-from acrv_gnc.modulator import ModulatorConfig
+from acrv_gnc.graph import GUIDANCE
 from acrv_gnc.nodes.lockstep import LockstepNode, run_node
 from acrv_gnc.topics import GUIDANCE_COMMAND, NAV_STATE
 
 
 class GuidanceNode(LockstepNode):
-    #: the modulator's E and c and the attitude law's H2, eps and J0 bound the bank manoeuvre
-    #: about the commanded axis (itae.axis_limits; GuidanceTask)
-    SECTIONS: ClassVar[dict[str, type]] = {
-        "guidance": GuidanceConfig,
-        "itae": ItaeFilterConfig,
-        "modulator": ModulatorConfig,
-        "attitude_controller": AttitudeControlConfig,
-    }
+    #: guidance, itae and the modulator's and attitude law's sections, which bound the bank
+    #: manoeuvre about the commanded axis (acrv_gnc.graph.GUIDANCE; GuidanceTask)
+    SECTIONS: ClassVar[dict[str, type]] = GUIDANCE.sections
 
     def __init__(self) -> None:
-        super().__init__("guidance")
-        config = node_flight_software_config("guidance", self.rates, self.sections)
+        super().__init__(GUIDANCE.name)
+        config = node_flight_software_config(GUIDANCE.name, self.rates, self.sections)
         self.task = GuidanceTask(config)
         self.add_input(NAV_STATE, NavState)
         self.publisher = self.add_output(GuidanceCommand, GUIDANCE_COMMAND)

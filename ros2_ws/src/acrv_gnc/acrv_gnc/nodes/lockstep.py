@@ -39,10 +39,11 @@ from rclpy.qos import (
 from rclpy.signals import SignalHandlerOptions
 
 from acrv_gnc.cdr import MessageCodec, codec_for
+from acrv_gnc.graph import READERS, RUN_GRAPH
 from acrv_gnc.nodes.integrity import CHECK_PERIOD_S, EXIT_FOREIGN_WRITER, WriterGuard
 from acrv_gnc.params import ConfigT, ParamValue, config_from_params, config_to_params
 from acrv_gnc.schedule import Rates, stamp_ns
-from acrv_gnc.topics import NAMESPACE, PLANT_STATE, READERS, RUN_GRAPH, USE_SIM_TIME
+from acrv_gnc.topics import NAMESPACE, PLANT_STATE, USE_SIM_TIME
 
 #: Step-chain topics: nothing may be lost (a lost step breaks determinism), so reliable, and a
 #: deep history so the recorder may lag the chain without losing samples. Volatile: a late
@@ -119,7 +120,7 @@ def readers_matched(
 ) -> list[str]:
     """The start-up handshake of a publisher: what it still waits for before its first sample
     (empty: go). For each (topic, publisher) of `outputs`: every reader of the topic that the
-    run's `graph` has (topics.READERS) is in the graph with a subscription, and the publisher
+    run's `graph` has (graph.READERS) is in the graph with a subscription, and the publisher
     is matched to every reader the graph shows (a sample published before a reader is matched
     never reaches it; the graph may list a node before its endpoints)."""
     waiting: list[str] = []
@@ -195,9 +196,10 @@ def declare_parameter_table(node: Node, table: Mapping[str, ParamValue]) -> dict
 class LockstepNode(Node, ABC):
     """Base of the flight-software nodes: collects inputs by step, computes in step order.
 
-    Subclasses name their core config sections in `SECTIONS` (built from the ROS parameters
-    `section.<field>` into `self.sections`), any other parameter in `PARAMETERS`, call
-    `add_input` for each subscription and `add_output` for each output, and implement
+    Subclasses name their core config sections in `SECTIONS` (their node's in `acrv_gnc.graph`;
+    built from the ROS parameters `section.<field>` into `self.sections`), any other parameter
+    in `PARAMETERS`, call `add_input` for each subscription (the node's inputs in the graph) and
+    `add_output` for each output (its outputs there), and implement
     `compute(step, inputs)`; nothing is computed before every output is matched to its readers
     (`readers_matched`). The node computes at the control ticks: steps 0, period,
     2 period, ... (period = plant steps per control tick, from `rates.*`).

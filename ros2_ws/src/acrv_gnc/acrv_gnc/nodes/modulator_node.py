@@ -13,17 +13,17 @@ from typing import Any, ClassVar
 from acrv_msgs.msg import ThrusterCommand, TorqueCommand
 
 from acrv_gnc.flight_software import ModulatorTask, node_flight_software_config
-from acrv_gnc.modulator import ModulatorConfig
+from acrv_gnc.graph import MODULATOR
 from acrv_gnc.nodes.lockstep import LockstepNode, run_node
 from acrv_gnc.topics import RCS_COMMAND, TORQUE_COMMAND
 
 
 class ModulatorNode(LockstepNode):
-    SECTIONS: ClassVar[dict[str, type]] = {"modulator": ModulatorConfig}
+    SECTIONS: ClassVar[dict[str, type]] = MODULATOR.sections
 
     def __init__(self) -> None:
-        super().__init__("modulator")
-        config = node_flight_software_config("modulator", self.rates, self.sections)
+        super().__init__(MODULATOR.name)
+        config = node_flight_software_config(MODULATOR.name, self.rates, self.sections)
         self.task = ModulatorTask(config)
         self.add_input(TORQUE_COMMAND, TorqueCommand)
         self.publisher = self.add_output(ThrusterCommand, RCS_COMMAND)

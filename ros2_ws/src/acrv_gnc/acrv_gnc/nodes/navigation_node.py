@@ -14,8 +14,9 @@ from geometry_msgs.msg import TwistWithCovarianceStamped
 from sensor_msgs.msg import Imu, NavSatFix
 
 from acrv_gnc.flight_software import NavigationTask, SensorInputs
+from acrv_gnc.graph import NAVIGATION
 from acrv_gnc.nav_filter import uplinked_state
-from acrv_gnc.navigation import NavigationConfig, biased_truth
+from acrv_gnc.navigation import biased_truth
 from acrv_gnc.nodes.lockstep import LockstepNode, run_node
 from acrv_gnc.params import ParamValue
 from acrv_gnc.sensor_messages import (
@@ -31,7 +32,7 @@ from acrv_gnc.topics import GNSS_FIX, GNSS_VELOCITY, IMU, NAV_STATE, PLANT_STATE
 
 
 class NavigationNode(LockstepNode):
-    SECTIONS: ClassVar[dict[str, type]] = {"navigation": NavigationConfig}
+    SECTIONS: ClassVar[dict[str, type]] = NAVIGATION.sections
     # A Monte Carlo case (./acrv run --case): its constant navigation biases, 12 values
     # (position m, velocity m/s, attitude rad, rate rad/s), exactly as the campaign applied them.
     # ins_gnss mode: the case's initial navigation error (9: position m, velocity m/s, attitude
@@ -44,7 +45,7 @@ class NavigationNode(LockstepNode):
     }
 
     def __init__(self) -> None:
-        super().__init__("navigation")
+        super().__init__(NAVIGATION.name)
         config = self.sections["navigation"]
         self.task = NavigationTask(config)
         bias = self.parameters["truth_bias"]

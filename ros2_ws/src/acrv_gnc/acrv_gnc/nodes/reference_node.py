@@ -8,17 +8,17 @@ from typing import Any, ClassVar
 from acrv_msgs.msg import AttitudeReference, GuidanceCommand, NavState
 
 from acrv_gnc.flight_software import ReferenceTask
+from acrv_gnc.graph import REFERENCE
 from acrv_gnc.nodes.lockstep import LockstepNode, run_node
-from acrv_gnc.reference import ReferenceConfig
 from acrv_gnc.schedule import guidance_input_step
 from acrv_gnc.topics import ATTITUDE_REFERENCE, GUIDANCE_COMMAND, NAV_STATE
 
 
 class ReferenceNode(LockstepNode):
-    SECTIONS: ClassVar[dict[str, type]] = {"reference": ReferenceConfig}
+    SECTIONS: ClassVar[dict[str, type]] = REFERENCE.sections
 
     def __init__(self) -> None:
-        super().__init__("reference")
+        super().__init__(REFERENCE.name)
         self.task = ReferenceTask(self.sections["reference"])
         period = self.period_steps
         self.add_input(NAV_STATE, NavState)

@@ -27,12 +27,8 @@ from typing import Any
 
 import yaml
 
-from acrv_gnc.attitude_control import AttitudeControlConfig
 from acrv_gnc.flight_software import FlightSoftwareConfig
-from acrv_gnc.guidance import GuidanceConfig
-from acrv_gnc.itae_filter import ItaeFilterConfig
-from acrv_gnc.modulator import ModulatorConfig
-from acrv_gnc.navigation import NavigationConfig
+from acrv_gnc.graph import NODE_SECTIONS, RUN_GRAPH, SECTIONS
 from acrv_gnc.params import (
     ParameterError,
     config_from_params,
@@ -40,9 +36,8 @@ from acrv_gnc.params import (
     flatten_params,
     nest_params,
 )
-from acrv_gnc.reference import ReferenceConfig
 from acrv_gnc.schedule import Rates
-from acrv_gnc.topics import RUN_GRAPH, USE_SIM_TIME
+from acrv_gnc.topics import USE_SIM_TIME
 from acrv_sim.config.scenario import (
     DEFAULT_SCENARIO_PATH,
     Scenario,
@@ -58,24 +53,6 @@ from acrv_sim.config.scenario import (
 
 CONFIG_DIR = DEFAULT_SCENARIO_PATH.parent
 DEFAULT_FLIGHT_SOFTWARE_PATH = CONFIG_DIR / "flight_software.yaml"
-
-#: flight-software section -> (core config class, scenario rate that sets its rate_hz)
-SECTIONS: dict[str, tuple[type, str | None]] = {
-    "navigation": (NavigationConfig, None),
-    "guidance": (GuidanceConfig, None),
-    "itae": (ItaeFilterConfig, "attitude_hz"),
-    "reference": (ReferenceConfig, "reference_hz"),
-    "attitude_controller": (AttitudeControlConfig, "attitude_hz"),
-    "modulator": (ModulatorConfig, "modulator_hz"),
-}
-#: ROS node -> the flight-software sections it reads
-NODE_SECTIONS: dict[str, tuple[str, ...]] = {
-    "navigation": ("navigation",),
-    "guidance": ("guidance", "itae", "modulator", "attitude_controller"),
-    "reference": ("reference",),
-    "attitude_controller": ("attitude_controller",),
-    "modulator": ("modulator",),
-}
 
 
 class ConfigError(ValueError):
@@ -107,8 +84,8 @@ class RunConfig:
 
     def fsw_config(self) -> FlightSoftwareConfig:
         sections = {
-            name: config_from_params(cls, self.flight_software[name])
-            for name, (cls, _) in SECTIONS.items()
+            name: config_from_params(section.config, self.flight_software[name])
+            for name, section in SECTIONS.items()
         }
         return FlightSoftwareConfig(rates=self.rates, **sections)
 
@@ -220,16 +197,16 @@ def resolve_run_config(
         _check_finite(section, values)
 
     rates = scenario.rates
-    for section, (_, rate_key) in SECTIONS.items():
-        if rate_key is not None:
-            flat[section]["rate_hz"] = float(getattr(rates, rate_key))
+    for section, spec in SECTIONS.items():
+        if spec.rate_key is not None:
+            flat[section]["rate_hz"] = float(getattr(rates, spec.rate_key))
     flat["navigation"]["seed"] = scenario.seed
     flat["guidance"].update(_guidance_target_params(scenario))
 
     complete: dict[str, dict[str, Any]] = {}
-    for section, (cls, _) in SECTIONS.items():
+    for section, spec in SECTIONS.items():
         try:
-            config = config_from_params(cls, flat[section])
+            config = config_from_params(spec.config, flat[section])
         except (ParameterError, ValueError, TypeError) as error:
             msg = f"flight_software.{section}: {error}"
             raise ConfigError(msg) from error

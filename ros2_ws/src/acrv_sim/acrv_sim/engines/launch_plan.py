@@ -13,7 +13,8 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
-from acrv_gnc.topics import NODES, USE_SIM_TIME
+from acrv_gnc.graph import ENTRY, RECORDER, RunGraph
+from acrv_gnc.topics import USE_SIM_TIME
 from acrv_sim.engines.domain_lock import (
     DomainLock,
     busy_message,
@@ -21,7 +22,6 @@ from acrv_sim.engines.domain_lock import (
     try_lock,
 )
 
-RECORDER = ("acrv_sim", "recorder_node")
 #: pace of the flight by default: real time, so `ros2 topic hz` shows the rates of the README table
 DEFAULT_REALTIME_FACTOR = 1.0
 
@@ -97,16 +97,17 @@ def entry_launch_plan(
     """
     recording = parse_bool("record", record)
     pace = parse_realtime_factor(realtime_factor)
-    graph = [*NODES, *(["recorder"] if recording else [])]
+    graph = ENTRY if recording else RunGraph(ENTRY.driver, ENTRY.flight_software, recorder=None)
+    wait_for = list(graph.names)
     nodes = []
     if recording:
         # the recorder reads the parameter file too (which topics it records: `sensors`), quiet
         # on the launch console (no progress lines)
         recorder = {"bag_path": bag_path, "progress_period_steps": 0}
-        nodes.append(PlannedNode("recorder", *RECORDER, recorder))
-    for name, (package, executable) in NODES.items():
-        overrides: dict[str, Any] = {"use_sim_time": USE_SIM_TIME, "wait_for_nodes": graph}
-        if name == "plant":
+        nodes.append(PlannedNode(RECORDER.name, RECORDER.package, RECORDER.executable, recorder))
+    for node in (graph.driver, *graph.flight_software):
+        overrides: dict[str, Any] = {"use_sim_time": USE_SIM_TIME, "wait_for_nodes": wait_for}
+        if node is graph.driver:
             overrides["realtime_factor"] = pace
-        nodes.append(PlannedNode(name, package, executable, overrides))
-    return LaunchPlan(tuple(nodes), ends_with="plant")
+        nodes.append(PlannedNode(node.name, node.package, node.executable, overrides))
+    return LaunchPlan(tuple(nodes), ends_with=graph.driver.name)

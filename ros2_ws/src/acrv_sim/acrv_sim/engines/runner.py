@@ -21,18 +21,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import IO, TYPE_CHECKING, Any
 
+from acrv_gnc.graph import ENTRY, RunGraph
 from acrv_gnc.nodes.integrity import EXIT_FOREIGN_WRITER
 from acrv_gnc.schedule import FLIGHT_COMPLETE
-from acrv_gnc.topics import (
-    ATTITUDE_REFERENCE,
-    CLOCK,
-    GUIDANCE_COMMAND,
-    NAV_STATE,
-    NODES,
-    PLANT_STATE,
-    RCS_COMMAND,
-    TORQUE_COMMAND,
-)
 from acrv_sim.engines.dds import NetworkSettings
 from acrv_sim.terminal import ProgressLine
 
@@ -43,33 +34,12 @@ if TYPE_CHECKING:
 #: exit status of a run stopped by a signal: 128 + the signal number, as a shell reports it
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
 EXIT_TIMEOUT = 3  # acrv_gnc.nodes.lockstep.EXIT_TIMEOUT (no rclpy import here)
-RECORDER = ("acrv_sim", "recorder_node")
-#: start order (all are started at once; the plant's start-up handshake waits for every node and
-#: every reader before step 0): the recorder first, the plant last (it drives the steps)
-START_ORDER = (
-    "recorder",
-    "navigation",
-    "guidance",
-    "reference",
-    "attitude_controller",
-    "modulator",
-    "plant",
-)
-#: topic -> the node publishing it (to name the culprit when a node times out waiting for it)
-PUBLISHER_OF = {
-    PLANT_STATE: "plant",
-    CLOCK: "plant",
-    NAV_STATE: "navigation",
-    GUIDANCE_COMMAND: "guidance",
-    ATTITUDE_REFERENCE: "reference",
-    TORQUE_COMMAND: "attitude_controller",
-    RCS_COMMAND: "modulator",
-}
 
 
 @dataclass(frozen=True)
-class RunGraph:
-    """The processes of a run: node name -> (package, executable), in start order.
+class RunProcesses:
+    """The processes of a run (`acrv_gnc.graph.RunGraph`): node name -> (package, executable),
+    in start order.
 
     The first node is the recorder, the last the driver (it steps the lockstep once every node
     and reader of the graph is there; its exit 0 completes the run). `publisher_of` names the node publishing
@@ -79,6 +49,11 @@ class RunGraph:
     nodes: dict[str, tuple[str, str]]
     publisher_of: dict[str, str]
 
+    @classmethod
+    def of(cls, graph: RunGraph) -> RunProcesses:
+        """The processes of one of `acrv_gnc.graph`'s run graphs, in its start order."""
+        return cls({n.name: n.command for n in graph.start_order}, graph.publisher_of())
+
     @property
     def recorder(self) -> str:
         return next(iter(self.nodes))
@@ -87,21 +62,9 @@ class RunGraph:
     def driver(self) -> str:
         return next(reversed(self.nodes))
 
-    def with_driver(self, name: str, executable: tuple[str, str]) -> RunGraph:
-        """The same graph with another node (e.g. the regression replay's plant) driving it,
-        publishing what the plant published."""
-        plant = self.driver
-        nodes = {n: e for n, e in self.nodes.items() if n != plant}
-        nodes[name] = executable
-        publishers = {t: (name if n == plant else n) for t, n in self.publisher_of.items()}
-        return RunGraph(nodes, publishers)
-
 
 #: `./acrv run`'s graph: the recorder, the five flight-software nodes, the plant
-ENTRY_GRAPH = RunGraph(
-    {name: (RECORDER if name == "recorder" else NODES[name]) for name in START_ORDER},
-    PUBLISHER_OF,
-)
+ENTRY_GRAPH = RunProcesses.of(ENTRY)
 _WAITING_FOR = re.compile(r"waiting for (/[\w/]+)")
 _GONE = re.compile(r"gone from the graph: ([\w, ]+)")
 
@@ -298,7 +261,7 @@ class RosRun:
         *,
         domain_id: int,
         network: bool,
-        graph: RunGraph = ENTRY_GRAPH,
+        graph: RunProcesses = ENTRY_GRAPH,
         show_progress: bool = True,
         foxglove_port: int | None = None,
         completion_timeout_s: float = 3600.0,
@@ -626,7 +589,7 @@ def prepare_run(
     startup_timeout_s: float | None = None,
     realtime: float = 0.0,
     case: CaseDraw | None = None,
-    graph: RunGraph | None = None,
+    graph: RunProcesses | None = None,
     node_parameters: dict[str, dict[str, Any] | None] | None = None,
 ) -> Path:
     """Make the run directory and write its files once: config.yaml (everything), scenario.yaml

@@ -25,6 +25,7 @@ from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import Imu, NavSatFix
 
 from acrv_gnc.cdr import codec_for
+from acrv_gnc.graph import RUN_GRAPH
 from acrv_gnc.message_types import stamp_from_step
 from acrv_gnc.nodes.integrity import WriterGuard
 from acrv_gnc.nodes.lockstep import (
@@ -52,7 +53,6 @@ from acrv_gnc.topics import (
     IMU,
     PLANT_STATE,
     RCS_COMMAND,
-    RUN_GRAPH,
     USE_SIM_TIME,
 )
 from acrv_sim.campaigns.dispersions import DispersionError, load_case_file

@@ -26,6 +26,7 @@ from rclpy.parameter import Parameter
 from rclpy.serialization import deserialize_message
 from rosgraph_msgs.msg import Clock as ClockMsg
 
+from acrv_gnc.graph import REPLAY
 from acrv_gnc.message_types import message_class_for
 from acrv_gnc.nodes.integrity import WriterGuard
 from acrv_gnc.nodes.lockstep import (
@@ -51,7 +52,6 @@ from acrv_sim.nodes.recorder_node import sim_time_ns
 from acrv_sim.recording.bag import find_bag_dir, read_raw
 
 EXIT_STOPPED = 0  # an orderly stop (what launch expects)
-FSW_NODES = ("navigation", "guidance", "reference", "attitude_controller", "modulator")
 
 
 def recorded_steps(
@@ -111,7 +111,7 @@ class ReplayPlantNode(Node):
         "input_timeout_s": 10.0,
         "startup_timeout_s": 120.0,
         # the run's graph: what must be up before step 0
-        "wait_for_nodes": [*FSW_NODES, "recorder", "replay_plant"],
+        "wait_for_nodes": list(REPLAY.names),
         # replay the recorded sensor topics (navigation mode ins_gnss) and the receiver's latency
         "sensors": False,
         "gnss_latency_steps": 0,

@@ -25,6 +25,7 @@ from typing import Any
 
 from rclpy.serialization import deserialize_message
 
+from acrv_gnc.graph import REPLAY
 from acrv_gnc.message_types import message_class_for
 from acrv_gnc.sensor_messages import gnss_schedule
 from acrv_gnc.topics import (
@@ -39,10 +40,10 @@ from acrv_gnc.topics import (
     USE_SIM_TIME,
 )
 from acrv_sim.engines.runner import (
-    ENTRY_GRAPH,
     RosRun,
     RosRunResult,
     RunError,
+    RunProcesses,
     exit_status_for,
     prepare_run,
 )
@@ -51,7 +52,6 @@ from acrv_sim.recording.bag import find_bag_dir, read_raw
 
 #: the flight-software outputs compared, in pipeline order
 COMPARED_TOPICS = (NAV_STATE, GUIDANCE_COMMAND, ATTITUDE_REFERENCE, TORQUE_COMMAND, RCS_COMMAND)
-REPLAY_PLANT = ("acrv_sim", "replay_plant_node")
 EXIT_DIVERGED = 1
 EXIT_USAGE = 2
 MISSING = "(no message)"
@@ -236,7 +236,7 @@ def comparison_document(results: Sequence[TopicComparison]) -> dict[str, Any]:
 
 
 #: the run's graph with /acrv/replay_plant driving the lockstep in the plant's place
-REPLAY_GRAPH = ENTRY_GRAPH.with_driver("replay_plant", REPLAY_PLANT)
+REPLAY_GRAPH = RunProcesses.of(REPLAY)
 
 
 @dataclass

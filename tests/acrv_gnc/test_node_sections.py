@@ -9,16 +9,24 @@ missed by 0.690 km where the in-process engine missed by 0.160 km).
 
 from __future__ import annotations
 
+from dataclasses import fields
+from pathlib import Path
+
 import pytest
 
-from acrv_gnc.flight_software import GuidanceTask, ModulatorTask, node_flight_software_config
+from acrv_gnc.flight_software import (
+    FlightSoftwareConfig,
+    GuidanceTask,
+    ModulatorTask,
+    node_flight_software_config,
+)
 from acrv_gnc.nodes.attitude_controller_node import AttitudeControllerNode
 from acrv_gnc.nodes.guidance_node import GuidanceNode
 from acrv_gnc.nodes.modulator_node import ModulatorNode
 from acrv_gnc.nodes.navigation_node import NavigationNode
 from acrv_gnc.nodes.reference_node import ReferenceNode
 from acrv_gnc.schedule import Rates
-from acrv_sim.config.run_config import NODE_SECTIONS
+from acrv_sim.config.run_config import resolve_run_config, ros_parameters
 
 NODES = {
     "navigation": NavigationNode,
@@ -31,7 +39,10 @@ NODES = {
 
 @pytest.mark.parametrize("name", sorted(NODES))
 def test_the_parameter_file_gives_each_node_exactly_the_sections_it_declares(name: str) -> None:
-    assert set(NODE_SECTIONS[name]) == set(NODES[name].SECTIONS)
+    params = ros_parameters(resolve_run_config(), scenario_file=Path("s.yaml"), bag_path=Path("b"))
+    sections = {f.name for f in fields(FlightSoftwareConfig)} - {"rates"}
+    given = {key for key in params[f"/acrv/{name}"]["ros__parameters"] if key in sections}
+    assert given == set(NODES[name].SECTIONS)
 
 
 @pytest.mark.parametrize(

@@ -153,6 +153,8 @@ def test_the_runners_processes_are_the_graphs_in_start_order() -> None:
     replay = RunProcesses.of(REPLAY)
     assert replay.recorder == "recorder" and replay.driver == "replay_plant"
     assert replay.publisher_of[topics.IMU] == "replay_plant"
+    with pytest.raises(ValueError, match="no recorder"):
+        RunProcesses.of(UNRECORDED)  # the runner records every run
 
 
 def test_derived_names() -> None:

@@ -14,8 +14,9 @@ from acrv_gnc.topics import GUIDANCE_COMMAND, NAV_STATE
 
 
 class GuidanceNode(LockstepNode):
-    #: guidance, itae and the modulator's and attitude law's sections, which bound the bank
-    #: manoeuvre about the commanded axis (acrv_gnc.graph.GUIDANCE; GuidanceTask)
+    #: its sections (acrv_gnc.graph.GUIDANCE): guidance and itae, and the modulator's E and c and
+    #: the attitude law's H2, eps and J0, which bound the bank manoeuvre about the commanded axis
+    #: (itae.axis_limits; GuidanceTask)
     SECTIONS: ClassVar[dict[str, type]] = GUIDANCE.sections
 
     def __init__(self) -> None:

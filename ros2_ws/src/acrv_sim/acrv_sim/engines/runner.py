@@ -51,7 +51,11 @@ class RunProcesses:
 
     @classmethod
     def of(cls, graph: RunGraph) -> RunProcesses:
-        """The processes of one of `acrv_gnc.graph`'s run graphs, in its start order."""
+        """The processes of one of `acrv_gnc.graph`'s run graphs, in its start order (a graph
+        with a recorder: the runner records every run)."""
+        if graph.recorder is None:
+            msg = f"the graph driven by {graph.driver.name} has no recorder"
+            raise ValueError(msg)
         return cls({n.name: n.command for n in graph.start_order}, graph.publisher_of())
 
     @property

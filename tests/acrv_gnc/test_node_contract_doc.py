@@ -149,9 +149,9 @@ def doc_block(text: str, name: str) -> str:
 def write_blocks(text: str) -> str:
     """The doc with every generated block replaced by today's rendering."""
     for name in BLOCKS:
-        pattern = re.escape(_begin(name)) + r"\n.*?\n" + re.escape(_end(name))
-        replacement = f"{_begin(name)}\n{RENDER[name]()}\n{_end(name)}"
-        text = re.sub(pattern, lambda _m, r=replacement: r, text, flags=re.DOTALL)
+        old = f"{_begin(name)}\n{doc_block(text, name)}\n{_end(name)}"
+        new = f"{_begin(name)}\n{RENDER[name]()}\n{_end(name)}"
+        text = text.replace(old, new)
     return text
 
 

@@ -708,7 +708,8 @@ def run_driver_node(
     """main() of a node that drives the steps itself (the plant, the replay plant).
 
     SIGINT/SIGTERM/SIGHUP set stop["requested"] instead of tearing rclpy down, so `drive` finishes its
-    step and returns (130 by convention); a configuration error exits 4 with a one-line message;
+    step and returns 0 (an orderly stop: the drivers' `EXIT_STOPPED`); a configuration error exits 4
+    with a one-line message;
     -h/--help prints the usage and exits 0. A node with a `writers` guard (`WriterGuard`) has it
     checked every `CHECK_PERIOD_S`: a foreign writer stops the drive the same way and the node
     exits with `EXIT_FOREIGN_WRITER`, naming it.

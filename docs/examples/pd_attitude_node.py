@@ -1,5 +1,5 @@
 """/acrv/attitude_controller, a third party's: a PD law on the quaternion error, in place of the
-sliding-manifold law (docs/node_contract.md, "Your own node in Python").
+sliding-manifold law (docs/node_contract.md, section 6).
 
 Inputs: /acrv/nav/state (NavState: q body -> ECI, w rad/s body axes) and
 /acrv/attitude/reference (AttitudeReference: q-hat body -> ECI, w-hat rad/s body axes), both of
@@ -14,9 +14,12 @@ The default gains put each axis at a natural frequency of 1 rad/s, damping 1, wi
 principal inertia J = (8889, 12015, 12015) kg m^2 (paper Eq. 45): Kp = 2 J wn^2 (the vector part
 of q_e is half the error angle), Kd = 2 zeta wn J.
 
-Run it where `./acrv node attitude_controller` would run (docs/node_contract.md):
+Run it instead of `./acrv node attitude_controller`, in the run's DDS environment and with the
+run's parameter file (docs/node_contract.md, section 5, has the whole command):
 
-    ./acrv env -- python docs/examples/pd_attitude_node.py --ros-args --params-file params.yaml
+    export ROS_DOMAIN_ID=90 ROS_AUTOMATIC_DISCOVERY_RANGE=SYSTEM_DEFAULT
+    export FASTRTPS_DEFAULT_PROFILES_FILE=$PWD/runs/mine/fastdds_network.xml
+    ./acrv env -- python docs/examples/pd_attitude_node.py --ros-args --params-file runs/mine/params.yaml
 """
 
 from __future__ import annotations

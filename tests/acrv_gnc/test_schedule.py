@@ -3,6 +3,9 @@ engine share: the end rule, the pipelining, the periods."""
 
 from __future__ import annotations
 
+import re
+from typing import Any
+
 import numpy as np
 import pytest
 
@@ -71,3 +74,29 @@ def test_one_vehicle_and_a_batch_read_the_same_stamp_to_the_bit() -> None:
     for step in range(0, 200_000, 7):
         ns = stamp_ns(step, 100.0)
         assert time_through_stamp(step / 100.0) == ns // 10**9 + (ns % 10**9) * 1e-9
+
+
+@pytest.mark.parametrize(
+    ("values", "fragment"),
+    [
+        ({"actuation_delay_ticks": 2}, "rates.actuation_delay_ticks = 2: must be 0"),
+        ({"actuation_delay_ticks": True}, "rates.actuation_delay_ticks = True"),
+        ({"plant_hz": 0.0}, "rates.plant_hz = 0.0: must be a finite rate > 0 Hz"),
+        ({"plant_hz": float("nan")}, "rates.plant_hz = nan"),
+        ({"guidance_hz": -1.0}, "rates.guidance_hz = -1.0"),
+        ({"modulator_hz": 30.0}, "rates.modulator_hz = 30.0: must divide rates.plant_hz"),
+        ({"navigation_hz": 25.0}, "must be equal (one control tick)"),
+        ({"guidance_hz": 20.0}, "rates.guidance_hz = 20.0: must divide the control rate"),
+    ],
+)
+def test_rates_refuse_a_protocol_that_cannot_run(values: dict[str, Any], fragment: str) -> None:
+    """Rates check themselves wherever they are built (a scenario, a node's ROS parameters):
+    plant 100 Hz, control 50 Hz; 30 Hz does not divide 100 Hz, 20 Hz guidance is 5 plant steps,
+    not a whole number of 2-step control ticks."""
+    with pytest.raises(ValueError, match=re.escape(fragment)):
+        Rates(**values)
+
+
+def test_the_default_and_the_papers_rates_are_accepted() -> None:
+    assert Rates().control_period_steps == 2
+    assert Rates(actuation_delay_ticks=0, guidance_hz=50.0).command_period_steps == 1

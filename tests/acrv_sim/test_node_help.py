@@ -106,3 +106,27 @@ def test_help_lists_exactly_the_parameters_each_node_declares(tmp_path: Path) ->
                 node.destroy_node()
     finally:
         rclpy.try_shutdown()
+
+
+@pytest.mark.parametrize(
+    ("parameter", "fragment"),
+    [
+        ("rates.actuation_delay_ticks:=2", "rates.actuation_delay_ticks = 2: must be 0"),
+        ("rates.modulator_hz:=30.0", "rates.modulator_hz = 30.0: must divide rates.plant_hz"),
+    ],
+)
+def test_a_node_refuses_rates_the_step_protocol_cannot_run(parameter: str, fragment: str) -> None:
+    """A node started by hand with impossible rates stops at start-up with one line naming the
+    key and the node's configuration exit status (acrv_gnc.nodes.lockstep.EXIT_CONFIG = 4),
+    before it joins any graph."""
+    from acrv_gnc.nodes.lockstep import EXIT_CONFIG
+
+    result = subprocess.run(
+        [sys.executable, str(executable_path("acrv_gnc", "modulator_node")),
+         "--ros-args", "-p", parameter],
+        env=ros_env(fresh_domain_id()), capture_output=True, text=True, timeout=120,
+    )  # fmt: skip
+    assert result.returncode == EXIT_CONFIG, result.stderr
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1 and fragment in lines[0], lines
+    assert "Traceback" not in result.stdout + result.stderr

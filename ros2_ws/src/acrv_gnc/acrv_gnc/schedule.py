@@ -24,7 +24,8 @@ The flight ends at the first control tick at or below the end altitude, or at th
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import math
+from dataclasses import dataclass, fields
 from functools import cached_property
 from typing import Any
 
@@ -72,6 +73,35 @@ class Rates:
     attitude_hz: float = 50.0
     modulator_hz: float = 100.0
     actuation_delay_ticks: int = 1
+
+    def __post_init__(self) -> None:
+        """Every rate a finite frequency > 0 Hz dividing plant_hz; navigation, reference and
+        attitude at one control rate, which guidance_hz divides; the modulator's substep
+        dividing the plant rate; actuation_delay_ticks 0 or 1. ValueError naming the key."""
+        for item in fields(self):
+            value = getattr(self, item.name)
+            if item.name == "actuation_delay_ticks":
+                if isinstance(value, bool) or value not in (0, 1):
+                    msg = (
+                        f"rates.actuation_delay_ticks = {value!r}: must be 0 (the paper's chain) "
+                        "or 1 (a flight computer's one-frame output delay)"
+                    )
+                    raise ValueError(msg)
+            elif (
+                isinstance(value, bool)
+                or not isinstance(value, int | float)
+                or not math.isfinite(value)
+                or value <= 0
+            ):
+                raise ValueError(f"rates.{item.name} = {value!r}: must be a finite rate > 0 Hz")
+        control = self.control_period_steps
+        self.command_period_steps  # noqa: B018 (the modulator's substep divides the plant rate)
+        if self.period_steps(self.guidance_hz, "guidance_hz") % control:
+            msg = (
+                f"rates.guidance_hz = {self.guidance_hz}: must divide the control rate "
+                f"({self.plant_hz / control} Hz)"
+            )
+            raise ValueError(msg)
 
     def period_steps(self, rate_hz: float, name: str) -> int:
         ratio = self.plant_hz / rate_hz

@@ -1025,7 +1025,10 @@ def resolve(
     for dotted, text in (overrides or {}).items():
         _leaf(dotted)
         _merge(SCHEMA, values, _nest(dotted, parse_value(dotted, text)), "")
-    scenario: Scenario = _record(Scenario, values)
+    try:
+        scenario: Scenario = _record(Scenario, values)
+    except ValueError as error:  # a record's own check (the step protocol's Rates)
+        raise ScenarioError(str(error)) from error
     _check_consistency(scenario)
     return scenario
 

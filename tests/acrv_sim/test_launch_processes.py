@@ -145,7 +145,7 @@ def test_ctrl_c_of_the_launch_ends_every_node_cleanly_within_2_s_on_a_busy_machi
     lock = try_lock(domain)
     if lock is None:
         pytest.skip(f"ROS_DOMAIN_ID {domain} is held by a run")
-    busy: list[subprocess.Popen[bytes]] = []
+    busy = [_busy_loop(), _busy_loop()]
     processes = {}
     try:
         plan = entry_launch_plan(realtime_factor="1.0", bag_path=str(tmp_path / "launch_bag"))
@@ -172,9 +172,6 @@ def test_ctrl_c_of_the_launch_ends_every_node_cleanly_within_2_s_on_a_busy_machi
             assert time.monotonic() < deadline, plant_log[-2000:]
             assert processes["plant"].poll() is None, plant_log[-2000:]
             time.sleep(0.2)
-        # the machine's cores taken from mid-flight on (six processes starting up on cores
-        # already busy take minutes to find each other, which is not what this test is about)
-        busy = [_busy_loop(), _busy_loop()]
         time.sleep(1.0)
         sent = time.monotonic()
         for process in processes.values():

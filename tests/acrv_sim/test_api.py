@@ -123,10 +123,10 @@ def run_script(directory: Path, code: str) -> subprocess.CompletedProcess[str]:
     return result
 
 
-def test_readme_example_runs(tmp_path: Path) -> None:
-    """The README's notebook-API example, as printed there, in a fresh interpreter."""
-    readme = (Path(__file__).resolve().parents[2] / "README.md").read_text()
-    section = readme[readme.index("## From a notebook or pandas") :]
+def test_user_guide_example_runs(tmp_path: Path) -> None:
+    """The user guide's notebook-API example, as printed there, in a fresh interpreter."""
+    guide = (Path(__file__).resolve().parents[2] / "docs" / "user_guide.md").read_text()
+    section = guide[guide.index("## From a notebook or pandas") :]
     code = section[section.index("```python") + len("```python") : section.index("```\n", 10)]
     result = run_script(tmp_path, code + "\nprint('example ok', len(cases))\n")
     assert "example ok 4" in result.stdout

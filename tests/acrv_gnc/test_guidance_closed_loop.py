@@ -1,6 +1,6 @@
 """Closed loop: guidance core + ITAE filter (50 Hz) + 3-DOF point mass, all dispersions in ONE batch.
 
-Both vertical-plane laws fly the same cases against the mission requirements (README: miss
+Both vertical-plane laws fly the same cases against the mission requirements (docs/design.md, Mission limits: miss
 7.6 km, 4 g, 500 kW/m^2, 15 kPa), except the load factor of the paper's Ref. 3 LQ law: it exceeds
 4 g on the shallow entry (4.16 g), which is why the predictor-corrector is the default, and is
 held to a regression band instead. Regression bands name their worst case and margin.

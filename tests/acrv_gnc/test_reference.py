@@ -152,7 +152,7 @@ def test_bank_reversal_rate_matches_analytic(bank_reversal: dict[str, np.ndarray
     lag_s = T / 2 + p * T / (1 - p)
     acceleration = np.linalg.norm(np.diff(w_true, axis=0), axis=-1).max() / T
     assert err < 1.05 * lag_s * acceleration
-    assert err < 0.005 * peak  # the README's "within 0.47 % of its peak"
+    assert err < 0.005 * peak  # docs/gnc.md: "within 0.47 % of its peak"
     # Before the reversal only the local frame turns (orbit rate ~1.2e-3 rad/s).
     quiet = settled & (t < 5.0)
     np.testing.assert_allclose(w_hat[quiet], w_true[quiet], atol=1e-6)

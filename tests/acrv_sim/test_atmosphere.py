@@ -87,7 +87,7 @@ def test_us76_against_published_tables(altitude_m: float) -> None:
 
 def test_us76_against_defining_equations() -> None:
     """Every 50 m from 0 to 80 km (between the table's nodes too): the table's interpolation is
-    within 0.05 % of the defining equations, as the README states."""
+    within 0.05 % of the defining equations, as docs/plant.md states."""
     for altitude_m in np.linspace(0.0, 80000.0, 1601):
         t_m, p, rho = _us76_lower(float(altitude_m))
         state = atmosphere.us76(altitude_m)

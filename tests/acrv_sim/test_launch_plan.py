@@ -3,7 +3,7 @@
 ros2launch is not on PyPI, so the plan is checked here as data, and the launch file's use of it
 (the plant's exit shuts the launch down) by reading the file; `test_launch_processes.py` starts
 the plan's processes as launch_ros does and ends them as its Shutdown does. Flown by hand with
-launch and launch_ros built from their Jazzy sources (README, "The graph").
+launch and launch_ros built from their Jazzy sources (docs/user_guide.md, "ros2 CLI, ros2 launch and the node executables").
 """
 
 from __future__ import annotations

@@ -11,7 +11,7 @@ In the subsonic last minute the capsule (dynamically unstable below Mach 1.2) we
 the air-relative velocity, ~2 deg from the Earth-relative one the reference was built on, and its
 2.5-3 s aerodynamic oscillation is what the thrusters must damp. Without the reference's
 flow-direction offset and the pitch/yaw modulator shift of the defaults (config/flight_software.yaml) this flight
-asks 1.56 E of yaw and leaves a 4.25 deg attitude error (README, "The harder world").
+asks 1.56 E of yaw and leaves a 4.25 deg attitude error (docs/nominal_entry.md, "The world the entry flies").
 """
 
 from __future__ import annotations

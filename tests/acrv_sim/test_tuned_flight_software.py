@@ -4,7 +4,7 @@ The default nominal entry (tests/acrv_sim/test_gnc_requirements.py) meets its go
 here flies it with one tuned value moved back to where it was before it was tuned (off) and
 asserts that the requirement it was tuned for then breaks. A test passing here means the value
 still protects something; a retune that makes a value unnecessary fails its test, which then
-goes with the value. Moved values and their effect (in-process, seed 0; README, "The nominal entry"):
+goes with the value. Moved values and their effect (in-process, seed 0; docs/nominal_entry.md, "The nominal entry"):
 
 * `reference.trim_offset_time_constant_s` 10 s -> 0 (no flow-direction offset): the attitude
   error after 60 s 2.34 -> 3.33 deg (goal <= 3 deg);

@@ -17,6 +17,8 @@ COPY . /acrv
 # stay Debian's, which the ROS message packages are built against).
 RUN grep -E '^(rosbags|mcap|mcap-ros2-support|numba|llvmlite|matplotlib|dask|distributed|pyarrow|ruff|mypy)==' requirements.txt \
         > /tmp/extra-requirements.txt \
+    && grep -E '^(mkdocs|mkdocstrings|mkdocstrings-python|mkdocs-autorefs|mkdocs-get-deps|griffe|griffecli|griffelib|Markdown|pymdown-extensions|mergedeep|ghp-import|pyyaml_env_tag|watchdog|platformdirs|colorama)==' requirements.txt \
+        >> /tmp/extra-requirements.txt \
     && pip3 install --no-cache-dir --break-system-packages -r /tmp/extra-requirements.txt
 
 # System dependencies of the workspace, then the build (./acrv uses the sourced install).

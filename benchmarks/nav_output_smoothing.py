@@ -58,6 +58,7 @@ def fly(tau_s: float, seed: int) -> dict[str, Any]:
     lat, lon = config.target_rad
     summary = flight_summary(
         result.records[0], target_latitude_rad=lat, target_longitude_rad=lon,
+        approach_azimuth_rad=config.approach_azimuth_rad,
         end_altitude_m=config.scenario.termination.altitude_m, wall_time_s=result.wall_time_s,
         engine="inprocess", seed=config.seed, config_hash=config.hash(),
     )  # fmt: skip

@@ -120,3 +120,77 @@ def test_step_by_step_equals_whole_record_to_the_last_bit() -> None:
         whole.add_commands(u[:rows, i : i + 1], on)
         (expected,) = whole.statistics(1.0 + i, 3 + i, 5 + i)
         assert got[i] == expected
+
+
+def _unit(lat: float, lon: float) -> np.ndarray:
+    return np.array([math.cos(lat) * math.cos(lon), math.cos(lat) * math.sin(lon), math.sin(lat)])
+
+
+def _arrival_azimuth_by_vectors(lat0: float, lon0: float, lat1: float, lon1: float) -> float:
+    """Independent reference: the great circle's tangent at the second point, pointing away from
+    the first (the component of -p0 orthogonal to p1), in that point's north/east."""
+    p0, p1 = _unit(lat0, lon0), _unit(lat1, lon1)
+    tangent = -(p0 - np.dot(p0, p1) * p1)
+    north = np.array(
+        [-math.sin(lat1) * math.cos(lon1), -math.sin(lat1) * math.sin(lon1), math.cos(lat1)]
+    )
+    east = np.array([-math.sin(lon1), math.cos(lon1), 0.0])
+    return math.atan2(float(np.dot(tangent, east)), float(np.dot(tangent, north)))
+
+
+def test_great_circle_arrival_azimuth_against_the_vector_construction() -> None:
+    from acrv_gnc.frames import great_circle_arrival_azimuth_rad
+
+    # along the equator from the west arrives heading east; up a meridian, heading north
+    assert great_circle_arrival_azimuth_rad(0.0, -0.3, 0.0, 0.2) == pytest.approx(math.pi / 2)
+    assert great_circle_arrival_azimuth_rad(-0.2, 0.5, 0.3, 0.5) == pytest.approx(0.0, abs=1e-12)
+    assert abs(great_circle_arrival_azimuth_rad(0.3, 0.5, -0.2, 0.5)) == pytest.approx(math.pi)
+    rng = np.random.default_rng(7)
+    for _ in range(200):
+        lat0, lat1 = rng.uniform(-1.4, 1.4, 2)
+        lon0, lon1 = rng.uniform(-math.pi, math.pi, 2)
+        got = great_circle_arrival_azimuth_rad(lat0, lon0, lat1, lon1)
+        want = _arrival_azimuth_by_vectors(lat0, lon0, lat1, lon1)
+        assert math.remainder(got - want, 2 * math.pi) == pytest.approx(0.0, abs=1e-9)
+
+
+@pytest.mark.parametrize("azimuth_deg", [0.0, 73.0, -140.0])
+def test_miss_resolved_along_and_across_the_given_azimuth(azimuth_deg: float) -> None:
+    from acrv_gnc.frames import ecef_to_geodetic, geodetic_to_ecef, ned_from_ecef_matrix
+    from acrv_sim.analysis.summary import miss_components
+
+    lat, lon, alt = 0.11, -2.45, 7000.0
+    azimuth = math.radians(azimuth_deg)
+    # a point 4 km beyond the target along the azimuth and 1.5 km to its right, in the target's
+    # tangent plane (north, east, down)
+    along, right = 4000.0, 1500.0
+    ned = np.array(
+        [
+            along * math.cos(azimuth) - right * math.sin(azimuth),
+            along * math.sin(azimuth) + right * math.cos(azimuth),
+            0.0,
+        ]
+    )
+    point = geodetic_to_ecef(lat, lon, alt) + ned_from_ecef_matrix(lat, lon).T @ ned
+    p_lat, p_lon, _ = ecef_to_geodetic(point)
+    miss, got_along, got_right = miss_components(float(p_lat), float(p_lon), azimuth, lat, lon, alt)
+    # the point sits 1.3 m above the 7 km surface there; the miss is projected on the target's plane
+    assert got_along == pytest.approx(along, abs=5.0)
+    assert got_right == pytest.approx(right, abs=5.0)
+    assert miss == pytest.approx(math.hypot(along, right), abs=5.0)
+
+
+def test_the_approach_azimuth_is_that_of_the_configured_entry_to_the_target() -> None:
+    """The default entry (initial) and target: the down-range axis is the great circle's arrival
+    azimuth, computed by the vector construction here."""
+    from acrv_sim.config.run_config import load_run_config
+
+    config = load_run_config()
+    initial, target = config.scenario.initial, config.scenario.target
+    want = _arrival_azimuth_by_vectors(
+        math.radians(initial.latitude_deg), math.radians(initial.longitude_deg),
+        math.radians(target.latitude_deg), math.radians(target.longitude_deg),
+    )  # fmt: skip
+    assert math.remainder(config.approach_azimuth_rad - want, 2 * math.pi) == pytest.approx(
+        0.0, abs=1e-9
+    )

@@ -32,6 +32,7 @@ def fly_with_commands(config: RunConfig) -> dict[str, Any]:
         result.records[0],
         target_latitude_rad=target_latitude_rad,
         target_longitude_rad=target_longitude_rad,
+        approach_azimuth_rad=config.approach_azimuth_rad,
         end_altitude_m=config.scenario.termination.altitude_m,
         wall_time_s=result.wall_time_s,
         engine="inprocess",

@@ -369,6 +369,24 @@ def geocentric_latitude(r: ArrayLike) -> FloatArray:
     return np.arctan2(r[..., 2], np.hypot(r[..., 0], r[..., 1]))
 
 
+def great_circle_arrival_azimuth_rad(
+    from_latitude_rad: float,
+    from_longitude_rad: float,
+    to_latitude_rad: float,
+    to_longitude_rad: float,
+) -> float:
+    """Azimuth [rad, from north toward east, (-pi, pi]] with which the great circle from the
+    first point arrives at the second, on a sphere (the latitudes taken as given): the bearing
+    from the second point back to the first, plus pi."""
+    dlon = from_longitude_rad - to_longitude_rad
+    back = math.atan2(
+        math.sin(dlon) * math.cos(from_latitude_rad),
+        math.cos(to_latitude_rad) * math.sin(from_latitude_rad)
+        - math.sin(to_latitude_rad) * math.cos(from_latitude_rad) * math.cos(dlon),
+    )
+    return math.atan2(-math.sin(back), -math.cos(back))
+
+
 def ned_from_ecef_matrix(lat_rad: ArrayLike, lon_rad: ArrayLike) -> FloatArray:
     """Geodetic north-east-down from ECEF rotation at geodetic latitude/longitude [rad]."""
     lat = np.asarray(lat_rad, dtype=float)

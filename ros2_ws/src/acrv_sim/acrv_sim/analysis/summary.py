@@ -4,7 +4,10 @@ Landing point = where the trajectory crosses the end altitude (drogue opening, 7
 interpolated between the two plant states around the crossing. Its miss from the target is
 resolved in the target's local east-north plane (WGS-84 ECEF difference projected on the
 target's tangent plane; error below 0.1 % for misses of tens of km) into down-range (along the
-heading at the crossing) and cross-range (positive to the right of the ground track).
+approach azimuth: that of the great circle from the configured entry point arriving at the target,
+`RunConfig.approach_azimuth_rad`; positive = long) and cross-range (positive to the right of it).
+One axis for every flight of a configuration: the heading at the crossing would not do, since a
+capsule that overflies the target and descends near the vertical turns its heading anywhere.
 """
 
 from __future__ import annotations
@@ -77,18 +80,19 @@ class FlightRecord:
 def miss_components(
     latitude_rad: float,
     longitude_rad: float,
-    heading_rad: float,
+    along_azimuth_rad: float,
     target_latitude_rad: float,
     target_longitude_rad: float,
     altitude_m: float,
 ) -> tuple[float, float, float]:
-    """(miss, down-range error, cross-range error) in metres of a point from the target."""
+    """(miss, down-range error, cross-range error) in metres of a point from the target, the
+    down-range along ``along_azimuth_rad`` (from north toward east), the cross-range to its right."""
     point = geodetic_to_ecef(latitude_rad, longitude_rad, altitude_m)
     target = geodetic_to_ecef(target_latitude_rad, target_longitude_rad, altitude_m)
     ned = ned_from_ecef_matrix(target_latitude_rad, target_longitude_rad) @ (point - target)
     north, east = float(ned[0]), float(ned[1])
-    along = north * np.cos(heading_rad) + east * np.sin(heading_rad)
-    right = -north * np.sin(heading_rad) + east * np.cos(heading_rad)
+    along = north * np.cos(along_azimuth_rad) + east * np.sin(along_azimuth_rad)
+    right = -north * np.sin(along_azimuth_rad) + east * np.cos(along_azimuth_rad)
     return float(np.hypot(north, east)), float(along), float(right)
 
 
@@ -382,6 +386,7 @@ def summary_from_statistics(
     *,
     target_latitude_rad: float,
     target_longitude_rad: float,
+    approach_azimuth_rad: float,
     end_altitude_m: float,
     wall_time_s: float,
     engine: str,
@@ -392,7 +397,7 @@ def summary_from_statistics(
     miss, along, right = miss_components(
         stats.landing_latitude_rad,
         stats.landing_longitude_rad,
-        stats.landing_heading_rad,
+        approach_azimuth_rad,
         target_latitude_rad,
         target_longitude_rad,
         end_altitude_m,
@@ -435,6 +440,7 @@ def flight_summary(
     *,
     target_latitude_rad: float,
     target_longitude_rad: float,
+    approach_azimuth_rad: float,
     end_altitude_m: float,
     wall_time_s: float,
     engine: str,
@@ -454,6 +460,7 @@ def flight_summary(
         flight_statistics(record, end_altitude_m, torque_amplitude_n_m),
         target_latitude_rad=target_latitude_rad,
         target_longitude_rad=target_longitude_rad,
+        approach_azimuth_rad=approach_azimuth_rad,
         end_altitude_m=end_altitude_m,
         wall_time_s=wall_time_s,
         engine=engine,
@@ -484,6 +491,7 @@ def summarise(
         record,
         target_latitude_rad=target_latitude_rad,
         target_longitude_rad=target_longitude_rad,
+        approach_azimuth_rad=config.approach_azimuth_rad,
         end_altitude_m=config.scenario.termination.altitude_m,
         wall_time_s=wall_time_s,
         engine=engine,

@@ -25,9 +25,11 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import yaml
 
 from acrv_gnc.flight_software import FlightSoftwareConfig
+from acrv_gnc.frames import geodetic_from_eci, great_circle_arrival_azimuth_rad
 from acrv_gnc.graph import NODE_SECTIONS, RUN_GRAPH, SECTIONS
 from acrv_gnc.params import (
     ParameterError,
@@ -76,6 +78,22 @@ class RunConfig:
     @property
     def rates(self) -> Rates:
         return self.scenario.rates
+
+    @property
+    def entry_rad(self) -> tuple[float, float]:
+        """(latitude, longitude) of the configured entry point, geodetic, rad (an ECI initial
+        state converted at its time)."""
+        initial = self.scenario.initial
+        if initial.state_frame == "eci" and initial.position_eci_m is not None:
+            lat, lon, _ = geodetic_from_eci(np.asarray(initial.position_eci_m), initial.time_s)
+            return float(lat), float(lon)
+        return math.radians(initial.latitude_deg), math.radians(initial.longitude_deg)
+
+    @property
+    def approach_azimuth_rad(self) -> float:
+        """Azimuth at the target of the great circle from the entry point (rad from north
+        toward east): the axis the landing miss is resolved along (`miss_components`)."""
+        return great_circle_arrival_azimuth_rad(*self.entry_rad, *self.target_rad)
 
     @property
     def target_rad(self) -> tuple[float, float]:

@@ -330,11 +330,13 @@ class InProcessFlight:
         stats = observer.statistics(finals)
         target_latitude_rad, target_longitude_rad = self.config.target_rad
         config_hash = self.config.hash()
+        approach_azimuth_rad = self.config.approach_azimuth_rad
         summaries = [
             summary_from_statistics(
                 s,
                 target_latitude_rad=target_latitude_rad,
                 target_longitude_rad=target_longitude_rad,
+                approach_azimuth_rad=approach_azimuth_rad,
                 end_altitude_m=self.end_altitude_m,
                 wall_time_s=wall / self.batch_size,
                 engine=engine,

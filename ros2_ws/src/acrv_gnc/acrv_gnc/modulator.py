@@ -111,7 +111,7 @@ class ModulatorConfig:
     hysteresis_half_width_n_m_s: Δ per axis (N m s), the loop is 2Δ wide; requires Δ < c.
         Default 0.05 s x E (shortest natural pulse 2Δ/E = 0.1 s); the paper's Eq. 53-55 value is
         0.25 s x E = (200, 50, 100), whose 0.5 s pulses ring the capsule's aerodynamic pitch/yaw
-        mode into a limit cycle that asks for several times E (README, "Actuator-aware GNC").
+        mode into a limit cycle that asks for several times E (docs/gnc.md, "Actuator-aware GNC").
     min_on_time_s, min_off_time_s: minimum impulse bit constraints (s).
     anti_windup: clamp |I| at c + Δ + E max(dt, t_min_on, t_min_off) per axis (just past the
         switch-on level by one hold of overshoot), so a command beyond E saturates the trigger

@@ -28,14 +28,14 @@ flight_software:
     trim_aero_schedule_mach: [0.2, 0.4, 0.7, 0.9, 1.1, 1.2, 1.35, 1.65, 2.0, 2.4, 3.0, 4.0, 10.0, 20.5]
     trim_lift_to_drag_schedule: [0.28057, 0.27390, 0.25901, 0.29136, 0.40729, 0.40074, 0.42684, 0.42439, 0.40876, 0.39794, 0.38282, 0.35387, 0.34079, 0.29124]
     trim_drag_coefficient_schedule: [0.82584, 0.85478, 0.98912, 1.07015, 1.17974, 1.16513, 1.28744, 1.27440, 1.28613, 1.25612, 1.23227, 1.22682, 1.23698, 1.30136]
-  # Bank reversals shaped from the torque that exists about the axis flown (README, torque-budget
+  # Bank reversals shaped from the torque that exists about the axis flown (docs/gnc.md, torque-budget
   # table): the onset limit, both limits at the commanded alpha and beta, and the trim schedule
   # through F(s) without its 8.5 s ramp lag.
   itae:
     modulator_onset_limit: true
     axis_limits: true
     alpha_ramp_lead: true
-  # The subsonic end (README, "The world the entry flies"): the capsule is dynamically unstable below
+  # The subsonic end (docs/nominal_entry.md, "The world the entry flies"): the capsule is dynamically unstable below
   # Mach 1.2 and trims about the air-relative velocity, ~2 deg from the Earth-relative one in the
   # HWM14 wind. The reference flies the body's low-passed flow-direction offset from the commanded
   # trim (acrv_gnc/trim_offset.py; tau 10 s >> the 2.5-3 s weathercock period), so the yaw

@@ -260,7 +260,7 @@ def probability_lines(statistics: Mapping[str, Any]) -> list[str]:
 
 
 def probability_markdown(statistics: Mapping[str, Any]) -> str:
-    """The README's Monte Carlo table of outcome probabilities for one campaign."""
+    """The Monte Carlo table (docs/montecarlo.md) of outcome probabilities for one campaign."""
     lines = [
         "| outcome | cases | fraction | probability, 95 % upper bound (one-sided, "
         "Clopper-Pearson) |",

@@ -22,7 +22,7 @@ from acrv_sim.engines.domain_lock import (
     try_lock,
 )
 
-#: pace of the flight by default: real time, so `ros2 topic hz` shows the rates of the README table
+#: pace of the flight by default: real time, so `ros2 topic hz` shows the rates of the table in docs/graph.md
 DEFAULT_REALTIME_FACTOR = 1.0
 
 

@@ -253,7 +253,7 @@ def test_node_with_a_bad_params_file_is_one_line(
 
 def test_a_run_params_file_passes_the_node_check(tmp_path: Path) -> None:
     """The check refuses only what rcl refuses: the file ./acrv params writes passes it."""
-    from acrv_sim.node_command import NODE_NAMES, check_params_file
+    from acrv_sim.commands.node import NODE_NAMES, check_params_file
 
     params = tmp_path / "params.yaml"
     assert cli.main(["params", "--out", str(params)]) == 0

@@ -477,8 +477,8 @@ def test_ack_throttle_waits_before_a_reliable_history_overflows() -> None:
 
 
 def test_fsw_replay_graph_is_the_run_graph_with_the_replay_plant_driving() -> None:
+    from acrv_sim.commands.fsw_replay import REPLAY_GRAPH
     from acrv_sim.engines.runner import ENTRY_GRAPH
-    from acrv_sim.recording.fsw_replay import REPLAY_GRAPH
 
     assert REPLAY_GRAPH.recorder == "recorder" and REPLAY_GRAPH.driver == "replay_plant"
     assert set(REPLAY_GRAPH.nodes) == set(ENTRY_GRAPH.nodes) - {"plant"} | {"replay_plant"}

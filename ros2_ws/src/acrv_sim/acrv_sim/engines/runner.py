@@ -85,10 +85,6 @@ class RunInterrupted(BaseException):
         self.signum = signum
 
 
-def exit_status_for(signum: int) -> int:
-    return 128 + int(signum)
-
-
 class SignalGuard:
     """SIGINT, SIGTERM and SIGHUP alike: the first raises RunInterrupted (once), later ones are
     only noted, so the orderly stop that follows is not itself interrupted."""

@@ -31,7 +31,7 @@ for pkg in ("acrv_gnc", "acrv_sim"):
 
 from acrv_sim.campaigns.campaign import load_campaign  # noqa: E402
 from acrv_sim.campaigns.campaign_report import format_statistics  # noqa: E402
-from acrv_sim.campaigns.montecarlo import run_campaign  # noqa: E402
+from acrv_sim.engines.montecarlo import run_campaign  # noqa: E402
 
 
 def _load() -> str:

@@ -138,7 +138,7 @@ def tick_costs(max_time_s: float, repeat: int) -> None:
 def batch_rates(batch: int, max_time_s: float, repeat: int) -> None:
     from acrv_sim.campaigns.campaign import load_campaign
     from acrv_sim.campaigns.dispersions import draw_cases
-    from acrv_sim.campaigns.montecarlo import _fly_draws
+    from acrv_sim.engines.montecarlo import _fly_draws
     from acrv_sim.models import plant as plant_module
 
     plant_module.PARALLEL_THRESHOLD = sys.maxsize  # the workers' serial kernel

@@ -474,7 +474,7 @@ def test_replay_allow_list_names_only_types_we_record() -> None:
 @pytest.fixture(scope="module")
 def flown_campaign(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, list[dict]]:
     from acrv_sim.campaigns.campaign import load_campaign
-    from acrv_sim.campaigns.montecarlo import run_campaign
+    from acrv_sim.engines.montecarlo import run_campaign
 
     out = tmp_path_factory.mktemp("mc") / "campaign"
     campaign = load_campaign(None, ["termination.max_time_s=2"], runs=4, seed=3, batch_size=2)
@@ -544,7 +544,7 @@ def test_resume_reflies_a_corrupted_batch_and_says_so(
 
     from acrv_sim.campaigns.batches import batch_path
     from acrv_sim.campaigns.campaign import load_campaign_dir
-    from acrv_sim.campaigns.montecarlo import run_campaign
+    from acrv_sim.engines.montecarlo import run_campaign
 
     source, original = flown_campaign
     out = tmp_path / "campaign"
@@ -575,7 +575,7 @@ def test_resume_keeps_intact_batches(
     import shutil
 
     from acrv_sim.campaigns.campaign import load_campaign_dir
-    from acrv_sim.campaigns.montecarlo import run_campaign
+    from acrv_sim.engines.montecarlo import run_campaign
 
     source, _ = flown_campaign
     out = tmp_path / "campaign"

@@ -27,8 +27,8 @@ import pytest
 from acrv_gnc.modulator import ModulatorConfig
 from acrv_sim.campaigns.campaign import load_campaign
 from acrv_sim.campaigns.campaign_report import LIMITS, REQUIREMENT_KM
-from acrv_sim.campaigns.montecarlo import fly_named_cases
 from acrv_sim.config.run_config import CONFIG_DIR
+from acrv_sim.engines.montecarlo import fly_named_cases
 
 DATA = Path(__file__).resolve().parents[1] / "data"
 #: world -> (run configuration, None = the defaults; cases file; |u| <= E known broken: why)

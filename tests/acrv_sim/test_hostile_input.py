@@ -345,7 +345,7 @@ def test_a_dask_greeting_passes_the_scheduler_check() -> None:
     """The probe's truth is Dask's own framing (distributed.protocol.utils)."""
     from distributed.protocol.utils import pack_frames
 
-    from acrv_sim.campaigns.montecarlo import _dask_greeting_problem
+    from acrv_sim.engines.montecarlo import _dask_greeting_problem
 
     frames = pack_frames([b"\x83\xa1a\x01", b"xyz"])
     a, b = socket.socketpair()
@@ -485,9 +485,9 @@ def test_params_on_a_full_disk_writes_neither_file(
 def test_batches_are_generated_as_they_are_flown(monkeypatch: pytest.MonkeyPatch) -> None:
     """What keeps a large campaign's driver small: the case indices of a batch exist only
     while it is in flight (here: the in-process executor pulls one task per finished one)."""
-    from acrv_sim.campaigns import montecarlo
     from acrv_sim.campaigns.batches import BatchOutput, BatchTask
     from acrv_sim.campaigns.campaign import MAX_RUNS, load_campaign
+    from acrv_sim.engines import montecarlo
 
     campaign = load_campaign(runs=MAX_RUNS, batch_size=7)
     assert campaign.batch_count == -(-MAX_RUNS // 7)

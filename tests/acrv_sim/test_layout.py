@@ -1,6 +1,8 @@
 """The import directions acrv_sim's package docstring draws, checked on every module's imports
-(module level and inside functions): a module imports only parts below its own, or modules of its
-own package; the commands sit on top; acrv_gnc never imports acrv_sim (test_package_boundary)."""
+(module level and inside functions): a module imports only layers below its own, or modules of
+its own folder; the commands sit on top, under the two entry points; acrv_gnc never imports
+acrv_sim (test_package_boundary). Every ./acrv command is in acrv_sim/commands/: no module
+elsewhere builds an argparse command."""
 
 from __future__ import annotations
 
@@ -11,7 +13,7 @@ import pytest
 
 PACKAGE = Path(__file__).resolve().parents[2] / "ros2_ws" / "src" / "acrv_sim" / "acrv_sim"
 
-#: part -> rank (a part may import the parts of lower rank)
+#: layer (a folder, or a module at the top) -> rank: a layer imports only layers of lower rank
 RANK = {
     "errors": 0,
     "terminal": 0,
@@ -24,21 +26,11 @@ RANK = {
     "engines": 5,
     "nodes": 6,
     "commands": 7,
+    "api": 8,
+    "cli": 8,
 }
-#: the two entry points on top, which may use every command: ./acrv and the notebook API
-ENTRY_POINTS = {"cli", "api"}
-#: the command modules (each adds a subcommand to ./acrv); the cli imports them all
-COMMANDS = {
-    "cli",
-    "api",
-    "run_command",
-    "node_command",
-    "recording.replay",
-    "recording.fsw_replay",
-    "analysis.report",
-    "campaigns.montecarlo",
-    "models.trajectory_design",
-}
+#: what makes a module a command: it adds a parser to ./acrv's subcommands
+COMMAND_CALLS = {"add_parser", "add_subparsers"}
 
 
 def modules() -> dict[str, Path]:
@@ -53,8 +45,6 @@ def modules() -> dict[str, Path]:
 
 
 def part_of(module: str) -> str:
-    if module in COMMANDS:
-        return "commands"
     return module.split(".")[0]
 
 
@@ -90,10 +80,40 @@ def test_imports_run_down_the_parts(module: str) -> None:
     wrong = []
     for other in sorted(imported(modules()[module], known) - {module, "__init__"}):
         theirs = part_of(other)
-        same_package = other.split(".")[0] == module.split(".")[0] and theirs != "commands"
-        if mine == "commands" and theirs == "commands":
-            if module not in ENTRY_POINTS:
-                wrong.append(other)
-        elif not same_package and RANK[theirs] >= RANK[mine]:
+        if theirs != mine and RANK[theirs] >= RANK[mine]:
             wrong.append(other)
     assert not wrong, f"{module} ({mine}) imports {wrong}, which are not below it"
+
+
+def builds_a_command(path: Path) -> bool:
+    """True if the module defines a `register` function or calls argparse's add_parser /
+    add_subparsers (a ./acrv subcommand)."""
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.FunctionDef) and node.name == "register":
+            return True
+        if isinstance(node, ast.Call) and isinstance(node.func, ast.Attribute):
+            if node.func.attr in COMMAND_CALLS:
+                return True
+    return False
+
+
+@pytest.mark.parametrize("module", sorted(modules()))
+def test_every_command_is_in_commands(module: str) -> None:
+    if part_of(module) in ("commands", "cli"):
+        return
+    assert not builds_a_command(modules()[module]), f"{module} adds an ./acrv command"
+
+
+def test_the_checks_can_fail(tmp_path: Path) -> None:
+    """What the two checks are for: a recording module that imports the engines, or adds an
+    ./acrv command, is caught."""
+    path = tmp_path / "probe.py"
+    path.write_text(
+        "from acrv_sim.engines.runner import RosRun\n\n"
+        "def register(subparsers, handlers):\n    subparsers.add_parser('probe')\n"
+    )
+    (other,) = imported(path, set(modules()))
+    assert other == "engines.runner"
+    assert RANK[part_of(other)] >= RANK["recording"]
+    assert builds_a_command(path)
+    assert not builds_a_command(modules()["recording.bag"])

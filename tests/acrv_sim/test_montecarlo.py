@@ -20,7 +20,7 @@ from acrv_sim.campaigns.batches import CASE_COLUMNS, batch_path, campaign_row
 from acrv_sim.campaigns.campaign import CampaignError, load_campaign, load_campaign_dir
 from acrv_sim.campaigns.campaign_report import sensitivity_markdown
 from acrv_sim.campaigns.dispersions import DISPERSION_NAMES
-from acrv_sim.campaigns.montecarlo import run_campaign
+from acrv_sim.engines.montecarlo import run_campaign
 from support.ros import fresh_domain_id
 
 #: short flights (the campaign machinery does not depend on the flight length)

@@ -12,7 +12,7 @@ from typing import Any
 import numpy as np
 import pytest
 
-from acrv_sim.analysis.report import FIGURES, format_value, hold_at, summary_table, wrap_rad
+from acrv_sim.recording.report import FIGURES, format_value, hold_at, summary_table, wrap_rad
 from support.recorded_run import acrv, short_run
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
@@ -174,7 +174,7 @@ def test_figures_plot_what_the_bag_holds(
     """Altitude (Fig. 5), q1 (Fig. 8) and w_x (Fig. 9) tracking draw exactly the recorded series,
     read here from the bag with rosbags' own CDR deserializer (not the project's codec)."""
     from acrv_gnc.topics import ATTITUDE_REFERENCE, PLANT_STATE
-    from acrv_sim.analysis import report
+    from acrv_sim.recording import report
     from acrv_sim.recording.bag import read_messages
     from acrv_sim.recording.flight_log import load_flight_log
 

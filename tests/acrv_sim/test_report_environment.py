@@ -13,12 +13,6 @@ import pytest
 import yaml
 
 from acrv_gnc.topics import PLANT_STATE
-from acrv_sim.analysis.report import (
-    ReportError,
-    fig_environment,
-    flown_environment,
-    run_environment,
-)
 from acrv_sim.campaigns.dispersions import (
     DEFAULT_CAMPAIGN_PATH,
     BatchDispersion,
@@ -31,6 +25,12 @@ from acrv_sim.campaigns.dispersions import (
 from acrv_sim.config.scenario import Scenario, load_scenario, to_yaml
 from acrv_sim.models import atmosphere
 from acrv_sim.recording.flight_log import FlightLog
+from acrv_sim.recording.report import (
+    ReportError,
+    fig_environment,
+    flown_environment,
+    run_environment,
+)
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 WORLD = {"environment.atmosphere": "nrlmsis", "environment.wind.model": "profile"}

@@ -156,8 +156,8 @@ def test_export_writes_the_sensor_tables(run: Path, tmp_path: Path) -> None:
 
 
 def test_the_report_draws_the_sensors_only_for_a_bag_with_them(run: Path, tmp_path: Path) -> None:
-    from acrv_sim.analysis.report import has_sensors
     from acrv_sim.recording.flight_log import FLIGHT_TOPICS, RUN_TOPICS, load_flight_log
+    from acrv_sim.recording.report import has_sensors
 
     assert has_sensors(load_flight_log(run, RUN_TOPICS))
     assert not has_sensors(load_flight_log(run, FLIGHT_TOPICS))  # what a truth bag gives

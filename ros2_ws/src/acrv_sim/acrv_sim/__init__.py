@@ -8,19 +8,21 @@ software, which never imports acrv_sim):
     files        output locations checked before a command starts; files written whole
     config       scenario files and run configurations (read, merge, --set, validate) and the
                  frozen records they produce (config.scenario.Scenario, config.run_config.RunConfig)
-    analysis     summary: the run summary and its statistics (pure numpy)
+    analysis     the run summary and its statistics (pure numpy)
     models       plant physics (gravity, atmosphere, aerodynamics, RCS, rigid body, the 6-DOF
                  PlantCore built from a Scenario), the 3-DOF point mass and the
                  reference-trajectory design built on it
-    campaigns    dispersions: Monte Carlo draws and how they are applied
-    recording    rosbag2 bags (write, read, repair), the flight log read back from a bag
-    engines      how a run is flown: in-process (all tasks in one loop) or as ROS 2 processes
-                 (the runner, its DDS profile, domain locks, shared-memory cleanup)
+    campaigns    dispersions: Monte Carlo draws and how they are applied; campaign files, batches,
+                 the campaign's statistics
+    recording    rosbag2 bags (write, read, repair, replay), the flight log read back from a bag,
+                 what is made of it (report figures, viz.mcap, pandas tables), the replay comparison
+    engines      how a run is flown: in-process (all tasks in one loop), as ROS 2 processes (the
+                 runner, its DDS profile, domain locks, shared-memory cleanup), or a Monte Carlo
+                 campaign's batches on Dask (montecarlo)
     nodes        the plant, recorder and replay-plant ROS 2 nodes (processes the runner starts)
-    commands     ./acrv's commands on top, and the notebook API (api): cli, run_command,
-                 node_command (one node by itself, processor-in-the-loop), recording.replay and
-                 recording.fsw_replay, analysis.report, campaigns.montecarlo,
-                 models.trajectory_design (each module's `register` adds its subcommand)
+    commands     ./acrv's commands, one module each, and the shell they share (exit statuses,
+                 one-line errors, the domain lock)
+    api, cli     the two entry points: the notebook API and ./acrv's top-level parser
 
 tests/acrv_sim/test_layout.py checks these directions on every module's imports.
 """

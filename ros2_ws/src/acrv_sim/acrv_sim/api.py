@@ -29,7 +29,7 @@ import json
 import tempfile
 import time
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -45,19 +45,8 @@ from acrv_gnc.topics import (
     PLANT_STATE,
     TORQUE_COMMAND,
 )
-
-#: vector groups of the messages and their column suffixes
-_QUATERNION_FIELDS = ("orientation",)
-
-
-@dataclass
-class Flight:
-    """One flight: its summary (the summary.json of ./acrv run), one DataFrame per topic, and the
-    run directory it came from (None for an in-process flight kept in memory)."""
-
-    summary: dict[str, Any]
-    topics: dict[str, Any] = field(default_factory=dict)  # topic -> pandas.DataFrame
-    directory: Path | None = None
+from acrv_sim.recording.tables import Flight, load_run, table
+from acrv_sim.recording.tables import export_run as export_run  # the notebook's export
 
 
 @dataclass
@@ -67,29 +56,6 @@ class Campaign:
     cases: Any
     statistics: dict[str, Any]
     directory: Path
-
-
-def table(columns: Mapping[str, Any]) -> Any:
-    """A DataFrame of message columns (arrays of one row per message): vectors split into
-    `_x/_y/_z` (`_w`), fixed arrays into `_0, _1, ...`, indexed by `time_s`."""
-    import pandas as pd
-
-    flat: dict[str, np.ndarray] = {}
-    for name, values in columns.items():
-        array = np.asarray(values)
-        if array.ndim == 1:
-            flat[name] = array
-        elif array.ndim == 2 and array.shape[1] in (3, 4) and array.dtype.kind == "f":
-            axes = "xyzw" if array.shape[1] == 4 or name in _QUATERNION_FIELDS else "xyz"
-            for i in range(array.shape[1]):
-                flat[f"{name}_{axes[i]}"] = array[:, i]
-        else:
-            for i in range(array.reshape(array.shape[0], -1).shape[1]):
-                flat[f"{name}_{i}"] = array.reshape(array.shape[0], -1)[:, i]
-    frame = pd.DataFrame(flat)
-    if "time_s" in frame:
-        frame = frame.set_index("time_s")
-    return frame
 
 
 def _overrides(overrides: Mapping[str, Any] | list[str] | None) -> list[str]:
@@ -113,15 +79,15 @@ def fly(
     six nodes and the recorder exactly as `./acrv run` does (in `out`, default a temporary
     directory) and loads the bag; "inprocess" flies in this process and keeps its values."""
     if engine == "ros":
-        from acrv_sim import cli
+        from acrv_sim.commands.run import fly_run
 
         directory = Path(out) if out is not None else Path(tempfile.mkdtemp(prefix="acrv_")) / "run"
-        argv = ["run", "--quiet", "--out", str(directory)]
-        argv += ["--config", str(config)] if config is not None else []
-        argv += ["--seed", str(seed)] if seed is not None else []
-        for item in _overrides(overrides):
-            argv += ["--set", item]
-        code = cli.main(argv)
+        code = fly_run(
+            directory,
+            config=Path(config) if config is not None else None,
+            overrides=_overrides(overrides),
+            seed=seed,
+        )
         if code != 0:
             raise RuntimeError(f"./acrv run failed (exit {code}); see {directory}/logs")
         return load_run(directory)
@@ -187,53 +153,6 @@ def fly(
     return Flight(summary=summary, topics=topics, directory=None)
 
 
-def load_run(directory: str | Path) -> Flight:
-    """A run directory of ./acrv run: summary.json and, if it has a bag, one DataFrame per
-    step-chain and sensor topic (every message the recorder wrote)."""
-    from acrv_sim.recording.bag import find_bag_dir
-    from acrv_sim.recording.flight_log import RUN_TOPICS, load_flight_log
-
-    path = Path(directory)
-    summary_file = path / "summary.json"
-    summary = json.loads(summary_file.read_text()) if summary_file.exists() else {}
-    topics: dict[str, Any] = {}
-    try:
-        find_bag_dir(path)
-    except FileNotFoundError:
-        return Flight(summary=summary, topics=topics, directory=path)
-    log = load_flight_log(path, RUN_TOPICS)
-    for topic, columns in log.topics.items():
-        if columns:
-            topics[topic] = table(columns)
-    return Flight(summary=summary, topics=topics, directory=path)
-
-
-def export_run(
-    directory: str | Path, fmt: str = "parquet", out: str | Path | None = None
-) -> list[Path]:
-    """Write each topic of a run's bag as one file (parquet or csv) into `out` (default
-    DIR/export), named after the topic (/acrv/plant/state -> acrv_plant_state.parquet); the
-    files written."""
-    if fmt not in ("parquet", "csv"):
-        raise ValueError(f"--format: {fmt}: expected parquet or csv")
-    if not Path(directory).is_dir():
-        raise FileNotFoundError(f"{directory}: not a directory (expected a ./acrv run directory)")
-    flight = load_run(directory)
-    if not flight.topics:
-        raise FileNotFoundError(f"{directory}: no bag (an in-process run records none)")
-    target = Path(out) if out is not None else Path(directory) / "export"
-    target.mkdir(parents=True, exist_ok=True)
-    written = []
-    for topic, frame in flight.topics.items():
-        path = target / f"{topic.strip('/').replace('/', '_')}.{fmt}"
-        if fmt == "parquet":
-            frame.to_parquet(path)
-        else:
-            frame.to_csv(path, float_format="%.17g")  # every double exactly
-        written.append(path)
-    return written
-
-
 def campaign(
     runs: int = 20,
     seed: int = 1,
@@ -245,7 +164,7 @@ def campaign(
     """A Monte Carlo campaign as `./acrv montecarlo` flies it (workers=0: in this process, no
     Dask), written to `out` (default a temporary directory); the case table as a DataFrame."""
     from acrv_sim.campaigns.campaign import load_campaign
-    from acrv_sim.campaigns.montecarlo import run_campaign
+    from acrv_sim.engines.montecarlo import run_campaign
 
     directory = Path(out) if out is not None else Path(tempfile.mkdtemp(prefix="acrv_mc_"))
     definition = load_campaign(
@@ -259,36 +178,3 @@ def campaign(
     return Campaign(
         cases=result.table.to_pandas(), statistics=result.statistics, directory=directory
     )
-
-
-def export_command(args: Any) -> int:
-    """`./acrv export DIR --format parquet|csv [--out DIR2]`: 0 written, 2 bad input."""
-    from acrv_sim.errors import print_error
-    from acrv_sim.files import check_writable
-    from acrv_sim.recording.flight_log import BagReadError
-
-    try:
-        if args.out is not None:
-            check_writable(args.out)
-        written = export_run(args.directory, args.format, args.out)
-    except (FileNotFoundError, BagReadError, ValueError) as error:
-        print_error(str(error))
-        return 2
-    for path in written:
-        print(path)
-    return 0
-
-
-def register(subparsers: Any, handlers: dict[str, Any]) -> None:
-    parser = subparsers.add_parser(
-        "export",
-        help="write each topic of a run's bag as a parquet or csv table (pandas, PlotJuggler)",
-        description=(
-            "One file per step-chain topic of a ./acrv run directory: columns are the message "
-            "fields in SI units (vectors split into _x/_y/_z), indexed by sim time (time_s)."
-        ),
-    )
-    parser.add_argument("directory", type=Path, help="a run directory (or its bag)")
-    parser.add_argument("--format", choices=("parquet", "csv"), default="parquet")
-    parser.add_argument("--out", type=Path, help="output directory (default DIR/export)")
-    handlers["export"] = export_command

@@ -6,26 +6,30 @@ from __future__ import annotations
 import argparse
 import sys
 
-from acrv_sim import api
-from acrv_sim.analysis import report
-from acrv_sim.campaigns import montecarlo
-from acrv_sim.commands import node, params, replay
+from acrv_sim.commands import (
+    bag_repair,
+    design_trajectory,
+    export,
+    montecarlo,
+    node,
+    params,
+    replay,
+    report,
+)
 from acrv_sim.commands import run as run_
 from acrv_sim.commands.shell import EXIT_USAGE, Command, run
-from acrv_sim.models import trajectory_design
-from acrv_sim.recording import bag_repair
 
 #: the commands in the order ./acrv --help lists them
 REGISTERS = (
     run_.register,
     params.register,
     node.register,
-    trajectory_design.register,
+    design_trajectory.register,
     replay.register,
     report.register,
     montecarlo.register,
     bag_repair.register,
-    api.register,
+    export.register,
 )
 
 

@@ -1,7 +1,7 @@
 # Default Monte Carlo campaign (./acrv montecarlo). A campaign YAML is a run configuration
 # (scenario keys + flight_software:, defaults config/nominal_entry.yaml) plus the two sections
 # below; this file's values are the defaults of every campaign (acrv_sim.campaigns.dispersions,
-# acrv_sim.campaigns.montecarlo). Every dispersion leaf is a 1-sigma of a zero-mean Gaussian.
+# acrv_sim.engines.montecarlo). Every dispersion leaf is a 1-sigma of a zero-mean Gaussian.
 montecarlo:
   runs: 200          # cases (--runs)
   seed: 1            # campaign seed (--seed); case i draws from SeedSequence([seed, i])

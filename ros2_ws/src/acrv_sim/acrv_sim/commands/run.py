@@ -11,11 +11,13 @@ import os
 import signal
 import sys
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from acrv_sim.commands.shell import domain_held, exit_status_for
+from acrv_sim.commands.shell import domain_held, exit_status_for, registered
+from acrv_sim.commands.shell import run as shell_run
 from acrv_sim.engines.dds import NetworkSettings, add_network_arguments, validate_network_args
 from acrv_sim.engines.runner import (
     ENTRY_GRAPH,
@@ -483,3 +485,25 @@ def register(subparsers: Any, handlers: dict[str, Any]) -> None:
         help="re-fly case INDEX of the Monte Carlo campaign in DIR (its config and dispersions)",
     )
     handlers["run"] = run_command
+
+
+def fly_run(
+    out: Path,
+    *,
+    config: Path | None = None,
+    overrides: Sequence[str] = (),
+    seed: int | None = None,
+    quiet: bool = True,
+) -> int:
+    """`./acrv run --out OUT [--config FILE] [--set KEY=VALUE ...] [--seed N] [--quiet]` (the
+    ROS engine, every other option at its default) as a function, in the commands' shell: its
+    exit status. The notebook API's `fly(engine="ros")`."""
+    args = registered(register).parse_args([])  # the options' defaults
+    args.out, args.config, args.set, args.seed, args.quiet = (
+        out,
+        config,
+        list(overrides),
+        seed,
+        quiet,
+    )
+    return shell_run(run_command, args)

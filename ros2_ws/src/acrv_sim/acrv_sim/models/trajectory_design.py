@@ -41,7 +41,6 @@ Outputs (next to each other, default ``acrv_gnc/guidance/data/``): ``reference_t
 
 from __future__ import annotations
 
-import argparse
 import dataclasses
 import json
 import math
@@ -712,47 +711,3 @@ def design_reference_trajectory(
         print(f"active constraints: {active['active']}")
         print(f"wrote {out_path}, {yaml_path.name}, {out_path.with_suffix('.png').name}")
     return out_path
-
-
-def register(
-    subparsers: argparse._SubParsersAction, handlers: dict[str, Callable[[argparse.Namespace], int]]
-) -> None:
-    """Add ``design-trajectory`` to the ./acrv CLI."""
-    p = subparsers.add_parser(
-        "design-trajectory",
-        help="design the minimum-heat-load reference entry and LQ gains (about a minute)",
-    )
-    p.add_argument(
-        "--out",
-        type=Path,
-        default=DEFAULT_REFERENCE_PATH,
-        help="output .npz (yaml and png next to it)",
-    )
-    p.add_argument(
-        "--scenario",
-        type=Path,
-        default=None,
-        help="take the entry state and target from this scenario YAML (default: the design settings)",
-    )
-    p.add_argument("--max-iterations", type=int, default=None, help="SLSQP iteration limit")
-    p.add_argument(
-        "--max-load-factor",
-        type=float,
-        default=None,
-        help="load-factor design limit [g] (default 3.5, below the 4 g mission limit)",
-    )
-
-    def handler(args: argparse.Namespace) -> int:
-        overrides: dict[str, Any] = {}
-        if args.max_iterations is not None:
-            overrides["max_iterations"] = args.max_iterations
-        if args.max_load_factor is not None:
-            overrides["max_load_factor"] = args.max_load_factor
-        if args.scenario is not None:
-            settings = DesignSettings.from_scenario(args.scenario, **overrides)
-        else:
-            settings = DesignSettings(**overrides)
-        design_reference_trajectory(settings, args.out)
-        return 0
-
-    handlers["design-trajectory"] = handler

@@ -14,13 +14,10 @@ from __future__ import annotations
 import os
 import shutil
 import struct
-import sys
 from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
-
-from acrv_sim.errors import print_error
 
 MCAP_MAGIC = b"\x89MCAP0\r\n"
 ROS2_SCHEMA_ENCODING = "ros2msg"
@@ -218,43 +215,3 @@ def _rewrite(
 def describe(result: RepairResult) -> str:
     how = f"the file was cut off ({result.truncated})" if result.truncated else "the file was whole"
     return f"bag {result.bag_dir} repaired: {result.messages} messages kept; {how}"
-
-
-def repair_command(args: Any) -> int:
-    """`./acrv bag repair DIR`: 0 repaired, 2 no bag to repair at DIR, 1 writing the repaired
-    bag failed (a full disk, a read-only file system; the bag is left as it was)."""
-    try:
-        result = repair_bag(Path(args.dir))
-    except BagRepairError as error:
-        print_error(f"bag repair: {error}")
-        return 2
-    except OSError as error:
-        where = error.filename or args.dir
-        reason = (error.strerror or str(error)).lower()
-        print_error(f"bag repair: {where}: {reason}: the bag is left as it was")
-        return 1
-    print(describe(result), file=sys.stderr)
-    for topic, count in sorted(result.counts.items()):
-        print(f"{topic:40s} {count}")
-    return 0
-
-
-def register(subparsers: Any, handlers: dict[str, Any]) -> None:
-    parser = subparsers.add_parser(
-        "bag",
-        help="bag tools: `bag repair DIR` rebuilds a bag whose recorder was killed",
-        description="Tools for a run's rosbag2 bag.",
-    )
-    sub = parser.add_subparsers(dest="bag_command", metavar="SUBCOMMAND", required=True)
-    repair = sub.add_parser(
-        "repair",
-        help="rebuild the MCAP summary/footer and metadata.yaml (like `ros2 bag reindex`)",
-        description=(
-            "Rebuild a bag whose writer died (SIGKILL, power cut): every message of the chunks "
-            "that reached the file is kept, the MCAP summary/footer and metadata.yaml (rosbag2 "
-            "v9: message counts, types, offered QoS) are written anew, the old files are "
-            "replaced atomically."
-        ),
-    )
-    repair.add_argument("dir", metavar="DIR", help="a run directory or its bag/ directory")
-    handlers["bag"] = repair_command

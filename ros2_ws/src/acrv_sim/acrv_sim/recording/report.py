@@ -56,9 +56,7 @@ from acrv_gnc.topics import (
     RCS_COMMAND,
     TORQUE_COMMAND,
 )
-from acrv_sim.errors import UsageError, print_error
-from acrv_sim.files import check_writable
-from acrv_sim.recording.flight_log import BagReadError, FlightLog, describe_topics
+from acrv_sim.recording.flight_log import FlightLog, describe_topics
 
 FloatArray = NDArray[np.float64]
 GROUND_TRACK_WINDOW_S = 340.0
@@ -856,30 +854,3 @@ def report_figures(report_dir: Path) -> int:
     """How many figures report.md of `report_dir` embeds."""
     text = (report_dir / "report.md").read_text()
     return sum(f"]({spec.stem}.png)" in text for spec in FIGURES)
-
-
-def report_command(args: Any) -> int:
-    """`./acrv report DIR`: exit 0 written, 2 no bag / unreadable or foreign bag / missing topic."""
-    from acrv_sim.config.run_config import ConfigError
-
-    try:
-        if args.out is not None:
-            check_writable(args.out)
-        report_dir = write_report(args.path, args.out)
-    except (FileNotFoundError, ReportError, BagReadError, ConfigError, UsageError) as error:
-        print_error(str(error))
-        return 2
-    print(f"acrv report: wrote {report_dir / 'report.md'} and {report_figures(report_dir)} figures")
-    return 0
-
-
-def register(subparsers: Any, handlers: dict[str, Any]) -> None:
-    """Add `report` to the ./acrv command line."""
-    parser = subparsers.add_parser(
-        "report",
-        help="figures of the paper's results (Figs. 2-11) and the summary, from a run's bag",
-        description="Write DIR/report/: PNG figures and report.md, from the bag of a run.",
-    )
-    parser.add_argument("path", type=Path, metavar="DIR", help="run directory (or its bag)")
-    parser.add_argument("--out", type=Path, help="report directory (default DIR/report)")
-    handlers["report"] = report_command

@@ -257,17 +257,9 @@ def _fly_inprocess(
     flown = _Flown()
     started = time.monotonic()
     try:
-        if case is not None:
-            from acrv_sim.campaigns.dispersions import BatchDispersion
-
-            applied = BatchDispersion([case])
-            flight = InProcessFlight(
-                config,
-                plant_setup=applied.plant_setup,
-                navigation_input=applied.navigation_input,  # plant_setup names the case: its own sensors
-            )
-        else:
-            flight = InProcessFlight(config)
+        flight = (
+            InProcessFlight(config) if case is None else InProcessFlight.of_cases(config, [case])
+        )
         plant_hz = flight.rates.plant_hz
         line = ProgressLine(enabled=not args.quiet)
         try:

@@ -19,9 +19,9 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -52,6 +52,9 @@ from acrv_sim.analysis.summary import (
 from acrv_sim.config.run_config import RunConfig
 from acrv_sim.models.plant import PlantCore
 from acrv_sim.models.sensors import SensorSuite, plant_specific_force_body
+
+if TYPE_CHECKING:
+    from acrv_sim.campaigns.dispersions import CaseDraw
 
 FloatArray = NDArray[np.float64]
 Values = dict[str, Any]
@@ -268,6 +271,21 @@ class InProcessFlight:
         termination = config.scenario.termination
         self.end = EndCondition.of(termination.altitude_m, termination.max_time_s, self.rates)
         self.end_altitude_m = self.end.altitude_m
+
+    @classmethod
+    def of_cases(cls, config: RunConfig, draws: Sequence[CaseDraw]) -> InProcessFlight:
+        """One vehicle per Monte Carlo draw, each with its dispersions applied (plant and
+        navigation inputs; its own sensors): a campaign's batch, or one case re-flown by
+        `./acrv run --case`."""
+        from acrv_sim.campaigns.dispersions import BatchDispersion
+
+        applied = BatchDispersion(list(draws))
+        return cls(
+            config,
+            batch_size=len(draws),
+            plant_setup=applied.plant_setup,  # names the cases: their own sensors
+            navigation_input=applied.navigation_input,
+        )
 
     def _consistency_tick(
         self, consistency: NavigationConsistency, outputs: Values, active: NDArray[np.bool_]

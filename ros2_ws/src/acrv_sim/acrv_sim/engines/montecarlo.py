@@ -59,7 +59,7 @@ from acrv_sim.campaigns.campaign_report import (
     campaign_statistics,
     write_reports,
 )
-from acrv_sim.campaigns.dispersions import BatchDispersion, CaseDraw, draw_case, draw_cases
+from acrv_sim.campaigns.dispersions import CaseDraw, draw_case, draw_cases
 from acrv_sim.config.scenario import cut
 from acrv_sim.terminal import ProgressLine
 
@@ -105,14 +105,7 @@ def _fly_draws(
     """The draws flown together by the in-process engine (streaming) -> (rows, its result)."""
     from acrv_sim.engines.inprocess import InProcessFlight
 
-    dispersion = BatchDispersion(list(draws))
-    flight = InProcessFlight(
-        campaign.run_config,
-        batch_size=len(draws),
-        plant_setup=dispersion.plant_setup,
-        navigation_input=dispersion.navigation_input,
-    )
-    result = flight.fly_streaming()
+    result = InProcessFlight.of_cases(campaign.run_config, draws).fly_streaming()
     rows = []
     for draw, summary, stats, navigation in zip(
         draws, result.summaries, result.statistics, result.navigation, strict=True

@@ -5,6 +5,7 @@ in-process engine is `acrv_sim.engines.inprocess`.
 
 from __future__ import annotations
 
+import argparse
 import json
 import math
 import os
@@ -479,6 +480,22 @@ def register(subparsers: Any, handlers: dict[str, Any]) -> None:
     handlers["run"] = run_command
 
 
+def run_arguments(
+    out: Path,
+    *,
+    config: Path | None = None,
+    overrides: Sequence[str] = (),
+    seed: int | None = None,
+    quiet: bool = True,
+) -> argparse.Namespace:
+    """The arguments of `./acrv run --out OUT [--config FILE] [--set KEY=VALUE ...] [--seed N]
+    [--quiet]`: every other option at its default (the ROS engine)."""
+    args = registered(register).parse_args([])  # the options' defaults
+    args.out, args.config, args.set = out, config, list(overrides)
+    args.seed, args.quiet = seed, quiet
+    return args
+
+
 def fly_run(
     out: Path,
     *,
@@ -487,15 +504,7 @@ def fly_run(
     seed: int | None = None,
     quiet: bool = True,
 ) -> int:
-    """`./acrv run --out OUT [--config FILE] [--set KEY=VALUE ...] [--seed N] [--quiet]` (the
-    ROS engine, every other option at its default) as a function, in the commands' shell: its
-    exit status. The notebook API's `fly(engine="ros")`."""
-    args = registered(register).parse_args([])  # the options' defaults
-    args.out, args.config, args.set, args.seed, args.quiet = (
-        out,
-        config,
-        list(overrides),
-        seed,
-        quiet,
-    )
+    """`./acrv run` with `run_arguments`, in the commands' shell: its exit status (the notebook
+    API's `fly(engine="ros")`)."""
+    args = run_arguments(out, config=config, overrides=overrides, seed=seed, quiet=quiet)
     return shell_run(run_command, args)

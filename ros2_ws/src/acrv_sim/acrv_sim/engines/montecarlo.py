@@ -1,25 +1,9 @@
-"""Dispersed full 6-DOF closed-loop entries at scale, on Dask (`./acrv montecarlo`,
-acrv_sim.commands.montecarlo).
-
-    ./acrv montecarlo --runs 1000 --seed 1 --out runs/mc1000 [--workers 2] [--batch-size 100]
-    ./acrv montecarlo ... --scheduler tcp://host:8786      # an existing Dask cluster
-    ./acrv montecarlo --out runs/mc1000 --resume            # continue an interrupted campaign
-    ./acrv run --case runs/mc1000:17                        # re-fly case 17 through ROS 2
-
-A campaign = a run configuration (scenario + flight_software, as `./acrv run --config`) plus a
-``montecarlo:`` section (runs, seed, batch_size) and a ``dispersions:`` section
-(`acrv_sim.campaigns.dispersions`); defaults in config/montecarlo.yaml; ``--set`` overrides any of them
-(``--set dispersions.entry.speed_m_s=5``, ``--set termination.max_time_s=100``).
-
-One Dask task = one batch of consecutive case indices flown together by the in-process engine in
-streaming mode (per-vehicle running statistics, no history: memory O(batch), not O(steps)).
-Case i's draw depends only on (seed, i), so results do not depend on batch size, worker or order.
-The client writes each finished batch to DIR/batches/batch_NNNNN.parquet (atomically) as it
-arrives; `--resume` skips the batches already there. At the end: DIR/cases.parquet and
-cases.csv (one row per case: index, seed, every dispersed input, every summary output except
-the wall-clock columns), summary.json (statistics, with each limit's count, fraction and 95 %
-upper probability bound), footprint.png, histograms.png, sensitivity.md, probabilities.md (those
-bounds as a table), and DIR/campaign.yaml (the resolved campaign, the input of --resume / --case).
+"""A Monte Carlo campaign flown (`./acrv montecarlo`, acrv_sim.commands.montecarlo, says what it
+writes): one Dask task = one batch of consecutive case indices flown together by the in-process
+engine in streaming mode (per-vehicle running statistics, no history: memory O(batch), not
+O(steps)), on a local or given Dask cluster or in this process. Case i's draw depends only on
+(seed, i), so results do not depend on batch size, worker or order. Each finished batch is
+written as it arrives (DIR/batches/, skipped on resume); the case tables and reports at the end.
 """
 
 from __future__ import annotations

@@ -1,15 +1,8 @@
 """The comparison of a flight-software regression replay (`./acrv replay DIR --fsw`,
-acrv_sim.commands.fsw_replay) with the recorded run.
-
-The recorded truth (/acrv/plant/state) is fed by `/acrv/replay_plant` into freshly started
-flight-software node processes (the real executables: navigation, guidance, reference,
-attitude_controller, modulator), configured from the run's `config.yaml` re-resolved plus the
-`--set flight_software.<section>.<param>=value` overrides, in the plant's lockstep protocol. The
-recorder node records their outputs to `OUT/bag`, and every output message is compared with the
-recorded one of the same topic and step, all fields, exact equality (floats bit for bit). The
-loop is open (the commands do not change the replayed truth), so the same code and configuration
-must give identical outputs; anything else is a regression, reported as the first divergence
-per topic.
+acrv_sim.commands.fsw_replay) with the recorded run: every output message against the recorded
+one of the same topic and step, all fields, exact equality (floats bit for bit). The loop is open
+(the commands do not change the replayed truth), so the same code and configuration must give
+identical outputs; anything else is a regression, reported as the first divergence per topic.
 """
 
 from __future__ import annotations

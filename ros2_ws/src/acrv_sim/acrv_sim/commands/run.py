@@ -1,20 +1,24 @@
-"""The `./acrv run` and `./acrv params` commands: arguments, configuration (or a campaign case),
-the engine, the summary. The ROS engine's process supervision is `acrv_sim.engines.runner`; the
+"""The `./acrv run` command: arguments, configuration (or a campaign case), the engine, the
+summary. The ROS engine's process supervision is `acrv_sim.engines.runner`; the
 in-process engine is `acrv_sim.engines.inprocess`.
 """
 
 from __future__ import annotations
 
+import argparse
 import json
 import math
 import os
 import signal
 import sys
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from acrv_sim.commands.shell import domain_held, exit_status_for, registered
+from acrv_sim.commands.shell import run as shell_run
 from acrv_sim.engines.dds import NetworkSettings, add_network_arguments, validate_network_args
 from acrv_sim.engines.runner import (
     ENTRY_GRAPH,
@@ -22,12 +26,11 @@ from acrv_sim.engines.runner import (
     RunError,
     RunInterrupted,
     SignalGuard,
-    exit_status_for,
     format_progress,
     prepare_run,
 )
 from acrv_sim.errors import UsageError, print_error
-from acrv_sim.files import check_writable, write_text_atomically
+from acrv_sim.files import write_text_atomically
 from acrv_sim.terminal import ProgressLine
 
 if TYPE_CHECKING:
@@ -181,22 +184,12 @@ def _run_command(args: Any, guard: SignalGuard) -> int:
     except (ConfigError, RunError) as error:
         print_error(str(error))
         return 2
-    domain_lock = None
-    if args.engine != "inprocess":
-        from acrv_sim.engines.domain_lock import DomainBusyError, acquire_domain
-
-        try:
-            domain_lock = acquire_domain(args.domain)
-        except DomainBusyError as error:
-            print_error(str(error))
-            return 2
+    if args.engine == "inprocess":
+        return _fly(args, guard, config, case, None)
+    with domain_held(args.domain) as domain_lock:  # a domain held by another run: exit 2
         if getattr(args, "local_nodes", None) is not None:
             domain_lock.invite([n for n in ENTRY_GRAPH.nodes if n not in args.local_nodes])
-    try:
         return _fly(args, guard, config, case, domain_lock)
-    finally:
-        if domain_lock is not None:
-            domain_lock.release()
 
 
 @dataclass
@@ -265,17 +258,9 @@ def _fly_inprocess(
     flown = _Flown()
     started = time.monotonic()
     try:
-        if case is not None:
-            from acrv_sim.campaigns.dispersions import BatchDispersion
-
-            applied = BatchDispersion([case])
-            flight = InProcessFlight(
-                config,
-                plant_setup=applied.plant_setup,
-                navigation_input=applied.navigation_input,  # plant_setup names the case: its own sensors
-            )
-        else:
-            flight = InProcessFlight(config)
+        flight = (
+            InProcessFlight(config) if case is None else InProcessFlight.of_cases(config, [case])
+        )
         plant_hz = flight.rates.plant_hz
         line = ProgressLine(enabled=not args.quiet)
         try:
@@ -495,76 +480,31 @@ def register(subparsers: Any, handlers: dict[str, Any]) -> None:
     handlers["run"] = run_command
 
 
-def params_command(args: Any) -> int:
-    """`./acrv params`: print or write the ROS 2 parameter file of a configuration.
-
-    The flight software's sections go into the parameters; the plant reads the scenario from a
-    file. The nominal scenario is the plant's default (`scenario_file` empty, as in the package's
-    entry_params.yaml); any other scenario is written beside the parameter file (FILE's stem +
-    `.scenario.yaml`) and named by the plant's `scenario_file`, so the file flies the whole
-    configuration (without --out that cannot be done: one error line, exit 2)."""
-    from acrv_sim.config.run_config import (
-        ConfigError,
-        dump_ros_parameters,
-        load_run_config,
-        ros_parameters,
-    )
-    from acrv_sim.config.scenario import load_scenario, scenario_hash, to_yaml
-
-    try:
-        config = load_run_config(args.config, args.set, args.seed)
-    except ConfigError as error:
-        print_error(str(error))
-        return 2
-    scenario_file: Path | None = None
-    if scenario_hash(config.scenario) != scenario_hash(load_scenario()):
-        if args.out is None:
-            print_error(
-                "--out: (none): this configuration changes the scenario, which the plant reads "
-                "from a file; give --out FILE (the scenario is written beside it)"
-            )
-            return 2
-        scenario_file = args.out.with_name(f"{args.out.stem}.scenario.yaml").resolve()
-    params = ros_parameters(config, scenario_file=Path(""), bag_path=Path("acrv_bag"))
-    params["/acrv/plant"]["ros__parameters"]["scenario_file"] = str(scenario_file or "")
-    header = (
-        "# ROS 2 parameters of the ACRV nodes (generated by `./acrv params`; the package's\n"
-        "# config/entry_params.yaml is `./acrv params --out ros2_ws/src/acrv_sim/config/entry_params.yaml`;\n"
-        "# do not edit by hand). Use: ros2 launch acrv_sim entry.launch.py params_file:=FILE, or\n"
-        "# ros2 run ... --ros-args --params-file FILE\n"
-    )
-    text = header + dump_ros_parameters(params)
-    if args.out is None:
-        print(text, end="")
-        return 0
-    try:
-        check_writable(args.out, directory=False)
-    except UsageError as error:
-        print_error(str(error))
-        return 2
-    if scenario_file is not None:
-        write_text_atomically(scenario_file, to_yaml(config.scenario))
-    try:
-        write_text_atomically(args.out, text)
-    except OSError:
-        if scenario_file is not None:
-            scenario_file.unlink(missing_ok=True)
-        raise
-    return 0
+def run_arguments(
+    out: Path,
+    *,
+    config: Path | None = None,
+    overrides: Sequence[str] = (),
+    seed: int | None = None,
+    quiet: bool = True,
+) -> argparse.Namespace:
+    """The arguments of `./acrv run --out OUT [--config FILE] [--set KEY=VALUE ...] [--seed N]
+    [--quiet]`: every other option at its default (the ROS engine)."""
+    args = registered(register).parse_args([])  # the options' defaults
+    args.out, args.config, args.set = out, config, list(overrides)
+    args.seed, args.quiet = seed, quiet
+    return args
 
 
-def register_params(subparsers: Any, handlers: dict[str, Any]) -> None:
-    parser = subparsers.add_parser(
-        "params", help="write the ROS 2 parameter file of a configuration"
-    )
-    parser.add_argument("--config", type=Path)
-    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
-    parser.add_argument("--seed", type=int)
-    parser.add_argument(
-        "--out",
-        type=Path,
-        metavar="FILE",
-        help="write the parameters to FILE (default: print them); a scenario other than the "
-        "nominal one goes beside it, FILE's stem + .scenario.yaml",
-    )
-    handlers["params"] = params_command
+def fly_run(
+    out: Path,
+    *,
+    config: Path | None = None,
+    overrides: Sequence[str] = (),
+    seed: int | None = None,
+    quiet: bool = True,
+) -> int:
+    """`./acrv run` with `run_arguments`, in the commands' shell: its exit status (the notebook
+    API's `fly(engine="ros")`)."""
+    args = run_arguments(out, config=config, overrides=overrides, seed=seed, quiet=quiet)
+    return shell_run(run_command, args)

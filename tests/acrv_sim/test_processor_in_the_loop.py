@@ -15,7 +15,6 @@ import shlex
 import signal
 import subprocess
 import sys
-import threading
 import time
 from pathlib import Path
 
@@ -25,6 +24,7 @@ from acrv_gnc.topics import TOPIC_TYPES
 from acrv_sim.recording.bag import read_raw
 from acrv_sim.recording.flight_log import load_flight_log
 from support.netns import Hosts, available, ip, pids, two_hosts
+from support.ros import Lines
 
 FLIGHT_SOFTWARE = ("navigation", "guidance", "reference", "attitude_controller", "modulator")
 SHORT_FLIGHT = ["--set", "termination.max_time_s=30", "--seed", "7"]
@@ -35,33 +35,6 @@ pytestmark = [
     pytest.mark.ros,
     pytest.mark.skipif(not available(), reason="needs root and iproute2 (network namespaces)"),
 ]
-
-
-class Lines:
-    """The stderr lines of a process, collected by a thread as they come."""
-
-    def __init__(self, process: subprocess.Popen[str]) -> None:
-        self.lines: list[str] = []
-        assert process.stderr is not None
-        self._thread = threading.Thread(target=self._read, args=(process.stderr,), daemon=True)
-        self._thread.start()
-
-    def _read(self, stream: object) -> None:
-        for line in stream:  # type: ignore[attr-defined]
-            self.lines.append(line.rstrip("\n"))
-
-    def wait_for(self, predicate: object, timeout_s: float) -> list[str]:
-        deadline = time.monotonic() + timeout_s
-        while time.monotonic() < deadline:
-            found = [ln for ln in list(self.lines) if predicate(ln)]  # type: ignore[operator]
-            if found:
-                return found
-            time.sleep(0.1)
-        raise AssertionError("not printed within the time: " + "\n".join(self.lines[-20:]))
-
-    def text(self) -> str:
-        self._thread.join(timeout=10)
-        return "\n".join(self.lines)
 
 
 def _start_split_run(

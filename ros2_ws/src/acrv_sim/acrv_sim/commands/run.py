@@ -107,6 +107,10 @@ def validate_run_args(args: Any) -> None:
         raise UsageError(
             f"--only: {args.only}: needs --engine ros (the in-process engine has no nodes)"
         )
+    elif getattr(args, "external", None) is not None:
+        raise UsageError(
+            f"--external: {args.external}: needs --engine ros (the in-process engine has no nodes)"
+        )
     out = getattr(args, "out", None)
     if out is not None:
         out = Path(out)
@@ -124,8 +128,11 @@ def validate_run_args(args: Any) -> None:
 
 
 def _local_nodes(args: Any) -> tuple[str, ...] | None:
-    """--only: the parts this runner starts (it must hold the plant and the recorder, which
-    own the run directory); None: all of them."""
+    """--only / --external: the parts this runner starts (it must hold the plant and the
+    recorder, which own the run directory); None: all of them."""
+    external = getattr(args, "external", None)
+    if external is not None:
+        return _external_local_nodes(args, str(external))
     text = getattr(args, "only", None)
     if text is None:
         return None
@@ -144,6 +151,24 @@ def _local_nodes(args: Any) -> tuple[str, ...] | None:
     if not args.network:
         raise UsageError(f"--only: {text}: needs --network (the other nodes join over it)")
     return names
+
+
+def _external_local_nodes(args: Any, text: str) -> tuple[str, ...]:
+    """--external NODE,...: every part but these flight-software nodes, which the user starts
+    (any executable, any language) on this machine, or with --network on another."""
+    if getattr(args, "only", None) is not None:
+        raise UsageError(f"--external: {text}: give --only or --external, not both")
+    names = tuple(dict.fromkeys(n.strip() for n in text.split(",") if n.strip()))
+    own = (ENTRY_GRAPH.driver, ENTRY_GRAPH.recorder)
+    allowed = ", ".join(n for n in ENTRY_GRAPH.nodes if n not in own)
+    if not names:
+        raise UsageError(f"--external: {text!r}: expected some of {allowed}")
+    for name in names:
+        if name not in ENTRY_GRAPH.nodes or name in own:
+            raise UsageError(
+                f"--external: {name}: not a flight-software node; expected some of {allowed}"
+            )
+    return tuple(n for n in ENTRY_GRAPH.nodes if n not in names)
 
 
 def run_command(args: Any) -> int:
@@ -343,10 +368,13 @@ def _print_join_commands(args: Any, run_dir: Path, domain: int, settings: Networ
     import socket
 
     remote = [n for n in ENTRY_GRAPH.nodes if n not in args.local_nodes]
+    params = run_dir.resolve() / "params.yaml"
+    if not args.network:
+        _print_external_instructions(args, remote, run_dir, domain, params)
+        return
     # the target asks this host by the address it listens on (--interface), else by name; with
     # multicast discovery on both sides (no --peers here) it needs no peer
     here = settings.interface or (socket.gethostname() if settings.peers else None)
-    params = run_dir.resolve() / "params.yaml"
     print(
         f"acrv run: waiting up to {args.join_timeout:.0f} s for {', '.join(remote)} to join on "
         f"ROS_DOMAIN_ID={domain}; start each on its computer (with a copy of {params}):",
@@ -356,6 +384,33 @@ def _print_join_commands(args: Any, run_dir: Path, domain: int, settings: Networ
         words = ["./acrv", "node", name, "--params", str(params), "--domain", str(domain)]
         words += ["--network", *(["--peers", here] if here else [])]
         print("  " + shlex.join(words), file=sys.stderr)
+    sys.stderr.flush()
+
+
+def _print_external_instructions(
+    args: Any, remote: list[str], run_dir: Path, domain: int, params: Path
+) -> None:
+    """--external on this machine: what each awaited node needs (the run's domain, its loopback
+    DDS profile and parameter file, its node name) and the product's own node as an example."""
+    import shlex
+
+    from acrv_sim.engines.dds import dds_environment
+
+    env = dds_environment(domain, False, run_dir, base={})
+    variables = " ".join(f"{key}={shlex.quote(value)}" for key, value in sorted(env.items()))
+    print(
+        f"acrv run: waiting up to {args.join_timeout:.0f} s for {', '.join(remote)} to join on "
+        f"ROS_DOMAIN_ID={domain} (loopback only); start each with this environment and arguments "
+        "(docs/node_contract.md says what it must do):",
+        file=sys.stderr,
+    )
+    print(f"  environment: {variables}", file=sys.stderr)
+    for name in remote:
+        ros_args = ["--ros-args", "-r", f"__node:={name}", "-r", "__ns:=/acrv"]
+        ros_args += ["--params-file", str(params)]
+        print(f"  {name}: YOUR_EXECUTABLE {shlex.join(ros_args)}", file=sys.stderr)
+        own = ["./acrv", "node", name, "--run-dir", str(run_dir.resolve()), "--domain", str(domain)]
+        print(f"    (the product's own: {shlex.join(own)})", file=sys.stderr)
     sys.stderr.flush()
 
 
@@ -446,12 +501,22 @@ def register(subparsers: Any, handlers: dict[str, Any]) -> None:
         ),
     )
     parser.add_argument(
+        "--external",
+        metavar="NODE,...",
+        help=(
+            "start every part but these flight-software nodes and wait (--join-timeout) for "
+            "them to be started by hand: your own node in their place, any executable (the "
+            "runner prints the environment, node name and parameter file each needs; with "
+            "--network they may join from another computer)"
+        ),
+    )
+    parser.add_argument(
         "--join-timeout",
         default=None,
         metavar="S",
         help=(
             "seconds (finite, > 0) the plant waits for every node before step 0 (default 120; "
-            "600 with --only)"
+            "600 with --only or --external)"
         ),
     )
     parser.add_argument(

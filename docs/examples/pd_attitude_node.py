@@ -14,12 +14,12 @@ The default gains put each axis at a natural frequency of 1 rad/s, damping 1, wi
 principal inertia J = (8889, 12015, 12015) kg m^2 (paper Eq. 45): Kp = 2 J wn^2 (the vector part
 of q_e is half the error angle), Kd = 2 zeta wn J.
 
-Run it instead of `./acrv node attitude_controller`, in the run's DDS environment and with the
-run's parameter file (docs/node_contract.md, section 5, has the whole command):
+Fly it in place of the attitude controller: `./acrv run --external attitude_controller` starts
+the rest and prints the environment and the ROS arguments this node needs (docs/node_contract.md,
+section 5):
 
-    export ROS_DOMAIN_ID=90 ROS_AUTOMATIC_DISCOVERY_RANGE=SYSTEM_DEFAULT
-    export FASTRTPS_DEFAULT_PROFILES_FILE=$PWD/runs/mine/fastdds_network.xml
-    ./acrv env -- python docs/examples/pd_attitude_node.py --ros-args --params-file runs/mine/params.yaml
+    env ROS_DOMAIN_ID=... FASTRTPS_DEFAULT_PROFILES_FILE=... (as printed) \
+        ./acrv env -- python docs/examples/pd_attitude_node.py --ros-args ... (as printed)
 """
 
 from __future__ import annotations

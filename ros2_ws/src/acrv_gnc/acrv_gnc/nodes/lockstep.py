@@ -8,6 +8,11 @@ the computation, so the result does not depend on scheduling: same inputs, same 
 A steady-clock watchdog ends a node whose input does not arrive within `input_timeout_s` (plus
 `DOWNSTREAM_TIMEOUT_MARGIN_S`, so that the plant reports a stall first), with a log line naming
 the input and the step, and exit status 3 (the runner reports it).
+
+The API a third-party Python node builds on (`__all__`; docs/node_contract.md, section 6) is
+kept stable: `LockstepNode` (its constructor, `SECTIONS`, `PARAMETERS`, `add_input`,
+`add_output`, `compute`, `publish`, `section_config`, `parameters`, `sections`), `run_node`,
+`STEP_QOS` and the exit statuses; tests/acrv_gnc/test_lockstep_api.py holds their signatures.
 """
 
 from __future__ import annotations
@@ -44,6 +49,8 @@ from acrv_gnc.nodes.integrity import CHECK_PERIOD_S, EXIT_FOREIGN_WRITER, Writer
 from acrv_gnc.params import ConfigT, ParamValue, config_from_params, config_to_params
 from acrv_gnc.schedule import Rates, stamp_ns
 from acrv_gnc.topics import NAMESPACE, PLANT_STATE, USE_SIM_TIME
+
+__all__ = ["EXIT_CONFIG", "EXIT_TIMEOUT", "STEP_QOS", "LockstepNode", "run_node"]
 
 #: Step-chain topics: nothing may be lost (a lost step breaks determinism), so reliable, and a
 #: deep history so the recorder may lag the chain without losing samples. Volatile: a late

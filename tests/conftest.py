@@ -53,6 +53,15 @@ def _working_directory_restored() -> Iterator[None]:
         pytest.fail(f"the test left the working directory at {after} (use monkeypatch.chdir)")
 
 
+@pytest.fixture
+def private_locks(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Path:
+    """A private XDG_RUNTIME_DIR: the domain locks a test takes are its own."""
+    runtime_dir = tmp_path / "xdg-runtime"
+    runtime_dir.mkdir(mode=0o700)
+    monkeypatch.setenv("XDG_RUNTIME_DIR", str(runtime_dir))
+    return runtime_dir
+
+
 def pytest_terminal_summary(terminalreporter: Any) -> None:
     if not _LEFT_IN_SHM:
         return

@@ -19,14 +19,6 @@ from acrv_sim.recording.bag import BagWriter, TopicSpec, bag_qos
 DOMAIN = 100
 
 
-@pytest.fixture
-def private_locks(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Path:
-    runtime_dir = tmp_path / "xdg-runtime"
-    runtime_dir.mkdir(mode=0o700)
-    monkeypatch.setenv("XDG_RUNTIME_DIR", str(runtime_dir))
-    return runtime_dir
-
-
 def _cli(*args: str) -> subprocess.CompletedProcess[str]:
     return subprocess.run(
         [sys.executable, "-m", "acrv_sim.cli", *args],

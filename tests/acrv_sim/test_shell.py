@@ -20,14 +20,6 @@ from acrv_sim.errors import UsageError
 DOMAIN = 101  # the top of the range ./acrv accepts; the automatic pick (10..99) never takes it
 
 
-@pytest.fixture
-def private_locks(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Path:
-    runtime_dir = tmp_path / "xdg-runtime"
-    runtime_dir.mkdir(mode=0o700)
-    monkeypatch.setenv("XDG_RUNTIME_DIR", str(runtime_dir))
-    return runtime_dir
-
-
 def _raising(error: BaseException) -> shell.Command:
     def command(args: argparse.Namespace) -> int:
         raise error

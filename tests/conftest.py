@@ -23,6 +23,7 @@ NESC_DIR = (
 
 #: test node id -> the Fast DDS shared-memory files it left behind (removed; see the fixture)
 _LEFT_IN_SHM: dict[str, list[str]] = {}
+_LEFT_IN_SHM_PROPERTY = "fast_dds_files_left_in_shm"
 
 
 @pytest.fixture(autouse=True)
@@ -36,8 +37,16 @@ def _fast_dds_files_left_by_the_test(request: pytest.FixtureRequest) -> Iterator
     before = shm.snapshot()
     yield
     left = shm.remove_orphaned(before)
-    if left:
-        _LEFT_IN_SHM[request.node.nodeid] = left
+    if left:  # on the test's report, so that under pytest-xdist the controller sees them too
+        request.node.user_properties.append((_LEFT_IN_SHM_PROPERTY, left))
+
+
+def pytest_runtest_logreport(report: pytest.TestReport) -> None:
+    if report.when != "teardown":
+        return
+    for name, value in report.user_properties:
+        if name == _LEFT_IN_SHM_PROPERTY:
+            _LEFT_IN_SHM[report.nodeid] = list(value)
 
 
 @pytest.fixture(autouse=True)

@@ -125,17 +125,6 @@ def _busy_loop() -> subprocess.Popen[bytes]:
     return subprocess.Popen([sys.executable, "-c", "while True: pass"])
 
 
-def _load_average_once_settled(limit: float, wait_s: float) -> float:
-    """The 1-minute load average, once it is at most `limit` or after `wait_s` (the suite's
-    parallel part, just ended, still weighs on it for a minute)."""
-    deadline = time.monotonic() + wait_s
-    load = os.getloadavg()[0]
-    while load > limit and time.monotonic() < deadline:
-        time.sleep(2.0)
-        load = os.getloadavg()[0]
-    return load
-
-
 @pytest.mark.ros
 @pytest.mark.slow
 @pytest.mark.alone
@@ -145,10 +134,11 @@ def test_ctrl_c_of_the_launch_ends_every_node_cleanly_within_2_s_on_a_busy_machi
     """Ctrl-C reaches every process of the launch at once (SIGINT; launch sends its SIGTERM 5 s
     later, its SIGKILL after that): each node, the plant in mid-flight included, is out with
     exit 0 within 2 s, while two busy loops take the machine's cores (on a machine that is not
-    already busier than that: skipped otherwise). Marked `alone`: `./acrv test` runs it after
-    the parallel part, so that the suite's own other tests are not what makes it skip."""
+    already busier than that: skipped otherwise). Marked `alone`: `./acrv test` runs it by
+    itself before the parallel part, so that the suite's own other tests are not what makes it
+    skip (or what makes a node late)."""
     cores = os.cpu_count() or 1
-    load = _load_average_once_settled(cores + 1, wait_s=90.0)
+    load = os.getloadavg()[0]
     if load > cores + 1:
         pytest.skip(f"load average {load:.1f} on {cores} cores before the test's two busy loops")
     params = tmp_path / "long.yaml"

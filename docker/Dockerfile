@@ -15,7 +15,7 @@ COPY . /acrv
 
 # Python packages that Debian/ROS do not ship, at the pins of requirements.txt (numpy and scipy
 # stay Debian's, which the ROS message packages are built against).
-RUN grep -E '^(rosbags|mcap|mcap-ros2-support|numba|llvmlite|matplotlib|dask|distributed|pyarrow|ruff|mypy)==' requirements.txt \
+RUN grep -E '^(rosbags|mcap|mcap-ros2-support|numba|llvmlite|matplotlib|dask|distributed|pyarrow|ruff|mypy|pytest-xdist|execnet)==' requirements.txt \
         > /tmp/extra-requirements.txt \
     && grep -E '^(mkdocs|mkdocstrings|mkdocstrings-python|mkdocs-autorefs|mkdocs-get-deps|griffe|griffecli|griffelib|Markdown|pymdown-extensions|mergedeep|ghp-import|pyyaml_env_tag|watchdog|platformdirs|colorama)==' requirements.txt \
         >> /tmp/extra-requirements.txt \

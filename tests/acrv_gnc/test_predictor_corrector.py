@@ -30,6 +30,11 @@ from acrv_gnc.guidance.predictor_corrector import (
     load_barrier_cos_bank,
     solve_bank_offset,
 )
+from acrv_gnc.guidance.trim_schedule import (
+    NO_TRIM_AERO_SCHEDULE,
+    standard_speed_of_sound_m_s,
+    trim_aero_schedule_arrays,
+)
 from acrv_sim.models.point_mass import PointMassModel, simulate
 from support.entry import fly_constant_bank
 
@@ -143,6 +148,53 @@ def test_barrier_needs_sensed_drag_and_lifts_up_near_the_limit() -> None:
     # far from the limit no bound (below full lift-down); near it, lift-up is required
     assert far < -1.0
     assert near > far
+
+
+def _predict_scheduled(
+    state: dict[str, Any], lift_to_drag: float, drag_m_s2: float,
+    trim_aero: tuple[np.ndarray, np.ndarray, np.ndarray], *, in_flight: bool,
+) -> float:  # fmt: skip
+    """The prediction at a flat 60 deg plan from the _fly state, with the given sensed L/D and
+    drag and the onboard trim-aerodynamics schedule."""
+    one = lambda x: np.array([x], dtype=float)  # noqa: E731
+    sensed = {**state, "drag": drag_m_s2}
+    keys = ("radius", "altitude", "speed", "gamma", "drag")
+    u = math.cos(math.radians(60.0))
+    predicted = solve_bank_offset(
+        SensedState(
+            *(one(sensed[k]) for k in keys), one(lift_to_drag), one(state["latitude"]),
+            one(state["heading"]),
+        ),
+        BankState.level(one(u)), one(1.0), np.array([True]), one(0.0), one(2.0e6),
+        (np.array([0.0, 1.0e9]), np.array([u, u])), cos_bank_limits=(-0.87, 0.97),
+        response_time_s=1e-3, target_radius_m=EARTH_RADIUS_M, final_altitude_m=FINAL_ALTITUDE_M,
+        final_phase_speed_m_s=0.0, load_limit_g=0.0, barrier_omega_rad_s=0.07, tolerance_m=1e12,
+        trim_aero=trim_aero, trim_aero_in_flight=in_flight,
+    )  # fmt: skip
+    return float(predicted[0])
+
+
+def test_the_prediction_flies_the_trim_schedule_from_the_mach_now() -> None:
+    """A schedule whose L/D is 1.25 and CD 0.8 times its value at the Mach now, from 0.01 below
+    that Mach on (about 3 s of flight), must predict what the held model predicts from 1.25 times
+    the sensed L/D and 0.8 times the sensed drag: the ratios to the Mach now are flown from the
+    start, not only in the closing glide. Band 0.3 % (the first 3 s are flown at the sensed
+    values; measured -0.08 % of 1227 km); both are 17 % longer than the plain held prediction.
+    With the schedule off in flight (the earlier behaviour) the prediction is the held one."""
+    state, _ = _fly(60.0)
+    mach_now = state["speed"] / float(standard_speed_of_sound_m_s(state["altitude"]))
+    step = trim_aero_schedule_arrays(
+        (0.2, mach_now - 0.01, mach_now, 40.0), (1.25, 1.25, 1.0, 1.0), (0.8, 0.8, 1.0, 1.0)
+    )
+    drag = state["drag"]
+    flown = _predict_scheduled(state, LIFT_TO_DRAG, drag, step, in_flight=True)
+    scaled = _predict_scheduled(
+        state, 1.25 * LIFT_TO_DRAG, 0.8 * drag, NO_TRIM_AERO_SCHEDULE, in_flight=True
+    )
+    held = _predict_scheduled(state, LIFT_TO_DRAG, drag, NO_TRIM_AERO_SCHEDULE, in_flight=True)
+    assert flown == pytest.approx(scaled, rel=3e-3), (flown, scaled)
+    assert abs(scaled / held - 1.0) > 0.1, (scaled, held)
+    assert _predict_scheduled(state, LIFT_TO_DRAG, drag, step, in_flight=False) == held
 
 
 # --- reversals flown in the prediction ----------------------------------------------------------

@@ -197,6 +197,11 @@ class GuidanceConfig:
       L/D at the Mach now times the low-passed ratio of the sensed L/D to it
       (GuidanceCore._glide_lift_to_drag). The default run (config/flight_software.yaml) gives
       MSC IN 69-FM-137 Table I(d) (docs/guidance.md).
+      predictor_flies_trim_aero = True: the predictor-corrector's prediction flies the schedule
+      from the Mach now, not only in its closing glide (a capsule's L/D rises 0.29 -> 0.40 from
+      Mach 20 to Mach 2.4: held at the sensed value, the prediction is short of what the
+      vehicle will fly, and a shallow entry finds its surplus too late to shed;
+      docs/guidance.md). False: held down to the final-phase speed.
     Limits: min_bank_rad = 15 deg (|cos sigma| <= cos 15 deg keeps a lateral component),
     max_bank_rad = 150 deg (cos sigma >= -0.87: lift-down after the peak sheds the range surplus
     of a shallow entry; with the LQ, 120 deg: the predictive g guard below keeps the secondary
@@ -325,6 +330,7 @@ class GuidanceConfig:
     trim_aero_schedule_mach: tuple[float, ...] | None = None
     trim_lift_to_drag_schedule: tuple[float, ...] | None = None
     trim_drag_coefficient_schedule: tuple[float, ...] | None = None
+    predictor_flies_trim_aero: bool = True
     sideslip_rad: float = 0.0
     target_latitude_rad: float | None = None
     target_longitude_rad: float | None = None
@@ -1121,7 +1127,7 @@ class GuidanceCore:
             reversals=self._reversal_logic,
             final_phase_max_turn_rate_rad_s=c.final_phase_max_turn_rate_rad_s,
             tolerance_m=c.predictor_tolerance_m, step_s=c.predictor_step_s,
-            trim_aero=self._trim_aero,
+            trim_aero=self._trim_aero, trim_aero_in_flight=c.predictor_flies_trim_aero,
         )  # fmt: skip
         normal = active & ~out_of_reach
         predicted = solve_bank_offset(

@@ -84,7 +84,11 @@ from acrv_gnc.guidance.load_limiter import (
     vertical_plane_rates,
     vertical_plane_step,
 )
-from acrv_gnc.guidance.trim_schedule import NO_TRIM_AERO_SCHEDULE, standard_speed_of_sound_at
+from acrv_gnc.guidance.trim_schedule import (
+    NO_TRIM_AERO_SCHEDULE,
+    standard_speed_of_sound_at,
+    trim_aero_ratios,
+)
 from acrv_gnc.itae_filter import ItaeFilterConfig
 
 FloatArray = NDArray[np.float64]
@@ -306,7 +310,7 @@ def _predicted_range(
     max_turn_rate: float, load_limit_g: float, omega: float, reversals: NDArray[np.float64],
     dt: float,
     horizon: float, aero: tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]],
-    reversal_times: NDArray[np.float64], record: bool,
+    scheduled_flight: bool, reversal_times: NDArray[np.float64], record: bool,
 ) -> float:  # fmt: skip
     """Ground range [m] toward the target down to the final altitude: flown under the plan with
     ``offset`` down to the final-phase speed (semi-implicit Euler; the barrier is applied when
@@ -320,8 +324,15 @@ def _predicted_range(
     reversals and their times [s from now] are written to reversal_times (inf after the last);
     else the reversals are flown at those times: the corrector's iterations keep the first
     prediction's reversals, so the range stays continuous in the offset (a reversal decided
-    one step earlier or later would make it jump by the range of that step's lift)."""
+    one step earlier or later would make it jump by the range of that step's lift).
+    scheduled_flight (with a non-empty aero schedule): L/D and the drag coefficient follow the
+    schedule at the onboard Mach V / a_std(h) from the start, in ratio to their values at the
+    Mach now (where the sensed lift_to_drag and drag0 hold); else they are held down to the
+    final-phase speed and only the glide flies the schedule."""
     h, v, gamma = h0, v0, gamma0
+    reference_mach = v0 / standard_speed_of_sound_at(h0)
+    scheduled = scheduled_flight and aero[0].shape[0] > 0
+    ld = lift_to_drag
     sigma, raw, sign, heading_error, to_go, since = bank
     follow = 1.0 - math.exp(-dt / tau)
     k = drag0 / (v0 * v0 * math.exp(standard_log_density(h0)))  # D / (rho_s V^2)
@@ -332,7 +343,6 @@ def _predicted_range(
     count = 0
     if record:
         reversal_times[:] = math.inf
-    load_per_drag = math.sqrt(1.0 + lift_to_drag * lift_to_drag) / STANDARD_GRAVITY_M_S2
     s = 0.0
     t = 0.0
     j = 0
@@ -344,18 +354,23 @@ def _predicted_range(
         energy = 0.5 * v * v - EARTH_GM_M3_S2 / r
         log_density, density_slope = standard_log_density_and_slope(h)
         drag = k * math.exp(log_density) * v * v
+        if scheduled:
+            ld_ratio, cd_ratio = trim_aero_ratios(
+                v / standard_speed_of_sound_at(h), reference_mach, aero
+            )
+            ld = lift_to_drag * ld_ratio
+            drag *= cd_ratio
         u_schedule, j = _schedule_at(-energy, schedule_x, schedule_u, j)
         command = min(max(u_schedule + offset, u_min), u_max)
         if load_limit_g > 0.0:
             floor = _barrier(
-                r, v, gamma, drag, -density_slope, lift_to_drag, rotation, load_limit_g, omega,
-                1.0,
-            )  # fmt: skip
+                r, v, gamma, drag, -density_slope, ld, rotation, load_limit_g, omega, 1.0
+            )
             command = min(max(command, floor), u_max)
         # The bank sign of the guidance's heading-error corridor, and the raw command as the
         # guidance forms it (an unwrapped angle; the reversal rolls the short way if enabled).
         reverse = False
-        load = drag * load_per_drag
+        load = drag * math.sqrt(1.0 + ld * ld) / STANDARD_GRAVITY_M_S2
         if lateral and not record:
             # the reversals of the recorded prediction, at the same times
             if count < reversal_times.shape[0] and t >= reversal_times[count]:
@@ -390,13 +405,13 @@ def _predicted_range(
         # lift-up or lift-down, as the vehicle does).
         sigma += (raw - sigma) * follow
         u = math.cos(sigma)
-        h, v, gamma = vertical_plane_step(h, v, gamma, r, g, drag, lift_to_drag, u, rotation, dt)
+        h, v, gamma = vertical_plane_step(h, v, gamma, r, g, drag, ld, u, rotation, dt)
         ground_speed = v * math.cos(gamma) * target_radius / r
         if lateral and record:
             # heading error: the line of sight turns as the vehicle flies off it (the range to go
             # floored at 10 km: the final phase takes over before the sight line swings), the
             # lateral lift turns the heading (bank > 0: lift to the right, heading grows)
-            turn = lift_to_drag * drag * math.sin(sigma) / max(v * math.cos(gamma), 1.0)
+            turn = ld * drag * math.sin(sigma) / max(v * math.cos(gamma), 1.0)
             sight = ground_speed * math.sin(heading_error) / max(to_go, 10000.0)
             heading_error += (sight - turn) * dt
             to_go -= ground_speed * math.cos(heading_error) * dt
@@ -417,7 +432,7 @@ def _predicted_range(
         drag = k * math.exp(standard_log_density(h)) * v * v
         s += glide_range(
             r, h, v, gamma, drag, lift_to_drag, rotation, max_turn_rate, final_altitude, 0.5,
-            aero, v0 / standard_speed_of_sound_at(h0),
+            aero, reference_mach,
         )  # fmt: skip
     return s
 
@@ -427,7 +442,8 @@ def _solve(  # type: ignore[no-untyped-def]  # numba kernel, typed by numba
     radius, altitude, speed, gamma, drag, lift_to_drag, latitude, heading, bank_flown,
     bank_previous, bank_sign, heading_error, since_reversal, range_to_go, active, offset, slope,
     schedule_x, schedule_u, u_min, u_max, tau, target_radius, final_altitude, final_speed,
-    max_turn_rate, load_limit_g, omega, reversals, tolerance, dt, horizon, aero, out_range,
+    max_turn_rate, load_limit_g, omega, reversals, tolerance, dt, horizon, aero,
+    scheduled_flight, out_range,
 ):  # fmt: skip
     lo = u_min - schedule_u.max()
     hi = u_max - schedule_u.min()
@@ -447,6 +463,7 @@ def _solve(  # type: ignore[no-untyped-def]  # numba kernel, typed by numba
         rest = (
             schedule_x, schedule_u, u_min, u_max, tau, target_radius, final_altitude,
             final_speed, max_turn_rate, load_limit_g, omega, reversals, dt, horizon, aero,
+            scheduled_flight,
         )  # fmt: skip
         x0 = min(max(offset[i], lo), hi)
         f0 = _predicted_range(*state, x0, *rest, reversal_times, True) - range_to_go[i]
@@ -548,6 +565,7 @@ def solve_bank_offset(
     step_s: float = 1.0,
     horizon_s: float = 1500.0,
     trim_aero: tuple[FloatArray, FloatArray, FloatArray] = NO_TRIM_AERO_SCHEDULE,
+    trim_aero_in_flight: bool = True,
 ) -> FloatArray:
     """Solve the plan offset c per vehicle in place; return the predicted range flown [m] (NaN
     where inactive).
@@ -559,7 +577,8 @@ def solve_bank_offset(
     reference bank there). load_limit_g 0 = no barrier; reversals None = the bank sign held;
     final_phase_max_turn_rate_rad_s: the final phase's steep-path bound (glide_range; 0 none);
     trim_aero: the onboard trim-aerodynamics schedule (Mach, L/D, CD) of the final phase's glide
-    (glide_range; the sensed drag and L/D taken at the onboard Mach now; empty: held)."""
+    (glide_range; the sensed drag and L/D taken at the onboard Mach now; empty: held);
+    trim_aero_in_flight: the prediction flies the schedule from now, not only in the glide."""
     out = np.empty(np.asarray(state.altitude_m).shape[0])
     arrays = (*state, *bank, range_to_go_m)
     if offset.dtype != np.float64 or slope_m.dtype != np.float64:
@@ -575,6 +594,7 @@ def solve_bank_offset(
         float(target_radius_m), float(final_altitude_m), float(final_phase_speed_m_s),
         float(final_phase_max_turn_rate_rad_s), float(load_limit_g), float(barrier_omega_rad_s),
         _NO_REVERSALS if reversals is None else reversals.as_array(),
-        float(tolerance_m), float(step_s), float(horizon_s), trim_aero, out,
+        float(tolerance_m), float(step_s), float(horizon_s), trim_aero,
+        bool(trim_aero_in_flight), out,
     )  # fmt: skip
     return out

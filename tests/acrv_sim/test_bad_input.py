@@ -209,6 +209,15 @@ SET_VALUES: dict[str, tuple[str, tuple[str, ...]]] = {
         "flight_software.guidance.trim_aero_schedule_mach=[0.5,2.0]",
         ("flight_software.guidance", "trim_aero_schedule_mach", "same number (>= 2)"),
     ),
+    "range-out-of-reach-load-limit-below-the-barrier": (
+        "flight_software.guidance.range_out_of_reach_load_limit_g=3.0",
+        (
+            "flight_software.guidance",
+            "range_out_of_reach_load_limit_g",
+            "3.0",
+            ">= predictor_load_limit_g",
+        ),
+    ),
     "gnss-rate-zero": ("sensors.gnss.rate_hz=0", ("sensors.gnss.rate_hz", "0", "> 0")),
     "imu-noise-negative": (
         "sensors.imu.gyro_random_walk_rad_sqrt_s=-1e-5",

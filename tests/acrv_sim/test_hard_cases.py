@@ -36,8 +36,8 @@ WORLDS: dict[str, tuple[Path | None, Path, str]] = {
     "default": (
         None,
         DATA / "hard_cases.csv",
-        "issue #28: dispersed cases still exceed E (11 of the 16 hard cases, up to 2.35 E on "
-        "pitch, seed 5 case 64): not yet shaped for every dispersed flight",
+        "issue #28: dispersed cases still exceed E (18 of the 26 hard cases, up to 2.35 E on "
+        "pitch, seed 5 case 64, at the subsonic end): not yet shaped for every dispersed flight",
     ),
     "earlier": (
         CONFIG_DIR / "earlier_world.yaml",
@@ -166,6 +166,44 @@ TUNED_VALUES = [
     ("guidance.predictor_barrier_omega_rad_s", 0.07, 0.14, [(1, 894)]),
     ("guidance.predictor_load_limit_g", 3.6, 4.0, [(2, 297), (3, 468)]),
 ]
+
+
+#: Tuned guidance values of the default world, each with a value on either side where it no
+#: longer protects: (setting, tuned value, moved value, hard cases of the default world, the limit
+#: every one of them must then break: "landing" = beyond 7.6 km, "load" = over 4 g). The tuned
+#: side is the landing and load tests above on the same cases. Moved, measured on the default
+#: world of 2026-12-24: the range-out-of-reach load limit back at the 3.6 g barrier (0): 9256
+#: 11.95 km, 2905 8.60 km; at the 4 g mission limit itself: 2550 4.019 g.
+DEFAULT_TUNED_VALUES = [
+    (
+        "guidance.range_out_of_reach_load_limit_g", 3.75, 0.0,
+        [(20261223, 9256), (20261223, 2905)], "landing",
+    ),
+    ("guidance.range_out_of_reach_load_limit_g", 3.75, 4.0, [(20261223, 2550)], "load"),
+]  # fmt: skip
+
+
+@pytest.mark.parametrize(
+    ("key", "tuned", "moved", "cases", "limit"),
+    [pytest.param(*t, id=f"{t[0]}={t[2]}") for t in DEFAULT_TUNED_VALUES],
+)
+def test_tuned_guidance_value_of_the_default_world_protects_its_limit(
+    key: str, tuned: object, moved: object, cases: list[tuple[int, int]], limit: str
+) -> None:
+    section, name = key.split(".")
+    defaults = load_campaign(None, [], runs=1, seed=0).run_config.fsw_config()
+    default = getattr(getattr(defaults, section), name)
+    assert default == tuned, f"{key} is {default}, the hard cases were checked at {tuned}"
+    default_cases = {c.key: c for c in hard_cases("default")}
+    assert all(default_cases[case].expected == "pass" for case in cases)
+    value = str(moved).lower() if isinstance(moved, bool) else moved
+    moved_flight = fly("default", cases, (f"flight_software.{key}={value}",))
+    if limit == "landing":
+        broken = {case: moved_flight[case]["miss_distance_km"] for case in cases}
+        assert all(miss > REQUIREMENT_KM for miss in broken.values()), broken
+    else:
+        broken = {case: moved_flight[case]["peak_load_factor_g"] for case in cases}
+        assert all(peak > LOAD_LIMIT_G for peak in broken.values()), broken
 
 
 @pytest.mark.parametrize(

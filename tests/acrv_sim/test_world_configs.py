@@ -49,6 +49,7 @@ def test_paper_configurations_name_the_papers_world(name: str) -> None:
     fsw = config.fsw_config()
     assert fsw.guidance.angle_of_attack_schedule_mach is None
     assert fsw.guidance.range_out_of_reach_max_bank_rad == 0.0
+    assert fsw.guidance.range_out_of_reach_load_limit_g == 0.0
     assert not fsw.guidance.trim_aero_schedule_mach
     assert fsw.navigation.mode == "truth"
     assert not (fsw.itae.modulator_onset_limit or fsw.itae.axis_limits or fsw.itae.alpha_ramp_lead)

@@ -24,6 +24,7 @@ flight_software:
     angle_of_attack_schedule_mach: []
     angle_of_attack_schedule_rad: []
     range_out_of_reach_max_bank_rad: 0.0
+    range_out_of_reach_load_limit_g: 0.0
     trim_aero_schedule_mach: []
     trim_lift_to_drag_schedule: []
     trim_drag_coefficient_schedule: []

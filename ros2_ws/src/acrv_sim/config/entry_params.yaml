@@ -62,7 +62,7 @@
         0.42684, 0.42439, 0.40876, 0.39794, 0.38282, 0.35387, 0.34079, 0.29124]
       trim_drag_coefficient_schedule: [0.82584, 0.85478, 0.98912, 1.07015, 1.17974,
         1.16513, 1.28744, 1.2744, 1.28613, 1.25612, 1.23227, 1.22682, 1.23698, 1.30136]
-      predictor_flies_trim_aero: true
+      predictor_flies_trim_aero: false
       sideslip_rad: 0.0
       target_latitude_rad: 0.10433054669646503
       target_longitude_rad: -2.4575073626121116
@@ -77,6 +77,7 @@
       max_bank_rad: 2.6179938779914944
       range_out_of_reach_max_bank_rad: 3.141592653589793
       range_out_of_reach_confirm_s: 10.0
+      range_out_of_reach_load_limit_g: 3.75
       corridor_bias_rad: 0.017453292519943295
       corridor_gain_rad: 0.08726646259971647
       corridor_reference_speed_m_s: 7500.0

@@ -39,6 +39,7 @@ flight_software:
     trim_lift_to_drag_schedule: []
     trim_drag_coefficient_schedule: []
     range_out_of_reach_max_bank_rad: 0.0
+    range_out_of_reach_load_limit_g: 0.0
     # The trajectory control of the paper's Ref. 3: the energy-scheduled LQ about the reference,
     # reversals held off above 3.5 g and rolled through lift-up, lift-down limited to 120 deg.
     vertical_guidance: lq

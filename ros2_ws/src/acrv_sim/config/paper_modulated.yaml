@@ -55,6 +55,7 @@ flight_software:
     trim_lift_to_drag_schedule: []
     trim_drag_coefficient_schedule: []
     range_out_of_reach_max_bank_rad: 0.0
+    range_out_of_reach_load_limit_g: 0.0
     # The trajectory control of the paper's Ref. 3 (as config/paper_gnc.yaml).
     vertical_guidance: lq
     reversal_max_load_factor: 3.5

@@ -6,7 +6,7 @@ Vertical plane, two laws (``vertical_guidance``):
   :mod:`acrv_gnc.guidance.predictor_corrector` solves, every call, the offset c of cos(sigma) from
   the reference schedule whose predicted flight, held under the load barrier, lands on the range
   to go; the barrier itself bounds the command in flight. Not in the paper: its Ref. 3 tracking
-  law below loses the range/load trade on dispersed shallow entries (README, "Guidance").
+  law below loses the range/load trade on dispersed shallow entries (docs/gnc.md).
 * ``lq``: the paper's Ref. 3, a time-varying LQ about the reference, described next.
 
 Inputs per call (1 Hz): time [s], ECI position [m] and inertial velocity [m/s] of the navigation
@@ -197,18 +197,21 @@ class GuidanceConfig:
       L/D at the Mach now times the low-passed ratio of the sensed L/D to it
       (GuidanceCore._glide_lift_to_drag). The default run (config/flight_software.yaml) gives
       MSC IN 69-FM-137 Table I(d) (docs/guidance.md).
-      predictor_flies_trim_aero = True: the predictor-corrector's prediction flies the schedule
-      from the Mach now, not only in its closing glide (a capsule's L/D rises 0.29 -> 0.40 from
-      Mach 20 to Mach 2.4: held at the sensed value, the prediction is short of what the
-      vehicle will fly, and a shallow entry finds its surplus too late to shed;
-      docs/guidance.md). False: held down to the final-phase speed.
+      predictor_flies_trim_aero (default false: held down to the final-phase speed, the glide
+      alone flies the schedule): the predictor-corrector's prediction flies the schedule from
+      the Mach now (a capsule's L/D rises 0.29 -> 0.40 from Mach 20 to Mach 2.4; held, the
+      prediction of a shallow entry is short of what the vehicle will fly). Measured
+      (docs/guidance.md): it brings most of the shallow tail in, but the nominal then lands
+      0.55 km short and its roll command reaches 1.05 E at the subsonic end, so it is off.
     Limits: min_bank_rad = 15 deg (|cos sigma| <= cos 15 deg keeps a lateral component),
     max_bank_rad = 150 deg (cos sigma >= -0.87: lift-down after the peak sheds the range surplus
     of a shallow entry; with the LQ, 120 deg: the predictive g guard below keeps the secondary
     g peak that lift-down causes under 4.5 g, 90 deg left the shallow entry 10 km long);
     range_out_of_reach_max_bank_rad (0 = off): the wider lift-down bound of the
     range-out-of-reach mode (predictor-corrector only; GuidanceCore._solve_offsets), entered
-    after range_out_of_reach_confirm_s = 10 s on the usual bound.
+    after range_out_of_reach_confirm_s = 10 s on the usual bound; range_out_of_reach_load_limit_g
+    (0 = predictor_load_limit_g): the load barrier's limit in that mode, in the prediction and in
+    flight (the layer barrier's limit stays the last bound).
     Corridor (see the module docstring): corridor_bias_rad, corridor_gain_rad,
     corridor_reference_speed_m_s (VS), reversal_max_load_factor [g] (4 g, the mission limit:
     the load barrier holds the predictor-corrector's range-shedding plateau at 3.6-3.9 g for up
@@ -330,7 +333,7 @@ class GuidanceConfig:
     trim_aero_schedule_mach: tuple[float, ...] | None = None
     trim_lift_to_drag_schedule: tuple[float, ...] | None = None
     trim_drag_coefficient_schedule: tuple[float, ...] | None = None
-    predictor_flies_trim_aero: bool = True
+    predictor_flies_trim_aero: bool = False
     sideslip_rad: float = 0.0
     target_latitude_rad: float | None = None
     target_longitude_rad: float | None = None
@@ -345,6 +348,7 @@ class GuidanceConfig:
     max_bank_rad: float = math.radians(150.0)
     range_out_of_reach_max_bank_rad: float = 0.0
     range_out_of_reach_confirm_s: float = 10.0
+    range_out_of_reach_load_limit_g: float = 0.0
     corridor_bias_rad: float = math.radians(1.0)
     corridor_gain_rad: float = math.radians(5.0)
     corridor_reference_speed_m_s: float = 7500.0
@@ -435,6 +439,15 @@ class GuidanceConfig:
             raise ValueError(
                 f"GuidanceConfig.range_out_of_reach_max_bank_rad = {reach!r}: must be 0 (off) or "
                 f"in (max_bank_rad, pi] = ({self.max_bank_rad!r}, pi]"
+            )
+        reach_limit = self.range_out_of_reach_load_limit_g
+        if reach_limit != 0.0 and not (
+            math.isfinite(reach_limit) and reach_limit >= self.predictor_load_limit_g
+        ):
+            raise ValueError(
+                f"GuidanceConfig.range_out_of_reach_load_limit_g = {reach_limit!r}: must be 0 "
+                f"(predictor_load_limit_g) or finite and >= predictor_load_limit_g = "
+                f"{self.predictor_load_limit_g!r}"
             )
         if self.corridor_bias_rad + self.corridor_gain_rad <= 0.0:
             raise ValueError("GuidanceConfig: corridor_bias_rad + corridor_gain_rad must be > 0")
@@ -798,7 +811,7 @@ class GuidanceCore:
         )
         rate_error = None
         if c.load_rate_error_time_constant_s > 0.0:
-            over = np.exp(self._load_rate_error.log_load) > c.predictor_load_limit_g
+            over = np.exp(self._load_rate_error.log_load) > self._predictor_load_limit_g()
             rate_error = np.where(over, np.minimum(self._load_rate_error.error_per_s, 0.0), 0.0)
         return load_barrier_cos_bank(
             sensed_state, u_now, load_limit_g=c.layer_barrier_load_limit_g,
@@ -1074,7 +1087,7 @@ class GuidanceCore:
             if c.predictor_load_limit_g > 0.0:
                 # The same load barrier the prediction flies: approach the limit, never cross it.
                 floor = load_barrier_cos_bank(
-                    sensed_state, u_now, load_limit_g=c.predictor_load_limit_g,
+                    sensed_state, u_now, load_limit_g=self._predictor_load_limit_g(),
                     omega_rad_s=c.predictor_barrier_omega_rad_s,
                     lead_time_s=c.predictor_barrier_lead_s,
                 )  # fmt: skip
@@ -1097,6 +1110,13 @@ class GuidanceCore:
             cos_bank=u, cos_bank_reference=u_ref, correction=correction, state_error=dx,
             reference_time_s=ref.time_s,
         )  # fmt: skip
+
+    def _predictor_load_limit_g(self) -> FloatArray:
+        """Per vehicle (N,): the load barrier's limit [g], range_out_of_reach_load_limit_g in the
+        range-out-of-reach mode (when set), predictor_load_limit_g otherwise."""
+        c = self.config
+        reach = c.range_out_of_reach_load_limit_g or c.predictor_load_limit_g
+        return np.where(self._out_of_reach, reach, c.predictor_load_limit_g)
 
     def _solve_offsets(
         self,
@@ -1138,6 +1158,7 @@ class GuidanceCore:
             return self._u_min
         widened = active & out_of_reach
         if widened.any():
+            kwargs["load_limit_g"] = c.range_out_of_reach_load_limit_g or c.predictor_load_limit_g
             solve_bank_offset(
                 sensed_state, bank_state, range_to_go, widened, self._offset, self._slope,
                 self._bank_schedule, cos_bank_limits=(self._u_min_out_of_reach, self._u_max),

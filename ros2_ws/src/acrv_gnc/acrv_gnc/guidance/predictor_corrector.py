@@ -259,7 +259,7 @@ def load_barrier_cos_bank(
     state: SensedState,
     cos_bank_now: FloatArray,
     *,
-    load_limit_g: float,
+    load_limit_g: float | FloatArray,
     omega_rad_s: float,
     lead_time_s: float | FloatArray,
     zeta: float = 1.0,
@@ -269,7 +269,8 @@ def load_barrier_cos_bank(
     load_rate_error_per_s: FloatArray | None = None,
 ) -> FloatArray:
     """Per vehicle (N,): the least cos(sigma) of the load barrier (module docstring) at the state
-    lead_time_s [s] (scalar or per vehicle) ahead, -inf where no drag is sensed. Until then the
+    lead_time_s [s] (scalar or per vehicle) ahead, -inf where no drag is sensed; load_limit_g [g]
+    scalar or per vehicle. Until then the
     vehicle flies cos_bank_now, or with shaped_bank the bank of F(s) (``shaping``, the paper's
     Eq. 46 by default) from the shaping's present state toward its command.
     density_slope_per_m: the sensed d ln(rho / rho_std) / dh [1/m] (DensitySlopeEstimate);
@@ -281,6 +282,7 @@ def load_barrier_cos_bank(
     density_slope = zero if density_slope_per_m is None else np.asarray(density_slope_per_m)
     rate_error = zero if load_rate_error_per_s is None else np.asarray(load_rate_error_per_s)
     lead = np.broadcast_to(np.asarray(lead_time_s, dtype=np.float64), out.shape)
+    limit = np.broadcast_to(np.asarray(load_limit_g, dtype=np.float64), out.shape)
     if shaped_bank is None:
         bank, bank_rate, command = zero, zero, zero
         coefficients = (0.0, 0.0, 0.0, 0.0)
@@ -293,7 +295,7 @@ def load_barrier_cos_bank(
             float(radius[i]), float(altitude[i]), float(speed[i]), float(gamma[i]),
             float(drag[i]), float(lift_to_drag[i]),
             earth_rotation_terms(float(radius[i]), float(latitude[i]), float(heading[i])),
-            float(cos_bank_now[i]), load_limit_g, omega_rad_s, zeta, float(lead[i]),
+            float(cos_bank_now[i]), float(limit[i]), omega_rad_s, zeta, float(lead[i]),
             float(density_slope[i]), (float(bank[i]), float(bank_rate[i]), float(command[i])),
             coefficients, float(rate_error[i]),
         )  # fmt: skip

@@ -31,6 +31,11 @@ from acrv_sim.recording.flight_log import load_flight_log
 from support.ros import REPO_ROOT
 
 pytestmark = pytest.mark.slow
+#: The tests that judge the Fast DDS shared-memory files their run leaves run by themselves
+#: (`./acrv test` runs the `alone` tests before its parallel part): Fast DDS names its port
+#: segments by port number alone (fastrtps_port7004), so a run on another domain at the same time
+#: maps the same files, and one of its deliberately killed nodes would leave them to this run.
+ALONE = pytest.mark.alone
 
 #: long enough never to end by itself before the fault (it is injected ~2 s of sim time in)
 FLIGHT = ["--set", "termination.max_time_s=200", "--realtime", "4.0"]
@@ -193,6 +198,7 @@ def in_pairs(cases: list[Any], check: Callable[[Any], None]) -> None:
 # -- signals to the runner / wrapper ----------------------------------------------------------
 
 
+@ALONE
 def test_ctrl_c_of_the_terminal_stops_every_process_and_keeps_bag_and_summary(
     tmp_path: Path,
 ) -> None:
@@ -212,6 +218,7 @@ def test_ctrl_c_of_the_terminal_stops_every_process_and_keeps_bag_and_summary(
     report_opens(out)
 
 
+@ALONE
 @pytest.mark.parametrize(
     "cases",
     [
@@ -243,6 +250,7 @@ def test_a_signal_to_the_wrapper_or_the_runner_stops_the_run_in_order(
 # -- a node dies ----------------------------------------------------------------------------
 
 
+@ALONE
 def test_sigkill_of_each_node_ends_the_run_naming_it(tmp_path: Path) -> None:
     """SIGKILL of each of the seven node processes (the recorder too: its bag is repaired)."""
 
@@ -269,6 +277,7 @@ def test_sigkill_of_each_node_ends_the_run_naming_it(tmp_path: Path) -> None:
     in_pairs(["recorder", *NODES], check)
 
 
+@ALONE
 def test_sigkill_of_the_runner_takes_every_node_down(tmp_path: Path) -> None:
     """No node outlives a SIGKILLed runner (PR_SET_PDEATHSIG); the recorder closes the bag."""
     out = tmp_path / "runner_killed"
@@ -285,6 +294,7 @@ def test_sigkill_of_the_runner_takes_every_node_down(tmp_path: Path) -> None:
     assert_bag_opens(out)
 
 
+@ALONE
 def test_a_stopped_node_is_named(tmp_path: Path) -> None:
     """SIGSTOP of a node: the others time out waiting for it; the runner names the stopped one."""
     out = tmp_path / "stopped"

@@ -81,6 +81,65 @@ def test_same_seed_same_table_different_seed_different_draws(tmp_path: Path) -> 
     assert "| entry_flight_path_angle_deg |" in sensitivity_markdown(a.table)
 
 
+def test_named_cases_fly_as_in_their_campaigns(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """`--cases` flies case (s, i) as campaign seed s flew its case i, whatever the other cases
+    of the batch (here cases of two seeds, named out of order): every input and output column
+    equal, the rows in the order named."""
+    from acrv_sim import cli
+
+    one, two = fly(tmp_path / "one", seed=1), fly(tmp_path / "two", seed=2, runs=2)
+    out = tmp_path / "named"
+    code = cli.main(["montecarlo", "--cases", "2:1,1:3,1:0", "--set", SHORT[0], "--out", str(out)])
+    printed = capsys.readouterr().out
+    assert code == 0
+    expected = [two.table.to_pylist()[1], one.table.to_pylist()[3], one.table.to_pylist()[0]]
+    table = pq.read_table(out / "cases.parquet")
+    assert table.column_names == list(CASE_COLUMNS)
+    # the batch number and the configuration hash (of the campaign that flew them) differ
+    assert rows(without(table, "batch", "config_hash")) == [
+        {k: v for k, v in row.items() if k not in ("batch", "config_hash")}
+        for row in rows_of(expected)
+    ]
+    with (out / "cases.csv").open() as stream:
+        assert [(r["seed"], r["index"]) for r in csv.DictReader(stream)] == [
+            ("2", "1"), ("1", "3"), ("1", "0")
+        ]  # fmt: skip
+    assert printed.count("\n") == 4  # a header and a line per case
+
+
+@pytest.mark.parametrize(
+    ("argv", "fragment"),
+    [
+        (["--cases", "1:x"], "expected SEED:INDEX"),
+        (["--cases", "1:2,1:2"], "named twice"),
+        (["--cases", "1:2", "--resume"], "drop --resume"),
+        (["--cases", "1:2:3"], "expected SEED:INDEX"),
+    ],
+)
+def test_bad_named_cases_are_one_line_and_nothing_is_written(
+    argv: list[str], fragment: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from acrv_sim import cli
+
+    out = tmp_path / "named"
+    code = cli.main(["montecarlo", *argv, "--out", str(out)])
+    err = capsys.readouterr().err
+    assert code == 2
+    lines = [line for line in err.splitlines() if line.strip()]
+    assert len(lines) == 1 and "error:" in lines[0] and fragment in lines[0], err
+    assert not out.exists()
+
+
+def rows_of(dicts: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """rows() of a list of row dicts."""
+    return [
+        {k: "nan" if isinstance(v, float) and math.isnan(v) else v for k, v in row.items()}
+        for row in dicts
+    ]
+
+
 def test_resume_flies_only_the_missing_batches(tmp_path: Path) -> None:
     out = tmp_path / "mc"
     first = fly(out, runs=6)

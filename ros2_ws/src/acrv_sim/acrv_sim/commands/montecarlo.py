@@ -4,6 +4,7 @@
     ./acrv montecarlo ... --scheduler tcp://host:8786      # an existing Dask cluster
     ./acrv montecarlo --out runs/mc1000 --resume            # continue an interrupted campaign
     ./acrv run --case runs/mc1000:17                        # re-fly case 17 through ROS 2
+    ./acrv montecarlo --cases 20261223:4548,4:509 --out D   # named cases of any seeds, together
 
 A campaign = a run configuration (scenario + flight_software, as `./acrv run --config`) plus a
 ``montecarlo:`` section (runs, seed, batch_size) and a ``dispersions:`` section
@@ -19,6 +20,11 @@ cases.csv (one row per case: index, seed, every dispersed input, every summary o
 the wall-clock columns), summary.json (statistics, with each limit's count, fraction and 95 %
 upper probability bound), footprint.png, histograms.png, sensitivity.md, probabilities.md (those
 bounds as a table), and DIR/campaign.yaml (the resolved campaign, the input of --resume / --case).
+
+``--cases SEED:INDEX,...`` flies only the named cases (case i of campaign seed s, drawn as that
+campaign drew it) together in this process, with the campaign's configuration and ``--set``
+overrides, prints a line per case and writes DIR/cases.csv and DIR/cases.parquet (the table's
+columns, the rows in the order named): the hard cases of tests/data/hard_cases.csv, re-flown.
 """
 
 from __future__ import annotations
@@ -29,7 +35,8 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from acrv_sim.campaigns.batches import BATCH_DIR
+from acrv_gnc.modulator import ModulatorConfig
+from acrv_sim.campaigns.batches import BATCH_DIR, CASE_COLUMNS
 from acrv_sim.campaigns.campaign import (
     Campaign,
     CampaignError,
@@ -39,13 +46,32 @@ from acrv_sim.campaigns.campaign import (
 )
 from acrv_sim.campaigns.campaign_report import format_statistics
 from acrv_sim.commands.shell import EXIT_INTERRUPTED, EXIT_OK, EXIT_USAGE
-from acrv_sim.engines.montecarlo import check_scheduler, run_campaign
+from acrv_sim.engines.montecarlo import check_scheduler, fly_named_cases, run_campaign
 from acrv_sim.errors import print_error
+
+
+def parse_named_cases(text: str) -> list[tuple[int, int]]:
+    """'SEED:INDEX,SEED:INDEX,...' -> [(seed, index)], each seed and index an integer >= 0, no
+    case twice; CampaignError (one line) otherwise."""
+    cases: list[tuple[int, int]] = []
+    for item in text.split(","):
+        seed, colon, index = item.strip().partition(":")
+        if not (colon and seed.isdigit() and index.isdigit()):
+            msg = f"--cases: {item.strip()!r}: expected SEED:INDEX (integers >= 0), comma-separated"
+            raise CampaignError(msg)
+        case = (int(seed), int(index))
+        if case in cases:
+            msg = f"--cases: {item.strip()!r}: named twice"
+            raise CampaignError(msg)
+        cases.append(case)
+    return cases
 
 
 def montecarlo_command(args: argparse.Namespace) -> int:
     """`./acrv montecarlo`: 0 done, 1 failed, 2 bad configuration, 130 interrupted."""
     out: Path = args.out
+    if args.cases is not None:
+        return _named_cases_command(args)
     try:
         if args.resume:
             if args.config is not None or args.set:
@@ -133,6 +159,63 @@ def _fly(args: argparse.Namespace, campaign: Campaign, out: Path, workers: int) 
     return EXIT_OK
 
 
+def _named_cases_command(args: argparse.Namespace) -> int:
+    """`./acrv montecarlo --cases ...`: 0 done, 2 bad input, 130 interrupted."""
+    out: Path = args.out
+    try:
+        if args.resume or args.scheduler is not None or args.runs is not None:
+            msg = "--cases flies the named cases in this process; drop --resume/--scheduler/--runs"
+            raise CampaignError(msg)
+        cases = parse_named_cases(args.cases)
+        if out.exists() and any(out.iterdir()):
+            msg = f"output directory {out} exists and is not empty; use another --out"
+            raise CampaignError(msg)
+        campaign = load_campaign(args.config, args.set, runs=1, seed=0, batch_size=len(cases))
+        out.mkdir(parents=True, exist_ok=True)
+    except CampaignError as error:
+        print_error(str(error))
+        return EXIT_USAGE
+    except OSError as error:
+        print_error(f"--out: {out}: {error.strerror or error}: expected a writable directory")
+        return EXIT_USAGE
+    try:
+        rows = fly_named_cases(campaign, cases)
+    except KeyboardInterrupt:
+        print("\nacrv montecarlo: interrupted; nothing written", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    _write_named_case_table(out, rows)
+    amplitude = ModulatorConfig().torque_amplitude_n_m
+    print(f"{'case':>16} {'miss km':>8} {'peak g':>7} {'kW/m^2':>7} {'kPa':>6} {'max |u|/E':>9}")
+    for row in rows:
+        ratio = max(
+            row[f"max_torque_command_{axis}_n_m"] / e
+            for axis, e in zip("xyz", amplitude, strict=True)
+        )
+        print(
+            f"{row['seed']:>10}:{row['index']:<5} {row['miss_distance_km']:8.2f} "
+            f"{row['peak_load_factor_g']:7.3f} {row['peak_heat_flux_kw_m2']:7.0f} "
+            f"{row['peak_dynamic_pressure_kpa']:6.1f} {ratio:9.2f}"
+        )
+    return EXIT_OK
+
+
+def _write_named_case_table(out: Path, rows: list[dict[str, Any]]) -> None:
+    """DIR/cases.parquet and DIR/cases.csv of the named cases (CASE_COLUMNS, in the order named),
+    each written whole or not at all."""
+    import pyarrow as pa
+    import pyarrow.csv as pacsv
+    import pyarrow.parquet as pq
+
+    table = pa.table({name: [row[name] for row in rows] for name in CASE_COLUMNS})
+    for name, write in (("cases.parquet", pq.write_table), ("cases.csv", pacsv.write_csv)):
+        temporary = out / f".{name}.tmp"
+        try:
+            write(table, temporary)
+            os.replace(temporary, out / name)
+        finally:
+            temporary.unlink(missing_ok=True)
+
+
 def register(subparsers: Any, handlers: dict[str, Any]) -> None:
     parser = subparsers.add_parser(
         "montecarlo",
@@ -154,5 +237,7 @@ def register(subparsers: Any, handlers: dict[str, Any]) -> None:
         "--scheduler", metavar="ADDRESS", help="submit to this Dask scheduler instead"
     )
     parser.add_argument("--resume", action="store_true", help="continue the campaign in --out")
+    parser.add_argument("--cases", metavar="SEED:INDEX,...",
+                        help="fly only these cases of any campaign seeds, together, in this process")  # fmt: skip
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
     handlers["montecarlo"] = montecarlo_command

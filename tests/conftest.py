@@ -41,6 +41,17 @@ def _fast_dds_files_left_by_the_test(request: pytest.FixtureRequest) -> Iterator
         request.node.user_properties.append((_LEFT_IN_SHM_PROPERTY, left))
 
 
+def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
+    """Tests marked `alone(first=True)` run before every other test (stable order otherwise):
+    they measure how busy the machine is, and the other `alone` tests load it for minutes."""
+    items.sort(key=lambda item: not _runs_first(item))
+
+
+def _runs_first(item: pytest.Item) -> bool:
+    marker = item.get_closest_marker("alone")
+    return bool(marker is not None and marker.kwargs.get("first", False))
+
+
 def pytest_runtest_logreport(report: pytest.TestReport) -> None:
     if report.when != "teardown":
         return

@@ -127,7 +127,7 @@ def _busy_loop() -> subprocess.Popen[bytes]:
 
 @pytest.mark.ros
 @pytest.mark.slow
-@pytest.mark.alone
+@pytest.mark.alone(first=True)
 def test_ctrl_c_of_the_launch_ends_every_node_cleanly_within_2_s_on_a_busy_machine(
     tmp_path: Path,
 ) -> None:
@@ -135,8 +135,8 @@ def test_ctrl_c_of_the_launch_ends_every_node_cleanly_within_2_s_on_a_busy_machi
     later, its SIGKILL after that): each node, the plant in mid-flight included, is out with
     exit 0 within 2 s, while two busy loops take the machine's cores (on a machine that is not
     already busier than that: skipped otherwise). Marked `alone`: `./acrv test` runs it by
-    itself before the parallel part, so that the suite's own other tests are not what makes it
-    skip (or what makes a node late)."""
+    itself before the parallel part and first of the `alone` tests, so that the suite's own other
+    tests are not what makes it skip (or what makes a node late)."""
     cores = os.cpu_count() or 1
     load = os.getloadavg()[0]
     if load > cores + 1:

@@ -28,6 +28,8 @@ flight_software:
     trim_aero_schedule_mach: []
     trim_lift_to_drag_schedule: []
     trim_drag_coefficient_schedule: []
+    glide_density_altitude_m: []
+    glide_log_density_correction: []
   itae:
     modulator_onset_limit: false
     axis_limits: false

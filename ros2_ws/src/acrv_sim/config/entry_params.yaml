@@ -62,7 +62,13 @@
         0.42684, 0.42439, 0.40876, 0.39794, 0.38282, 0.35387, 0.34079, 0.29124]
       trim_drag_coefficient_schedule: [0.82584, 0.85478, 0.98912, 1.07015, 1.17974,
         1.16513, 1.28744, 1.2744, 1.28613, 1.25612, 1.23227, 1.22682, 1.23698, 1.30136]
-      predictor_flies_trim_aero: false
+      predictor_flies_trim_aero: true
+      glide_density_altitude_m: [0.0, 2000.0, 4000.0, 6000.0, 8000.0, 10000.0, 12000.0,
+        14000.0, 16000.0, 18000.0, 20000.0, 22000.0, 24000.0, 26000.0, 28000.0, 30000.0,
+        32000.0, 34000.0, 36000.0, 38000.0, 40000.0]
+      glide_log_density_correction: [-0.0448, -0.0468, -0.0462, -0.0442, -0.0336,
+        -0.0032, 0.071, 0.145, 0.1632, 0.1342, 0.0844, 0.0414, 0.006, -0.0146, -0.0213,
+        -0.0234, -0.0276, -0.0205, -0.0145, -0.0095, -0.0061]
       sideslip_rad: 0.0
       target_latitude_rad: 0.10433054669646503
       target_longitude_rad: -2.4575073626121116
@@ -105,6 +111,7 @@
       predictor_barrier_lead_s: 6.0
       predictor_barrier_omega_rad_s: 0.07
       predictor_tolerance_m: 100.0
+      predictor_min_range_slope_m: 2000.0
       predictor_step_s: 1.0
       aero_filter_time_constant_s: 10.0
       lift_roll_time_constant_s: 20.0

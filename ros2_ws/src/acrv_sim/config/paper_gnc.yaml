@@ -38,6 +38,8 @@ flight_software:
     trim_aero_schedule_mach: []
     trim_lift_to_drag_schedule: []
     trim_drag_coefficient_schedule: []
+    glide_density_altitude_m: []
+    glide_log_density_correction: []
     range_out_of_reach_max_bank_rad: 0.0
     range_out_of_reach_load_limit_g: 0.0
     # The trajectory control of the paper's Ref. 3: the energy-scheduled LQ about the reference,

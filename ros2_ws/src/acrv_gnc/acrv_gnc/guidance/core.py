@@ -124,7 +124,9 @@ from acrv_gnc.guidance.load_limiter import (
     DensitySlopeEstimate,
     LoadRateErrorEstimate,
     SensedState,
+    check_glide_density_correction,
     coast_range_m,
+    glide_density_correction_arrays,
     minimum_lift_up,
 )
 from acrv_gnc.guidance.lq import solve_riccati
@@ -203,6 +205,13 @@ class GuidanceConfig:
       prediction of a shallow entry is short of what the vehicle will fly). Measured
       (docs/guidance.md): it brings most of the shallow tail in, but the nominal then lands
       0.55 km short and its roll command reaches 1.05 E at the subsonic end, so it is off.
+    Density shape of the final phase's glide (not in the paper): glide_density_altitude_m with
+      glide_log_density_correction (breakpoints, linear in altitude between them, held beyond;
+      both empty = none, the US76 shape): ln(rho_onboard / rho_US76) added to the glide's
+      standard shape (load_limiter.glide_log_density). The default run gives the NRLMSIS 2.1
+      climatology of the target (docs/guidance.md): its tropical tropopause makes the density
+      below 20 km up to 18 % above the US76 shape, and the glide held to US76 over-predicts the
+      terminal range.
     Limits: min_bank_rad = 15 deg (|cos sigma| <= cos 15 deg keeps a lateral component),
     max_bank_rad = 150 deg (cos sigma >= -0.87: lift-down after the peak sheds the range surplus
     of a shallow entry; with the LQ, 120 deg: the predictive g guard below keeps the secondary
@@ -278,6 +287,12 @@ class GuidanceConfig:
       atmosphere); predictor_barrier_lead_s = 6 s (the bound is the one of the state that long
       ahead, the command's time to reach the vehicle); predictor_tolerance_m = 100 m (range
       error at which the secant iteration stops; at most 6 predictions per call);
+      predictor_min_range_slope_m = 100 m (floor of the range's slope ds/dc the secant steps
+      with; the default world 2 km: in the last seconds before the final phase the plan offset
+      hardly moves the range (ds/dc falls from 3 km to 0.1 km over the last 20 s of the nominal),
+      and with a 100 m floor a 100 m residual drove the offset from +0.37 to its lift-down
+      bound just before the final phase took over and rolled back, a 1.29 E roll command;
+      docs/guidance.md);
       predictor_step_s = 1 s (Euler step of the prediction: the phugoid periods are > 60 s).
     aero_filter_time_constant_s = 10 s: first-order low-pass of the sensed L/D the predictors use,
       on top of their 3-call (3 s) aerodynamic estimate (the 1 s estimate carries the 2.2-2.6 s
@@ -334,6 +349,8 @@ class GuidanceConfig:
     trim_lift_to_drag_schedule: tuple[float, ...] | None = None
     trim_drag_coefficient_schedule: tuple[float, ...] | None = None
     predictor_flies_trim_aero: bool = False
+    glide_density_altitude_m: tuple[float, ...] | None = None
+    glide_log_density_correction: tuple[float, ...] | None = None
     sideslip_rad: float = 0.0
     target_latitude_rad: float | None = None
     target_longitude_rad: float | None = None
@@ -376,6 +393,7 @@ class GuidanceConfig:
     predictor_barrier_lead_s: float = 6.0
     predictor_barrier_omega_rad_s: float = 0.07
     predictor_tolerance_m: float = 100.0
+    predictor_min_range_slope_m: float = 100.0
     predictor_step_s: float = 1.0
     aero_filter_time_constant_s: float = 10.0
     lift_roll_time_constant_s: float = 20.0
@@ -396,6 +414,7 @@ class GuidanceConfig:
             "predictor_barrier_omega_rad_s",
             "predictor_load_limit_g",
             "predictor_tolerance_m",
+            "predictor_min_range_slope_m",
             "predictor_step_s",
             "aero_filter_time_constant_s",
             "final_phase_max_bank_rad",
@@ -467,6 +486,9 @@ class GuidanceConfig:
             self.trim_aero_schedule_mach or (),
             self.trim_lift_to_drag_schedule or (),
             self.trim_drag_coefficient_schedule or (),
+        )
+        check_glide_density_correction(
+            self.glide_density_altitude_m or (), self.glide_log_density_correction or ()
         )
         if self.riccati_substeps < 1:
             raise ValueError(
@@ -678,6 +700,9 @@ class GuidanceCore:
             c.trim_aero_schedule_mach, c.trim_lift_to_drag_schedule,
             c.trim_drag_coefficient_schedule,
         )  # fmt: skip
+        self._glide_density = glide_density_correction_arrays(
+            c.glide_density_altitude_m, c.glide_log_density_correction
+        )
         # F(s) the flown bank follows (the layer barrier's roll time): the paper's by default.
         self._shaping = shaping or ItaeFilterConfig()
         self._shaping_step = shaping_step_response(self._shaping)
@@ -1147,7 +1172,9 @@ class GuidanceCore:
             reversals=self._reversal_logic,
             final_phase_max_turn_rate_rad_s=c.final_phase_max_turn_rate_rad_s,
             tolerance_m=c.predictor_tolerance_m, step_s=c.predictor_step_s,
+            min_range_slope_m=c.predictor_min_range_slope_m,
             trim_aero=self._trim_aero, trim_aero_in_flight=c.predictor_flies_trim_aero,
+            density_correction=self._glide_density,
         )  # fmt: skip
         normal = active & ~out_of_reach
         predicted = solve_bank_offset(
@@ -1239,6 +1266,7 @@ class GuidanceCore:
                 ).take(final),
                 max_turn_rate_rad_s=c.final_phase_max_turn_rate_rad_s,
                 final_altitude_m=self._terminal_altitude, trim_aero=self._trim_aero,
+                density_correction=self._glide_density,
             )  # fmt: skip
         zem = offset.copy()
         zem[:, 0] -= coast  # along the ground track (v_h is along it)

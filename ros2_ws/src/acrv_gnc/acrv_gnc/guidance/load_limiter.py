@@ -78,11 +78,15 @@ class SensedState(NamedTuple):
 
 
 __all__ = [
+    "NO_DENSITY_CORRECTION",
     "DensitySlopeEstimate",
     "LoadRateErrorEstimate",
     "SensedState",
+    "check_glide_density_correction",
     "coast_range_m",
     "earth_rotation_terms",
+    "glide_density_correction_arrays",
+    "glide_log_density",
     "glide_range",
     "minimum_lift_up",
     "standard_log_density",
@@ -137,6 +141,60 @@ def standard_log_density(altitude_m: float) -> float:
     """ln(rho / rho_sea-level) of the U.S. Standard Atmosphere 1976 at a geometric altitude (m)
     (:func:`standard_log_density_and_slope`)."""
     return standard_log_density_and_slope(altitude_m)[0]
+
+
+#: No correction of the glide's density shape (the U.S. Standard Atmosphere 1976 alone).
+NO_DENSITY_CORRECTION: tuple[FloatArray, FloatArray] = (np.zeros(0), np.zeros(0))
+
+
+@njit(cache=True, error_model="numpy")
+def glide_log_density(
+    altitude_m: float, correction: tuple[NDArray[np.float64], NDArray[np.float64]]
+) -> float:
+    """ln(rho / rho_sea-level) of the final-phase glide's onboard density shape at a geometric
+    altitude (m): the U.S. Standard Atmosphere 1976 plus correction = (altitudes [m],
+    increasing; ln(rho_onboard / rho_US76) there), linear in altitude between breakpoints, held
+    beyond; an empty correction leaves US76."""
+    log_density = standard_log_density(altitude_m)
+    if correction[0].shape[0] > 0:
+        log_density += np.interp(altitude_m, correction[0], correction[1])
+    return log_density
+
+
+def check_glide_density_correction(
+    altitude_m: tuple[float, ...], log_density_ratio: tuple[float, ...]
+) -> None:
+    """Raise ValueError unless the glide's density-shape correction (glide_density_altitude_m,
+    glide_log_density_correction) is empty (both) or has >= 2 strictly increasing, finite,
+    non-negative altitudes and as many finite ln-ratios within +-1 (a factor e)."""
+    if not altitude_m and not log_density_ratio:
+        return
+    if len(altitude_m) != len(log_density_ratio) or len(altitude_m) < 2:
+        msg = (
+            "glide_density_altitude_m / glide_log_density_correction: need the same number "
+            f"(>= 2) of altitudes and ln-ratios, got {len(altitude_m)} and {len(log_density_ratio)}"
+        )
+        raise ValueError(msg)
+    h = np.asarray(altitude_m, dtype=np.float64)
+    if not (np.all(np.isfinite(h)) and h[0] >= 0.0 and np.all(np.diff(h) > 0.0)):
+        msg = f"glide_density_altitude_m = {list(altitude_m)}: must be finite, >= 0, increasing"
+        raise ValueError(msg)
+    c = np.asarray(log_density_ratio, dtype=np.float64)
+    if not (np.all(np.isfinite(c)) and np.all(np.abs(c) <= 1.0)):
+        msg = (
+            f"glide_log_density_correction = {list(log_density_ratio)}: must be finite, in [-1, 1]"
+        )
+        raise ValueError(msg)
+
+
+def glide_density_correction_arrays(
+    altitude_m: tuple[float, ...] | None, log_density_ratio: tuple[float, ...] | None
+) -> tuple[FloatArray, FloatArray]:
+    """The correction as the kernels take it: two contiguous float64 arrays (empty = none)."""
+    return (
+        np.ascontiguousarray(altitude_m or (), dtype=np.float64),
+        np.ascontiguousarray(log_density_ratio or (), dtype=np.float64),
+    )
 
 
 # Density-slope estimate: the prior weight (m^2 of altitude change) that pulls the fit to the
@@ -297,20 +355,23 @@ def glide_range(
     rotation: tuple[float, float, float], max_turn_rate: float, final_altitude: float,
     dt: float, aero: tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]],
     aero_reference_mach: float,
+    density_correction: tuple[NDArray[np.float64], NDArray[np.float64]],
 ) -> float:  # fmt: skip
     """Ground range [m] the onboard model flies from (r0 [m], h0 [m], V0 [m/s], gamma0 [rad]) down
     to final_altitude [m] as the final phase would with the target reached: the lift horizontal
     (cos(sigma) = 0, the middle of its authority, which lifts up or down from there) until the
     steep-path bound |sin(sigma)| <= max_turn_rate V cos(gamma) / L [rad/s] forces lift-up, then
     the least lift-up it allows (the terminal glide the vehicle drifts on). Drag: D0 [m/s^2]
-    at h0 scaled with rho_s(h) V^2; the step that crosses the altitude is cut there.
+    at h0 scaled with rho_s(h) V^2, rho_s the glide's onboard density shape
+    (:func:`glide_log_density` with density_correction); the step that crosses the altitude is
+    cut there.
 
     aero: the onboard trim-aerodynamics schedule (Mach, L/D, CD; trim_schedule.trim_aero_ratios);
     given, L/D and the drag coefficient follow it at the onboard Mach V / a_std(h), in ratio to
     their values at aero_reference_mach, where lift_to_drag and D0 hold; empty = both held."""
     if drag0 <= 0.0 or v0 <= 0.0:
         return 0.0
-    k = drag0 / (v0 * v0 * math.exp(standard_log_density(h0)))
+    k = drag0 / (v0 * v0 * math.exp(glide_log_density(h0, density_correction)))
     scheduled = aero[0].shape[0] > 0
     surface = r0 - h0
     h, v, gamma, s = h0, v0, gamma0, 0.0
@@ -320,7 +381,7 @@ def glide_range(
         h_prev, s_prev = h, s
         r = r0 + (h - h0)
         g = EARTH_GM_M3_S2 / (r * r)
-        drag = k * math.exp(standard_log_density(h)) * v * v
+        drag = k * math.exp(glide_log_density(h, density_correction)) * v * v
         if scheduled:
             ld_ratio, cd_ratio = trim_aero_ratios(
                 v / standard_speed_of_sound_at(h), aero_reference_mach, aero
@@ -344,21 +405,24 @@ def coast_range_m(
     final_altitude_m: float,
     step_s: float = 0.5,
     trim_aero: tuple[FloatArray, FloatArray, FloatArray] = NO_TRIM_AERO_SCHEDULE,
+    density_correction: tuple[FloatArray, FloatArray] = NO_DENSITY_CORRECTION,
 ) -> FloatArray:
     """Per vehicle (N,): :func:`glide_range` [m], the final phase's predicted ground range to the
     final altitude (max_turn_rate_rad_s 0 = no steep-path bound); trim_aero the onboard
     trim-aerodynamics schedule (Mach, L/D, CD), the sensed drag and L/D taken at the onboard
-    Mach now (empty: held)."""
+    Mach now (empty: held); density_correction the glide's density-shape correction
+    (:func:`glide_log_density`; empty: US76)."""
     return _coast_ranges(  # type: ignore[no-any-return, call-arg]
         *state.kernel_arrays(),
         float(max_turn_rate_rad_s), float(final_altitude_m), float(step_s), trim_aero,
+        density_correction,
     )  # fmt: skip
 
 
 @njit(cache=True, error_model="numpy")
 def _coast_ranges(  # type: ignore[no-untyped-def]
     radius, altitude, speed, gamma, drag, lift_to_drag, latitude, heading, max_turn_rate,
-    final_altitude, dt, aero,
+    final_altitude, dt, aero, density_correction,
 ):  # fmt: skip
     out = np.empty(altitude.shape[0])
     for i in range(altitude.shape[0]):
@@ -366,7 +430,7 @@ def _coast_ranges(  # type: ignore[no-untyped-def]
         mach = speed[i] / standard_speed_of_sound_at(altitude[i])
         out[i] = glide_range(
             radius[i], altitude[i], speed[i], gamma[i], drag[i], lift_to_drag[i], rotation,
-            max_turn_rate, final_altitude, dt, aero, mach,
+            max_turn_rate, final_altitude, dt, aero, mach, density_correction,
         )  # fmt: skip
     return out
 

@@ -76,6 +76,7 @@ from numpy.typing import NDArray
 
 from acrv_gnc.constants import EARTH_GM_M3_S2, STANDARD_GRAVITY_M_S2
 from acrv_gnc.guidance.load_limiter import (
+    NO_DENSITY_CORRECTION,
     SensedState,
     earth_rotation_terms,
     glide_range,
@@ -104,9 +105,9 @@ __all__ = [
 
 _MAX_ITERATIONS = 6
 _MAX_PREDICTED_REVERSALS = 32
-# Bounds of d(range)/d(offset) [m]: an offset of 1 held from the first 0.1 g moves the landing by
-# ~2000 km (GuidanceCore's first guess), near the final phase by a few km.
-_MIN_RANGE_SLOPE_M = 100.0
+# Upper bound of d(range)/d(offset) [m]: an offset of 1 held from the first 0.1 g moves the
+# landing by ~2000 km (GuidanceCore's first guess), near the final phase by a few km; the lower
+# bound is solve_bank_offset's min_range_slope_m.
 _MAX_RANGE_SLOPE_M = 1.0e7
 # Thickness [m] over which the sensed density slope is extrapolated: the dispersed profiles (and
 # the layering of a real atmosphere) change their slope from one kilometre to the next.
@@ -312,7 +313,9 @@ def _predicted_range(
     max_turn_rate: float, load_limit_g: float, omega: float, reversals: NDArray[np.float64],
     dt: float,
     horizon: float, aero: tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]],
-    scheduled_flight: bool, reversal_times: NDArray[np.float64], record: bool,
+    scheduled_flight: bool,
+    density_correction: tuple[NDArray[np.float64], NDArray[np.float64]],
+    reversal_times: NDArray[np.float64], record: bool,
 ) -> float:  # fmt: skip
     """Ground range [m] toward the target down to the final altitude: flown under the plan with
     ``offset`` down to the final-phase speed (semi-implicit Euler; the barrier is applied when
@@ -330,7 +333,8 @@ def _predicted_range(
     scheduled_flight (with a non-empty aero schedule): L/D and the drag coefficient follow the
     schedule at the onboard Mach V / a_std(h) from the start, in ratio to their values at the
     Mach now (where the sensed lift_to_drag and drag0 hold); else they are held down to the
-    final-phase speed and only the glide flies the schedule."""
+    final-phase speed and only the glide flies the schedule. density_correction: the glide's
+    density-shape correction (load_limiter.glide_log_density; empty: US76)."""
     h, v, gamma = h0, v0, gamma0
     reference_mach = v0 / standard_speed_of_sound_at(h0)
     scheduled = scheduled_flight and aero[0].shape[0] > 0
@@ -434,7 +438,7 @@ def _predicted_range(
         drag = k * math.exp(standard_log_density(h)) * v * v
         s += glide_range(
             r, h, v, gamma, drag, lift_to_drag, rotation, max_turn_rate, final_altitude, 0.5,
-            aero, reference_mach,
+            aero, reference_mach, density_correction,
         )  # fmt: skip
     return s
 
@@ -445,7 +449,7 @@ def _solve(  # type: ignore[no-untyped-def]  # numba kernel, typed by numba
     bank_previous, bank_sign, heading_error, since_reversal, range_to_go, active, offset, slope,
     schedule_x, schedule_u, u_min, u_max, tau, target_radius, final_altitude, final_speed,
     max_turn_rate, load_limit_g, omega, reversals, tolerance, dt, horizon, aero,
-    scheduled_flight, out_range,
+    scheduled_flight, density_correction, min_slope, out_range,
 ):  # fmt: skip
     lo = u_min - schedule_u.max()
     hi = u_max - schedule_u.min()
@@ -465,12 +469,12 @@ def _solve(  # type: ignore[no-untyped-def]  # numba kernel, typed by numba
         rest = (
             schedule_x, schedule_u, u_min, u_max, tau, target_radius, final_altitude,
             final_speed, max_turn_rate, load_limit_g, omega, reversals, dt, horizon, aero,
-            scheduled_flight,
+            scheduled_flight, density_correction,
         )  # fmt: skip
         x0 = min(max(offset[i], lo), hi)
         f0 = _predicted_range(*state, x0, *rest, reversal_times, True) - range_to_go[i]
         best_x, best_f = x0, f0
-        s = min(max(slope[i], _MIN_RANGE_SLOPE_M), _MAX_RANGE_SLOPE_M)
+        s = min(max(slope[i], min_slope), _MAX_RANGE_SLOPE_M)
         for _ in range(_MAX_ITERATIONS):
             if abs(f0) <= tolerance:
                 break
@@ -483,7 +487,7 @@ def _solve(  # type: ignore[no-untyped-def]  # numba kernel, typed by numba
             secant = (f1 - f0) / (x1 - x0)
             # keep a positive slope within what the vehicle can do (a jump of the range between
             # two offsets, a reversal decided differently, must not freeze the iteration)
-            if secant > _MIN_RANGE_SLOPE_M:
+            if secant > min_slope:
                 s = min(secant, _MAX_RANGE_SLOPE_M)
             x0, f0 = x1, f1
         offset[i] = best_x
@@ -568,6 +572,8 @@ def solve_bank_offset(
     horizon_s: float = 1500.0,
     trim_aero: tuple[FloatArray, FloatArray, FloatArray] = NO_TRIM_AERO_SCHEDULE,
     trim_aero_in_flight: bool = True,
+    density_correction: tuple[FloatArray, FloatArray] = NO_DENSITY_CORRECTION,
+    min_range_slope_m: float = 100.0,
 ) -> FloatArray:
     """Solve the plan offset c per vehicle in place; return the predicted range flown [m] (NaN
     where inactive).
@@ -580,7 +586,10 @@ def solve_bank_offset(
     final_phase_max_turn_rate_rad_s: the final phase's steep-path bound (glide_range; 0 none);
     trim_aero: the onboard trim-aerodynamics schedule (Mach, L/D, CD) of the final phase's glide
     (glide_range; the sensed drag and L/D taken at the onboard Mach now; empty: held);
-    trim_aero_in_flight: the prediction flies the schedule from now, not only in the glide."""
+    trim_aero_in_flight: the prediction flies the schedule from now, not only in the glide;
+    density_correction: the glide's density-shape correction (load_limiter.glide_log_density;
+    empty: US76); min_range_slope_m: the floor of ds/dc [m] the secant steps with (a measured
+    slope below it is not taken: the step stays at most range error / floor)."""
     out = np.empty(np.asarray(state.altitude_m).shape[0])
     arrays = (*state, *bank, range_to_go_m)
     if offset.dtype != np.float64 or slope_m.dtype != np.float64:
@@ -597,6 +606,6 @@ def solve_bank_offset(
         float(final_phase_max_turn_rate_rad_s), float(load_limit_g), float(barrier_omega_rad_s),
         _NO_REVERSALS if reversals is None else reversals.as_array(),
         float(tolerance_m), float(step_s), float(horizon_s), trim_aero,
-        bool(trim_aero_in_flight), out,
+        bool(trim_aero_in_flight), density_correction, float(min_range_slope_m), out,
     )  # fmt: skip
     return out

@@ -1177,6 +1177,7 @@ class GuidanceCore:
             density_correction=self._glide_density,
         )  # fmt: skip
         normal = active & ~out_of_reach
+        previous_offset = self._offset.copy()
         predicted = solve_bank_offset(
             sensed_state, bank_state, range_to_go, normal, self._offset, self._slope,
             self._bank_schedule, cos_bank_limits=(self._u_min, self._u_max), **kwargs,
@@ -1192,8 +1193,11 @@ class GuidanceCore:
                 **kwargs,
             )  # fmt: skip
         on_bound = self._offset <= self._u_min - float(np.max(self._bank_schedule[1])) + 1e-12
+        # the corrector took no step: every offset it tried predicts a longer range (the barrier
+        # lifts a deeper dive back up), so its best plan is the shortest it can fly
+        stuck = self._offset == previous_offset
         long = np.nan_to_num(predicted - range_to_go, nan=0.0) > c.predictor_tolerance_m
-        out = normal & on_bound & long
+        out = normal & (on_bound | stuck) & long
         self._out_of_reach_since = np.where(
             out, np.where(np.isnan(self._out_of_reach_since), t, self._out_of_reach_since), np.nan
         )

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from acrv_gnc.guidance import GuidanceConfig
-from acrv_gnc.guidance.load_limiter import earth_rotation_terms, glide_range
+from acrv_gnc.guidance.load_limiter import NO_DENSITY_CORRECTION, earth_rotation_terms, glide_range
 from acrv_gnc.guidance.trim_schedule import (
     NO_TRIM_AERO_SCHEDULE,
     standard_speed_of_sound_at,
@@ -76,7 +76,7 @@ def _glide(schedule: tuple[np.ndarray, np.ndarray, np.ndarray]) -> float:
     mach0 = V0_M_S / standard_speed_of_sound_at(H0_M)
     distance = glide_range(
         r0, H0_M, V0_M_S, GAMMA0_RAD, DRAG0_M_S2, LD0, rotation, math.radians(3.0), 7000.0,
-        0.5, schedule, mach0,
+        0.5, schedule, mach0, NO_DENSITY_CORRECTION,
     )  # fmt: skip
     return float(distance)
 

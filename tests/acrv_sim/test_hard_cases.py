@@ -36,8 +36,9 @@ WORLDS: dict[str, tuple[Path | None, Path, str]] = {
     "default": (
         None,
         DATA / "hard_cases.csv",
-        "issue #28: dispersed cases still exceed E (18 of the 26 hard cases, up to 2.35 E on "
-        "pitch, seed 5 case 64, at the subsonic end): not yet shaped for every dispersed flight",
+        "issue #28: dispersed cases still exceed E (15 of the 26 hard cases, up to 3.84 E on "
+        "roll in seed 5 case 64 at the subsonic end, where its alpha departs from the trim): "
+        "not yet shaped for every dispersed flight",
     ),
     "earlier": (
         CONFIG_DIR / "earlier_world.yaml",
@@ -172,14 +173,23 @@ TUNED_VALUES = [
 #: longer protects: (setting, tuned value, moved value, hard cases of the default world, the limit
 #: every one of them must then break: "landing" = beyond 7.6 km, "load" = over 4 g). The tuned
 #: side is the landing and load tests above on the same cases. Moved, measured on the default
-#: world of 2026-12-24: the range-out-of-reach load limit back at the 3.6 g barrier (0): 9256
-#: 11.95 km, 2905 8.60 km; at the 4 g mission limit itself: 2550 4.019 g.
+#: world of 2026-12-24 (docs/guidance.md, shallow entries): the range-out-of-reach load limit
+#: back at the 3.6 g barrier (0): 9256 11.95 km, 2905 8.56 km; at the 4 g mission limit itself:
+#: seed 5 case 2 4.16 g, 1356 4.03 g; the prediction holding the sensed L/D and CD down to the
+#: final-phase speed (predictor_flies_trim_aero false): seed 4 case 509 9.41 km, 1356 12.73 km.
 DEFAULT_TUNED_VALUES = [
     (
         "guidance.range_out_of_reach_load_limit_g", 3.75, 0.0,
         [(20261223, 9256), (20261223, 2905)], "landing",
     ),
-    ("guidance.range_out_of_reach_load_limit_g", 3.75, 4.0, [(20261223, 2550)], "load"),
+    (
+        "guidance.range_out_of_reach_load_limit_g", 3.75, 4.0, [(5, 2), (20261223, 1356)],
+        "load",
+    ),
+    (
+        "guidance.predictor_flies_trim_aero", True, False, [(4, 509), (20261223, 1356)],
+        "landing",
+    ),
 ]  # fmt: skip
 
 

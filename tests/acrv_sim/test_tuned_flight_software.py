@@ -11,7 +11,11 @@ goes with the value. Moved values and their effect (in-process, seed 0; docs/nom
 * `navigation.output_smoothing_time_s` 0.5 s -> 0 (each GNSS correction taken in one tick):
   max abs(u)/E on roll 0.97 -> 1.55 (goal <= 1);
 * `guidance.trim_*_schedule` -> none (the final phase's glide with the hypersonic L/D): miss
-  0.16 -> 0.76 km (goal <= 0.5 km).
+  0.16 -> 0.76 km (goal <= 0.5 km);
+* `guidance.predictor_min_range_slope_m` 2 km -> 100 m (the secant's earlier floor): in the last
+  20 s before the final phase the plan's range slope falls to 0.1 km and a 100 m residual drives
+  the offset to its lift-down bound, which the final phase rolls back at once: max abs(u)/E on
+  roll 0.95 -> 1.29 (goal <= 1; docs/guidance.md).
 """
 
 from __future__ import annotations
@@ -53,3 +57,9 @@ def test_without_the_onboard_trim_aerodynamics_the_miss_exceeds_half_a_kilometre
     )["summary"]
     assert summary["max_attitude_error_deg"] <= 3.0  # the flight itself is sound
     assert summary["miss_distance_km"] > 0.5
+
+
+@pytest.mark.slow
+def test_without_the_range_slope_floor_the_handover_command_exceeds_e() -> None:
+    commands = fly(f"{FSW}.guidance.predictor_min_range_slope_m=100")["commands"]
+    assert np.max(np.abs(commands) / E_N_M) > 1.0

@@ -83,3 +83,33 @@ def test_the_default_gives_the_glide_the_source_trim_aerodynamics() -> None:
     for name in ("paper_continuous", "paper_modulated", "paper_gnc"):
         paper = load_run_config(CONFIG / f"{name}.yaml").fsw_config().guidance
         assert paper.trim_aero_schedule_mach is None
+
+
+def test_the_glide_climatology_is_the_nrlmsis_mean_at_the_target() -> None:
+    """config/glide_climatology.yaml's glide correction is ln(rho / rho_US76) of the NRLMSIS 2.1
+    year mean at the target (every 3 h of 2026; F10.7 = F10.7a = 150 sfu, Ap 4), recomputed here
+    through pymsis against the plant's US76; the default run, the paper's configurations and the
+    earlier world have none (the US76 shape)."""
+    import pymsis
+
+    from acrv_sim.models.atmosphere import us76
+
+    guidance = load_run_config(CONFIG / "glide_climatology.yaml").fsw_config().guidance
+    altitude = np.asarray(guidance.glide_density_altitude_m)
+    np.testing.assert_array_equal(altitude, np.arange(0.0, 40001.0, 2000.0))
+    target = yaml.safe_load((CONFIG / "nominal_entry.yaml").read_text())["target"]
+    hours = np.arange(0, 365 * 24, 3).astype("timedelta64[h]")
+    dates, heights = np.meshgrid(np.datetime64("2026-01-01T00:00") + hours, altitude, indexing="ij")
+    n = dates.size
+    out = pymsis.calculate(
+        dates.ravel(), np.full(n, target["longitude_deg"]), np.full(n, target["latitude_deg"]),
+        heights.ravel() / 1e3, f107s=np.full(n, 150.0), f107as=np.full(n, 150.0),
+        aps=np.full((n, 7), 4.0), version=2.1,
+    )  # fmt: skip
+    mean_log_density = np.log(out[:, 0]).reshape(dates.shape).mean(axis=0)
+    expected = mean_log_density - np.log(us76(altitude).density_kg_m3)
+    np.testing.assert_allclose(guidance.glide_log_density_correction, expected, rtol=0, atol=6e-5)
+    assert not load_run_config().fsw_config().guidance.glide_density_altitude_m
+    for name in ("paper_continuous", "paper_modulated", "paper_gnc", "earlier_world"):
+        other = load_run_config(CONFIG / f"{name}.yaml").fsw_config().guidance
+        assert not other.glide_density_altitude_m and not other.glide_log_density_correction

@@ -36,10 +36,6 @@ flight_software:
     # phase the plan hardly moves the range and a 100 m floor slammed the offset to its bound.
     predictor_flies_trim_aero: true
     predictor_min_range_slope_m: 2000.0
-    # The glide's density shape (load_limiter.glide_log_density, docs/guidance.md): ln(rho / rho_US76)
-    # of the NRLMSIS 2.1 climatology at the target (mean over a year, every 3 h; F10.7 150, Ap 4).
-    glide_density_altitude_m: [0.0, 2000.0, 4000.0, 6000.0, 8000.0, 10000.0, 12000.0, 14000.0, 16000.0, 18000.0, 20000.0, 22000.0, 24000.0, 26000.0, 28000.0, 30000.0, 32000.0, 34000.0, 36000.0, 38000.0, 40000.0]
-    glide_log_density_correction: [-0.0448, -0.0468, -0.0462, -0.0442, -0.0336, -0.0032, 0.0710, 0.1450, 0.1632, 0.1342, 0.0844, 0.0414, 0.0060, -0.0146, -0.0213, -0.0234, -0.0276, -0.0205, -0.0145, -0.0095, -0.0061]
   # Bank reversals shaped from the torque that exists about the axis flown (docs/gnc.md, torque-budget
   # table): the onset limit, both limits at the commanded alpha and beta, and the trim schedule
   # through F(s) without its 8.5 s ramp lag.

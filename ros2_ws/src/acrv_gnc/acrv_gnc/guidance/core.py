@@ -202,23 +202,23 @@ class GuidanceConfig:
       predictor_flies_trim_aero (default false: held down to the final-phase speed, the glide
       alone flies the schedule): the predictor-corrector's prediction flies the schedule from
       the Mach now (a capsule's L/D rises 0.29 -> 0.40 from Mach 20 to Mach 2.4; held, the
-      prediction of a shallow entry is short of what the vehicle will fly). Measured
-      (docs/guidance.md): it brings most of the shallow tail in, but the nominal then lands
-      0.55 km short and its roll command reaches 1.05 E at the subsonic end, so it is off.
+      prediction of a shallow entry is short of what the vehicle will fly). The default world
+      (config/flight_software.yaml) flies it with predictor_min_range_slope_m = 2 km
+      (docs/guidance.md, "Shallow entries").
     Density shape of the final phase's glide (not in the paper): glide_density_altitude_m with
       glide_log_density_correction (breakpoints, linear in altitude between them, held beyond;
       both empty = none, the US76 shape): ln(rho_onboard / rho_US76) added to the glide's
-      standard shape (load_limiter.glide_log_density). The default run gives the NRLMSIS 2.1
-      climatology of the target (docs/guidance.md): its tropical tropopause makes the density
-      below 20 km up to 18 % above the US76 shape, and the glide held to US76 over-predicts the
-      terminal range.
+      standard shape (load_limiter.glide_log_density). config/glide_climatology.yaml gives the
+      NRLMSIS 2.1 climatology of the target; measured and left off (docs/guidance.md, "Shallow
+      entries"): the glide's over-prediction of the terminal range grows with it.
     Limits: min_bank_rad = 15 deg (|cos sigma| <= cos 15 deg keeps a lateral component),
     max_bank_rad = 150 deg (cos sigma >= -0.87: lift-down after the peak sheds the range surplus
     of a shallow entry; with the LQ, 120 deg: the predictive g guard below keeps the secondary
     g peak that lift-down causes under 4.5 g, 90 deg left the shallow entry 10 km long);
     range_out_of_reach_max_bank_rad (0 = off): the wider lift-down bound of the
     range-out-of-reach mode (predictor-corrector only; GuidanceCore._solve_offsets), entered
-    after range_out_of_reach_confirm_s = 10 s on the usual bound; range_out_of_reach_load_limit_g
+    after range_out_of_reach_confirm_s = 10 s on the usual bound, or with a plan the corrector
+    did not move while predicted long; range_out_of_reach_load_limit_g
     (0 = predictor_load_limit_g): the load barrier's limit in that mode, in the prediction and in
     flight (the layer barrier's limit stays the last bound).
     Corridor (see the module docstring): corridor_bias_rad, corridor_gain_rad,
@@ -1155,7 +1155,8 @@ class GuidanceCore:
         cos(sigma) each vehicle flies, (N,) or a float.
 
         Range-out-of-reach mode (GuidanceConfig.range_out_of_reach_max_bank_rad > 0): a vehicle
-        whose plan has sat on its lift-down bound (every future command at max_bank_rad), still
+        whose plan has sat on its lift-down bound (every future command at max_bank_rad), or
+        that the corrector did not move (every offset it tried predicted more range), still
         predicted long by more than the predictor's tolerance, for range_out_of_reach_confirm_s
         [s] of consecutive calls (one call's secant step can reach the bound on the way to a
         solution) cannot shed its surplus within the usual bound; from the next call on

@@ -44,6 +44,7 @@ from numpy.typing import NDArray
 from acrv_gnc.constants import EARTH_GM_M3_S2, EARTH_ROTATION_RATE_RAD_S, STANDARD_GRAVITY_M_S2
 from acrv_gnc.guidance.trim_schedule import (
     NO_TRIM_AERO_SCHEDULE,
+    check_breakpoint_table,
     standard_speed_of_sound_at,
     trim_aero_ratios,
 )
@@ -167,24 +168,13 @@ def check_glide_density_correction(
     """Raise ValueError unless the glide's density-shape correction (glide_density_altitude_m,
     glide_log_density_correction) is empty (both) or has >= 2 strictly increasing, finite,
     non-negative altitudes and as many finite ln-ratios within +-1 (a factor e)."""
-    if not altitude_m and not log_density_ratio:
-        return
-    if len(altitude_m) != len(log_density_ratio) or len(altitude_m) < 2:
-        msg = (
-            "glide_density_altitude_m / glide_log_density_correction: need the same number "
-            f"(>= 2) of altitudes and ln-ratios, got {len(altitude_m)} and {len(log_density_ratio)}"
-        )
-        raise ValueError(msg)
-    h = np.asarray(altitude_m, dtype=np.float64)
-    if not (np.all(np.isfinite(h)) and h[0] >= 0.0 and np.all(np.diff(h) > 0.0)):
-        msg = f"glide_density_altitude_m = {list(altitude_m)}: must be finite, >= 0, increasing"
-        raise ValueError(msg)
-    c = np.asarray(log_density_ratio, dtype=np.float64)
-    if not (np.all(np.isfinite(c)) and np.all(np.abs(c) <= 1.0)):
-        msg = (
-            f"glide_log_density_correction = {list(log_density_ratio)}: must be finite, in [-1, 1]"
-        )
-        raise ValueError(msg)
+    check_breakpoint_table(
+        "glide_density_altitude_m", altitude_m, "altitudes",
+        [(
+            "glide_log_density_correction", log_density_ratio, "ln-ratios",
+            lambda c: bool(np.all(np.abs(c) <= 1.0)), ", in [-1, 1]",
+        )],
+    )  # fmt: skip
 
 
 def glide_density_correction_arrays(

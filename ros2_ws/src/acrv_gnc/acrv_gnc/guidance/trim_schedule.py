@@ -16,6 +16,7 @@ the constant alpha of GuidanceConfig.angle_of_attack_rad (the paper's law).
 from __future__ import annotations
 
 import math
+from collections.abc import Callable, Sequence
 
 import numpy as np
 from numba import njit
@@ -70,28 +71,48 @@ def standard_speed_of_sound_at(altitude_m: float) -> float:
     return math.sqrt(_US76_GAMMA * _US76_GAS_CONSTANT_J_KG_K * temperature)
 
 
+def check_breakpoint_table(
+    breakpoints_key: str,
+    breakpoints: tuple[float, ...],
+    breakpoint_noun: str,
+    columns: Sequence[tuple[str, tuple[float, ...], str, Callable[[FloatArray], bool], str]],
+) -> None:
+    """Raise ValueError unless a breakpoint table of the configuration is empty (every key) or
+    has >= 2 strictly increasing, finite, non-negative breakpoints and as many valid values per
+    column; columns = (key, values, noun, valid(values as an array), what is allowed after
+    "must be finite")."""
+    if not breakpoints and not any(values for _, values, *_ in columns):
+        return
+    lengths = [len(breakpoints), *(len(values) for _, values, *_ in columns)]
+    if len(set(lengths)) != 1 or lengths[0] < 2:
+        keys = " / ".join([breakpoints_key, *(key for key, *_ in columns)])
+        nouns = [breakpoint_noun, *(noun for _, _, noun, *_ in columns)]
+        msg = (
+            f"{keys}: need the same number (>= 2) of {', '.join(nouns[:-1])} and {nouns[-1]}, "
+            f"got {', '.join(str(n) for n in lengths[:-1])} and {lengths[-1]}"
+        )
+        raise ValueError(msg)
+    x = np.asarray(breakpoints, dtype=np.float64)
+    if not (np.all(np.isfinite(x)) and x[0] >= 0.0 and np.all(np.diff(x) > 0.0)):
+        msg = f"{breakpoints_key} = {list(breakpoints)}: must be finite, >= 0, increasing"
+        raise ValueError(msg)
+    for key, values, _, valid, allowed in columns:
+        v = np.asarray(values, dtype=np.float64)
+        if not (np.all(np.isfinite(v)) and valid(v)):
+            raise ValueError(f"{key} = {list(values)}: must be finite{allowed}")
+
+
 def check_schedule(mach: tuple[float, ...], angle_of_attack_rad: tuple[float, ...]) -> None:
     """Raise ValueError unless the schedule is empty or has >= 2 strictly increasing, finite,
     non-negative Mach breakpoints and as many finite angles in (90 deg, 180 deg]."""
-    if not mach and not angle_of_attack_rad:
-        return
-    if len(mach) != len(angle_of_attack_rad) or len(mach) < 2:
-        msg = (
-            "angle_of_attack_schedule_mach / angle_of_attack_schedule_rad: need the same number "
-            f"(>= 2) of Mach numbers and angles, got {len(mach)} and {len(angle_of_attack_rad)}"
-        )
-        raise ValueError(msg)
-    m = np.asarray(mach, dtype=np.float64)
-    a = np.asarray(angle_of_attack_rad, dtype=np.float64)
-    if not (np.all(np.isfinite(m)) and m[0] >= 0.0 and np.all(np.diff(m) > 0.0)):
-        msg = f"angle_of_attack_schedule_mach = {list(mach)}: must be finite, >= 0, increasing"
-        raise ValueError(msg)
-    if not (np.all(np.isfinite(a)) and np.all(a > 0.5 * math.pi) and np.all(a <= math.pi)):
-        msg = (
-            f"angle_of_attack_schedule_rad = {list(angle_of_attack_rad)}: must be finite, in "
-            "(pi/2, pi] (heat shield forward)"
-        )
-        raise ValueError(msg)
+    check_breakpoint_table(
+        "angle_of_attack_schedule_mach", mach, "Mach numbers",
+        [(
+            "angle_of_attack_schedule_rad", angle_of_attack_rad, "angles",
+            lambda a: bool(np.all(a > 0.5 * math.pi) and np.all(a <= math.pi)),
+            ", in (pi/2, pi] (heat shield forward)",
+        )],
+    )  # fmt: skip
 
 
 def scheduled_angle_of_attack_rad(
@@ -115,27 +136,17 @@ def check_trim_aero_schedule(
     trim_lift_to_drag_schedule, trim_drag_coefficient_schedule) is empty (all three) or has >= 2
     strictly increasing, finite, non-negative Mach breakpoints and as many finite, positive L/D
     and CD values."""
-    if not mach and not lift_to_drag and not drag_coefficient:
-        return
-    if not (len(mach) == len(lift_to_drag) == len(drag_coefficient)) or len(mach) < 2:
-        msg = (
-            "trim_aero_schedule_mach / trim_lift_to_drag_schedule / trim_drag_coefficient_schedule:"
-            f" need the same number (>= 2) of Mach numbers, L/D and CD values, got {len(mach)}, "
-            f"{len(lift_to_drag)} and {len(drag_coefficient)}"
-        )
-        raise ValueError(msg)
-    m = np.asarray(mach, dtype=np.float64)
-    if not (np.all(np.isfinite(m)) and m[0] >= 0.0 and np.all(np.diff(m) > 0.0)):
-        msg = f"trim_aero_schedule_mach = {list(mach)}: must be finite, >= 0, increasing"
-        raise ValueError(msg)
-    for name, values in (
-        ("trim_lift_to_drag_schedule", lift_to_drag),
-        ("trim_drag_coefficient_schedule", drag_coefficient),
-    ):
-        v = np.asarray(values, dtype=np.float64)
-        if not (np.all(np.isfinite(v)) and np.all(v > 0.0)):
-            msg = f"{name} = {list(values)}: must be finite and > 0"
-            raise ValueError(msg)
+
+    def positive(v: FloatArray) -> bool:
+        return bool(np.all(v > 0.0))
+
+    check_breakpoint_table(
+        "trim_aero_schedule_mach", mach, "Mach numbers",
+        [
+            ("trim_lift_to_drag_schedule", lift_to_drag, "L/D", positive, " and > 0"),
+            ("trim_drag_coefficient_schedule", drag_coefficient, "CD values", positive, " and > 0"),
+        ],
+    )  # fmt: skip
 
 
 @njit(cache=True, error_model="numpy")
@@ -173,6 +184,7 @@ NO_TRIM_AERO_SCHEDULE: tuple[FloatArray, FloatArray, FloatArray] = (np.zeros(0),
 
 __all__ = [
     "NO_TRIM_AERO_SCHEDULE",
+    "check_breakpoint_table",
     "check_schedule",
     "check_trim_aero_schedule",
     "scheduled_angle_of_attack_rad",

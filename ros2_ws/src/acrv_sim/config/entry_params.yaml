@@ -62,7 +62,7 @@
         0.42684, 0.42439, 0.40876, 0.39794, 0.38282, 0.35387, 0.34079, 0.29124]
       trim_drag_coefficient_schedule: [0.82584, 0.85478, 0.98912, 1.07015, 1.17974,
         1.16513, 1.28744, 1.2744, 1.28613, 1.25612, 1.23227, 1.22682, 1.23698, 1.30136]
-      predictor_flies_trim_aero: false
+      predictor_flies_trim_aero: true
       sideslip_rad: 0.0
       target_latitude_rad: 0.10433054669646503
       target_longitude_rad: -2.4575073626121116
@@ -105,6 +105,7 @@
       predictor_barrier_lead_s: 6.0
       predictor_barrier_omega_rad_s: 0.07
       predictor_tolerance_m: 100.0
+      predictor_min_range_slope_m: 2000.0
       predictor_step_s: 1.0
       aero_filter_time_constant_s: 10.0
       lift_roll_time_constant_s: 20.0

@@ -84,7 +84,7 @@
       reversal_max_load_factor: 4.0
       reversal_min_speed_m_s: 300.0
       reversal_min_interval_s: 15.0
-      lq_activation_load_factor: 0.1
+      lq_activation_load_factor: 0.01
       g_guard_load_factor: 3.7
       g_guard_lift_up_load_factor: 4.5
       pre_peak_max_lift_down: 0.2
@@ -108,6 +108,7 @@
       predictor_min_range_slope_m: 2000.0
       predictor_step_s: 1.0
       aero_filter_time_constant_s: 10.0
+      drag_sensing_load_factor: 0.01
       lift_roll_time_constant_s: 20.0
       density_slope_time_constant_s: 4.0
       layer_barrier_load_limit_g: 3.85

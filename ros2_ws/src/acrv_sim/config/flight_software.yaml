@@ -35,6 +35,10 @@ flight_software:
     # and its secant steps with a range slope of at least 2 km per unit cos(bank): near the final
     # phase the plan hardly moves the range and a 100 m floor slammed the offset to its bound.
     predictor_flies_trim_aero: true
+    # The predictor-corrector starts at 0.01 g of sensed drag (0.05 / 0.1 g before): a shallow entry
+    # is out of reach from its first prediction, and 40 s more of lift-down sheds its surplus.
+    drag_sensing_load_factor: 0.01
+    lq_activation_load_factor: 0.01
     predictor_min_range_slope_m: 2000.0
   # Bank reversals shaped from the torque that exists about the axis flown (docs/gnc.md, torque-budget
   # table): the onset limit, both limits at the commanded alpha and beta, and the trim schedule

@@ -232,7 +232,12 @@ class GuidanceConfig:
     vehicle adds seconds of full lift-up, i.e. range. Target: geodetic latitude/longitude [rad];
     None = the reference's.
     lq_activation_load_factor = 0.1 g: the LQ feedback is latched on once the sensed load factor
-      exceeds it (above, the energy barely changes and x_ref(E) is ill-conditioned).
+      exceeds it (above, the energy barely changes and x_ref(E) is ill-conditioned); the
+      predictor-corrector starts with it too, once the drag is sensed (drag_sensing_load_factor
+      = 0.05 g: the drag acceleration above which the aerodynamic estimates, drag and L/D, are
+      taken from the accelerometers). The default world starts both at 0.01 g: a shallow entry
+      is out of reach from its first predictions, and the 40 s between 0.01 and 0.1 g flown at
+      lift-down shed its surplus (docs/guidance.md, "Shallow entries").
     pre_peak_max_lift_down = 0.2: before the reference's peak-g energy, cos(sigma) may drop at
       most this much below the reference (lift-down pre-peak raises the peak g; 0.1 kept a shallow
       entry at 4.5 g but missed by 14 km, 0.2 hits within 3.5 km at 4.9 g: see the benchmark).
@@ -396,6 +401,7 @@ class GuidanceConfig:
     predictor_min_range_slope_m: float = 100.0
     predictor_step_s: float = 1.0
     aero_filter_time_constant_s: float = 10.0
+    drag_sensing_load_factor: float = 0.05
     lift_roll_time_constant_s: float = 20.0
     density_slope_time_constant_s: float = 4.0
     layer_barrier_load_limit_g: float = 3.85
@@ -417,6 +423,7 @@ class GuidanceConfig:
             "predictor_min_range_slope_m",
             "predictor_step_s",
             "aero_filter_time_constant_s",
+            "drag_sensing_load_factor",
             "final_phase_max_bank_rad",
             "final_phase_max_bank_rate_rad_s",
             "load_limit_response_time_s",
@@ -1010,7 +1017,7 @@ class GuidanceCore:
         else:
             window_load, window_drag = load_factor, drag
         lift = np.sqrt(np.maximum(0.0, (window_load * STANDARD_GRAVITY_M_S2) ** 2 - window_drag**2))
-        sensed = drag > 0.05 * STANDARD_GRAVITY_M_S2
+        sensed = drag > c.drag_sensing_load_factor * STANDARD_GRAVITY_M_S2
         drag_sensed = np.where(sensed, window_drag, drag)
         lift_to_drag = np.where(sensed, lift / np.where(sensed, drag_sensed, 1.0), 0.0)
         # Low-passed for the predictors (time constant aero_filter_time_constant_s): the sensed

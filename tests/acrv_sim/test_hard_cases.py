@@ -36,7 +36,7 @@ WORLDS: dict[str, tuple[Path | None, Path, str]] = {
     "default": (
         None,
         DATA / "hard_cases.csv",
-        "issue #28: dispersed cases still exceed E (15 of the 26 hard cases, up to 3.84 E on "
+        "issue #28: dispersed cases still exceed E (15 of the 26 hard cases, up to 6.4 E on "
         "roll in seed 5 case 64 at the subsonic end, where its alpha departs from the trim): "
         "not yet shaped for every dispersed flight",
     ),
@@ -47,6 +47,8 @@ WORLDS: dict[str, tuple[Path | None, Path, str]] = {
     ),
 }
 MARGIN_G = 0.004
+#: The qualification's worst-miss goal (issue #28, docs/qualification.md): every case within 5 km.
+WORST_MISS_GOAL_KM = 5.0
 LOAD_LIMIT_G = LIMITS["peak_load_factor_g"]
 
 pytestmark = pytest.mark.slow
@@ -132,6 +134,13 @@ def test_lands_within_the_requirement(case: HardCase) -> None:
     assert flown(case.world)[case.key]["miss_distance_km"] <= REQUIREMENT_KM, case.why
 
 
+@pytest.mark.parametrize(
+    "case", [p for p in _params("beyond_7.6km") if p.values[0].world == "default"]
+)
+def test_the_default_world_lands_within_the_worst_miss_goal(case: HardCase) -> None:
+    assert flown(case.world)[case.key]["miss_distance_km"] <= WORST_MISS_GOAL_KM, case.why
+
+
 @pytest.mark.parametrize("case", [pytest.param(c, id=c.name) for c in CASES])
 def test_heat_flux_and_dynamic_pressure_within_limits(case: HardCase) -> None:
     row = flown(case.world)[case.key]
@@ -170,50 +179,78 @@ TUNED_VALUES = [
 
 
 #: Tuned guidance values of the default world, each with a value on either side where it no
-#: longer protects: (setting, tuned value, moved value, hard cases of the default world, the limit
-#: every one of them must then break: "landing" = beyond 7.6 km, "load" = over 4 g). The tuned
-#: side is the landing and load tests above on the same cases. Moved, measured on the default
-#: world of 2026-12-24 (docs/guidance.md, shallow entries): the range-out-of-reach load limit
-#: back at the 3.6 g barrier (0): 9256 11.95 km, 2905 8.56 km; at the 4 g mission limit itself:
-#: seed 5 case 2 4.16 g, 1356 4.03 g; the prediction holding the sensed L/D and CD down to the
-#: final-phase speed (predictor_flies_trim_aero false): seed 4 case 509 9.41 km, 1356 12.73 km.
-DEFAULT_TUNED_VALUES = [
+#: longer protects: ({setting: (tuned value, moved value)}, hard cases of the default world, the
+#: limit every one of them must then break: "landing" = beyond 7.6 km, "worst" = beyond the
+#: qualification's 5 km worst-miss goal, "load" = over 4 g, "torque" = a command beyond E on
+#: some axis). The tuned side is the landing, worst-miss and load tests above on the same cases
+#: (for "torque", asserted here: each case within E with the defaults). Moved, measured on the default world of
+#: 2026-12-24 (docs/guidance.md, shallow entries): the range-out-of-reach load limit back at the
+#: 3.6 g barrier (0): 8652 4.016 g; at the 4 g mission limit itself: seed 11 case 194 4.040 g,
+#: seed 5 case 2 4.145 g; the predictor-corrector started at the earlier 0.05 g of sensed drag
+#: and 0.1 g: seed 4 case 509 7.31 km, 3657 6.61 km, 1356 5.64 km; the corrector's range-slope
+#: floor back at 100 m: seed 11 case 194 1.39 E, seed 4 case 525 1.18 E, 2905 1.37 E on roll
+#: (0.98, 0.98, 0.97 E with the defaults). (The prediction's trim
+#: aerodynamics, predictor_flies_trim_aero, protects no limit of these cases since the early
+#: start: off, 3657 lands at 4.58 km and 1356 at 2.71 km; it is the onboard model of the vehicle
+#: flown, tests/acrv_gnc/test_predictor_corrector.py.)
+DEFAULT_TUNED_VALUES: list[tuple[dict[str, tuple[object, object]], list[tuple[int, int]], str]] = [
+    ({"guidance.range_out_of_reach_load_limit_g": (3.75, 0.0)}, [(20261223, 8652)], "load"),
+    ({"guidance.range_out_of_reach_load_limit_g": (3.75, 4.0)}, [(11, 194), (5, 2)], "load"),
     (
-        "guidance.range_out_of_reach_load_limit_g", 3.75, 0.0,
-        [(20261223, 9256), (20261223, 2905)], "landing",
+        {
+            "guidance.drag_sensing_load_factor": (0.01, 0.05),
+            "guidance.lq_activation_load_factor": (0.01, 0.1),
+        },
+        [(4, 509), (20261223, 3657), (20261223, 1356)], "worst",
     ),
     (
-        "guidance.range_out_of_reach_load_limit_g", 3.75, 4.0, [(5, 2), (20261223, 1356)],
-        "load",
-    ),
-    (
-        "guidance.predictor_flies_trim_aero", True, False, [(4, 509), (20261223, 1356)],
-        "landing",
+        {"guidance.predictor_min_range_slope_m": (2000.0, 100.0)},
+        [(11, 194), (4, 525), (20261223, 2905)], "torque",
     ),
 ]  # fmt: skip
 
 
 @pytest.mark.parametrize(
-    ("key", "tuned", "moved", "cases", "limit"),
-    [pytest.param(*t, id=f"{t[0]}={t[2]}") for t in DEFAULT_TUNED_VALUES],
+    ("settings", "cases", "limit"),
+    [
+        pytest.param(*t, id=",".join(f"{k}={m}" for k, (_, m) in t[0].items()))
+        for t in DEFAULT_TUNED_VALUES
+    ],
 )
 def test_tuned_guidance_value_of_the_default_world_protects_its_limit(
-    key: str, tuned: object, moved: object, cases: list[tuple[int, int]], limit: str
+    settings: dict[str, tuple[object, object]], cases: list[tuple[int, int]], limit: str
 ) -> None:
-    section, name = key.split(".")
     defaults = load_campaign(None, [], runs=1, seed=0).run_config.fsw_config()
-    default = getattr(getattr(defaults, section), name)
-    assert default == tuned, f"{key} is {default}, the hard cases were checked at {tuned}"
     default_cases = {c.key: c for c in hard_cases("default")}
     assert all(default_cases[case].expected == "pass" for case in cases)
-    value = str(moved).lower() if isinstance(moved, bool) else moved
-    moved_flight = fly("default", cases, (f"flight_software.{key}={value}",))
-    if limit == "landing":
-        broken = {case: moved_flight[case]["miss_distance_km"] for case in cases}
-        assert all(miss > REQUIREMENT_KM for miss in broken.values()), broken
-    else:
+    overrides = []
+    for key, (tuned, moved) in settings.items():
+        section, name = key.split(".")
+        default = getattr(getattr(defaults, section), name)
+        assert default == tuned, f"{key} is {default}, the hard cases were checked at {tuned}"
+        value = str(moved).lower() if isinstance(moved, bool) else moved
+        overrides.append(f"flight_software.{key}={value}")
+    moved_flight = fly("default", cases, tuple(overrides))
+    if limit == "load":
         broken = {case: moved_flight[case]["peak_load_factor_g"] for case in cases}
         assert all(peak > LOAD_LIMIT_G for peak in broken.values()), broken
+    elif limit == "torque":
+        E = ModulatorConfig().torque_amplitude_n_m
+
+        def beyond_e(row: dict[str, Any]) -> float:
+            return max(
+                row[f"max_torque_command_{axis}_n_m"] / amplitude
+                for axis, amplitude in zip("xyz", E, strict=True)
+            )
+
+        tuned_side = {case: beyond_e(flown("default")[case]) for case in cases}
+        assert all(ratio <= 1.0 for ratio in tuned_side.values()), tuned_side
+        broken = {case: beyond_e(moved_flight[case]) for case in cases}
+        assert all(ratio > 1.0 for ratio in broken.values()), broken
+    else:
+        bound = REQUIREMENT_KM if limit == "landing" else WORST_MISS_GOAL_KM
+        broken = {case: moved_flight[case]["miss_distance_km"] for case in cases}
+        assert all(miss > bound for miss in broken.values()), broken
 
 
 @pytest.mark.parametrize(

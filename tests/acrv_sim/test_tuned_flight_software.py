@@ -7,15 +7,13 @@ still protects something; a retune that makes a value unnecessary fails its test
 goes with the value. Moved values and their effect (in-process, seed 0; docs/nominal_entry.md, "The nominal entry"):
 
 * `reference.trim_offset_time_constant_s` 10 s -> 0 (no flow-direction offset): the attitude
-  error after 60 s 2.41 -> 3.11 deg (goal <= 3 deg);
+  error after 60 s 2.37 -> 3.23 deg (goal <= 3 deg);
 * `navigation.output_smoothing_time_s` 0.5 s -> 0 (each GNSS correction taken in one tick):
-  max abs(u)/E 0.95 -> 1.35 (pitch; goal <= 1);
+  max abs(u)/E 0.97 -> 1.30 (roll; goal <= 1);
 * `guidance.trim_*_schedule` -> none (the final phase's glide with the hypersonic L/D): miss
-  0.46 -> 0.76 km (goal <= 0.5 km);
-* `guidance.predictor_min_range_slope_m` 2 km -> 100 m (the secant's earlier floor): in the last
-  20 s before the final phase the plan's range slope falls to 0.1 km and a 100 m residual drives
-  the offset to its lift-down bound, which the final phase rolls back at once: max abs(u)/E on
-  roll 0.95 -> 1.29 (goal <= 1; docs/guidance.md).
+  0.43 -> 1.12 km (goal <= 0.5 km);
+* `modulator.hysteresis_shift_n_m_s` (400, 40, 80) -> the paper's (400, 100, 200) N m s: max
+  abs(u)/E on pitch 0.70 -> 1.72 (goal <= 1).
 """
 
 from __future__ import annotations
@@ -60,6 +58,6 @@ def test_without_the_onboard_trim_aerodynamics_the_miss_exceeds_half_a_kilometre
 
 
 @pytest.mark.slow
-def test_without_the_range_slope_floor_the_handover_command_exceeds_e() -> None:
-    commands = fly(f"{FSW}.guidance.predictor_min_range_slope_m=100")["commands"]
+def test_with_the_papers_pitch_and_yaw_hysteresis_the_command_exceeds_e() -> None:
+    commands = fly(f"{FSW}.modulator.hysteresis_shift_n_m_s=[400,100,200]")["commands"]
     assert np.max(np.abs(commands) / E_N_M) > 1.0

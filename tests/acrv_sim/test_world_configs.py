@@ -51,6 +51,11 @@ def test_paper_configurations_name_the_papers_world(name: str) -> None:
     assert fsw.guidance.range_out_of_reach_max_bank_rad == 0.0
     assert fsw.guidance.range_out_of_reach_load_limit_g == 0.0
     assert not fsw.guidance.trim_aero_schedule_mach
+    assert not fsw.guidance.predictor_flies_trim_aero
+    # the predictor-corrector's earlier start and range-slope floor (the dataclass defaults)
+    assert fsw.guidance.drag_sensing_load_factor == 0.05
+    assert fsw.guidance.lq_activation_load_factor == 0.1
+    assert fsw.guidance.predictor_min_range_slope_m == 100.0
     assert fsw.navigation.mode == "truth"
     assert not (fsw.itae.modulator_onset_limit or fsw.itae.axis_limits or fsw.itae.alpha_ramp_lead)
     assert fsw.attitude_controller.reference_acceleration_start_s == 0.0

@@ -30,6 +30,10 @@ flight_software:
     trim_drag_coefficient_schedule: []
     glide_density_altitude_m: []
     glide_log_density_correction: []
+    predictor_flies_trim_aero: false
+    predictor_min_range_slope_m: 100.0
+    drag_sensing_load_factor: 0.05
+    lq_activation_load_factor: 0.1
   itae:
     modulator_onset_limit: false
     axis_limits: false

@@ -40,6 +40,10 @@ flight_software:
     trim_drag_coefficient_schedule: []
     glide_density_altitude_m: []
     glide_log_density_correction: []
+    predictor_flies_trim_aero: false
+    predictor_min_range_slope_m: 100.0
+    drag_sensing_load_factor: 0.05
+    lq_activation_load_factor: 0.1
     range_out_of_reach_max_bank_rad: 0.0
     range_out_of_reach_load_limit_g: 0.0
     # The trajectory control of the paper's Ref. 3: the energy-scheduled LQ about the reference,

@@ -294,10 +294,10 @@ class GuidanceConfig:
       error at which the secant iteration stops; at most 6 predictions per call);
       predictor_min_range_slope_m = 100 m (floor of the range's slope ds/dc the secant steps
       with; the default world 2 km: in the last seconds before the final phase the plan offset
-      hardly moves the range (ds/dc falls from 3 km to 0.1 km over the last 20 s of the nominal),
-      and with a 100 m floor a 100 m residual drove the offset from +0.37 to its lift-down
-      bound just before the final phase took over and rolled back, a 1.29 E roll command;
-      docs/guidance.md);
+      hardly moves the range, ds/dc falling to 0.1 km, and with a 100 m floor a residual the
+      final phase would take out drives the offset to its lift-down bound, which the final
+      phase then rolls back: the bank reversal of acceleration beyond E on roll; measured in
+      docs/guidance.md, "Shallow entries");
       predictor_step_s = 1 s (Euler step of the prediction: the phugoid periods are > 60 s).
     aero_filter_time_constant_s = 10 s: first-order low-pass of the sensed L/D the predictors use,
       on top of their 3-call (3 s) aerodynamic estimate (the 1 s estimate carries the 2.2-2.6 s

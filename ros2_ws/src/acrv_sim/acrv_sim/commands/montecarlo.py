@@ -111,16 +111,21 @@ def montecarlo_command(args: argparse.Namespace) -> int:
             if created:
                 out.rmdir()
             raise
-    except CampaignError as error:
-        print_error(str(error))
-        return EXIT_USAGE
-    except OSError as error:
-        print_error(f"--out: {out}: {error.strerror or error}: expected a writable directory")
-        return EXIT_USAGE
+    except (CampaignError, OSError) as error:
+        return _refused(out, error)
     try:
         return _fly(args, campaign, out, workers)
     finally:
         lock.release()
+
+
+def _refused(out: Path, error: CampaignError | OSError) -> int:
+    """One line for a refused campaign input, or for an --out that cannot be written: exit 2."""
+    if isinstance(error, CampaignError):
+        print_error(str(error))
+    else:
+        print_error(f"--out: {out}: {error.strerror or error}: expected a writable directory")
+    return EXIT_USAGE
 
 
 def _fly(args: argparse.Namespace, campaign: Campaign, out: Path, workers: int) -> int:
@@ -172,12 +177,8 @@ def _named_cases_command(args: argparse.Namespace) -> int:
             raise CampaignError(msg)
         campaign = load_campaign(args.config, args.set, runs=1, seed=0, batch_size=len(cases))
         out.mkdir(parents=True, exist_ok=True)
-    except CampaignError as error:
-        print_error(str(error))
-        return EXIT_USAGE
-    except OSError as error:
-        print_error(f"--out: {out}: {error.strerror or error}: expected a writable directory")
-        return EXIT_USAGE
+    except (CampaignError, OSError) as error:
+        return _refused(out, error)
     try:
         rows = fly_named_cases(campaign, cases)
     except KeyboardInterrupt:

@@ -57,6 +57,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 from numpy.typing import ArrayLike, NDArray
 
 from acrv_gnc.attitude_control import NOMINAL_INERTIA_DIAG_KG_M2, AttitudeControlConfig
@@ -245,6 +246,23 @@ NOMINAL_ONSET_ACCELERATION_LIMIT_RAD_S2 = onset_acceleration_limit(
     NOMINAL_INERTIA_DIAG_KG_M2,
     math.radians(160.0),
 )
+
+
+@njit(cache=True, error_model="numpy")
+def follow_scalar(
+    angle: float, rate: float, error: float, target_rate: float, rate_limit: float,
+    acceleration_limit: float, dt: float,
+) -> tuple[float, float]:  # fmt: skip
+    """One step of :class:`BankManoeuvreLimiter`'s follower for one angle (rad, rad/s, s):
+    ``error`` is target - angle (wrapped by the caller where the angle is periodic). Returns the
+    advanced (angle, rate)."""
+    a_plan = _BRAKING_MARGIN * acceleration_limit
+    closing = math.sqrt((a_plan * _SMALL_ERROR_TIME_S) ** 2 + 2.0 * a_plan * abs(error))
+    closing = math.copysign(closing - a_plan * _SMALL_ERROR_TIME_S, error)
+    desired = min(max(target_rate + closing, -rate_limit), rate_limit)
+    accel = min(max((desired - rate) / dt, -acceleration_limit), acceleration_limit)
+    new_rate = rate + accel * dt
+    return angle + 0.5 * (rate + new_rate) * dt, new_rate
 
 
 @dataclass(frozen=True)

@@ -22,6 +22,24 @@ at its stability limit and the matched-pole-zero one badly biased):
   p = 0 and it degenerates to the backward difference (x_k - x_{k-1})/T (lag T/2 = 10 ms); for
   a T > 2 (rates below 50 Hz) its pole turns negative and the estimate rings, hence not default.
 The filter starts on the first sample with x_{-1} = x_0 and zero output (no start-up spike).
+
+Heading follower (not in the paper; ``heading_rate_limit_rad_s`` > 0). The bank of Eq. 1 is
+measured about the velocity from the vertical plane through it, i.e. from the heading psi. Near
+the vertical (subsonic, the trimmed capsule's L/D small, the path at -85 to -88 deg) the
+horizontal velocity is a few m/s, a wind change or the lift swings psi by 200 deg in 10 s, and a
+frame built from the navigated psi at a fixed bank spins about the vertical at psi_dot: up to
+35 deg/s of reference roll rate, far beyond the RCS (800 N m / 8889 kg m^2 = 5 deg/s^2), where
+the lift's direction in the world has not changed at all. A rotation of the frame about the local
+vertical by dpsi is, about the velocity, a bank of -sin(gamma) dpsi, and across it a turn of the
+velocity by cos(gamma) dpsi (which is real and stays). So the frame is built with
+
+    sigma_ref = sigma + (-sin gamma) wrap(psi_f - psi),
+
+psi_f a rate- and acceleration-limited follower of the navigated psi (the follower of
+acrv_gnc.bank_manoeuvre, feed-forward of the navigated rate): the twist about the velocity that
+the vehicle cannot fly is worked off at the follower's pace, the velocity direction of the frame
+stays exact, and at gamma = 0 the frame is the paper's. At gamma = -90 deg the frame equals the
+paper's built with the heading psi_f.
 """
 
 from __future__ import annotations
@@ -33,6 +51,7 @@ import numpy as np
 from numba import njit
 from numpy.typing import ArrayLike, NDArray
 
+from acrv_gnc.bank_manoeuvre import follow_scalar
 from acrv_gnc.frames import body_from_eci_scalar, flight_path_scalar
 
 FloatArray = NDArray[np.float64]
@@ -48,14 +67,22 @@ _SIGN_Q4_THEN_REF = 2  # same_hemisphere(quaternion_from_E(E), ref)
 
 
 @njit(cache=True, error_model="numpy")
+def _wrap(angle: float) -> float:
+    """angle (rad) into [-pi, pi)."""
+    return (angle + math.pi) % (2.0 * math.pi) - math.pi
+
+
+@njit(cache=True, error_model="numpy")
 def _reference_kernel(  # type: ignore[no-untyped-def]
     angles, r, v, sign_mode, ref, rate_prev, pole, gain, speed, gamma, psi, E, q_out, rate_out,
-    w_out,
+    w_out, heading, heading_rate_limit, heading_acceleration_limit, dt,
 ):  # fmt: skip
     """Per vehicle: flight_path_state, body_from_eci_matrix (acrv_gnc.frames scalar kernels),
     Shepperd q_hat of E with the sign rule (acrv_gnc.quaternion.quaternion_from_E /
     same_hemisphere), the Eq. 47 filter update (first sample: zero) and w_hat (Eq. 44).
-    Inputs of one row are broadcast over the batch."""
+    With heading_rate_limit > 0 the bank is corrected by the twist of the followed heading
+    (module docstring; heading (N, 3): followed heading, its rate, the last navigated heading,
+    updated in place). Inputs of one row are broadcast over the batch."""
     na, nr, nv, nref = angles.shape[0], r.shape[0], v.shape[0], ref.shape[0]
     cand = np.empty(4)
     for n in range(E.shape[0]):
@@ -63,8 +90,21 @@ def _reference_kernel(  # type: ignore[no-untyped-def]
         rx, ry, rz = r[i, 0], r[i, 1], r[i, 2]
         sp, g, h = flight_path_scalar(rx, ry, rz, v[j, 0], v[j, 1], v[j, 2])
         speed[n], gamma[n], psi[n] = sp, g, h
+        bank = angles[k, 2]
+        if heading_rate_limit > 0.0:
+            if sign_mode == _SIGN_Q4_THEN_REF:
+                moved = _wrap(h - heading[n, 2])
+                followed, followed_rate = follow_scalar(
+                    heading[n, 0], heading[n, 1], _wrap(h - heading[n, 0]),
+                    moved / dt, heading_rate_limit, heading_acceleration_limit, dt,
+                )  # fmt: skip
+                followed = h + _wrap(followed - h)
+            else:
+                followed, followed_rate = h, 0.0
+            heading[n, 0], heading[n, 1], heading[n, 2] = followed, followed_rate, h
+            bank += -math.sin(g) * (followed - h)
         e = E[n].reshape(9)
-        body_from_eci_scalar(angles[k, 0], angles[k, 1], angles[k, 2], g, h, rx, ry, rz, e)
+        body_from_eci_scalar(angles[k, 0], angles[k, 1], bank, g, h, rx, ry, rz, e)
         # Shepperd on R = E^T: R[a, b] = e[3 b + a].
         r11, r22, r33 = e[0], e[4], e[8]
         trace = r11 + r22 + r33
@@ -141,16 +181,25 @@ class ReferenceConfig:
     discretisation: "ramp_invariant" (default) or "tustin" (see module docstring).
     trim_offset_time_constant_s, trim_offset_activation_speed_m_s: the onboard flow-direction
     offset of the trimmed capsule added to the commanded alpha and beta (acrv_gnc.trim_offset;
-    low-pass time constant in s and the relative speed in m/s below which it runs; 0 = off)."""
+    low-pass time constant in s and the relative speed in m/s below which it runs; 0 = off).
+    heading_rate_limit_rad_s, heading_acceleration_limit_rad_s2: the heading follower of the
+    module docstring (rad/s, rad/s^2; both > 0, or both 0 = the paper's frame)."""
 
     high_pass_corner_rad_s: float = 100.0
     rate_hz: float = 50.0
     discretisation: str = "ramp_invariant"
     trim_offset_time_constant_s: float = 0.0
     trim_offset_activation_speed_m_s: float = 0.0
+    heading_rate_limit_rad_s: float = 0.0
+    heading_acceleration_limit_rad_s2: float = 0.0
 
     def __post_init__(self) -> None:
-        for key in ("trim_offset_time_constant_s", "trim_offset_activation_speed_m_s"):
+        for key in (
+            "trim_offset_time_constant_s",
+            "trim_offset_activation_speed_m_s",
+            "heading_rate_limit_rad_s",
+            "heading_acceleration_limit_rad_s2",
+        ):
             value = getattr(self, key)
             if not np.isfinite(value) or value < 0.0:
                 raise ValueError(f"ReferenceConfig.{key} = {value!r}: must be finite and >= 0")
@@ -158,6 +207,12 @@ class ReferenceConfig:
             value = getattr(self, key)
             if not np.isfinite(value) or value <= 0.0:
                 raise ValueError(f"ReferenceConfig.{key} = {value!r}: must be finite and > 0")
+        if (self.heading_rate_limit_rad_s > 0.0) != (self.heading_acceleration_limit_rad_s2 > 0.0):
+            raise ValueError(
+                "ReferenceConfig.heading_rate_limit_rad_s and heading_acceleration_limit_rad_s2 = "
+                f"{self.heading_rate_limit_rad_s!r}, {self.heading_acceleration_limit_rad_s2!r}: "
+                "both > 0 (the heading follower) or both 0 (the paper's frame)"
+            )
         if self.discretisation not in _DISCRETISATIONS:
             raise ValueError(
                 f"ReferenceConfig.discretisation = {self.discretisation!r}: "
@@ -210,6 +265,7 @@ class ReferenceGenerator:
         self._pole, self._gain = self.config.filter_coefficients()
         self._previous_q: FloatArray | None = None
         self._rate: FloatArray | None = None
+        self._heading = np.zeros((1, 3))
 
     def reset(self) -> None:
         """Forget the sign history and the filter state (next step is a first sample)."""
@@ -265,10 +321,14 @@ class ReferenceGenerator:
         speed, gamma, psi = np.empty(m), np.empty(m), np.empty(m)
         E = np.empty((m, 3, 3))
         q_hat, rate, w_hat = np.empty((m, 4)), np.empty((m, 4)), np.empty((m, 3))
+        if self._heading.shape[0] != m:
+            self._heading = np.zeros((m, 3))
+        config = self.config
         _reference_kernel(
             _rows(angles, batch, 3), _rows(r, batch, 3), _rows(v, batch, 3), mode,
             _rows(ref, batch, 4), _rows(rate_prev, batch, 4), self._pole, self._gain,
-            speed, gamma, psi, E, q_hat, rate, w_hat,
+            speed, gamma, psi, E, q_hat, rate, w_hat, self._heading,
+            config.heading_rate_limit_rad_s, config.heading_acceleration_limit_rad_s2, config.dt,
         )  # fmt: skip
         q_hat = q_hat.reshape((*batch, 4))
         self._previous_q = q_hat

@@ -43,5 +43,7 @@ flight_software:
     reference_acceleration_torque_limit_n_m: null
   reference:
     trim_offset_time_constant_s: 0.0
+    heading_rate_limit_rad_s: 0.0   # the paper's frame: bank from the navigated heading
+    heading_acceleration_limit_rad_s2: 0.0
   modulator:
     hysteresis_shift_n_m_s: [400.0, 100.0, 200.0]   # c = 0.5 s x E on every axis: the paper's

@@ -149,7 +149,8 @@
     wait_for_nodes: [plant, navigation, guidance, reference, attitude_controller,
       modulator, recorder]
     reference: {high_pass_corner_rad_s: 100.0, rate_hz: 50.0, discretisation: ramp_invariant,
-      trim_offset_time_constant_s: 10.0, trim_offset_activation_speed_m_s: 700.0}
+      trim_offset_time_constant_s: 10.0, trim_offset_activation_speed_m_s: 700.0,
+      heading_rate_limit_rad_s: 0.1, heading_acceleration_limit_rad_s2: 0.02}
 /acrv/attitude_controller:
   ros__parameters:
     use_sim_time: false

@@ -55,6 +55,11 @@ flight_software:
   reference:
     trim_offset_time_constant_s: 10.0
     trim_offset_activation_speed_m_s: 700.0   # Mach ~2.3, the final phase
+    # The frame's heading follows the navigated one at most this fast, its twist about the
+    # velocity taken out of the bank: through the near-vertical subsonic descent the heading
+    # swings 220 deg in 10 s and the paper's frame asked 35 deg/s of roll (6.4 E, seed 5 case 64).
+    heading_rate_limit_rad_s: 0.1
+    heading_acceleration_limit_rad_s2: 0.02
   # Pitch and yaw switch on at c + Delta = 0.25 s x E instead of the paper's 0.55 s x E: an
   # integrating trigger that first fires after 0.55 E s answers the 2.5-3 s aerodynamic
   # oscillation about a quarter period late (no damping, a limit cycle that asks 1.4-1.6 E);

@@ -32,6 +32,8 @@ environment:
 flight_software:
   reference:
     trim_offset_time_constant_s: 0.0
+    heading_rate_limit_rad_s: 0.0   # the paper's frame: bank from the navigated heading
+    heading_acceleration_limit_rad_s2: 0.0
   navigation:
     mode: truth   # the paper's perfect navigation
   attitude_controller:

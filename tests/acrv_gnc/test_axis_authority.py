@@ -202,3 +202,32 @@ def test_a_navigation_step_of_q_hat_is_not_flown_as_reference_acceleration() -> 
     assert _navigation_step_peak_over_e((400.0, 100.0, 200.0)) <= 1.0
     with pytest.raises(ValueError, match="reference_acceleration_torque_limit_n_m"):
         AttitudeControlConfig(reference_acceleration_torque_limit_n_m=(1.0, 0.0, 1.0))
+
+
+def _noise_torque_std(time_constants_s: tuple[float, float, float]) -> np.ndarray:
+    """Per-axis std of the command on a vehicle that sits on the reference while w_hat carries
+    white noise of 2e-4 rad/s per tick (the INS/GNSS frame's below Mach 1)."""
+    task = AttitudeTask(
+        AttitudeControlConfig(epsilon=EPS, reference_acceleration_time_constant_s=time_constants_s)
+    )
+    q = np.array([0.0, 0.0, 0.0, 1.0])
+    noise = np.random.default_rng(7).normal(0.0, 2e-4, (4000, 3))
+    torques = []
+    for k, w_hat in enumerate(noise):
+        nav = {"time_s": 0.02 * k, "orientation": q, "angular_velocity": np.zeros(3)}
+        reference = {"orientation": q, "angular_velocity": w_hat}
+        torques.append(np.asarray(task.tick(nav, reference)["torque"]))
+    return np.std(np.array(torques[100:]), axis=0)
+
+
+def test_the_low_pass_takes_the_navigation_noise_out_of_the_feedforward_on_its_axes() -> None:
+    """J0 dw_hat/dt of white noise s has std J sqrt(2) s / T (170 N m on pitch); a first-order
+    low-pass y += g (x - y), g = 1 - exp(-T / tau), scales the std of a differenced white noise
+    by g / sqrt(2 - g): 0.134 at T = 20 ms, tau = 0.1 s. The law's own H2 w_e / eps (2 N m)
+    stays. Roll, left at 0, is untouched."""
+    g = -math.expm1(-0.02 / 0.1)
+    ratio = _noise_torque_std((0.0, 0.1, 0.1)) / _noise_torque_std((0.0, 0.0, 0.0))
+    assert ratio[0] == pytest.approx(1.0, abs=1e-12)
+    assert ratio[1:] == pytest.approx(np.full(2, g / math.sqrt(2.0 - g)), rel=0.1)
+    with pytest.raises(ValueError, match="reference_acceleration_time_constant_s"):
+        AttitudeControlConfig(reference_acceleration_time_constant_s=(0.0, -0.1, 0.1))

@@ -36,9 +36,9 @@ WORLDS: dict[str, tuple[Path | None, Path, str]] = {
     "default": (
         None,
         DATA / "hard_cases.csv",
-        "issue #28: dispersed cases still exceed E (12 of the 26 hard cases, up to 1.53 E on "
-        "roll in 4548 at Mach 1.9, the final phase's first bank change; the rest 1.0-1.4 E "
-        "for under a second): not yet shaped for every dispersed flight",
+        "issue #28: dispersed cases still exceed E (8 of the 26 hard cases, up to 1.55 E on "
+        "roll in 4548 at Mach 1.9, the final phase's first bank change; the others 1.02-1.44 E "
+        "for a second or less, most near Mach 2): not yet shaped for every dispersed flight",
     ),
     "earlier": (
         CONFIG_DIR / "earlier_world.yaml",
@@ -188,10 +188,11 @@ TUNED_VALUES = [
 #: 3.6 g barrier (0): 8652 4.016 g; at the 4 g mission limit itself: seed 11 case 194 4.040 g,
 #: seed 5 case 2 4.145 g; the predictor-corrector started at the earlier 0.05 g of sensed drag
 #: and 0.1 g: seed 4 case 509 7.31 km, 3657 6.61 km, 1356 5.64 km; the corrector's range-slope
-#: floor back at 100 m: seed 11 case 194 1.22 E on roll, seed 4 case 525 1.02 E on pitch, 2905
-#: 1.33 E on roll (0.97, 0.97, 0.96 E with the defaults); the reference frame's heading
-#: follower off (the paper's frame): seed 11 case 165 3.24 E, seed 5 case 64 6.36 E on roll
-#: (0.97 and 1.000 E with it). (The prediction's trim
+#: floor back at 100 m: seed 11 case 194 1.24 E, 2905 1.13 E on roll (0.97, 0.98 E with the
+#: defaults); the reference frame's heading follower off (the paper's frame): seed 5 case 64
+#: 5.93 E on roll (0.98 E with it); the pitch and yaw low-pass of the reference acceleration off:
+#: 2550 1.39 E on pitch, 1356 1.30 E on roll, 8652 1.14 E on pitch (0.99, 0.98, 0.98 E with it).
+#: (The prediction's trim
 #: aerodynamics, predictor_flies_trim_aero, protects no limit of these cases since the early
 #: start: off, 3657 lands at 4.58 km and 1356 at 2.71 km; it is the onboard model of the vehicle
 #: flown, tests/acrv_gnc/test_predictor_corrector.py.)
@@ -207,14 +208,18 @@ DEFAULT_TUNED_VALUES: list[tuple[dict[str, tuple[object, object]], list[tuple[in
     ),
     (
         {"guidance.predictor_min_range_slope_m": (2000.0, 100.0)},
-        [(11, 194), (4, 525), (20261223, 2905)], "torque",
+        [(11, 194), (20261223, 2905)], "torque",
     ),
     (
         {
             "reference.heading_rate_limit_rad_s": (0.1, 0.0),
             "reference.heading_acceleration_limit_rad_s2": (0.02, 0.0),
         },
-        [(11, 165), (5, 64)], "torque",
+        [(5, 64)], "torque",
+    ),
+    (
+        {"attitude_controller.reference_acceleration_time_constant_s": ((0.0, 0.1, 0.1), "[0,0,0]")},
+        [(20261223, 2550), (20261223, 1356), (20261223, 8652)], "torque",
     ),
 ]  # fmt: skip
 

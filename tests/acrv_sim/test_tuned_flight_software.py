@@ -7,13 +7,13 @@ still protects something; a retune that makes a value unnecessary fails its test
 goes with the value. Moved values and their effect (in-process, seed 0; docs/nominal_entry.md, "The nominal entry"):
 
 * `reference.trim_offset_time_constant_s` 10 s -> 0 (no flow-direction offset): the attitude
-  error after 60 s 2.29 -> 3.39 deg (goal <= 3 deg);
+  error after 60 s 2.34 -> 3.20 deg (goal <= 3 deg);
 * `navigation.output_smoothing_time_s` 0.5 s -> 0 (each GNSS correction taken in one tick):
-  max abs(u)/E 0.97 -> 1.29 (yaw; goal <= 1);
+  max abs(u)/E 0.95 -> 1.40 (yaw; goal <= 1);
 * `guidance.trim_*_schedule` -> none (the final phase's glide with the hypersonic L/D): miss
-  0.33 -> 1.10 km (goal <= 0.5 km);
+  0.36 -> 1.28 km (goal <= 0.5 km);
 * `modulator.hysteresis_shift_n_m_s` (400, 40, 80) -> the paper's (400, 100, 200) N m s: max
-  abs(u)/E 0.97 -> 1.04 on roll, 0.70 -> 1.02 on pitch (goal <= 1).
+  abs(u)/E 0.95 -> 1.03 on roll, 0.43 -> 1.01 on pitch (goal <= 1).
 """
 
 from __future__ import annotations

@@ -60,6 +60,7 @@ def test_paper_configurations_name_the_papers_world(name: str) -> None:
     assert not (fsw.itae.modulator_onset_limit or fsw.itae.axis_limits or fsw.itae.alpha_ramp_lead)
     assert fsw.attitude_controller.reference_acceleration_start_s == 0.0
     assert fsw.attitude_controller.reference_acceleration_torque_limit_n_m is None
+    assert fsw.attitude_controller.reference_acceleration_time_constant_s == (0.0, 0.0, 0.0)
     assert fsw.reference.trim_offset_time_constant_s == 0.0
     assert fsw.reference.heading_rate_limit_rad_s == 0.0  # the paper's reference frame
     assert fsw.modulator.hysteresis_shift_n_m_s == (400.0, 100.0, 200.0)  # c = 0.5 s x E

@@ -288,6 +288,13 @@ class AttitudeControlConfig:
         and H(s) with the backward difference turns a 1e-4 rad step into 0.15 rad/s^2, some
         1800 N m; the shaped command's own acceleration stays below half of E by design
         (acrv_gnc.bank_manoeuvre). None = no bound.
+    reference_acceleration_time_constant_s: per-axis time constants (s) of a first-order
+        low-pass on the feedforward's J0 dw_hat/dt (before its bound), 0 = none on that axis.
+        dw_hat/dt is the second difference of q_hat, which is built from the navigated velocity:
+        the INS/GNSS output's tick-to-tick noise (the velocity random walk, 2e-4 rad/s in w_hat
+        below Mach 1 where the speed is low) becomes +-70 N m of J0 dw_hat/dt on pitch each
+        tick. Roll carries the bank manoeuvre, whose acceleration steps at the braking switch,
+        and is better left unfiltered.
     rate_hz: nominal step rate (Hz), informational (the law is evaluated at the given time_s).
     """
 
@@ -302,6 +309,7 @@ class AttitudeControlConfig:
     reference_feedforward: bool = True
     reference_acceleration_start_s: float = 0.0
     reference_acceleration_torque_limit_n_m: tuple[float, float, float] | None = None
+    reference_acceleration_time_constant_s: tuple[float, float, float] = (0.0, 0.0, 0.0)
     rate_hz: float = 50.0
     # Derived matrices (filled in __post_init__).
     H1p: FloatArray = field(init=False, repr=False, compare=False)
@@ -346,6 +354,12 @@ class AttitudeControlConfig:
         if not np.isfinite(start) or start < 0.0:
             raise ValueError(
                 f"AttitudeControlConfig.reference_acceleration_start_s = {start!r}: must be >= 0"
+            )
+        tau = np.asarray(self.reference_acceleration_time_constant_s, dtype=np.float64)
+        if tau.shape != (3,) or not np.all(np.isfinite(tau)) or np.any(tau < 0.0):
+            raise ValueError(
+                "AttitudeControlConfig.reference_acceleration_time_constant_s: expected 3 finite "
+                f"values >= 0 (s), got {self.reference_acceleration_time_constant_s!r}"
             )
         if not np.isfinite(self.rate_hz) or self.rate_hz <= 0.0:
             raise ValueError(f"AttitudeControlConfig.rate_hz = {self.rate_hz!r}: must be > 0")

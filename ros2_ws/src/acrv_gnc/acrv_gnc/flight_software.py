@@ -343,11 +343,17 @@ class AttitudeTask:
         self._J0, self._J0_inv = config.J0, np.linalg.inv(config.J0)
         self._previous: tuple[float, FloatArray] | None = None
         self._first_time_s: float | None = None
+        self._acceleration_time_constant_s = np.asarray(
+            config.reference_acceleration_time_constant_s, dtype=np.float64
+        )
+        self._filtered = bool(np.any(self._acceleration_time_constant_s > 0.0))
+        self._feedforward: FloatArray | None = None
 
     def tick(self, nav: Values, reference: Values) -> Values:
         """dw_hat/dt is the backward difference of w_hat over one control period (0 at first,
-        and for reference_acceleration_start_s from the first tick), with J0 dw_hat/dt clipped
-        to reference_acceleration_torque_limit_n_m if given."""
+        and for reference_acceleration_start_s from the first tick); J0 dw_hat/dt is low-passed
+        per axis with reference_acceleration_time_constant_s where > 0 (from its first
+        difference) and clipped to reference_acceleration_torque_limit_n_m if given."""
         time_s = float(np.asarray(nav["time_s"]).flat[0])
         if self._first_time_s is None:
             self._first_time_s = time_s
@@ -355,9 +361,20 @@ class AttitudeTask:
         w_hat_dot = np.zeros_like(w_hat)
         started = time_s - self._first_time_s >= self.acceleration_start_s
         if self._previous is not None and time_s > self._previous[0] and started:
-            w_hat_dot = (w_hat - self._previous[1]) / (time_s - self._previous[0])
-            if self._torque_bound is not None:
-                torque = np.clip(w_hat_dot @ self._J0.T, -self._torque_bound, self._torque_bound)
+            dt = time_s - self._previous[0]
+            w_hat_dot = (w_hat - self._previous[1]) / dt
+            if self._filtered or self._torque_bound is not None:
+                torque = w_hat_dot @ self._J0.T
+                if self._filtered:
+                    if self._feedforward is not None:
+                        tau = self._acceleration_time_constant_s
+                        on = tau > 0.0
+                        gain = -np.expm1(-dt / np.where(on, tau, 1.0))
+                        low_passed = self._feedforward + gain * (torque - self._feedforward)
+                        torque = np.where(on, low_passed, torque)
+                    self._feedforward = torque
+                if self._torque_bound is not None:
+                    torque = np.clip(torque, -self._torque_bound, self._torque_bound)
                 w_hat_dot = torque @ self._J0_inv.T
         self._previous = (time_s, w_hat.copy())
         out = self.core.step(

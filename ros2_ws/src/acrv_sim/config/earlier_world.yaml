@@ -41,6 +41,7 @@ flight_software:
   attitude_controller:
     reference_acceleration_start_s: 0.0
     reference_acceleration_torque_limit_n_m: null
+    reference_acceleration_time_constant_s: [0.0, 0.0, 0.0]
   reference:
     trim_offset_time_constant_s: 0.0
     heading_rate_limit_rad_s: 0.0   # the paper's frame: bank from the navigated heading

@@ -138,6 +138,7 @@
       reference_feedforward: true
       reference_acceleration_start_s: 0.1
       reference_acceleration_torque_limit_n_m: [400.0, 100.0, 200.0]
+      reference_acceleration_time_constant_s: [0.0, 0.1, 0.1]
       rate_hz: 50.0
 /acrv/reference:
   ros__parameters:
@@ -171,6 +172,7 @@
       reference_feedforward: true
       reference_acceleration_start_s: 0.1
       reference_acceleration_torque_limit_n_m: [400.0, 100.0, 200.0]
+      reference_acceleration_time_constant_s: [0.0, 0.1, 0.1]
       rate_hz: 50.0
 /acrv/modulator:
   ros__parameters:

@@ -11,6 +11,9 @@ flight_software:
     # half of E: the shaped command's own acceleration stays below it; a GNSS update's step of
     # q_hat (it is built from the navigated velocity) does not
     reference_acceleration_torque_limit_n_m: [400.0, 100.0, 200.0]
+    # pitch and yaw: J0 dw_hat/dt is the second difference of a frame built from the navigated
+    # velocity, whose noise below Mach 1 made single-tick commands of 1.0-1.4 E on pitch
+    reference_acceleration_time_constant_s: [0.0, 0.1, 0.1]
   navigation:
     # Strapdown INS + error-state EKF on the plant's IMU and GNSS (docs/navigation.md); truth:
     # the true state plus the configured error models (the paper's scenarios, regression figures).

@@ -39,6 +39,7 @@ flight_software:
   attitude_controller:
     reference_acceleration_start_s: 0.0
     reference_acceleration_torque_limit_n_m: null
+    reference_acceleration_time_constant_s: [0.0, 0.0, 0.0]
     epsilon: 0.005
     reference_feedforward: false
   itae:

@@ -36,8 +36,8 @@ WORLDS: dict[str, tuple[Path | None, Path, str]] = {
     "default": (
         None,
         DATA / "hard_cases.csv",
-        "issue #28: dispersed cases still exceed E (8 of the 26 hard cases, up to 1.55 E on "
-        "roll in 4548 at Mach 1.9, the final phase's first bank change; the others 1.02-1.44 E "
+        "issue #28: dispersed cases still exceed E (14 of the 30 hard cases, up to 1.53 E on "
+        "roll in 4548 at Mach 1.9, the final phase's first bank change; the others 1.01-1.44 E "
         "for a second or less, most near Mach 2): not yet shaped for every dispersed flight",
     ),
     "earlier": (
@@ -186,29 +186,35 @@ TUNED_VALUES = [
 #: (for "torque", asserted here: each case within E with the defaults). Moved, measured on the default world of
 #: 2026-12-24 (docs/guidance.md, shallow entries): the range-out-of-reach load limit back at the
 #: 3.6 g barrier (0): 8652 4.016 g; at the 4 g mission limit itself: seed 11 case 194 4.040 g,
-#: seed 5 case 2 4.145 g; the predictor-corrector started at the earlier 0.05 g of sensed drag
-#: and 0.1 g: seed 4 case 509 7.31 km, 3657 6.61 km, 1356 5.64 km; the corrector's range-slope
-#: floor back at 100 m: seed 11 case 194 1.24 E, 2905 1.13 E on roll (0.97, 0.98 E with the
-#: defaults); the reference frame's heading follower off (the paper's frame): seed 5 case 64
+#: seed 5 case 2 4.145 g; at the 3.75 g it had until the second qualification: that
+#: qualification's 4569, 4803, 4309, 7027 at 4.026, 4.033, 4.071, 4.066 g (3.96, 3.93, 3.95,
+#: 3.99 g at 3.65); the predictor-corrector started at the earlier 0.05 g of sensed drag
+#: and 0.1 g: seed 4 case 509 13.5 km, 3657 16.6 km (1356 2.1 km since the mode's 3.65 g);
+#: the corrector's range-slope floor back at 100 m: 2850 1.18 E, 1356 1.13 E (0.96, 0.95 E with
+#: the defaults); the reference frame's heading follower off (the paper's frame): seed 5 case 64
 #: 5.93 E on roll (0.98 E with it); the pitch and yaw low-pass of the reference acceleration off:
-#: 2550 1.39 E on pitch, 1356 1.30 E on roll, 8652 1.14 E on pitch (0.99, 0.98, 0.98 E with it).
+#: 2550 1.43 E, 1356 1.19 E, seed 11 case 71 1.09 E (0.94, 0.95, 0.96 E with it).
 #: (The prediction's trim
 #: aerodynamics, predictor_flies_trim_aero, protects no limit of these cases since the early
 #: start: off, 3657 lands at 4.58 km and 1356 at 2.71 km; it is the onboard model of the vehicle
 #: flown, tests/acrv_gnc/test_predictor_corrector.py.)
 DEFAULT_TUNED_VALUES: list[tuple[dict[str, tuple[object, object]], list[tuple[int, int]], str]] = [
-    ({"guidance.range_out_of_reach_load_limit_g": (3.75, 0.0)}, [(20261223, 8652)], "load"),
-    ({"guidance.range_out_of_reach_load_limit_g": (3.75, 4.0)}, [(11, 194), (5, 2)], "load"),
+    ({"guidance.range_out_of_reach_load_limit_g": (3.65, 0.0)}, [(20261223, 8652)], "load"),
+    ({"guidance.range_out_of_reach_load_limit_g": (3.65, 4.0)}, [(11, 194), (5, 2)], "load"),
+    (
+        {"guidance.range_out_of_reach_load_limit_g": (3.65, 3.75)},
+        [(20261224, 4569), (20261224, 4803), (20261224, 4309), (20261224, 7027)], "load",
+    ),
     (
         {
             "guidance.drag_sensing_load_factor": (0.01, 0.05),
             "guidance.lq_activation_load_factor": (0.01, 0.1),
         },
-        [(4, 509), (20261223, 3657), (20261223, 1356)], "worst",
+        [(4, 509), (20261223, 3657)], "worst",
     ),
     (
         {"guidance.predictor_min_range_slope_m": (2000.0, 100.0)},
-        [(11, 194), (20261223, 2905)], "torque",
+        [(20261223, 2850), (20261223, 1356)], "torque",
     ),
     (
         {
@@ -219,7 +225,7 @@ DEFAULT_TUNED_VALUES: list[tuple[dict[str, tuple[object, object]], list[tuple[in
     ),
     (
         {"attitude_controller.reference_acceleration_time_constant_s": ((0.0, 0.1, 0.1), "[0,0,0]")},
-        [(20261223, 2550), (20261223, 1356), (20261223, 8652)], "torque",
+        [(20261223, 2550), (20261223, 1356), (11, 71)], "torque",
     ),
 ]  # fmt: skip
 

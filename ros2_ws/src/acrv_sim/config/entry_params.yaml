@@ -77,7 +77,7 @@
       max_bank_rad: 2.6179938779914944
       range_out_of_reach_max_bank_rad: 3.141592653589793
       range_out_of_reach_confirm_s: 10.0
-      range_out_of_reach_load_limit_g: 3.75
+      range_out_of_reach_load_limit_g: 3.65
       corridor_bias_rad: 0.017453292519943295
       corridor_gain_rad: 0.08726646259971647
       corridor_reference_speed_m_s: 7500.0

@@ -27,8 +27,10 @@ flight_software:
     angle_of_attack_schedule_rad: [2.983640, 2.925695, 2.879968, 2.798286, 2.717827, 2.711718, 2.700548, 2.686411, 2.687458, 2.695137, 2.702991, 2.736153, 2.747148, 2.804744]
     range_out_of_reach_max_bank_rad: 3.141592653589793
     # A vehicle whose range is out of reach within the 3.6 g load barrier (a shallow entry's
-    # surplus, docs/guidance.md) sheds it at up to 3.75 g; the layer barrier's 3.85 g stays the last bound.
-    range_out_of_reach_load_limit_g: 3.75
+    # surplus, docs/guidance.md) sheds it at up to 3.65 g; the layer barrier's 3.85 g stays the
+    # last bound. At 3.75 g four of the second qualification's 10,000 cases (2.2-2.5 sigma shallow)
+    # overshot to 4.02-4.07 g on the second peak near 3.3 km/s.
+    range_out_of_reach_load_limit_g: 3.65
     # The onboard trim aerodynamics the final phase's glide prediction flies (guidance/trim_schedule.py,
     # docs/guidance.md): MSC IN 69-FM-137 Table I(d), trim L/D and CD over Mach (CD in ratio only).
     trim_aero_schedule_mach: [0.2, 0.4, 0.7, 0.9, 1.1, 1.2, 1.35, 1.65, 2.0, 2.4, 3.0, 4.0, 10.0, 20.5]

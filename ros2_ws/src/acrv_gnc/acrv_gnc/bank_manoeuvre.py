@@ -55,6 +55,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import cast
 
 import numpy as np
 from numba import njit
@@ -133,7 +134,7 @@ def _onset_limit(
     reach = inertial * onset_fraction * E
     with np.errstate(divide="ignore", invalid="ignore"):
         root = (np.hypot(two_kc, reach) - two_kc) / inertial**2
-    return np.min(np.where(inertial != 0.0, root, np.inf), axis=-1)
+    return cast(FloatArray, np.min(np.where(inertial != 0.0, root, np.inf), axis=-1))
 
 
 def bank_manoeuvre_limits(

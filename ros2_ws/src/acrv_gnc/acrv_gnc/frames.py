@@ -12,6 +12,7 @@ Shapes: vectors (3,) or (N, 3), angles () or (N,), matrices (3, 3) or (N, 3, 3).
 from __future__ import annotations
 
 import math
+from typing import cast
 
 import numpy as np
 from numba import njit
@@ -240,7 +241,7 @@ def _shaped(out: FloatArray, batch: tuple[int, ...]) -> FloatArray:
     """Kernel output (M, ...) back to (*batch, ...); a numpy scalar for batch () of scalars."""
     if batch:
         return out.reshape((*batch, *out.shape[1:]))
-    return out[0]
+    return cast(FloatArray, out[0])
 
 
 def _stack_matrix(rows: list[list[FloatArray | float]], shape: tuple[int, ...]) -> FloatArray:
@@ -253,7 +254,7 @@ def _stack_matrix(rows: list[list[FloatArray | float]], shape: tuple[int, ...]) 
 
 
 def _matvec(matrix: FloatArray, vector: FloatArray) -> FloatArray:
-    return np.einsum("...ij,...j->...i", matrix, vector)
+    return cast(FloatArray, np.einsum("...ij,...j->...i", matrix, vector))
 
 
 # --- ECI <-> ECEF -------------------------------------------------------------------------------
@@ -279,8 +280,9 @@ def eci_to_ecef(r_eci: ArrayLike, time_s: ArrayLike) -> FloatArray:
 
 def ecef_to_eci(r_ecef: ArrayLike, time_s: ArrayLike) -> FloatArray:
     """Rotate ECEF position components [m] into ECI at time_s [s] (inverse of eci_to_ecef)."""
-    return np.einsum(
-        "...ji,...j->...i", eci_to_ecef_matrix(time_s), np.asarray(r_ecef, dtype=float)
+    return cast(
+        FloatArray,
+        np.einsum("...ji,...j->...i", eci_to_ecef_matrix(time_s), np.asarray(r_ecef, dtype=float)),
     )
 
 
@@ -366,7 +368,7 @@ def geodetic_from_eci(
 def geocentric_latitude(r: ArrayLike) -> FloatArray:
     """Geocentric latitude [rad] of a position in ECI or ECEF (Z north): atan2(z, hypot(x, y))."""
     r = np.asarray(r, dtype=float)
-    return np.arctan2(r[..., 2], np.hypot(r[..., 0], r[..., 1]))
+    return cast(FloatArray, np.arctan2(r[..., 2], np.hypot(r[..., 0], r[..., 1])))
 
 
 def great_circle_arrival_azimuth_rad(

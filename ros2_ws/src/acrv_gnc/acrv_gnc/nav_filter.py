@@ -46,6 +46,7 @@ from __future__ import annotations
 import math
 from collections import deque
 from dataclasses import dataclass
+from typing import cast
 
 import numpy as np
 from numba import njit
@@ -142,7 +143,9 @@ def gravity_gradient(r_eci: FloatArray) -> FloatArray:
     radius = np.linalg.norm(r_eci, axis=-1)
     u = r_eci / radius[:, None]
     scale = EARTH_GM_M3_S2 / radius**3
-    return scale[:, None, None] * (3.0 * np.einsum("ni,nj->nij", u, u) - np.eye(3))
+    return cast(
+        FloatArray, scale[:, None, None] * (3.0 * np.einsum("ni,nj->nij", u, u) - np.eye(3))
+    )
 
 
 @njit(cache=True, inline="always")
@@ -532,7 +535,7 @@ class InsGnssNavigator:
 
     def sigma(self) -> FloatArray:
         """Error-state standard deviations (N, 24)."""
-        return np.sqrt(np.maximum(np.einsum("nii->ni", self.covariance), 0.0))
+        return cast(FloatArray, np.sqrt(np.maximum(np.einsum("nii->ni", self.covariance), 0.0)))
 
     def attitude_error(self, true_orientation: FloatArray) -> FloatArray:
         """phi (N, 3) [rad, ECI] with R_true = exp(phi) R_est (for consistency checks)."""

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import dataclasses
 from collections.abc import Mapping
-from typing import Any, TypeVar
+from typing import Any, TypeVar, cast
 
 import numpy as np
 
@@ -125,7 +125,7 @@ def _from_param(name: str, value: Any, default: Any, owner: str) -> Any:
 
 def config_from_params(cls: type[ConfigT], params: Mapping[str, Any]) -> ConfigT:
     """Build `cls` from its defaults overridden by `params` (dotted or nested; unknown refused)."""
-    return _config_from(cls(), flatten_params(params), cls.__name__)
+    return cast(ConfigT, _config_from(cls(), flatten_params(params), cls.__name__))
 
 
 def _config_from(default: Any, params: Mapping[str, Any], owner: str) -> Any:

@@ -12,6 +12,7 @@ body-to-inertial quaternion. Arrays are ``(..., 4)``; every function takes any l
 from __future__ import annotations
 
 import math
+from typing import cast
 
 import numpy as np
 from numba import njit
@@ -131,7 +132,7 @@ def normalize(q: ArrayLike) -> FloatArray:
     norm = np.linalg.norm(arr, axis=-1, keepdims=True)
     if np.any(norm == 0.0):
         raise ValueError("cannot normalise a zero-norm quaternion/vector")
-    return arr / norm
+    return cast(FloatArray, arr / norm)
 
 
 def quaternion_conjugate(q: ArrayLike) -> FloatArray:
@@ -268,7 +269,10 @@ def quaternion_from_E(E: ArrayLike, previous_q: ArrayLike | None = None) -> Floa
 
 def rotate_vector(q: ArrayLike, v_body: ArrayLike) -> FloatArray:
     """R(q) v: body components -> inertial components, shape (..., 3)."""
-    return np.einsum("...ij,...j->...i", dcm_from_quaternion(q), _as_vector3(v_body, "v_body"))
+    return cast(
+        FloatArray,
+        np.einsum("...ij,...j->...i", dcm_from_quaternion(q), _as_vector3(v_body, "v_body")),
+    )
 
 
 @njit(cache=True)

@@ -21,6 +21,8 @@ selection and propellant estimate). The simulated vehicle's dispersed thrusters 
 
 from __future__ import annotations
 
+from typing import cast
+
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
@@ -94,7 +96,7 @@ def thrusters_for_axis_states(axis_state: ArrayLike) -> NDArray[np.bool_]:
         raise ValueError(f"axis_state must have shape (..., 3), got {state.shape}")
     if not np.all(np.isin(state, (-1, 0, 1))):
         raise ValueError(f"axis_state entries must be -1, 0 or +1, got {np.unique(state)}")
-    return state[..., THRUSTER_AXIS] == THRUSTER_SIGN
+    return cast("NDArray[np.bool_]", state[..., THRUSTER_AXIS] == THRUSTER_SIGN)
 
 
 def thrust_force_body(on: ArrayLike) -> FloatArray:

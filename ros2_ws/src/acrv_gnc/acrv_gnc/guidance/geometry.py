@@ -17,6 +17,8 @@ r_hat, the target's t_hat, the local north n and east e at the vehicle,
 
 from __future__ import annotations
 
+from typing import cast
+
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
@@ -33,7 +35,7 @@ FloatArray = NDArray[np.float64]
 
 
 def _dot(a: FloatArray, b: FloatArray) -> FloatArray:
-    return np.einsum("...i,...i->...", a, b)
+    return cast(FloatArray, np.einsum("...i,...i->...", a, b))
 
 
 def _unit(a: FloatArray) -> FloatArray:
@@ -73,7 +75,7 @@ def gravity_j2_eci(r_eci: ArrayLike) -> FloatArray:
     scale = np.stack(
         [base * (1.0 + k * (1.0 - 5.0 * zz))] * 2 + [base * (1.0 + k * (3.0 - 5.0 * zz))], axis=-1
     )
-    return scale * r
+    return cast(FloatArray, scale * r)
 
 
 def target_relations(

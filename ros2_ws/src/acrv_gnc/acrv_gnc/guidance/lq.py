@@ -16,6 +16,8 @@ K = R^-1 B' P (one row of four gains per sample).
 
 from __future__ import annotations
 
+from typing import cast
+
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
@@ -57,7 +59,7 @@ def solve_riccati(
 
     def rhs(p: FloatArray, a_k: FloatArray, b_k: FloatArray) -> FloatArray:
         pb = p @ b_k
-        return -(a_k.T @ p + p @ a_k - r_inv * np.outer(pb, pb) + q)
+        return cast(FloatArray, -(a_k.T @ p + p @ a_k - r_inv * np.outer(pb, pb) + q))
 
     p_all = np.empty((t.size, n, n))
     p = qf.copy()

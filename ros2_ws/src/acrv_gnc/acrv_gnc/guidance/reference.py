@@ -130,7 +130,7 @@ class ReferenceTrajectory:
         return cls(arrays, metadata, p)
 
     def __getattr__(self, name: str) -> FloatArray:
-        arrays = self.__dict__.get("arrays", {})
+        arrays: dict[str, FloatArray] = self.__dict__.get("arrays", {})
         if name in arrays:
             return arrays[name]
         raise AttributeError(name)

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Sequence
+from typing import cast
 
 import numpy as np
 from numba import njit
@@ -47,7 +48,7 @@ def standard_speed_of_sound_m_s(altitude_m: ArrayLike) -> FloatArray:
     temperature = np.take(_US76_BASE_TEMPERATURE_K, layer) + np.take(
         _US76_LAPSE_RATE_K_M, layer
     ) * (geopotential - base_h)
-    return np.sqrt(_US76_GAMMA * _US76_GAS_CONSTANT_J_KG_K * temperature)
+    return cast(FloatArray, np.sqrt(_US76_GAMMA * _US76_GAS_CONSTANT_J_KG_K * temperature))
 
 
 _US76_BASE_GEOPOTENTIAL = np.array(_US76_BASE_GEOPOTENTIAL_M)
@@ -126,7 +127,7 @@ def scheduled_angle_of_attack_rad(
     estimate = np.asarray(speed_relative_m_s, dtype=np.float64) / standard_speed_of_sound_m_s(
         altitude_m
     )
-    return np.interp(estimate, np.asarray(mach), np.asarray(angle_of_attack_rad))
+    return cast(FloatArray, np.interp(estimate, np.asarray(mach), np.asarray(angle_of_attack_rad)))
 
 
 def check_trim_aero_schedule(

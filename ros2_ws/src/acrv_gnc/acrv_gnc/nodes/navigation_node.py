@@ -6,7 +6,7 @@ uplinked state."""
 from __future__ import annotations
 
 import sys
-from typing import Any, ClassVar
+from typing import Any, ClassVar, cast
 
 import numpy as np
 from acrv_msgs.msg import NavState, VehicleState
@@ -64,7 +64,7 @@ class NavigationNode(LockstepNode):
         self.publisher = self.add_output(NavState, NAV_STATE)
 
     def _step_of(self, values: dict[str, Any]) -> int:
-        return round((values["time_s"] - self.initial_time_s) * self.plant_rate_hz)
+        return cast(int, round((values["time_s"] - self.initial_time_s) * self.plant_rate_hz))
 
     def _add_sensor_inputs(self) -> None:
         period = self.period_steps

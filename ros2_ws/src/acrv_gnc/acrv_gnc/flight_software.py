@@ -11,7 +11,7 @@ When each task runs and which steps it consumes is `acrv_gnc.schedule`.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field, fields
 from typing import Any
 
@@ -155,7 +155,9 @@ class NavigationTask:
         report = self.report = nav.update(sensors.gnss)
         position, velocity, orientation = nav.output()
         n = nav.batch_size
-        pick = (lambda a: a[0].copy()) if single else (lambda a: a.copy())
+        pick: Callable[[FloatArray], FloatArray] = (
+            (lambda a: a[0].copy()) if single else (lambda a: a.copy())
+        )
         out = navigation_solution(
             pick(position), pick(velocity), pick(orientation),
             pick(nav.angular_velocity), np.asarray(time_s) if single else np.full(n, time_s),

@@ -105,6 +105,7 @@ from __future__ import annotations
 import copy
 import math
 from dataclasses import asdict, dataclass, fields, replace
+from typing import TypedDict
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -655,6 +656,25 @@ class _Lateral:
     corridor: FloatArray
 
 
+class _BankOffsetOptions(TypedDict):
+    """The keyword options GuidanceCore passes to every solve_bank_offset call."""
+
+    response_time_s: float
+    target_radius_m: float
+    final_altitude_m: float
+    final_phase_speed_m_s: float
+    load_limit_g: float
+    barrier_omega_rad_s: float
+    reversals: ReversalLogic
+    final_phase_max_turn_rate_rad_s: float
+    tolerance_m: float
+    step_s: float
+    min_range_slope_m: float
+    trim_aero: tuple[FloatArray, FloatArray, FloatArray]
+    trim_aero_in_flight: bool
+    density_correction: tuple[FloatArray, FloatArray]
+
+
 class GuidanceCore:
     """Batch trajectory controller with explicit state (bank sign, reversal count, last sample).
 
@@ -1171,7 +1191,7 @@ class GuidanceCore:
         range_out_of_reach_max_bank_rad. The load barriers still bound the command from below."""
         c = self.config
         out_of_reach = self._out_of_reach
-        kwargs = dict(
+        kwargs: _BankOffsetOptions = dict(
             response_time_s=c.load_limit_response_time_s,
             target_radius_m=self._target_radius, final_altitude_m=self._terminal_altitude,
             final_phase_speed_m_s=c.final_phase_speed_m_s,

@@ -20,7 +20,7 @@ class AttitudeControllerNode(LockstepNode):
         super().__init__(ATTITUDE_CONTROLLER.name)
         self.task = AttitudeTask(self.sections["attitude_controller"])
         check = self.task.core.theorem2
-        self.get_logger().info(f"Theorem 2 conditions: {check}")
+        self.get_logger().info(f"Theorem 2 conditions: {check}")  # type: ignore[no-untyped-call]
         self.add_input(NAV_STATE, NavState)
         self.add_input(ATTITUDE_REFERENCE, AttitudeReference)
         self.publisher = self.add_output(TorqueCommand, TORQUE_COMMAND)

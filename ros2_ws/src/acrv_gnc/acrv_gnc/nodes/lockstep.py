@@ -29,8 +29,10 @@ from dataclasses import dataclass
 from typing import Any, ClassVar, NoReturn, TypeVar
 
 import rclpy
+import rclpy.utilities
 from rcl_interfaces.msg import ParameterDescriptor
-from rclpy.clock import Clock, ClockType
+from rclpy.clock import Clock
+from rclpy.clock_type import ClockType
 from rclpy.duration import Duration
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
@@ -374,7 +376,7 @@ class LockstepNode(Node, ABC):
         """End the node: a writer that is not the run's is on its topics (nothing of it used)."""
         self.failure = f"{self.get_fully_qualified_name()}: foreign writer: {problem}"
         self.exit_code = EXIT_FOREIGN_WRITER
-        self.get_logger().error(self.failure)
+        self.get_logger().error(self.failure)  # type: ignore[no-untyped-call]
         self.done = True
 
     def _check_writers(self) -> None:
@@ -452,7 +454,7 @@ class LockstepNode(Node, ABC):
             return
         first, last = DRIVER_ENDED_WINDOW_S
         if self.next_step > 0 and first < waited < last and self.count_publishers(PLANT_STATE) == 0:
-            self.get_logger().info(
+            self.get_logger().info(  # type: ignore[no-untyped-call]
                 f"no publisher of {PLANT_STATE} is left after step {self.next_step - 1}: the "
                 "flight is over"
             )
@@ -465,7 +467,7 @@ class LockstepNode(Node, ABC):
             f"{self.get_fully_qualified_name()}: timed out after {waited:.1f} s waiting for "
             f"{missing} at step {self.next_step}{gone_from_graph(self, self.wait_for_nodes)}"
         )
-        self.get_logger().error(self.failure)
+        self.get_logger().error(self.failure)  # type: ignore[no-untyped-call]
         self.done = True
 
     def publish(
@@ -503,7 +505,7 @@ def make_executor() -> Any:
     """rclpy's events executor (C++ event queue; about half the per-message latency of the
     SingleThreadedExecutor, measured here) where available, else the single-threaded one."""
     try:
-        from rclpy.experimental import EventsExecutor
+        from rclpy.experimental.events_executor import EventsExecutor
     except ImportError:
         return SingleThreadedExecutor()
     return EventsExecutor()
@@ -659,7 +661,7 @@ def _run_node(node_factory: Callable[[], Node], argv: Sequence[str] | None) -> i
             node.done = True  # type: ignore[attr-defined]
         executor = make_executor()
         executor.add_node(node)
-        while rclpy.ok() and not getattr(node, "done", False) and not stop["requested"]:
+        while rclpy.utilities.ok() and not getattr(node, "done", False) and not stop["requested"]:
             executor.spin_once(timeout_sec=0.1)
         failure = getattr(node, "failure", None)
         if failure:
@@ -672,8 +674,8 @@ def _run_node(node_factory: Callable[[], Node], argv: Sequence[str] | None) -> i
         if node is not None:
             if code == 0 and not stop["requested"]:
                 wait_until_delivered(node)
-            node.destroy_node()
-        rclpy.try_shutdown()
+            node.destroy_node()  # type: ignore[no-untyped-call]
+        rclpy.utilities.try_shutdown()
     return code
 
 
@@ -752,7 +754,9 @@ def _run_driver_node(
         ignore_stop_signals()
         if isinstance(writers, WriterGuard) and writers.problem is not None:
             print(f"error: {name}: foreign writer: {writers.problem}", file=sys.stderr, flush=True)
-            node.get_logger().error(f"{name}: foreign writer: {writers.problem}")
+            node.get_logger().error(  # type: ignore[no-untyped-call]
+                f"{name}: foreign writer: {writers.problem}"
+            )
             return EXIT_FOREIGN_WRITER
         if code == 0 and not stop["requested"]:  # a stop does not wait for readers that stop
             wait_until_delivered(node)
@@ -760,5 +764,5 @@ def _run_driver_node(
     finally:
         ignore_stop_signals()
         if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
+            node.destroy_node()  # type: ignore[no-untyped-call]
+        rclpy.utilities.try_shutdown()

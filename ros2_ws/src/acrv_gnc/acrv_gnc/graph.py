@@ -16,7 +16,7 @@ only.
 from __future__ import annotations
 
 from dataclasses import dataclass, fields
-from typing import Final, get_type_hints
+from typing import Any, Final, get_type_hints
 
 from acrv_gnc.flight_software import FlightSoftwareConfig
 from acrv_gnc.schedule import Rates
@@ -44,7 +44,7 @@ class ConfigSection:
     """
 
     name: str
-    config: type
+    config: type[Any]
     rate_key: str | None = None
 
 

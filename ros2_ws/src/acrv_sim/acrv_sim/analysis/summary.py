@@ -181,7 +181,7 @@ class StatisticsAccumulator:
         self,
         n: int,
         end_altitude_m: float,
-        torque_amplitude_n_m: Sequence[float] | None = None,
+        torque_amplitude_n_m: ArrayLike | None = None,
         attitude_error_start_s: float = ATTITUDE_ERROR_START_S,
     ) -> None:
         self.end_altitude_m = float(end_altitude_m)

@@ -247,7 +247,10 @@ def fly(node: PlantNode, executor: Any, stop: dict[str, Any]) -> int:
             awaited = k if finished else applied
             timeout = step_timeout_s(k, node.rates, node.startup_timeout_s, node.input_timeout_s)
             if awaited is not None and not spin_until(
-                executor, lambda s=awaited: s in node.commands, timeout, stop
+                executor,
+                lambda s=awaited: s in node.commands,  # type: ignore[misc]
+                timeout,
+                stop,
             ):
                 if stop["requested"]:
                     return EXIT_STOPPED

@@ -201,7 +201,12 @@ def drive(node: ReplayPlantNode, executor: Any, stop: dict[str, Any]) -> int:
         k = node.publish_step(index)
         if k % node.command_period_steps == 0:
             timeout = node.startup_timeout_s if index == 0 else node.input_timeout_s
-            if not spin_until(executor, lambda k=k: k in node.commands, timeout, stop):
+            if not spin_until(
+                executor,
+                lambda k=k: k in node.commands,  # type: ignore[misc]
+                timeout,
+                stop,
+            ):
                 if stop["requested"]:
                     return EXIT_STOPPED
                 log.error(

@@ -52,6 +52,7 @@ nav:
       - Design facts and sources: design.md
       - Conventions: conventions.md
       - The flight-software node contract: node_contract.md
+      - "Your own node: the example package": own_node.md
   - The plant:
       - The 6-DOF simulator: plant.md
       - Aerodynamics: aerodynamics.md

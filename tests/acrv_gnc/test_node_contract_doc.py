@@ -7,7 +7,7 @@ not in the doc fails here. Regenerate the blocks with
 
     ./acrv env -- python tests/acrv_gnc/test_node_contract_doc.py --write
 
-The example node of the doc (docs/examples/pd_attitude_node.py) is checked against the PD law it
+The example node of the doc (examples/acrv_example_pd, its pd_attitude_node.py) is checked against the PD law it
 states: a small rotation about one body axis gives a torque toward the reference of Kp times half
 the angle, a rate error one of Kd times it, clipped at E.
 """
@@ -27,7 +27,7 @@ import pytest
 
 REPO_ROOT = Path(__file__).resolve().parents[2]
 DOC = REPO_ROOT / "docs" / "node_contract.md"
-EXAMPLE = REPO_ROOT / "docs" / "examples" / "pd_attitude_node.py"
+EXAMPLE = REPO_ROOT / "examples" / "acrv_example_pd" / "acrv_example_pd" / "pd_attitude_node.py"
 BLOCKS = ("graph", "protocol")
 
 

@@ -11,16 +11,18 @@ from __future__ import annotations
 
 import os
 import shlex
+import shutil
 import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from acrv_gnc.graph import NODES
-from acrv_gnc.topics import TOPIC_TYPES
+from acrv_gnc.topics import TOPIC_TYPES, TORQUE_COMMAND
 from acrv_sim.engines.runner import executable_path
-from acrv_sim.recording.bag import read_raw
+from acrv_sim.recording.bag import read_messages, read_raw
 from support.ros import Lines
 
 SHORT_FLIGHT = ["--set", "termination.max_time_s=5", "--seed", "7"]
@@ -103,3 +105,57 @@ def test_bad_external_is_one_line_and_nothing_starts(
     assert result.returncode == 2 and len(lines) == 1, result.stderr
     assert lines[0].startswith("acrv: error: ") and fragment in lines[0], lines[0]
     assert not out.exists()
+
+
+REPO_ROOT = Path(__file__).resolve().parents[2]
+
+
+def _colcon() -> str:
+    return shutil.which("colcon") or str(Path(sys.executable).parent / "colcon")
+
+
+def test_the_example_package_flies_from_its_own_overlay(tmp_path: Path) -> None:
+    """docs/own_node.md step by step: the example package built in an overlay on the product's
+    install, its pd_attitude_node started with what the runner printed, the flight recorded and
+    reported."""
+    overlay = tmp_path / "overlay"
+    build = subprocess.run(
+        [
+            _colcon(), "--log-base", str(overlay / "log"), "build",
+            "--base-paths", str(REPO_ROOT / "examples"),
+            "--build-base", str(overlay / "build"), "--install-base", str(overlay / "install"),
+        ],
+        capture_output=True, text=True, timeout=600,
+    )  # fmt: skip
+    assert build.returncode == 0, build.stdout[-3000:] + build.stderr[-3000:]
+    executable = overlay / "install" / "acrv_example_pd" / "lib" / "acrv_example_pd"
+    executable = executable / "pd_attitude_node"
+    assert executable.exists()
+
+    run_dir = tmp_path / "pd"
+    runner, lines = _start_external_run(run_dir, *SHORT_FLIGHT)
+    variables, ros_args = _printed_start(lines)
+    start = f"source {overlay / 'install' / 'setup.bash'} && exec {executable} " + shlex.join(
+        ros_args
+    )
+    node = subprocess.run(
+        ["bash", "-c", start], env={**os.environ, **variables},
+        capture_output=True, text=True, timeout=900,
+    )  # fmt: skip
+    runner.wait(timeout=900)
+    assert runner.returncode == 0, lines.text()[-3000:]
+    assert node.returncode == 0, node.stderr[-2000:]
+    commands = [m for _, _, m in read_messages(run_dir / "bag", [TORQUE_COMMAND])]
+    assert len(commands) > 200  # 5 s at the 50 Hz control rate
+    E = np.array([800.0, 200.0, 400.0])
+    for message in commands:
+        # the PD law's: clipped at E, and no sliding surface (the product's law has one)
+        torque = np.array([message.torque.x, message.torque.y, message.torque.z])
+        surface = (message.sliding_surface.x, message.sliding_surface.y, message.sliding_surface.z)
+        assert np.all(np.abs(torque) <= E) and not any(surface)
+
+    report = subprocess.run(
+        [*CLI, "report", str(run_dir)], capture_output=True, text=True, timeout=600
+    )
+    assert report.returncode == 0, report.stderr[-2000:]
+    assert (run_dir / "report" / "report.md").exists()

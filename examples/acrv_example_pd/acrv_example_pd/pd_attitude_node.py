@@ -14,12 +14,10 @@ The default gains put each axis at a natural frequency of 1 rad/s, damping 1, wi
 principal inertia J = (8889, 12015, 12015) kg m^2 (paper Eq. 45): Kp = 2 J wn^2 (the vector part
 of q_e is half the error angle), Kd = 2 zeta wn J.
 
-Fly it in place of the attitude controller: `./acrv run --external attitude_controller` starts
-the rest and prints the environment and the ROS arguments this node needs (docs/node_contract.md,
-section 5):
-
-    env ROS_DOMAIN_ID=... FASTRTPS_DEFAULT_PROFILES_FILE=... (as printed) \
-        ./acrv env -- python docs/examples/pd_attitude_node.py --ros-args ... (as printed)
+Fly it in place of the attitude controller (docs/own_node.md, step by step): build this package
+in an overlay on the product's install, start `./acrv run --external attitude_controller`, which
+starts the rest and prints the environment and the ROS arguments this node needs
+(docs/node_contract.md, section 5), and start the overlay's `pd_attitude_node` with them.
 """
 
 from __future__ import annotations
